@@ -1,0 +1,9 @@
+# wla3_common: Status/Expected, CHECK, logging, clocks, hashing, build info.
+wla3_library(wla3_common
+  SOURCES src/status.cc src/log.cc src/clock.cc src/hash.cc src/build_info.cc
+  PUBLIC_LIBS Threads::Threads)
+target_compile_definitions(wla3_common PRIVATE
+  WLA3_VERSION="${PROJECT_VERSION}"
+  WLA3_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
+  WLA3_BUILD_NATIVE=$<BOOL:${WLA3_NATIVE}>
+  WLA3_BUILD_SANITIZE="${WLA3_SANITIZE}")

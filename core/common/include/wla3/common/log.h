@@ -1,0 +1,41 @@
+// Logging to stderr: "2026-12-12T00:40:01.123Z I coordinator] message".
+// Thread-safe; one line per statement. The level is process-wide (--log-level).
+//
+//   WLA3_LOG(kInfo, "coordinator") << "job " << id << " submitted";
+#pragma once
+
+#include <sstream>
+#include <string>
+#include <string_view>
+
+#include "wla3/common/status.h"
+
+namespace wla3 {
+
+enum class LogLevel { kDebug = 0, kInfo = 1, kWarning = 2, kError = 3, kOff = 4 };
+
+void SetLogLevel(LogLevel level);
+LogLevel GetLogLevel();
+// Accepts debug, info, warning (or warn), error, off.
+Expected<LogLevel> ParseLogLevel(std::string_view name);
+
+namespace internal {
+class LogLine {
+ public:
+  LogLine(LogLevel level, std::string_view component) : level_(level), component_(component) {}
+  ~LogLine();
+  std::ostringstream& stream() { return out_; }
+
+ private:
+  LogLevel level_;
+  std::string_view component_;
+  std::ostringstream out_;
+};
+}  // namespace internal
+
+}  // namespace wla3
+
+#define WLA3_LOG(level, component)                                              \
+  if (::wla3::LogLevel::level < ::wla3::GetLogLevel()) {                        \
+  } else                                                                        \
+    ::wla3::internal::LogLine(::wla3::LogLevel::level, component).stream()

@@ -1,0 +1,12 @@
+# Every idl/<stem>.idl becomes the library wla3_idl_<stem>; every idl/ros2/<stem>.idl
+# becomes wla3_idl_<stem> with ROS 2 type names (robot-facing topics, DESIGN.md §3).
+file(GLOB wla3_idl_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.idl)
+foreach(idl IN LISTS wla3_idl_files)
+  get_filename_component(stem ${idl} NAME_WE)
+  wla3_idl(TARGET wla3_idl_${stem} IDL ${idl})
+endforeach()
+file(GLOB wla3_ros2_idl_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ros2/*.idl)
+foreach(idl IN LISTS wla3_ros2_idl_files)
+  get_filename_component(stem ${idl} NAME_WE)
+  wla3_idl(TARGET wla3_idl_${stem} IDL ${idl} ROS2)
+endforeach()

@@ -1,0 +1,12 @@
+# Test folders mirror the source folders (tests/unit/core/tensor pins core/tensor).
+# A folder is picked up as soon as it has a CMakeLists.txt.
+set(WLA3_TEST_FOLDERS
+  unit/core/common unit/core/dds unit/core/tensor unit/core/nn unit/core/models
+  unit/core/data unit/core/collective unit/core/stages unit/coordinator unit/worker
+  unit/core/jobs unit/services unit/clients/cli unit/clients/g1sim
+  integration fault bench)
+foreach(folder IN LISTS WLA3_TEST_FOLDERS)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/CMakeLists.txt)
+    add_subdirectory(${folder})
+  endif()
+endforeach()

@@ -1,0 +1,3 @@
+wla3_unit_test(common_test
+  SOURCES status_test.cc hash_test.cc log_test.cc
+  LIBS wla3_common)
