@@ -18,7 +18,8 @@ TEST(Sha256, IncrementalEqualsOneShot) {
   std::string data(1000, 'x');
   for (size_t i = 0; i < data.size(); ++i) data[i] = char(i * 31);
   Sha256 s;
-  for (size_t i = 0; i < data.size(); i += 37) s.Update(data.data() + i, std::min<size_t>(37, data.size() - i));
+  for (size_t i = 0; i < data.size(); i += 37)
+    s.Update(data.data() + i, std::min<size_t>(37, data.size() - i));
   EXPECT_EQ(s.FinishHex(), Sha256Hex(data));
 }
 

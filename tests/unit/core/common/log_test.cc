@@ -10,7 +10,8 @@ TEST(LogLevel, ParsesKnownNamesAndRejectsOthers) {
   EXPECT_EQ(*ParseLogLevel("warn"), LogLevel::kWarning);
   auto bad = ParseLogLevel("loud");
   ASSERT_FALSE(bad.ok());
-  EXPECT_NE(bad.status().message().find("valid: debug, info, warning, error, off"), std::string::npos);
+  EXPECT_NE(bad.status().message().find("valid: debug, info, warning, error, off"),
+            std::string::npos);
 }
 
 TEST(Log, LinesBelowTheLevelAreNotEvaluated) {

@@ -37,7 +37,8 @@ TEST(Expected, CarriesValueOrError) {
 }
 
 TEST(Check, AbortsWithFileAndLine) {
-  EXPECT_DEATH({ WLA3_CHECK(1 + 1 == 3) << "arithmetic"; }, "status_test.cc:[0-9]+\\] CHECK failed: 1 \\+ 1 == 3: arithmetic");
+  EXPECT_DEATH({ WLA3_CHECK(1 + 1 == 3) << "arithmetic"; },
+               "status_test.cc:[0-9]+\\] CHECK failed: 1 \\+ 1 == 3: arithmetic");
 }
 
 }  // namespace

@@ -10,15 +10,15 @@ namespace wla3::internal {
 [[noreturn]] void CheckFailed(const char* file, int line, const char* cond, const std::string& msg);
 }  // namespace wla3::internal
 
-#define WLA3_CHECK(cond)                                                         \
-  while (!(cond))                                                                \
-  ::wla3::internal::CheckMessage(__FILE__, __LINE__, #cond).stream()
+#define WLA3_CHECK(cond) \
+  while (!(cond)) ::wla3::internal::CheckMessage(__FILE__, __LINE__, #cond).stream()
 
 namespace wla3::internal {
 // Collects the streamed message and fails in its destructor.
 class CheckMessage {
  public:
-  CheckMessage(const char* file, int line, const char* cond) : file_(file), line_(line), cond_(cond) {}
+  CheckMessage(const char* file, int line, const char* cond)
+      : file_(file), line_(line), cond_(cond) {}
   [[noreturn]] ~CheckMessage() { CheckFailed(file_, line_, cond_, out_.str()); }
   std::ostringstream& stream() { return out_; }
 

@@ -11,8 +11,7 @@ using SteadyClock = std::chrono::steady_clock;
 
 // Nanoseconds on the monotonic clock (for durations, never for timestamps).
 inline int64_t MonotonicNanos() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             SteadyClock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(SteadyClock::now().time_since_epoch())
       .count();
 }
 // Milliseconds since the Unix epoch (for timestamps stored or sent to peers).

@@ -35,7 +35,7 @@ class LogLine {
 
 }  // namespace wla3
 
-#define WLA3_LOG(level, component)                                              \
-  if (::wla3::LogLevel::level < ::wla3::GetLogLevel()) {                        \
-  } else                                                                        \
+#define WLA3_LOG(level, component)                       \
+  if (::wla3::LogLevel::level < ::wla3::GetLogLevel()) { \
+  } else                                                 \
     ::wla3::internal::LogLine(::wla3::LogLevel::level, component).stream()

@@ -18,17 +18,17 @@ namespace wla3 {
 
 enum class Code {
   kOk = 0,
-  kInvalidArgument,    // the caller's input is wrong (spec, flag, message field)
-  kNotFound,           // a named thing (job, file, artifact) does not exist
-  kAlreadyExists,      // a thing that must be unique exists already
-  kFailedPrecondition, // the system is not in a state that allows the request
-  kOutOfRange,         // a value outside its documented range
-  kCorruption,         // stored data failed a checksum or structural check
-  kIoError,            // the OS refused a file or socket operation
-  kUnavailable,        // a peer or service cannot be reached (try again later)
-  kTimeout,            // a bounded wait ran out
-  kCancelled,          // the operation was cancelled on request
-  kInternal,           // a failure inside wla3 that is not the caller's fault
+  kInvalidArgument,     // the caller's input is wrong (spec, flag, message field)
+  kNotFound,            // a named thing (job, file, artifact) does not exist
+  kAlreadyExists,       // a thing that must be unique exists already
+  kFailedPrecondition,  // the system is not in a state that allows the request
+  kOutOfRange,          // a value outside its documented range
+  kCorruption,          // stored data failed a checksum or structural check
+  kIoError,             // the OS refused a file or socket operation
+  kUnavailable,         // a peer or service cannot be reached (try again later)
+  kTimeout,             // a bounded wait ran out
+  kCancelled,           // the operation was cancelled on request
+  kInternal,            // a failure inside wla3 that is not the caller's fault
 };
 
 // The stable lower-case name of a code ("invalid_argument"), used in replies and JSON.
@@ -72,8 +72,8 @@ class [[nodiscard]] Status {
 template <typename T>
 class [[nodiscard]] Expected {
  public:
-  Expected(T value) : v_(std::move(value)) {}            // NOLINT: implicit by design
-  Expected(Status status) : v_(std::move(status)) {}     // NOLINT: implicit by design
+  Expected(T value) : v_(std::move(value)) {}         // NOLINT: implicit by design
+  Expected(Status status) : v_(std::move(status)) {}  // NOLINT: implicit by design
 
   bool ok() const { return std::holds_alternative<T>(v_); }
   const Status& status() const {
@@ -95,17 +95,17 @@ class [[nodiscard]] Expected {
 }  // namespace wla3
 
 // Returns early from a function returning Status or Expected<U> when `expr` fails.
-#define WLA3_RETURN_IF_ERROR(expr)              \
-  do {                                          \
-    ::wla3::Status wla3_status_ = (expr);       \
+#define WLA3_RETURN_IF_ERROR(expr)               \
+  do {                                           \
+    ::wla3::Status wla3_status_ = (expr);        \
     if (!wla3_status_.ok()) return wla3_status_; \
   } while (0)
 
 #define WLA3_CONCAT_INNER_(a, b) a##b
 #define WLA3_CONCAT_(a, b) WLA3_CONCAT_INNER_(a, b)
 // WLA3_ASSIGN_OR_RETURN(auto x, MaybeX()); — binds the value or returns the error.
-#define WLA3_ASSIGN_OR_RETURN(lhs, expr)                               \
-  auto WLA3_CONCAT_(wla3_expected_, __LINE__) = (expr);                \
-  if (!WLA3_CONCAT_(wla3_expected_, __LINE__).ok())                    \
-    return WLA3_CONCAT_(wla3_expected_, __LINE__).status();            \
+#define WLA3_ASSIGN_OR_RETURN(lhs, expr)                    \
+  auto WLA3_CONCAT_(wla3_expected_, __LINE__) = (expr);     \
+  if (!WLA3_CONCAT_(wla3_expected_, __LINE__).ok())         \
+    return WLA3_CONCAT_(wla3_expected_, __LINE__).status(); \
   lhs = std::move(WLA3_CONCAT_(wla3_expected_, __LINE__)).value()

@@ -1,0 +1,27 @@
+// What a topic needs intrinsically, set in code (transports come from the XML profile).
+#pragma once
+
+#include <cstdint>
+
+namespace wla3::dds {
+
+struct TopicQos {
+  // Reliable delivery with retransmission; false: best effort (sensor-like streams).
+  bool reliable = true;
+  // Late-joining readers receive the last `history_depth` samples per instance.
+  bool transient_local = false;
+  // Keep-last depth per instance. 0 means keep-all (bounded by max_samples).
+  int history_depth = 1;
+  // Upper bound on samples held (0: unlimited). Keep-all topics should set it.
+  int max_samples = 0;
+  // Writer liveliness lease (AUTOMATIC kind). Unit: ms. 0: infinite. A reader's lease
+  // must be >= the writer's for them to match, so readers that track liveliness use
+  // the same value.
+  int64_t liveliness_lease_ms = 0;
+  // Expected period between samples of an instance. Unit: ms. 0: none.
+  int64_t deadline_ms = 0;
+  // How long write() may block on a full reliable history. Unit: ms.
+  int64_t max_blocking_ms = 100;
+};
+
+}  // namespace wla3::dds

@@ -1,0 +1,224 @@
+#include "wla3/dds/participant.h"
+
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+#include <sstream>
+
+#include <fastdds/rtps/attributes/ServerAttributes.h>
+#include <fastdds/rtps/transport/TCPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/log/Log.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include "wla3/common/log.h"
+
+namespace wla3::dds {
+namespace fdds = eprosima::fastdds::dds;
+namespace frtps = eprosima::fastrtps::rtps;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+namespace {
+
+std::string EnvOr(const char* name, const std::string& fallback) {
+  const char* v = std::getenv(name);
+  return (v != nullptr && *v != '\0') ? std::string(v) : fallback;
+}
+
+std::vector<std::string> SplitCommas(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+bool ParseHostPort(const std::string& s, std::string* host, int* port) {
+  const auto colon = s.rfind(':');
+  if (colon == std::string::npos || colon == 0) return false;
+  *host = s.substr(0, colon);
+  char* end = nullptr;
+  long p = std::strtol(s.c_str() + colon + 1, &end, 10);
+  if (end == s.c_str() + colon + 1 || *end != '\0' || p <= 0 || p > 65535) return false;
+  *port = static_cast<int>(p);
+  frtps::Locator_t probe;
+  return frtps::IPLocator::setIPv4(probe, *host);
+}
+
+// Fast DDS keeps loaded profiles for the life of the process; load each file once.
+Status LoadProfileFile(const std::string& path) {
+  static std::mutex mu;
+  static std::set<std::string> loaded;
+  std::lock_guard<std::mutex> lock(mu);
+  if (loaded.count(path) != 0) return Status::Ok();
+  if (!std::filesystem::exists(path))
+    return Status::NotFound("DDS profile file " + path + " does not exist");
+  if (fdds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(path) !=
+      ReturnCode_t::RETCODE_OK)
+    return Status::InvalidArgument("DDS profile file " + path + " could not be parsed");
+  loaded.insert(path);
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status ParticipantOptions::Validate() const {
+  if (domain < 0 || domain > 232)
+    return Status::InvalidArgument("ParticipantOptions::domain " + std::to_string(domain) +
+                                   " violates 0 <= domain <= 232");
+  if (profile != "local" && profile != "lan" && profile != "tcp")
+    return Status::InvalidArgument("unknown DDS profile '" + profile +
+                                   "' (valid: local, lan, tcp)");
+  if (participant_lease_ms < 200)
+    return Status::InvalidArgument("ParticipantOptions::participant_lease_ms violates >= 200");
+  std::string host;
+  int port = 0;
+  if ((profile == "lan" || profile == "tcp") && discovery_server.empty())
+    return Status::InvalidArgument("DDS profile '" + profile +
+                                   "' needs a discovery server (--discovery-server IP:PORT or "
+                                   "WLA3_DISCOVERY_SERVER)");
+  if (!discovery_server.empty() && !ParseHostPort(discovery_server, &host, &port))
+    return Status::InvalidArgument("discovery server '" + discovery_server + "' is not IPv4:port");
+  for (const auto& ip : interfaces) {
+    frtps::Locator_t probe;
+    if (!frtps::IPLocator::setIPv4(probe, ip))
+      return Status::InvalidArgument("interface '" + ip + "' is not an IPv4 address");
+  }
+  return Status::Ok();
+}
+
+ParticipantOptions ParticipantOptionsFromEnv() {
+  ParticipantOptions o;
+  o.domain = std::atoi(EnvOr("WLA3_DOMAIN", "0").c_str());
+  o.profile = EnvOr("WLA3_DDS_PROFILE", o.profile);
+  o.profiles_dir = EnvOr("WLA3_DDS_DIR", "");
+  o.discovery_server = EnvOr("WLA3_DISCOVERY_SERVER", "");
+  o.interfaces = SplitCommas(EnvOr("WLA3_DDS_INTERFACES", ""));
+  return o;
+}
+
+// Fast DDS's own log is silent unless WLA3_DDS_LOG is error, warning or info.
+void ConfigureFastDdsLog() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    using eprosima::fastdds::dds::Log;
+    const std::string level = EnvOr("WLA3_DDS_LOG", "error");
+    Log::SetVerbosity(level == "info"      ? Log::Kind::Info
+                      : level == "warning" ? Log::Kind::Warning
+                                           : Log::Kind::Error);
+  });
+}
+
+Expected<std::unique_ptr<Participant>> Participant::Create(const ParticipantOptions& options) {
+  WLA3_RETURN_IF_ERROR(options.Validate());
+  ConfigureFastDdsLog();
+  const std::string dir =
+      options.profiles_dir.empty() ? std::string(WLA3_DDS_PROFILES_DIR) : options.profiles_dir;
+  WLA3_RETURN_IF_ERROR(LoadProfileFile(dir + "/" + options.profile + ".xml"));
+
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  fdds::DomainParticipantQos qos;
+  if (factory->get_participant_qos_from_profile("wla3_" + options.profile, qos) !=
+      ReturnCode_t::RETCODE_OK)
+    return Status::InvalidArgument("profile 'wla3_" + options.profile + "' missing in " + dir);
+  qos.name(options.name);
+
+  auto& builtin = qos.wire_protocol().builtin;
+  builtin.discovery_config.leaseDuration =
+      eprosima::fastrtps::Duration_t(static_cast<double>(options.participant_lease_ms) / 1000.0);
+  builtin.discovery_config.leaseDuration_announcementperiod =
+      eprosima::fastrtps::Duration_t(static_cast<double>(options.participant_lease_ms) / 3000.0);
+
+  const int tcp_port = std::atoi(EnvOr("WLA3_TCP_PORT", "0").c_str());
+  for (auto& t : qos.transport().user_transports) {
+    if (auto udp =
+            std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(t)) {
+      if (!options.interfaces.empty()) {
+        udp->interfaceWhiteList = options.interfaces;
+      }
+    }
+    if (auto tcp =
+            std::dynamic_pointer_cast<eprosima::fastdds::rtps::TCPv4TransportDescriptor>(t)) {
+      if (!options.interfaces.empty()) tcp->interfaceWhiteList = options.interfaces;
+      if (tcp_port > 0) tcp->add_listener_port(static_cast<uint16_t>(tcp_port));
+    }
+  }
+
+  if (!options.discovery_server.empty()) {
+    std::string host;
+    int port = 0;
+    ParseHostPort(options.discovery_server, &host, &port);
+    eprosima::fastdds::rtps::RemoteServerAttributes server;
+    // `fastdds discovery -i 0` uses the well-known prefix for server id 0.
+    eprosima::fastdds::rtps::get_server_client_default_guidPrefix(0, server.guidPrefix);
+    frtps::Locator_t locator;
+    locator.kind = options.profile == "tcp" ? LOCATOR_KIND_TCPv4 : LOCATOR_KIND_UDPv4;
+    frtps::IPLocator::setIPv4(locator, host);
+    if (options.profile == "tcp") {
+      frtps::IPLocator::setPhysicalPort(locator, static_cast<uint16_t>(port));
+      frtps::IPLocator::setLogicalPort(locator, static_cast<uint16_t>(port));
+    } else {
+      locator.port = static_cast<uint32_t>(port);
+    }
+    server.metatrafficUnicastLocatorList.push_back(locator);
+    builtin.discovery_config.discoveryProtocol = frtps::DiscoveryProtocol_t::CLIENT;
+    builtin.discovery_config.m_DiscoveryServers.push_back(server);
+  }
+
+  std::unique_ptr<Participant> p(new Participant(options));
+  p->participant_ = factory->create_participant(options.domain, qos);
+  if (p->participant_ == nullptr)
+    return Status::Unavailable("Fast DDS could not create a participant on domain " +
+                               std::to_string(options.domain) + " with profile '" +
+                               options.profile + "'");
+  p->publisher_ = p->participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  p->subscriber_ = p->participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  if (p->publisher_ == nullptr || p->subscriber_ == nullptr)
+    return Status::Unavailable("Fast DDS could not create a publisher or subscriber");
+  WLA3_LOG(kDebug, "dds") << "participant '" << options.name << "' on domain " << options.domain
+                          << " profile " << options.profile << " guid " << p->guid_prefix();
+  return p;
+}
+
+Participant::~Participant() {
+  if (participant_ == nullptr) return;
+  participant_->delete_contained_entities();
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+std::string Participant::guid_prefix() const {
+  std::ostringstream out;
+  out << participant_->guid().guidPrefix;
+  return out.str();
+}
+
+Expected<fdds::Topic*> Participant::GetTopic(const std::string& topic_name,
+                                             fdds::TopicDataType* type) {
+  fdds::TypeSupport support(type);  // owns `type` from here on
+  std::lock_guard<std::mutex> lock(topics_mu_);
+  auto it = topics_.find(topic_name);
+  if (it != topics_.end()) {
+    if (it->second->get_type_name() != support.get_type_name())
+      return Status::InvalidArgument("topic '" + topic_name + "' already has type " +
+                                     it->second->get_type_name());
+    return it->second;
+  }
+  if (participant_->find_type(support.get_type_name()).empty()) {
+    if (support.register_type(participant_) != ReturnCode_t::RETCODE_OK)
+      return Status::Unavailable("cannot register DDS type " + support.get_type_name());
+  }
+  fdds::Topic* topic =
+      participant_->create_topic(topic_name, support.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  if (topic == nullptr) return Status::Unavailable("cannot create DDS topic '" + topic_name + "'");
+  topics_[topic_name] = topic;
+  return topic;
+}
+
+}  // namespace wla3::dds

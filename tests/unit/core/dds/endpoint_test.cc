@@ -1,0 +1,130 @@
+#include "wla3/dds/endpoint.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <set>
+
+#include "test_domain.h"
+#include "wla3_idl/dds_test_types.h"
+#include "wla3_idl/dds_test_typesPubSubTypes.h"
+
+namespace wla3::dds {
+namespace {
+
+using EchoPS = wla3_test::EchoPubSubType;
+
+std::unique_ptr<Participant> MakeParticipant(const char* name) {
+  ParticipantOptions o;
+  o.domain = testing::UniqueDomain();
+  o.name = name;
+  auto p = Participant::Create(o);
+  EXPECT_TRUE(p.ok()) << p.status().ToString();
+  return std::move(p).value();
+}
+
+wla3_test::Echo MakeEcho(const std::string& name, int value, std::string text = "") {
+  wla3_test::Echo e;
+  e.name(name);
+  e.value(value);
+  e.text(std::move(text));
+  return e;
+}
+
+TEST(Endpoint, TransientLocalReaderJoiningLateGetsTheLastSamplePerKey) {
+  auto a = MakeParticipant("writer");
+  auto b = MakeParticipant("reader");
+  TopicQos qos{.reliable = true, .transient_local = true, .history_depth = 1};
+  auto writer = Writer<EchoPS>::Create(*a, "test/state", qos);
+  ASSERT_TRUE(writer.ok());
+  {
+    Status st = (*writer)->Write(MakeEcho("job-1", 1));
+    ASSERT_TRUE(st.ok()) << st.ToString();
+  }
+  ASSERT_TRUE((*writer)->Write(MakeEcho("job-1", 2)).ok());
+  ASSERT_TRUE((*writer)->Write(MakeEcho("job-2", 7)).ok());
+
+  auto reader = Reader<EchoPS>::Create(*b, "test/state", qos);
+  ASSERT_TRUE(reader.ok());
+  std::map<std::string, int> got;
+  wla3_test::Echo e;
+  SampleMeta meta;
+  const Deadline deadline = Deadline::InMillis(5000);
+  while (got.size() < 2 && (*reader)->TakeWait(&e, deadline, &meta)) got[e.name()] = e.value();
+  EXPECT_EQ(got, (std::map<std::string, int>{{"job-1", 2}, {"job-2", 7}}));
+  EXPECT_EQ(meta.writer_guid.size(), 32u);
+}
+
+TEST(Endpoint, CarriesAOneMebibyteString) {
+  auto a = MakeParticipant("writer");
+  auto b = MakeParticipant("reader");
+  TopicQos qos{.reliable = true, .history_depth = 4};
+  std::atomic<size_t> received_size{0};
+  auto reader = Reader<EchoPS>::Create(
+      *b, "test/big", qos,
+      [&](const wla3_test::Echo& e, const SampleMeta&) { received_size = e.text().size(); });
+  auto writer = Writer<EchoPS>::Create(*a, "test/big", qos);
+  ASSERT_TRUE(reader.ok() && writer.ok());
+  ASSERT_TRUE((*writer)->WaitForReaders(1, Deadline::InMillis(5000)));
+  std::string big(1 << 20, 'x');
+  ASSERT_TRUE((*writer)->Write(MakeEcho("big", 1, big)).ok());
+  const Deadline deadline = Deadline::InMillis(5000);
+  while (received_size.load() == 0 && !deadline.Expired())
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  EXPECT_EQ(received_size.load(), big.size());
+}
+
+TEST(Endpoint, DeletedWriterIsReportedLostToALivelinessReader) {
+  auto a = MakeParticipant("writer");
+  auto b = MakeParticipant("reader");
+  TopicQos qos{.reliable = true, .history_depth = 1, .liveliness_lease_ms = 500};
+  std::mutex mu;
+  std::set<std::string> alive, lost;
+  ReaderEvents events;
+  events.on_writer_alive = [&](const std::string& g) {
+    std::lock_guard<std::mutex> l(mu);
+    alive.insert(g);
+  };
+  events.on_writer_lost = [&](const std::string& g) {
+    std::lock_guard<std::mutex> l(mu);
+    lost.insert(g);
+  };
+  std::string sample_writer;
+  auto reader = Reader<EchoPS>::Create(
+      *b, "test/live", qos,
+      [&](const wla3_test::Echo&, const SampleMeta& m) {
+        std::lock_guard<std::mutex> l(mu);
+        sample_writer = m.writer_guid;
+      },
+      events);
+  ASSERT_TRUE(reader.ok());
+  {
+    auto writer = Writer<EchoPS>::Create(*a, "test/live", qos);
+    ASSERT_TRUE(writer.ok());
+    ASSERT_TRUE((*writer)->WaitForReaders(1, Deadline::InMillis(5000)));
+    ASSERT_TRUE((*writer)->Write(MakeEcho("w", 1)).ok());
+    const Deadline d = Deadline::InMillis(5000);
+    while (!d.Expired()) {
+      {
+        std::lock_guard<std::mutex> l(mu);
+        if (!sample_writer.empty() && !alive.empty()) break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  }
+  const Deadline d = Deadline::InMillis(5000);
+  while (!d.Expired()) {
+    {
+      std::lock_guard<std::mutex> l(mu);
+      if (!lost.empty()) break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::lock_guard<std::mutex> l(mu);
+  ASSERT_EQ(lost.size(), 1u);
+  EXPECT_EQ(*lost.begin(), sample_writer) << "the lost writer is the one that wrote";
+  EXPECT_EQ(alive.count(sample_writer), 1u);
+}
+
+}  // namespace
+}  // namespace wla3::dds
