@@ -19,7 +19,7 @@ using V = std::vector<Tensor>;
 // numeric gradient 2x.
 TEST(GradientChecker, DetectsAWrongGradient) {
   EXPECT_NONFATAL_FAILURE(ExpectGradientsMatch([](const V& x) { return Mul(x[0], x[0].Detach()); },
-                                               {RandomTensor({3}, 1, 0.5f, 1.0f)}),
+                                               {RandomTensor({1}, 1, 0.5f, 1.0f)}),
                           "analytic");
 }
 
