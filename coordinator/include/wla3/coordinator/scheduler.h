@@ -1,0 +1,119 @@
+// The coordinator's logic: answers CLI requests, keeps the worker registry, schedules
+// each job's stages as attempts onto free workers, follows their reports, retries
+// attempts whose worker died (up to the stage's max_attempts) and publishes job state.
+// Everything it acknowledges is in the JobStore first, so a restarted Scheduler on the
+// same store carries on: running attempts are adopted again when their workers report,
+// or rescheduled when no worker claims them within `adopt_grace_ms`.
+//
+//   auto store = JobStore::Open("jobs.db");
+//   Scheduler sched(opts, store->get(), transport.get());
+//   WLA3_RETURN_IF_ERROR(sched.Start());
+//   ... sched.Stop();
+//
+// Thread-safety: all public methods may be called from any thread (one internal mutex).
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+
+#include "wla3/coordinator/job_store.h"
+#include "wla3/coordinator/membership.h"
+#include "wla3/jobs/transport.h"
+
+namespace wla3::coordinator {
+
+struct SchedulerOptions {
+  // Folder under which every job's artifacts live (<dir>/<job>/<stage>/...). Workers
+  // must reach the same path (local disk, or a shared filesystem). REQUIRED.
+  std::string artifact_dir;
+  // After a restart, how long a running attempt waits for its workers to claim it
+  // before it is rescheduled. Unit: ms. Default: 6000 (more than the worker lease).
+  int64_t adopt_grace_ms = 6000;
+  // Scheduling period. Unit: ms. Default: 100. REQUIRES: 10 <= tick_ms <= 10000.
+  int64_t tick_ms = 100;
+  // Least time between progress writes to the store per attempt. Unit: ms. Default: 1000.
+  int64_t progress_persist_ms = 1000;
+  // Largest accepted request field (spec text, ids). Unit: bytes. Default: 1 MiB.
+  size_t max_request_bytes = 1 << 20;
+
+  Status Validate() const;
+};
+
+class Scheduler {
+ public:
+  // `store` and `transport` must outlive the Scheduler.
+  Scheduler(SchedulerOptions options, JobStore* store, jobs::CoordinatorTransport* transport);
+  ~Scheduler();  // Stop()
+  Scheduler(const Scheduler&) = delete;
+  Scheduler& operator=(const Scheduler&) = delete;
+
+  // Loads running attempts from the store, starts the transport and the scheduling
+  // thread, and republishes the state of every recent job.
+  Status Start();
+  void Stop();
+
+  // Handlers (public so tests can inject messages as the transport would).
+  jobs::ControlReplyMsg HandleRequest(const jobs::ControlRequestMsg& request);
+  void HandleWorkerStatus(const jobs::WorkerStatusMsg& status);
+  void HandleWorkerLost(const std::string& worker_id);
+  void HandleReport(const jobs::AttemptReportMsg& report);
+  jobs::EchoReplyMsg HandleEcho(const jobs::EchoRequestMsg& request);
+
+  // One scheduling pass (the thread calls it every tick_ms).
+  void Tick();
+
+ private:
+  struct Running {
+    AttemptRecord rec;
+    std::set<int> unclaimed;  // ranks not heard of since a restart
+    int64_t adopt_deadline_ms = 0;
+    int64_t last_persist_ms = 0;
+    int64_t rate_step = 0;
+    int64_t rate_ms = 0;
+    double rate = 0;
+  };
+
+  jobs::ControlReplyMsg Submit(const jobs::ControlRequestMsg& r);
+  jobs::ControlReplyMsg Cancel(const jobs::ControlRequestMsg& r);
+  jobs::ControlReplyMsg StatusOf(const jobs::ControlRequestMsg& r);
+  jobs::ControlReplyMsg List(const jobs::ControlRequestMsg& r);
+  jobs::ControlReplyMsg Logs(const jobs::ControlRequestMsg& r);
+  jobs::ControlReplyMsg Workers(const jobs::ControlRequestMsg& r);
+
+  // All below: mu_ held.
+  void TickLocked(int64_t now);
+  Status TrySchedule(const JobRecord& job, std::set<std::string>& free, int64_t now);
+  // Ends a running attempt. `counts` says whether it uses up one of max_attempts.
+  Status EndAttempt(const std::string& attempt_id, const std::string& state,
+                    const std::string& reason, bool counts, int64_t now);
+  Status CompleteAttempt(Running& run, int64_t now);
+  void SendCancel(const std::string& worker_id, const AttemptRecord& a);
+  void PublishJob(const std::string& job_id);
+  std::set<std::string> BusyWorkers() const;
+  std::string StageDir(const std::string& job_id, int index, const std::string& name) const;
+
+  SchedulerOptions options_;
+  JobStore* store_;
+  jobs::CoordinatorTransport* transport_;
+
+  std::mutex mu_;
+  Membership members_;
+  std::map<std::string, Running> running_;  // by attempt id
+  uint64_t state_seq_ = 0;
+  std::map<std::string, std::string> waiting_msg_;  // job -> last "waiting for" message
+
+  std::atomic<bool> stop_{false};
+  std::mutex tick_mu_;
+  std::condition_variable tick_cv_;
+  bool kick_ = false;
+  std::thread thread_;
+  bool started_ = false;
+};
+
+}  // namespace wla3::coordinator

@@ -1,0 +1,80 @@
+// wla3-coordinator: the job store, scheduler and worker registry behind DDS.
+//
+//   wla3-coordinator --db jobs.db --artifacts /shared/wla3 [--domain N] [--profile local]
+//
+// SIGINT/SIGTERM stop it cleanly; kill -9 loses nothing acknowledged (the store is
+// SQLite in WAL mode), and a restart on the same --db carries on where it stopped.
+#include <csignal>
+#include <iostream>
+#include <mutex>
+#include <condition_variable>
+
+#include <CLI/CLI.hpp>
+
+#include "wla3/common/log.h"
+#include "wla3/coordinator/job_store.h"
+#include "wla3/coordinator/scheduler.h"
+#include "wla3/jobs/process_flags.h"
+
+namespace {
+std::mutex g_mu;
+std::condition_variable g_cv;
+volatile std::sig_atomic_t g_stop = 0;
+void OnSignal(int) { g_stop = 1; }
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace wla3;
+  CLI::App app{"wla3-coordinator: schedules wla3 jobs onto workers over DDS"};
+  jobs::ProcessFlags flags;
+  flags.Add(app, "wla3-coordinator");
+  std::string db;
+  coordinator::SchedulerOptions opts;
+  app.add_option("--db", db, "SQLite job store (created if missing)")->required();
+  app.add_option("--artifacts", opts.artifact_dir, "artifact folder reachable by every worker")
+      ->required();
+  app.add_option("--adopt-grace-ms", opts.adopt_grace_ms,
+                 "after a restart, how long running attempts wait for their workers")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  auto dds_opts = flags.Resolve();
+  if (!dds_opts.ok()) {
+    std::cerr << "wla3-coordinator: " << dds_opts.status().ToString() << "\n";
+    return 2;
+  }
+  // A restarted coordinator must wait longer than a worker's lease before declaring
+  // an unclaimed attempt lost, or it would reschedule attempts whose workers live.
+  if (app.count("--adopt-grace-ms") == 0) opts.adopt_grace_ms = 2 * dds_opts->liveliness_lease_ms;
+  if (Status s = opts.Validate(); !s.ok()) {
+    std::cerr << "wla3-coordinator: " << s.ToString() << "\n";
+    return 2;
+  }
+  auto store = coordinator::JobStore::Open(db);
+  if (!store.ok()) {
+    std::cerr << "wla3-coordinator: " << store.status().ToString() << "\n";
+    return 1;
+  }
+  auto transport = jobs::MakeDdsCoordinatorTransport(*dds_opts);
+  if (!transport.ok()) {
+    std::cerr << "wla3-coordinator: " << transport.status().ToString() << "\n";
+    return 1;
+  }
+  coordinator::Scheduler scheduler(opts, store->get(), transport->get());
+  if (Status s = scheduler.Start(); !s.ok()) {
+    std::cerr << "wla3-coordinator: " << s.ToString() << "\n";
+    return 1;
+  }
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  WLA3_LOG(kInfo, "coordinator") << "ready: db " << db << ", artifacts " << opts.artifact_dir
+                                 << ", domain " << dds_opts->participant.domain << ", profile "
+                                 << dds_opts->participant.profile;
+  while (!g_stop) {
+    std::unique_lock<std::mutex> lock(g_mu);
+    g_cv.wait_for(lock, std::chrono::milliseconds(100));
+  }
+  WLA3_LOG(kInfo, "coordinator") << "stopping";
+  scheduler.Stop();
+  return 0;
+}

@@ -1,0 +1,909 @@
+#include "wla3/coordinator/scheduler.h"
+
+#include <algorithm>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "wla3/common/check.h"
+#include "wla3/common/clock.h"
+#include "wla3/common/log.h"
+
+namespace wla3::coordinator {
+namespace {
+
+using nlohmann::json;
+constexpr const char* kLog = "coordinator";
+
+jobs::ControlReplyMsg Reply(const jobs::ControlRequestMsg& r, const Status& s,
+                            const json& body = json::object()) {
+  jobs::ControlReplyMsg out;
+  out.request_id = r.request_id;
+  out.client_id = r.client_id;
+  out.code = std::string(CodeName(s.code()));
+  out.message = s.message();
+  out.body_json = body.dump(-1, ' ', false, json::error_handler_t::replace);
+  return out;
+}
+
+json ParseOr(const std::string& text, json fallback) {
+  if (text.empty()) return fallback;
+  json j = json::parse(text, nullptr, false);
+  return j.is_discarded() ? fallback : j;
+}
+
+json JobJson(const JobRecord& j) {
+  return {{"id", j.id},
+          {"name", j.name},
+          {"spec_name", j.spec_name},
+          {"state", j.state},
+          {"message", j.message},
+          {"created_ms", j.created_ms},
+          {"updated_ms", j.updated_ms},
+          {"ended_ms", j.ended_ms},
+          {"result", ParseOr(j.result_json, nullptr)}};
+}
+
+json StageJson(const StageRecord& s) {
+  return {{"index", s.index},
+          {"name", s.name},
+          {"kind", s.kind},
+          {"state", s.state},
+          {"world_size", {{"min", s.world_min}, {"max", s.world_max}}},
+          {"max_attempts", s.max_attempts},
+          {"attempts_used", s.attempts_used},
+          {"attempts_started", s.attempts_started},
+          {"options", ParseOr(s.options_json, json::object())},
+          {"step", s.step},
+          {"total", s.total},
+          {"unit", s.unit},
+          {"metrics", ParseOr(s.metrics_json, json::object())},
+          {"result", ParseOr(s.result_json, nullptr)},
+          {"message", s.message},
+          {"checkpoint", {{"path", s.checkpoint_path}, {"step", s.checkpoint_step}}},
+          {"started_ms", s.started_ms},
+          {"ended_ms", s.ended_ms}};
+}
+
+json AttemptJson(const AttemptRecord& a) {
+  json ranks = json::array();
+  for (const auto& r : a.ranks) {
+    ranks.push_back({{"rank", r.rank},
+                     {"worker", r.worker_id},
+                     {"state", r.state},
+                     {"step", r.step},
+                     {"total", r.total},
+                     {"message", r.message}});
+  }
+  return {{"id", a.id},
+          {"stage_index", a.stage_index},
+          {"number", a.number},
+          {"generation", a.generation},
+          {"state", a.state},
+          {"message", a.message},
+          {"started_ms", a.started_ms},
+          {"ended_ms", a.ended_ms},
+          {"ranks", ranks}};
+}
+
+bool ValidId(const std::string& s, size_t max) {
+  if (s.empty() || s.size() > max) return false;
+  for (char c : s)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.'))
+      return false;
+  return true;
+}
+
+}  // namespace
+
+Status SchedulerOptions::Validate() const {
+  if (artifact_dir.empty())
+    return Status::InvalidArgument("SchedulerOptions::artifact_dir is required (--artifacts)");
+  if (adopt_grace_ms < 100 || adopt_grace_ms > 3600000)
+    return Status::InvalidArgument(
+        "Violated constraint: SchedulerOptions::adopt_grace_ms in [100, 3600000]");
+  if (tick_ms < 10 || tick_ms > 10000)
+    return Status::InvalidArgument("Violated constraint: SchedulerOptions::tick_ms in [10, 10000]");
+  if (progress_persist_ms < 0)
+    return Status::InvalidArgument("Violated constraint: SchedulerOptions::progress_persist_ms >= 0");
+  if (max_request_bytes < 1024)
+    return Status::InvalidArgument("Violated constraint: SchedulerOptions::max_request_bytes >= 1024");
+  return Status::Ok();
+}
+
+Scheduler::Scheduler(SchedulerOptions options, JobStore* store,
+                     jobs::CoordinatorTransport* transport)
+    : options_(std::move(options)), store_(store), transport_(transport) {
+  WLA3_CHECK(store_ != nullptr);
+  WLA3_CHECK(transport_ != nullptr);
+  // Job-state sequence numbers must grow across restarts, so they start from the clock.
+  state_seq_ = uint64_t(WallMillis()) * 1000;
+}
+
+Scheduler::~Scheduler() { Stop(); }
+
+Status Scheduler::Start() {
+  WLA3_RETURN_IF_ERROR(options_.Validate());
+  std::error_code ec;
+  std::filesystem::create_directories(options_.artifact_dir, ec);
+  if (ec)
+    return Status::IoError("artifact dir " + options_.artifact_dir + ": " + ec.message());
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    WLA3_ASSIGN_OR_RETURN(auto running, store_->RunningAttempts());
+    int64_t now = WallMillis();
+    for (auto& a : running) {
+      Running r;
+      for (const auto& rk : a.ranks) r.unclaimed.insert(rk.rank);
+      r.adopt_deadline_ms = now + options_.adopt_grace_ms;
+      r.last_persist_ms = now;
+      r.rate_ms = now;
+      WLA3_LOG(kInfo, kLog) << "attempt " << a.id << " was running before the restart; waiting "
+                            << options_.adopt_grace_ms << " ms for its workers";
+      r.rec = std::move(a);
+      running_[r.rec.id] = std::move(r);
+    }
+  }
+  jobs::CoordinatorTransport::Handlers h;
+  h.on_worker_status = [this](const jobs::WorkerStatusMsg& s) { HandleWorkerStatus(s); };
+  h.on_worker_lost = [this](const std::string& id) { HandleWorkerLost(id); };
+  h.on_report = [this](const jobs::AttemptReportMsg& r) { HandleReport(r); };
+  h.on_request = [this](const jobs::ControlRequestMsg& r) { return HandleRequest(r); };
+  h.on_echo = [this](const jobs::EchoRequestMsg& r) { return HandleEcho(r); };
+  WLA3_RETURN_IF_ERROR(transport_->Start(std::move(h)));
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto jobs = store_->ListJobs(200, false);
+    if (jobs.ok())
+      for (const auto& j : *jobs) PublishJob(j.id);
+  }
+  started_ = true;
+  thread_ = std::thread([this] {
+    while (!stop_) {
+      Tick();
+      std::unique_lock<std::mutex> lock(tick_mu_);
+      tick_cv_.wait_for(lock, std::chrono::milliseconds(options_.tick_ms),
+                        [this] { return stop_.load() || kick_; });
+      kick_ = false;
+    }
+  });
+  return Status::Ok();
+}
+
+void Scheduler::Stop() {
+  if (!started_) return;
+  stop_ = true;
+  {
+    std::lock_guard<std::mutex> lock(tick_mu_);
+    tick_cv_.notify_all();
+  }
+  if (thread_.joinable()) thread_.join();
+  transport_->Stop();
+  started_ = false;
+}
+
+void Scheduler::Tick() {
+  std::lock_guard<std::mutex> lock(mu_);
+  TickLocked(WallMillis());
+}
+
+std::set<std::string> Scheduler::BusyWorkers() const {
+  std::set<std::string> busy;
+  for (const auto& [id, r] : running_)
+    for (const auto& rk : r.rec.ranks) busy.insert(rk.worker_id);
+  return busy;
+}
+
+std::string Scheduler::StageDir(const std::string& job_id, int index,
+                                const std::string& name) const {
+  return (std::filesystem::path(options_.artifact_dir) / job_id /
+          (std::to_string(index) + "-" + name))
+      .string();
+}
+
+void Scheduler::TickLocked(int64_t now) {
+  // Attempts left over from before a restart that nobody claimed in time.
+  std::vector<std::pair<std::string, std::string>> expired;
+  for (auto& [id, r] : running_) {
+    if (!r.unclaimed.empty() && now >= r.adopt_deadline_ms) {
+      int rank = *r.unclaimed.begin();
+      expired.emplace_back(id, "no worker claimed rank " + std::to_string(rank) + " (" +
+                                   r.rec.ranks[size_t(rank)].worker_id +
+                                   ") after the coordinator restarted");
+    }
+  }
+  for (auto& [id, why] : expired) {
+    Status s = EndAttempt(id, kAttemptLost, why, /*counts=*/true, now);
+    if (!s.ok()) {
+      WLA3_LOG(kError, kLog) << "ending " << id << ": " << s.ToString();
+    }
+  }
+
+  auto active = store_->ListJobs(0, /*active_only=*/true);
+  if (!active.ok()) {
+    WLA3_LOG(kError, kLog) << "listing jobs: " << active.status().ToString();
+    return;
+  }
+  std::sort(active->begin(), active->end(),
+            [](const JobRecord& a, const JobRecord& b) { return a.seq < b.seq; });
+  std::set<std::string> busy = BusyWorkers();
+  std::set<std::string> free;
+  for (const auto& w : members_.IdleWorkers())
+    if (!busy.count(w)) free.insert(w);
+  for (const auto& job : *active) {
+    Status s = TrySchedule(job, free, now);
+    if (!s.ok()) {
+      WLA3_LOG(kError, kLog) << "scheduling " << job.id << ": " << s.ToString();
+    }
+  }
+}
+
+Status Scheduler::TrySchedule(const JobRecord& job, std::set<std::string>& free, int64_t now) {
+  for (const auto& [id, r] : running_)
+    if (r.rec.job_id == job.id) return Status::Ok();  // one attempt per job at a time
+  WLA3_ASSIGN_OR_RETURN(auto stages, store_->GetStages(job.id));
+  StageRecord* next = nullptr;
+  for (auto& s : stages) {
+    if (s.state != kJobSucceeded) {
+      next = &s;
+      break;
+    }
+  }
+  if (next == nullptr || next->state != kStagePending) return Status::Ok();
+  if (int(free.size()) < next->world_min) {
+    std::string msg = "waiting for workers: stage " + next->name + " needs " +
+                      std::to_string(next->world_min) + ", " + std::to_string(free.size()) +
+                      " free of " + std::to_string(members_.AliveCount()) + " alive";
+    if (waiting_msg_[job.id] != msg) {
+      waiting_msg_[job.id] = msg;
+      JobRecord j = job;
+      j.message = msg;
+      j.updated_ms = now;
+      WLA3_RETURN_IF_ERROR(store_->UpdateJob(j));
+      PublishJob(job.id);
+    }
+    return Status::Ok();
+  }
+  waiting_msg_.erase(job.id);
+  int world = std::min<int>(next->world_max, int(free.size()));
+  std::vector<std::string> chosen(free.begin(), std::next(free.begin(), world));
+  for (const auto& w : chosen) free.erase(w);
+
+  Running run;
+  AttemptRecord& a = run.rec;
+  next->attempts_started += 1;
+  a.number = next->attempts_started;
+  a.generation = uint32_t(a.number);
+  a.id = job.id + ".s" + std::to_string(next->index) + ".a" + std::to_string(a.number);
+  a.job_id = job.id;
+  a.stage_index = next->index;
+  a.started_ms = now;
+  for (int rank = 0; rank < world; ++rank) {
+    RankRecord rk;
+    rk.attempt_id = a.id;
+    rk.rank = rank;
+    rk.worker_id = chosen[size_t(rank)];
+    a.ranks.push_back(rk);
+  }
+  next->state = kJobRunning;
+  next->message = "";
+  if (next->started_ms == 0) next->started_ms = now;
+  JobRecord j = job;
+  j.state = kJobRunning;
+  j.message = "";
+  j.updated_ms = now;
+  std::string placement;
+  for (const auto& rk : a.ranks)
+    placement += (placement.empty() ? "" : ", ") + rk.worker_id + " (rank " +
+                 std::to_string(rk.rank) + ")";
+  WLA3_RETURN_IF_ERROR(store_->Transaction([&]() -> Status {
+    WLA3_RETURN_IF_ERROR(store_->InsertAttempt(a));
+    WLA3_RETURN_IF_ERROR(store_->UpdateStage(*next));
+    WLA3_RETURN_IF_ERROR(store_->UpdateJob(j));
+    return store_->AddEvent(job.id, "attempt_started",
+                            "stage " + next->name + " attempt " + std::to_string(a.number) +
+                                " (" + a.id + ") on " + placement +
+                                (next->checkpoint_path.empty()
+                                     ? ""
+                                     : ", resuming from step " +
+                                           std::to_string(next->checkpoint_step)),
+                            now);
+  }));
+  WLA3_LOG(kInfo, kLog) << "attempt " << a.id << " started on " << placement;
+
+  jobs::AssignmentMsg m;
+  m.action = "run";
+  m.attempt_id = a.id;
+  m.job_id = job.id;
+  m.stage_index = uint32_t(next->index);
+  m.stage_name = next->name;
+  m.stage_kind = next->kind;
+  m.options_json = next->options_json;
+  m.world = world;
+  m.generation = a.generation;
+  m.peers = chosen;
+  auto spec = jobs::ParseJobSpec(job.spec_yaml, job.spec_name);
+  m.seed = spec.ok() ? spec->seed : 0;
+  m.artifact_dir = StageDir(job.id, next->index, next->name);
+  m.resume_path = next->checkpoint_path;
+  m.resume_step = next->checkpoint_step;
+  m.issued_ms = now;
+  run.last_persist_ms = now;
+  run.rate_ms = now;
+  run.rate_step = next->checkpoint_step;
+  running_[a.id] = run;
+  for (int rank = 0; rank < world; ++rank) {
+    m.rank = rank;
+    m.worker_id = chosen[size_t(rank)];
+    Status s = transport_->SendAssignment(m);
+    if (!s.ok()) {
+      WLA3_LOG(kWarning, kLog) << "assignment to " << m.worker_id << ": " << s.ToString();
+    }
+  }
+  PublishJob(job.id);
+  return Status::Ok();
+}
+
+void Scheduler::SendCancel(const std::string& worker_id, const AttemptRecord& a) {
+  jobs::AssignmentMsg m;
+  m.worker_id = worker_id;
+  m.action = "cancel";
+  m.attempt_id = a.id;
+  m.job_id = a.job_id;
+  m.stage_index = uint32_t(a.stage_index);
+  m.issued_ms = WallMillis();
+  Status s = transport_->SendAssignment(m);
+  if (!s.ok()) {
+    WLA3_LOG(kWarning, kLog) << "cancel to " << worker_id << ": " << s.ToString();
+  }
+}
+
+Status Scheduler::EndAttempt(const std::string& attempt_id, const std::string& state,
+                             const std::string& reason, bool counts, int64_t now) {
+  auto it = running_.find(attempt_id);
+  if (it == running_.end()) return Status::Ok();
+  Running run = std::move(it->second);
+  running_.erase(it);
+  AttemptRecord& a = run.rec;
+  a.state = state;
+  a.message = reason;
+  a.ended_ms = now;
+  for (auto& rk : a.ranks) {
+    if (rk.state == jobs::kReportRunning) rk.state = state == kAttemptLost ? "stopped" : state;
+  }
+  // Ranks still running elsewhere must stop: the attempt is over for everyone.
+  for (const auto& rk : a.ranks) {
+    const WorkerInfo* w = members_.Find(rk.worker_id);
+    if (rk.state != jobs::kReportSucceeded && w != nullptr && w->alive) SendCancel(rk.worker_id, a);
+  }
+  WLA3_ASSIGN_OR_RETURN(JobRecord job, store_->GetJob(a.job_id));
+  WLA3_ASSIGN_OR_RETURN(auto stages, store_->GetStages(a.job_id));
+  WLA3_CHECK_LT(size_t(a.stage_index), stages.size());
+  StageRecord& st = stages[size_t(a.stage_index)];
+  if (counts) st.attempts_used += 1;
+  std::string event;
+  if (IsTerminalJobState(job.state)) {
+    // Cancelled (or otherwise ended) meanwhile: only record how the attempt ended.
+    event = "attempt " + a.id + " ended (" + state + "): " + reason;
+  } else if (st.attempts_used >= st.max_attempts && counts) {
+    st.state = kJobFailed;
+    st.message = reason;
+    st.ended_ms = now;
+    job.state = kJobFailed;
+    job.message = "stage " + st.name + " failed after " + std::to_string(st.attempts_used) +
+                  " of " + std::to_string(st.max_attempts) + " attempts: " + reason;
+    job.ended_ms = now;
+    event = job.message;
+  } else {
+    st.state = kStagePending;
+    st.message = reason;
+    event = "attempt " + a.id + " " + state + ": " + reason + "; rescheduling (" +
+            std::to_string(st.attempts_used) + " of " + std::to_string(st.max_attempts) +
+            " attempts used)";
+  }
+  job.updated_ms = now;
+  WLA3_LOG(kWarning, kLog) << event;
+  WLA3_RETURN_IF_ERROR(store_->Transaction([&]() -> Status {
+    WLA3_RETURN_IF_ERROR(store_->UpdateAttempt(a));
+    WLA3_RETURN_IF_ERROR(store_->UpdateStage(st));
+    WLA3_RETURN_IF_ERROR(store_->UpdateJob(job));
+    return store_->AddEvent(a.job_id, job.state == kJobFailed ? "job_failed" : "attempt_ended",
+                            event, now);
+  }));
+  PublishJob(a.job_id);
+  {
+    std::lock_guard<std::mutex> lock(tick_mu_);
+    kick_ = true;
+    tick_cv_.notify_all();
+  }
+  return Status::Ok();
+}
+
+Status Scheduler::CompleteAttempt(Running& run, int64_t now) {
+  AttemptRecord a = run.rec;
+  running_.erase(a.id);
+  a.state = jobs::kReportSucceeded;
+  a.ended_ms = now;
+  json ranks = json::array();
+  for (const auto& rk : a.ranks) {
+    json row = ParseOr(rk.result_json, json::object());
+    if (!row.is_object()) row = {{"value", row}};
+    json entry = {{"rank", rk.rank}, {"worker", rk.worker_id}};
+    entry.update(row);
+    ranks.push_back(entry);
+  }
+  json stage_result = {{"attempt", a.id}, {"ranks", ranks}};
+  WLA3_ASSIGN_OR_RETURN(JobRecord job, store_->GetJob(a.job_id));
+  WLA3_ASSIGN_OR_RETURN(auto stages, store_->GetStages(a.job_id));
+  StageRecord& st = stages[size_t(a.stage_index)];
+  st.state = kJobSucceeded;
+  st.result_json = stage_result.dump();
+  st.message = "";
+  st.ended_ms = now;
+  if (st.total > 0) st.step = st.total;
+  bool last = size_t(a.stage_index) + 1 == stages.size();
+  std::string event = "stage " + st.name + " succeeded (attempt " + a.id + ")";
+  if (!IsTerminalJobState(job.state) && last) {
+    json result = {{"stages", json::array()}};
+    for (const auto& s : stages)
+      result["stages"].push_back({{"name", s.name}, {"kind", s.kind},
+                                  {"result", ParseOr(s.result_json, nullptr)}});
+    job.state = kJobSucceeded;
+    job.result_json = result.dump();
+    job.ended_ms = now;
+    job.message = "all " + std::to_string(stages.size()) + " stages succeeded";
+    event += "; job succeeded";
+  }
+  job.updated_ms = now;
+  WLA3_LOG(kInfo, kLog) << event;
+  WLA3_RETURN_IF_ERROR(store_->Transaction([&]() -> Status {
+    WLA3_RETURN_IF_ERROR(store_->UpdateAttempt(a));
+    WLA3_RETURN_IF_ERROR(store_->UpdateStage(st));
+    WLA3_RETURN_IF_ERROR(store_->UpdateJob(job));
+    return store_->AddEvent(a.job_id, last ? "job_succeeded" : "stage_succeeded", event, now);
+  }));
+  PublishJob(a.job_id);
+  std::lock_guard<std::mutex> lock(tick_mu_);
+  kick_ = true;
+  tick_cv_.notify_all();
+  return Status::Ok();
+}
+
+void Scheduler::HandleWorkerStatus(const jobs::WorkerStatusMsg& s) {
+  if (s.version != jobs::kControlVersion || !ValidId(s.worker_id, 128)) {
+    WLA3_LOG(kWarning, kLog) << "dropping a worker status with version " << s.version
+                             << " or a bad worker id";
+    return;
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  int64_t now = WallMillis();
+  if (members_.Update(s, now)) {
+    WLA3_LOG(kInfo, kLog) << "worker " << s.worker_id << " joined (" << s.host << ", " << s.cores << " cores)";
+  }
+  std::vector<std::pair<std::string, std::string>> lost;
+  for (auto& [id, r] : running_) {
+    for (const auto& rk : r.rec.ranks) {
+      if (rk.worker_id != s.worker_id) continue;
+      if (s.attempt_id == id && s.rank == rk.rank) {
+        r.unclaimed.erase(rk.rank);  // adopted after a restart
+      } else if (s.started_ms > r.rec.started_ms) {
+        // The process started after the attempt was placed: it is a new incarnation
+        // that never ran (or forgot) its rank.
+        lost.emplace_back(id, "worker " + s.worker_id + " restarted while holding rank " +
+                                  std::to_string(rk.rank));
+      }
+    }
+  }
+  for (auto& [id, why] : lost) {
+    Status st = EndAttempt(id, kAttemptLost, why, true, now);
+    if (!st.ok()) {
+      WLA3_LOG(kError, kLog) << st.ToString();
+    }
+  }
+  if (s.state == jobs::kWorkerBusy && !s.attempt_id.empty() && !running_.count(s.attempt_id)) {
+    // Running something this coordinator does not consider running (ended or
+    // rescheduled while it was away): tell it to stop.
+    AttemptRecord a;
+    a.id = s.attempt_id;
+    a.job_id = s.job_id;
+    a.stage_index = int(s.stage_index);
+    SendCancel(s.worker_id, a);
+  }
+  std::lock_guard<std::mutex> tl(tick_mu_);
+  kick_ = true;
+  tick_cv_.notify_all();
+}
+
+void Scheduler::HandleWorkerLost(const std::string& worker_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  int64_t now = WallMillis();
+  if (members_.MarkLost(worker_id, now)) {
+    WLA3_LOG(kWarning, kLog) << "worker " << worker_id << " lost (liveliness lease expired)";
+  }
+  std::vector<std::string> hit;
+  for (auto& [id, r] : running_)
+    for (const auto& rk : r.rec.ranks)
+      if (rk.worker_id == worker_id && rk.state == jobs::kReportRunning) hit.push_back(id);
+  for (const auto& id : hit) {
+    Status s = EndAttempt(id, kAttemptLost, "worker " + worker_id + " lost (liveliness)", true, now);
+    if (!s.ok()) {
+      WLA3_LOG(kError, kLog) << s.ToString();
+    }
+  }
+}
+
+void Scheduler::HandleReport(const jobs::AttemptReportMsg& r) {
+  if (r.version != jobs::kControlVersion) {
+    WLA3_LOG(kWarning, kLog) << "dropping an attempt report with version " << r.version;
+    return;
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  int64_t now = WallMillis();
+  auto it = running_.find(r.attempt_id);
+  if (it == running_.end()) {
+    // A report for an attempt that is not running here (finished, rescheduled, or a
+    // replay from before a restart). A rank that still runs it must stop.
+    if (r.state == jobs::kReportRunning) {
+      const WorkerInfo* w = members_.Find(r.worker_id);
+      if (w && w->alive && w->status.attempt_id == r.attempt_id) {
+        AttemptRecord a;
+        a.id = r.attempt_id;
+        a.job_id = r.job_id;
+        a.stage_index = int(r.stage_index);
+        SendCancel(r.worker_id, a);
+      }
+    }
+    return;
+  }
+  Running& run = it->second;
+  if (r.rank < 0 || size_t(r.rank) >= run.rec.ranks.size() ||
+      run.rec.ranks[size_t(r.rank)].worker_id != r.worker_id) {
+    WLA3_LOG(kWarning, kLog) << "dropping a report for " << r.attempt_id << " rank " << r.rank
+                             << " from " << r.worker_id << ": not that rank's worker";
+    return;
+  }
+  run.unclaimed.erase(r.rank);
+  RankRecord& rk = run.rec.ranks[size_t(r.rank)];
+  if (rk.state != jobs::kReportRunning) return;  // already final
+  rk.step = r.step;
+  rk.total = r.total;
+  rk.metrics_json = r.metrics_json;
+  rk.message = r.message;
+
+  if (r.rank == 0 || r.state != jobs::kReportRunning || !r.checkpoint_path.empty()) {
+    auto stages = store_->GetStages(r.job_id);
+    if (!stages.ok() || size_t(run.rec.stage_index) >= stages->size()) return;
+    StageRecord st = (*stages)[size_t(run.rec.stage_index)];
+    bool dirty = false;
+    if (r.rank == 0) {
+      if (r.step != run.rate_step && now > run.rate_ms) {
+        double inst = double(r.step - run.rate_step) * 1000.0 / double(now - run.rate_ms);
+        run.rate = run.rate == 0 ? inst : 0.7 * run.rate + 0.3 * inst;
+        run.rate_step = r.step;
+        run.rate_ms = now;
+      }
+      st.step = r.step;
+      st.total = r.total;
+      if (!r.unit.empty()) st.unit = r.unit;
+      st.metrics_json = r.metrics_json.empty() ? "{}" : r.metrics_json;
+      if (now - run.last_persist_ms >= options_.progress_persist_ms) dirty = true;
+    }
+    if (r.rank == 0 && !r.checkpoint_path.empty() && r.checkpoint_step > st.checkpoint_step) {
+      st.checkpoint_path = r.checkpoint_path;
+      st.checkpoint_step = r.checkpoint_step;
+      ArtifactRecord art;
+      art.job_id = r.job_id;
+      art.stage_index = run.rec.stage_index;
+      art.attempt_id = r.attempt_id;
+      art.kind = "checkpoint";
+      art.path = r.checkpoint_path;
+      art.producer = r.worker_id;
+      art.created_ms = now;
+      std::error_code ec;
+      auto size = std::filesystem::file_size(r.checkpoint_path, ec);
+      art.size = ec ? -1 : int64_t(size);
+      Status s = store_->AddArtifact(art);
+      if (!s.ok()) {
+        WLA3_LOG(kError, kLog) << s.ToString();
+      }
+      dirty = true;
+    }
+    if (dirty) {
+      run.last_persist_ms = now;
+      Status s = store_->UpdateStage(st);
+      if (!s.ok()) {
+        WLA3_LOG(kError, kLog) << s.ToString();
+      }
+    }
+  }
+
+  if (r.state == jobs::kReportSucceeded) {
+    rk.state = jobs::kReportSucceeded;
+    rk.result_json = r.result_json;
+    bool all = true;
+    for (const auto& x : run.rec.ranks) all = all && x.state == jobs::kReportSucceeded;
+    if (all) {
+      Status s = CompleteAttempt(run, now);
+      if (!s.ok()) {
+        WLA3_LOG(kError, kLog) << s.ToString();
+      }
+      return;
+    }
+    Status s = store_->UpdateAttempt(run.rec);
+    if (!s.ok()) {
+      WLA3_LOG(kError, kLog) << s.ToString();
+    }
+  } else if (r.state == jobs::kReportFailed || r.state == jobs::kReportCancelled) {
+    rk.state = r.state;
+    std::string why = "rank " + std::to_string(r.rank) + " on " + r.worker_id + " " + r.state +
+                      (r.message.empty() ? "" : ": " + r.message);
+    Status s = EndAttempt(r.attempt_id, jobs::kReportFailed, why, true, now);
+    if (!s.ok()) {
+      WLA3_LOG(kError, kLog) << s.ToString();
+    }
+    return;
+  } else if (r.state == jobs::kReportHandedBack) {
+    rk.state = r.state;
+    Status s = EndAttempt(r.attempt_id, jobs::kReportHandedBack,
+                          "rank " + std::to_string(r.rank) + " handed back by " + r.worker_id +
+                              (r.message.empty() ? "" : ": " + r.message),
+                          /*counts=*/false, now);
+    if (!s.ok()) {
+      WLA3_LOG(kError, kLog) << s.ToString();
+    }
+    return;
+  }
+  if (r.rank == 0) PublishJob(r.job_id);
+}
+
+jobs::EchoReplyMsg Scheduler::HandleEcho(const jobs::EchoRequestMsg& r) {
+  jobs::EchoReplyMsg out;
+  out.request_id = r.request_id;
+  out.client_id = r.client_id;
+  out.received_bytes = uint32_t(r.payload.size());
+  if (r.echo_payload) out.payload = r.payload;
+  return out;
+}
+
+void Scheduler::PublishJob(const std::string& job_id) {
+  auto job = store_->GetJob(job_id);
+  if (!job.ok()) return;
+  auto stages = store_->GetStages(job_id);
+  if (!stages.ok()) return;
+  jobs::JobStateMsg m;
+  m.job_id = job->id;
+  m.name = job->name;
+  m.state = job->state;
+  m.message = job->message;
+  m.result_json = job->result_json;
+  m.stage_count = uint32_t(stages->size());
+  m.updated_ms = job->updated_ms;
+  m.seq = ++state_seq_;
+  const StageRecord* cur = nullptr;
+  for (const auto& s : *stages) {
+    cur = &s;
+    if (s.state != kJobSucceeded) break;
+  }
+  if (cur != nullptr) {
+    m.stage_index = uint32_t(cur->index);
+    m.stage_name = cur->name;
+    m.stage_state = cur->state;
+    m.step = cur->step;
+    m.total = cur->total;
+    m.unit = cur->unit;
+    m.metrics_json = cur->metrics_json;
+    for (const auto& [id, r] : running_) {
+      if (r.rec.job_id != job_id) continue;
+      m.rate = r.rate;
+      const RankRecord& r0 = r.rec.ranks.front();
+      if (r0.total > 0) {
+        m.step = r0.step;
+        m.total = r0.total;
+      }
+      if (!r0.metrics_json.empty()) m.metrics_json = r0.metrics_json;
+    }
+  }
+  Status s = transport_->PublishJobState(m);
+  if (!s.ok()) {
+    WLA3_LOG(kWarning, kLog) << "publishing job state: " << s.ToString();
+  }
+}
+
+jobs::ControlReplyMsg Scheduler::HandleRequest(const jobs::ControlRequestMsg& r) {
+  if (r.version != jobs::kControlVersion)
+    return Reply(r, Status::FailedPrecondition(
+                        "request version " + std::to_string(r.version) +
+                        " is not the coordinator's " + std::to_string(jobs::kControlVersion) +
+                        "; use a matching wla3 CLI"));
+  if (r.request_id.size() > 256 || r.client_id.size() > 256 || r.op.size() > 64 ||
+      r.job_id.size() > 256 || r.spec_name.size() > 4096 || r.args_json.size() > 65536 ||
+      r.spec_text.size() > options_.max_request_bytes)
+    return Reply(r, Status::InvalidArgument("request field too long (limits: ids 256 bytes, "
+                                            "spec " + std::to_string(options_.max_request_bytes) +
+                                            " bytes)"));
+  try {
+    if (r.op == jobs::kOpSubmit) return Submit(r);
+    if (r.op == jobs::kOpCancel) return Cancel(r);
+    if (r.op == jobs::kOpStatus) return StatusOf(r);
+    if (r.op == jobs::kOpList) return List(r);
+    if (r.op == jobs::kOpLogs) return Logs(r);
+    if (r.op == jobs::kOpWorkers) return Workers(r);
+  } catch (const std::exception& e) {
+    // JSON of odd content (invalid UTF-8 in a stored string) must not take us down.
+    return Reply(r, Status::Internal(std::string("request failed: ") + e.what()));
+  }
+  return Reply(r, Status::InvalidArgument("unknown op '" + r.op.substr(0, 64) +
+                                          "' (known: submit, cancel, status, list, logs, "
+                                          "workers)"));
+}
+
+jobs::ControlReplyMsg Scheduler::Submit(const jobs::ControlRequestMsg& r) {
+  std::string name = r.spec_name.empty() ? "<submitted spec>" : r.spec_name;
+  auto spec = jobs::ParseJobSpec(r.spec_text, name);
+  if (!spec.ok()) return Reply(r, spec.status());
+  std::lock_guard<std::mutex> lock(mu_);
+  std::string key = r.request_id.empty() ? "" : r.client_id + "/" + r.request_id;
+  auto job = store_->CreateJob(*spec, name, r.spec_text, key, WallMillis());
+  if (!job.ok()) return Reply(r, job.status());
+  WLA3_LOG(kInfo, kLog) << "job " << job->id << " (" << job->name << ") submitted";
+  PublishJob(job->id);
+  {
+    std::lock_guard<std::mutex> tl(tick_mu_);
+    kick_ = true;
+    tick_cv_.notify_all();
+  }
+  return Reply(r, Status::Ok(), {{"job_id", job->id}, {"name", job->name}});
+}
+
+jobs::ControlReplyMsg Scheduler::Cancel(const jobs::ControlRequestMsg& r) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto job = store_->GetJob(r.job_id);
+  if (!job.ok()) return Reply(r, job.status());
+  if (IsTerminalJobState(job->state))
+    return Reply(r, Status::FailedPrecondition("job " + job->id + " has already " +
+                                               (job->state == kJobSucceeded ? "succeeded"
+                                                : job->state == kJobFailed ? "failed"
+                                                                          : "been cancelled")));
+  int64_t now = WallMillis();
+  JobRecord j = *job;
+  j.state = kJobCancelled;
+  j.message = "cancelled by " + (r.client_id.empty() ? std::string("a client") : r.client_id);
+  j.ended_ms = now;
+  j.updated_ms = now;
+  auto stages = store_->GetStages(j.id);
+  if (!stages.ok()) return Reply(r, stages.status());
+  std::vector<std::string> attempts;
+  for (const auto& [id, run] : running_)
+    if (run.rec.job_id == j.id) attempts.push_back(id);
+  Status s = store_->Transaction([&]() -> Status {
+    for (auto& st : *stages) {
+      if (st.state == kStagePending || st.state == kJobRunning) {
+        st.state = kJobCancelled;
+        st.ended_ms = now;
+        WLA3_RETURN_IF_ERROR(store_->UpdateStage(st));
+      }
+    }
+    WLA3_RETURN_IF_ERROR(store_->UpdateJob(j));
+    return store_->AddEvent(j.id, "cancelled", j.message, now);
+  });
+  if (!s.ok()) return Reply(r, s);
+  for (const auto& id : attempts) {
+    Status e = EndAttempt(id, jobs::kReportCancelled, "job cancelled", false, now);
+    if (!e.ok()) {
+      WLA3_LOG(kError, kLog) << e.ToString();
+    }
+  }
+  PublishJob(j.id);
+  return Reply(r, Status::Ok(), {{"job_id", j.id}, {"state", j.state}});
+}
+
+jobs::ControlReplyMsg Scheduler::StatusOf(const jobs::ControlRequestMsg& r) {
+  if (r.job_id.empty()) return List(r);
+  std::lock_guard<std::mutex> lock(mu_);
+  auto job = store_->GetJob(r.job_id);
+  if (!job.ok()) return Reply(r, job.status());
+  auto stages = store_->GetStages(r.job_id);
+  auto attempts = store_->AttemptsOf(r.job_id);
+  auto artifacts = store_->ArtifactsOf(r.job_id);
+  if (!stages.ok()) return Reply(r, stages.status());
+  if (!attempts.ok()) return Reply(r, attempts.status());
+  if (!artifacts.ok()) return Reply(r, artifacts.status());
+  json body = JobJson(*job);
+  body["stages"] = json::array();
+  for (auto& s : *stages) {
+    json sj = StageJson(s);
+    for (const auto& [id, run] : running_) {
+      if (run.rec.job_id == s.job_id && run.rec.stage_index == s.index && !run.rec.ranks.empty()) {
+        const RankRecord& r0 = run.rec.ranks.front();
+        sj["step"] = r0.step;
+        sj["total"] = r0.total;
+        sj["rate"] = run.rate;
+        sj["metrics"] = ParseOr(r0.metrics_json, json::object());
+      }
+    }
+    body["stages"].push_back(sj);
+  }
+  body["attempts"] = json::array();
+  for (auto& a : *attempts) {
+    auto live = running_.find(a.id);
+    body["attempts"].push_back(AttemptJson(live != running_.end() ? live->second.rec : a));
+  }
+  body["artifacts"] = json::array();
+  for (auto& a : *artifacts)
+    body["artifacts"].push_back({{"stage_index", a.stage_index}, {"attempt", a.attempt_id},
+                                 {"kind", a.kind}, {"path", a.path}, {"sha256", a.sha256},
+                                 {"size", a.size}, {"producer", a.producer}});
+  return Reply(r, Status::Ok(), body);
+}
+
+jobs::ControlReplyMsg Scheduler::List(const jobs::ControlRequestMsg& r) {
+  json args = ParseOr(r.args_json, json::object());
+  int limit = 50;
+  bool active = false;
+  if (args.is_object()) {
+    if (args.contains("limit") && args["limit"].is_number_integer())
+      limit = std::clamp(args["limit"].get<int>(), 0, 10000);
+    if (args.contains("active") && args["active"].is_boolean()) active = args["active"].get<bool>();
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  auto jobs = store_->ListJobs(limit, active);
+  if (!jobs.ok()) return Reply(r, jobs.status());
+  json body = json::array();
+  for (const auto& j : *jobs) {
+    json jj = JobJson(j);
+    jj.erase("result");
+    auto stages = store_->GetStages(j.id);
+    if (stages.ok()) {
+      int done = 0;
+      std::string current;
+      for (const auto& s : *stages) {
+        if (s.state == kJobSucceeded) {
+          ++done;
+        } else if (current.empty()) {
+          current = s.name;
+        }
+      }
+      jj["stages_done"] = done;
+      jj["stage_count"] = stages->size();
+      jj["current_stage"] = current;
+    }
+    body.push_back(jj);
+  }
+  return Reply(r, Status::Ok(), {{"jobs", body}});
+}
+
+jobs::ControlReplyMsg Scheduler::Logs(const jobs::ControlRequestMsg& r) {
+  json args = ParseOr(r.args_json, json::object());
+  int64_t after = 0;
+  if (args.is_object() && args.contains("after") && args["after"].is_number_integer())
+    after = args["after"].get<int64_t>();
+  std::lock_guard<std::mutex> lock(mu_);
+  auto job = store_->GetJob(r.job_id);
+  if (!job.ok()) return Reply(r, job.status());
+  auto events = store_->EventsOf(r.job_id, after, 10000);
+  if (!events.ok()) return Reply(r, events.status());
+  json body = json::array();
+  for (const auto& e : *events)
+    body.push_back({{"seq", e.seq}, {"time_ms", e.time_ms}, {"kind", e.kind}, {"message", e.message}});
+  return Reply(r, Status::Ok(), {{"job_id", r.job_id}, {"events", body}});
+}
+
+jobs::ControlReplyMsg Scheduler::Workers(const jobs::ControlRequestMsg& r) {
+  std::lock_guard<std::mutex> lock(mu_);
+  json body = json::array();
+  for (const auto& w : members_.All()) {
+    body.push_back({{"id", w.status.worker_id},
+                    {"host", w.status.host},
+                    {"cores", w.status.cores},
+                    {"pid", w.status.pid},
+                    {"alive", w.alive},
+                    {"state", w.alive ? w.status.state : std::string("lost")},
+                    {"job_id", w.status.job_id},
+                    {"attempt_id", w.status.attempt_id},
+                    {"rank", w.status.rank},
+                    {"last_seen_ms", w.last_seen_ms}});
+  }
+  return Reply(r, Status::Ok(), {{"workers", body}});
+}
+
+}  // namespace wla3::coordinator

@@ -1,0 +1,15 @@
+# wla3_jobs: job specs, the stage-option schema registry, the control-plane messages and
+# the transport interface with its in-process implementation. Links no DDS, tensor or
+# model code, so the coordinator can validate specs and the logic can be unit-tested.
+wla3_library(wla3_jobs
+  SOURCES src/job_spec.cc src/stage_schema.cc src/in_process_transport.cc
+  PUBLIC_LIBS wla3_common
+  PRIVATE_LIBS yaml-cpp nlohmann_json::nlohmann_json)
+
+# wla3_jobs_dds: the same transport over DDS (idl/control.idl), for the binaries.
+if(TARGET wla3_dds)
+  wla3_library(wla3_jobs_dds
+    SOURCES src/dds_transport.cc
+    PUBLIC_LIBS wla3_jobs wla3_dds
+    PRIVATE_LIBS wla3_idl_control)
+endif()

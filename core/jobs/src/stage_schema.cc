@@ -1,0 +1,280 @@
+#include "wla3/jobs/stage_schema.h"
+
+#include <cmath>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "wla3/common/check.h"
+
+namespace wla3::jobs {
+namespace {
+
+OptionSchema Int(std::string name, int64_t def, double min, double max, std::string unit,
+                 std::string description, std::map<std::string, OptionValue> presets = {}) {
+  OptionSchema o;
+  o.name = std::move(name);
+  o.type = OptionType::kInt;
+  o.default_value = def;
+  o.preset_defaults = std::move(presets);
+  o.min = min;
+  o.max = max;
+  o.unit = std::move(unit);
+  o.description = std::move(description);
+  return o;
+}
+
+OptionSchema Float(std::string name, double def, double min, double max, std::string unit,
+                   std::string description) {
+  OptionSchema o;
+  o.name = std::move(name);
+  o.type = OptionType::kFloat;
+  o.default_value = def;
+  o.min = min;
+  o.max = max;
+  o.unit = std::move(unit);
+  o.description = std::move(description);
+  return o;
+}
+
+std::vector<StageSchema> MakeSchemas() {
+  std::vector<StageSchema> all;
+
+  StageSchema doctor;
+  doctor.kind = "doctor";
+  doctor.description =
+      "Cluster check: every assigned worker measures its GEMM throughput (Eigen) and its "
+      "DDS round-trip latency and bandwidth to the coordinator. Result: one row per worker.";
+  doctor.step_unit = "round";
+  doctor.default_world_min = 1;
+  doctor.default_world_max = 64;
+  doctor.options = {
+      Int("rounds", 3, 1, 100000, "rounds",
+          "Measurement rounds; each is one progress step and one checkpoint.",
+          {{"small", int64_t{10}}, {"paper", int64_t{10}}}),
+      Int("gemm_n", 256, 16, 4096, "elements",
+          "Side of the square float matrices multiplied (n x n times n x n).",
+          {{"small", int64_t{512}}, {"paper", int64_t{1024}}}),
+      Int("gemm_repeats", 3, 1, 1000, "multiplications",
+          "Multiplications per round; the best one counts."),
+      Int("threads", 0, 0, 256, "threads",
+          "Threads for the GEMM; 0 uses every core of the worker."),
+      Int("ping_count", 20, 1, 100000, "messages",
+          "Small echo requests per round for the round-trip latency."),
+      Int("payload_bytes", 262144, 1024, 67108864, "bytes",
+          "Size of each bandwidth probe message.",
+          {{"small", int64_t{1048576}}, {"paper", int64_t{1048576}}}),
+      Int("bandwidth_messages", 8, 1, 10000, "messages",
+          "Bandwidth probe messages per round."),
+      Int("round_interval_ms", 0, 0, 3600000, "ms",
+          "Pause after each round (turns the doctor into a soak test)."),
+      Int("timeout_ms", 5000, 100, 600000, "ms",
+          "Bound on each echo round trip; a late reply fails the stage."),
+      Float("min_gflops", 0.0, 0.0, 1.0e6, "GFLOP/s",
+            "Fail the stage when a worker measures less; 0 disables the check."),
+  };
+  all.push_back(std::move(doctor));
+  return all;
+}
+
+}  // namespace
+
+std::string_view OptionTypeName(OptionType type) {
+  switch (type) {
+    case OptionType::kInt: return "int";
+    case OptionType::kFloat: return "float";
+    case OptionType::kBool: return "bool";
+    case OptionType::kString: return "string";
+    case OptionType::kEnum: return "enum";
+  }
+  return "?";
+}
+
+std::string OptionValueToString(const OptionValue& v) {
+  struct Visitor {
+    std::string operator()(int64_t i) const { return std::to_string(i); }
+    std::string operator()(double d) const {
+      std::ostringstream s;
+      s << d;
+      return s.str();
+    }
+    std::string operator()(bool b) const { return b ? "true" : "false"; }
+    std::string operator()(const std::string& s) const { return s; }
+  };
+  return std::visit(Visitor{}, v);
+}
+
+std::string OptionSchema::Rule() const {
+  std::ostringstream s;
+  switch (type) {
+    case OptionType::kInt:
+    case OptionType::kFloat:
+      if (min && max) {
+        s << OptionValueToString(type == OptionType::kInt ? OptionValue{int64_t(*min)}
+                                                          : OptionValue{*min})
+          << " <= " << name << " <= "
+          << OptionValueToString(type == OptionType::kInt ? OptionValue{int64_t(*max)}
+                                                          : OptionValue{*max});
+      } else if (min) {
+        s << name << " >= " << *min;
+      } else if (max) {
+        s << name << " <= " << *max;
+      } else {
+        s << "any " << OptionTypeName(type);
+      }
+      break;
+    case OptionType::kEnum:
+      s << "one of:";
+      for (size_t i = 0; i < choices.size(); ++i) s << (i ? ", " : " ") << choices[i];
+      break;
+    case OptionType::kBool: s << "true or false"; break;
+    case OptionType::kString: s << "any string"; break;
+  }
+  return s.str();
+}
+
+const OptionValue& OptionSchema::DefaultFor(std::string_view preset) const {
+  auto it = preset_defaults.find(std::string(preset));
+  return it == preset_defaults.end() ? default_value : it->second;
+}
+
+Status OptionSchema::Check(const OptionValue& v) const {
+  double num = 0;
+  switch (type) {
+    case OptionType::kInt:
+      if (!std::holds_alternative<int64_t>(v))
+        return Status::InvalidArgument(name + " must be an int");
+      num = double(std::get<int64_t>(v));
+      break;
+    case OptionType::kFloat:
+      if (std::holds_alternative<int64_t>(v)) {
+        num = double(std::get<int64_t>(v));
+      } else if (std::holds_alternative<double>(v)) {
+        num = std::get<double>(v);
+        if (!std::isfinite(num)) return Status::OutOfRange(name + " must be finite");
+      } else {
+        return Status::InvalidArgument(name + " must be a float");
+      }
+      break;
+    case OptionType::kBool:
+      if (!std::holds_alternative<bool>(v))
+        return Status::InvalidArgument(name + " must be true or false");
+      return Status::Ok();
+    case OptionType::kString:
+      if (!std::holds_alternative<std::string>(v))
+        return Status::InvalidArgument(name + " must be a string");
+      return Status::Ok();
+    case OptionType::kEnum: {
+      const std::string* s = std::get_if<std::string>(&v);
+      if (s == nullptr) return Status::InvalidArgument(name + " must be a string");
+      for (const auto& c : choices)
+        if (c == *s) return Status::Ok();
+      return Status::OutOfRange("'" + *s + "' is not allowed (rule: " + Rule() + ")");
+    }
+  }
+  if ((min && num < *min) || (max && num > *max)) {
+    return Status::OutOfRange(OptionValueToString(v) + " is out of range (rule: " + Rule() +
+                              (unit.empty() ? "" : ", unit: " + unit) + ")");
+  }
+  return Status::Ok();
+}
+
+const OptionSchema* StageSchema::Find(std::string_view option) const {
+  for (const auto& o : options)
+    if (o.name == option) return &o;
+  return nullptr;
+}
+
+const std::vector<StageSchema>& AllStageSchemas() {
+  static const std::vector<StageSchema> kSchemas = MakeSchemas();
+  return kSchemas;
+}
+
+const StageSchema* FindStageSchema(std::string_view kind) {
+  for (const auto& s : AllStageSchemas())
+    if (s.kind == kind) return &s;
+  return nullptr;
+}
+
+const std::vector<std::string>& KnownPresets() {
+  static const std::vector<std::string> kPresets = {"tiny", "small", "paper"};
+  return kPresets;
+}
+
+int64_t StageOptions::GetInt(std::string_view name) const {
+  auto it = values_.find(std::string(name));
+  WLA3_CHECK(it != values_.end()) << "no option " << name;
+  const int64_t* v = std::get_if<int64_t>(&it->second);
+  WLA3_CHECK(v != nullptr) << "option " << name << " is not an int";
+  return *v;
+}
+
+double StageOptions::GetFloat(std::string_view name) const {
+  auto it = values_.find(std::string(name));
+  WLA3_CHECK(it != values_.end()) << "no option " << name;
+  if (const int64_t* i = std::get_if<int64_t>(&it->second)) return double(*i);
+  const double* v = std::get_if<double>(&it->second);
+  WLA3_CHECK(v != nullptr) << "option " << name << " is not a float";
+  return *v;
+}
+
+bool StageOptions::GetBool(std::string_view name) const {
+  auto it = values_.find(std::string(name));
+  WLA3_CHECK(it != values_.end()) << "no option " << name;
+  const bool* v = std::get_if<bool>(&it->second);
+  WLA3_CHECK(v != nullptr) << "option " << name << " is not a bool";
+  return *v;
+}
+
+const std::string& StageOptions::GetString(std::string_view name) const {
+  auto it = values_.find(std::string(name));
+  WLA3_CHECK(it != values_.end()) << "no option " << name;
+  const std::string* v = std::get_if<std::string>(&it->second);
+  WLA3_CHECK(v != nullptr) << "option " << name << " is not a string";
+  return *v;
+}
+
+std::string StageOptions::ToJson() const {
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& [k, v] : values_) {
+    std::visit([&](const auto& x) { j[k] = x; }, v);
+  }
+  return j.dump();
+}
+
+Expected<StageOptions> StageOptions::FromJson(std::string_view json, const StageSchema& schema) {
+  nlohmann::json j = nlohmann::json::parse(json, nullptr, /*allow_exceptions=*/false);
+  if (!j.is_object()) return Status::InvalidArgument("stage options are not a JSON object");
+  StageOptions out;
+  for (const auto& o : schema.options) {
+    auto it = j.find(o.name);
+    if (it == j.end()) {
+      return Status::InvalidArgument("stage " + schema.kind + ": option " + o.name + " missing");
+    }
+    OptionValue v;
+    if (it->is_boolean()) {
+      v = it->get<bool>();
+    } else if (it->is_number_integer()) {
+      v = it->get<int64_t>();
+    } else if (it->is_number()) {
+      v = it->get<double>();
+    } else if (it->is_string()) {
+      v = it->get<std::string>();
+    } else {
+      return Status::InvalidArgument("stage " + schema.kind + ": option " + o.name +
+                                     " has an unsupported JSON type");
+    }
+    if (o.type == OptionType::kFloat && std::holds_alternative<int64_t>(v))
+      v = double(std::get<int64_t>(v));
+    Status s = o.Check(v);
+    if (!s.ok()) return s.WithContext("stage " + schema.kind + ": option " + o.name);
+    out.Set(o.name, std::move(v));
+  }
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    if (schema.Find(it.key()) == nullptr)
+      return Status::InvalidArgument("stage " + schema.kind + ": unknown option " + it.key());
+  }
+  return out;
+}
+
+}  // namespace wla3::jobs
