@@ -1,0 +1,11 @@
+# wla3_collective: allreduce, reduce and broadcast of flat float buffers, membership
+# generations, and their transports (in-process for tests, Fast DDS between processes).
+wla3_library(wla3_collective
+  SOURCES
+    src/communicator.cc src/internal.cc
+    src/allreduce.cc src/reduce.cc src/broadcast.cc
+    src/membership.cc
+    transport/inproc/inproc_transport.cc
+    transport/dds/dds_transport.cc
+  PUBLIC_LIBS wla3_common
+  PRIVATE_LIBS wla3_idl_collective fastrtps fastcdr)

@@ -1,0 +1,73 @@
+// Fast DDS transport for the collectives: one process per member.
+//
+// Two modes, chosen by the deployment (docs/collective.md has the measurements):
+//   kSharedMemory  every member on one host. Chunks are the plain 1 MiB type
+//                  wla3::collective::msg::Chunk moved by data-sharing: the sender fills
+//                  a loaned slot of its shared-memory pool, readers sum from the slot in
+//                  place. The overwrite hazard (a slot is acknowledged at take() and may
+//                  be reused before the loan returns) is closed by extra_samples >= the
+//                  readers' depth, and checked: Release() calls is_sample_valid() and
+//                  fails with Internal if the slot was reused while held.
+//   kNetwork       members on different hosts (or network namespaces). Chunks are
+//                  NetChunk (bounded sequence: only `count` floats on the wire) over
+//                  UDPv4 with large socket buffers; no data-sharing.
+// Topics, per job (job hash in hex) and source member m:
+//   wla3c/<job>/m<m>/all         broadcast stream, read by every peer
+//   wla3c/<job>/m<m>/to/m<d>     direct stream to member d
+//   wla3c/<job>/presence         heartbeats (Presence), liveliness lease = lease_ms
+// QoS: reliable, keep-all, writer history `depth`, reader history 2*depth, volatile;
+// a full writer history blocks Send (bounded by its deadline).
+//
+// Thread-safety: as Transport (transport.h). Owns its DDS entities (and the
+// participant, unless one is passed in options).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "wla3/collective/transport.h"
+#include "wla3/common/status.h"
+
+namespace eprosima::fastdds::dds {
+class DomainParticipant;
+}  // namespace eprosima::fastdds::dds
+
+namespace wla3::collective {
+
+enum class DdsMode { kSharedMemory, kNetwork };
+
+struct DdsTransportOptions {
+  // DDS domain. REQUIRES: 0 <= domain <= 232. Default: 0.
+  int domain = 0;
+  // Hash64 of the job id (every chunk and topic carries it). REQUIRED.
+  uint64_t job = 0;
+  // This process's member id. REQUIRES: < kMaxMembers.
+  uint16_t member = 0;
+  DdsMode mode = DdsMode::kSharedMemory;
+  // Writer history per stream, in chunks. Default: 8. REQUIRES: 2 <= depth <= 64.
+  int depth = 8;
+  // Floats per chunk. Default: kMaxChunkFloats. REQUIRES: 1 <= chunk_floats <=
+  // kMaxChunkFloats.
+  size_t chunk_floats = kMaxChunkFloats;
+  // kNetwork: the IPv4 addresses to use (whitelist); empty: every interface.
+  // kSharedMemory always uses 127.0.0.1 for discovery.
+  std::vector<std::string> interfaces;
+  // Participant liveliness lease (how soon a dead peer's readers stop holding up
+  // writers). Unit: ms. Default: 1000. REQUIRES: >= 200.
+  int64_t participant_lease_ms = 1000;
+  // Presence writer liveliness lease. Unit: ms. Default: 1500.
+  int64_t lease_ms = 1500;
+  // An existing participant to create the entities in (for instance
+  // wla3::dds::Participant::raw()); not owned. Null: create one from the options above.
+  eprosima::fastdds::dds::DomainParticipant* participant = nullptr;
+
+  Status Validate() const;
+};
+
+// Creates the transport and its presence and broadcast endpoints. Streams to peers are
+// created by Connect. Errors: InvalidArgument, Unavailable (Fast DDS refused an entity).
+Expected<std::unique_ptr<Transport>> CreateDdsTransport(const DdsTransportOptions& options);
+
+}  // namespace wla3::collective

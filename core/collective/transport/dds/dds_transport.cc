@@ -1,0 +1,565 @@
+// Fast DDS implementation of Transport (see include/wla3/collective/transport/dds.h).
+#include <fastdds/dds/core/LoanableSequence.hpp>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "wla3/collective/transport/dds.h"
+#include "wla3/common/check.h"
+#include "wla3/common/hash.h"
+#include "wla3/common/log.h"
+#include "wla3_idl/collective.h"
+#include "wla3_idl/collectivePubSubTypes.h"
+
+namespace wla3::collective {
+
+namespace fdds = eprosima::fastdds::dds;
+namespace msg = wla3::collective::msg;
+using eprosima::fastrtps::Duration_t;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+FASTDDS_SEQUENCE(ChunkSeq, msg::Chunk);
+FASTDDS_SEQUENCE(NetChunkSeq, msg::NetChunk);
+FASTDDS_SEQUENCE(PresenceSeq, msg::Presence);
+
+Status DdsTransportOptions::Validate() const {
+  if (domain < 0 || domain > 232) return Status::InvalidArgument("DdsTransportOptions::domain must be in [0, 232]");
+  if (member >= kMaxMembers) return Status::InvalidArgument("DdsTransportOptions::member must be < 64");
+  if (depth < 2 || depth > 64) return Status::InvalidArgument("DdsTransportOptions::depth must be in [2, 64]");
+  if (chunk_floats < 1 || chunk_floats > kMaxChunkFloats) {
+    return Status::InvalidArgument("DdsTransportOptions::chunk_floats must be in [1, 262144]");
+  }
+  if (participant_lease_ms < 200) {
+    return Status::InvalidArgument("DdsTransportOptions::participant_lease_ms must be >= 200");
+  }
+  if (lease_ms <= 0) return Status::InvalidArgument("DdsTransportOptions::lease_ms must be > 0");
+  return Status::Ok();
+}
+
+namespace {
+
+Duration_t Millis(int64_t ms) {
+  return Duration_t(static_cast<int32_t>(ms / 1000), static_cast<uint32_t>((ms % 1000) * 1000000));
+}
+
+uint64_t HostHash() {
+  char name[256] = {};
+  gethostname(name, sizeof(name) - 1);
+  return Hash64(std::string_view(name));
+}
+
+template <typename Sample>
+void FillHeader(Sample* s, const ChunkHeader& h) {
+  s->version(msg::kCollectiveVersion);
+  s->job(h.job);
+  s->generation(h.generation);
+  s->step(h.step);
+  s->op(h.op);
+  s->bucket(h.bucket);
+  s->src(h.src);
+  s->dst(h.dst);
+  s->kind(static_cast<uint32_t>(h.kind));
+  s->offset(h.offset);
+  s->count(h.count);
+  s->bucket_floats(h.bucket_floats);
+}
+
+template <typename Sample>
+ChunkHeader ReadHeader(const Sample& s) {
+  ChunkHeader h;
+  h.job = s.job();
+  h.generation = s.generation();
+  h.step = s.step();
+  h.op = s.op();
+  h.bucket = s.bucket();
+  h.src = s.src();
+  h.dst = s.dst();
+  h.kind = static_cast<ChunkKind>(s.kind());
+  h.offset = s.offset();
+  h.count = s.count();
+  h.bucket_floats = s.bucket_floats();
+  return h;
+}
+
+class DdsTransport final : public Transport {
+ public:
+  explicit DdsTransport(const DdsTransportOptions& o) : o_(o), host_(HostHash()) {
+    std::ostringstream job;
+    job << std::hex << o.job;
+    prefix_ = "wla3c/" + job.str() + "/";
+    shm_ = o.mode == DdsMode::kSharedMemory;
+    net_sample_.data().reserve(o.chunk_floats);
+  }
+
+  ~DdsTransport() override {
+    if (participant_ == nullptr) return;
+    // Readers and writers first, then topics, then (if ours) the participant.
+    for (auto* s : {&in_all_, &in_direct_}) {
+      for (auto& [m, stream] : *s) ReturnHeld(stream.get());
+    }
+    publisher_->delete_contained_entities();
+    subscriber_->delete_contained_entities();
+    participant_->delete_publisher(publisher_);
+    participant_->delete_subscriber(subscriber_);
+    for (auto& [name, topic] : topics_) participant_->delete_topic(topic);
+    if (own_participant_) {
+      fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+    }
+  }
+
+  Status Init() {
+    participant_ = o_.participant;
+    if (participant_ == nullptr) {
+      fdds::DomainParticipantQos pq;
+      pq.name("wla3-collective-m" + std::to_string(o_.member));
+      pq.transport().use_builtin_transports = false;
+      auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+      udp->sendBufferSize = 8 << 20;
+      udp->receiveBufferSize = 8 << 20;
+      if (shm_) {
+        udp->interfaceWhiteList.push_back("127.0.0.1");
+        auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
+        shm->segment_size(8 << 20);
+        pq.transport().user_transports.push_back(shm);
+      } else {
+        for (const std::string& ip : o_.interfaces) udp->interfaceWhiteList.push_back(ip);
+      }
+      pq.transport().user_transports.push_back(udp);
+      pq.transport().send_socket_buffer_size = 8 << 20;
+      pq.transport().listen_socket_buffer_size = 8 << 20;
+      auto& disc = pq.wire_protocol().builtin.discovery_config;
+      disc.leaseDuration = Millis(o_.participant_lease_ms);
+      disc.leaseDuration_announcementperiod = Millis(std::max<int64_t>(50, o_.participant_lease_ms / 4));
+      participant_ =
+          fdds::DomainParticipantFactory::get_instance()->create_participant(o_.domain, pq);
+      if (participant_ == nullptr) {
+        return Status::Unavailable("collective: Fast DDS refused a participant on domain " +
+                                   std::to_string(o_.domain));
+      }
+      own_participant_ = true;
+    }
+    publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+    subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+    if (publisher_ == nullptr || subscriber_ == nullptr) {
+      return Status::Unavailable("collective: Fast DDS refused a publisher/subscriber");
+    }
+    chunk_type_ = fdds::TypeSupport(new msg::ChunkPubSubType());
+    net_type_ = fdds::TypeSupport(new msg::NetChunkPubSubType());
+    presence_type_ = fdds::TypeSupport(new msg::PresencePubSubType());
+    for (fdds::TypeSupport* t : {&chunk_type_, &net_type_, &presence_type_}) {
+      (void)t->register_type(participant_);
+    }
+    WLA3_ASSIGN_OR_RETURN(out_all_, MakeWriter(prefix_ + "m" + std::to_string(o_.member) + "/all"));
+
+    // Heartbeats: keep-last, with a finite liveliness lease so that DDS itself also
+    // notices a dead member.
+    WLA3_ASSIGN_OR_RETURN(fdds::Topic * pt, GetTopic(prefix_ + "presence", presence_type_));
+    fdds::DataWriterQos wq = fdds::DATAWRITER_QOS_DEFAULT;
+    wq.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    wq.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+    wq.history().depth = 1;
+    wq.liveliness().kind = fdds::AUTOMATIC_LIVELINESS_QOS;
+    wq.liveliness().lease_duration = Millis(o_.lease_ms);
+    wq.liveliness().announcement_period = Millis(std::max<int64_t>(20, o_.lease_ms / 4));
+    wq.data_sharing().off();
+    presence_writer_ = publisher_->create_datawriter(pt, wq);
+    fdds::DataReaderQos rq = fdds::DATAREADER_QOS_DEFAULT;
+    rq.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    rq.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+    rq.history().depth = 256;
+    rq.liveliness().kind = fdds::AUTOMATIC_LIVELINESS_QOS;
+    rq.liveliness().lease_duration = Millis(o_.lease_ms);
+    rq.data_sharing().off();
+    presence_reader_ = subscriber_->create_datareader(pt, rq);
+    if (presence_writer_ == nullptr || presence_reader_ == nullptr) {
+      return Status::Unavailable("collective: Fast DDS refused the presence endpoints");
+    }
+    presence_in_.length(0);
+    return Status::Ok();
+  }
+
+  uint16_t member() const override { return o_.member; }
+  uint64_t job() const override { return o_.job; }
+  size_t max_chunk_floats() const override { return o_.chunk_floats; }
+  int stream_depth() const override { return o_.depth; }
+  bool shared_memory() const override { return shm_; }
+  uint64_t host() const override { return host_; }
+
+  Status Connect(const std::vector<uint16_t>& peers, Deadline deadline) override {
+    const std::string me = std::to_string(o_.member);
+    for (uint16_t p : peers) {
+      const std::string pm = std::to_string(p);
+      if (!out_direct_.count(p)) {
+        WLA3_ASSIGN_OR_RETURN(out_direct_[p], MakeWriter(prefix_ + "m" + me + "/to/m" + pm));
+      }
+      if (!in_all_.count(p)) {
+        WLA3_ASSIGN_OR_RETURN(in_all_[p], MakeReader(prefix_ + "m" + pm + "/all"));
+      }
+      if (!in_direct_.count(p)) {
+        WLA3_ASSIGN_OR_RETURN(in_direct_[p], MakeReader(prefix_ + "m" + pm + "/to/m" + me));
+      }
+    }
+    // Matched both ways, so that nothing written from now on is missed.
+    while (true) {
+      std::vector<uint16_t> missing;
+      fdds::PublicationMatchedStatus pub;
+      fdds::SubscriptionMatchedStatus sub;
+      out_all_->get_publication_matched_status(pub);
+      const bool all_ok = pub.current_count >= static_cast<int32_t>(peers.size());
+      for (uint16_t p : peers) {
+        bool ok = all_ok;
+        out_direct_[p]->get_publication_matched_status(pub);
+        ok = ok && pub.current_count >= 1;
+        in_all_[p]->reader->get_subscription_matched_status(sub);
+        ok = ok && sub.current_count >= 1;
+        in_direct_[p]->reader->get_subscription_matched_status(sub);
+        ok = ok && sub.current_count >= 1;
+        if (!ok) missing.push_back(p);
+      }
+      if (missing.empty()) return Status::Ok();
+      if (deadline.Expired()) {
+        std::ostringstream out;
+        out << "collective streams of member " << o_.member << " not matched with members [";
+        for (size_t i = 0; i < missing.size(); ++i) out << (i ? "," : "") << missing[i];
+        out << "] (domain " << o_.domain << ", " << (shm_ ? "shared memory" : "network")
+            << " mode)";
+        return Status::Timeout(out.str());
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  }
+
+  Status Send(Channel ch, const ChunkHeader& header, const float* data,
+              Deadline deadline) override {
+    WLA3_CHECK_LE(size_t{header.count}, o_.chunk_floats);
+    fdds::DataWriter* w = out_all_;
+    if (ch == Channel::kDirect) {
+      auto it = out_direct_.find(header.dst);
+      WLA3_CHECK(it != out_direct_.end()) << "no stream to member " << header.dst << " (Connect first)";
+      w = it->second;
+    }
+    ChunkHeader h = header;
+    h.src = o_.member;
+    if (shm_) {
+      void* sample = nullptr;
+      ReturnCode_t rc = w->loan_sample(sample);
+      if (rc != ReturnCode_t::RETCODE_OK) {
+        return Status::Internal("collective: loan_sample failed (" + std::to_string(rc()) + ")");
+      }
+      auto* c = static_cast<msg::Chunk*>(sample);
+      FillHeader(c, h);
+      std::memcpy(c->data().data(), data, h.count * sizeof(float));
+      while (true) {
+        rc = w->write(sample, fdds::HANDLE_NIL);
+        if (rc == ReturnCode_t::RETCODE_OK) break;
+        if (rc != ReturnCode_t::RETCODE_TIMEOUT || deadline.Expired()) {
+          w->discard_loan(sample);
+          return rc == ReturnCode_t::RETCODE_TIMEOUT
+                     ? Status::Timeout("collective stream from member " + std::to_string(o_.member) +
+                                       " is full (a peer stopped reading)")
+                     : Status::Internal("collective: write failed (" + std::to_string(rc()) + ")");
+        }
+      }
+    } else {
+      FillHeader(&net_sample_, h);
+      net_sample_.data().assign(data, data + h.count);  // within reserved capacity
+      while (true) {
+        ReturnCode_t rc = w->write(&net_sample_, fdds::HANDLE_NIL);
+        if (rc == ReturnCode_t::RETCODE_OK) break;
+        if (rc != ReturnCode_t::RETCODE_TIMEOUT || deadline.Expired()) {
+          return rc == ReturnCode_t::RETCODE_TIMEOUT
+                     ? Status::Timeout("collective stream from member " + std::to_string(o_.member) +
+                                       " is full (a peer stopped reading)")
+                     : Status::Internal("collective: write failed (" + std::to_string(rc()) + ")");
+        }
+      }
+    }
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    stats_.chunks_sent++;
+    stats_.bytes_sent += h.count * sizeof(float);
+    return Status::Ok();
+  }
+
+  Status Receive(uint16_t src, Channel ch, uint32_t min_generation, Deadline deadline,
+                 Received* out) override {
+    auto& streams = ch == Channel::kBroadcast ? in_all_ : in_direct_;
+    auto it = streams.find(src);
+    WLA3_CHECK(it != streams.end()) << "no stream from member " << src << " (Connect first)";
+    Stream* s = it->second.get();
+    WLA3_CHECK(!s->held) << "a chunk from member " << src << " is still held";
+    while (true) {
+      ReturnCode_t rc = TakeOne(s);
+      if (rc == ReturnCode_t::RETCODE_OK) {
+        const fdds::SampleInfo& info = s->infos[0];
+        ChunkHeader h;
+        const float* data = nullptr;
+        if (shm_) {
+          const msg::Chunk& c = s->shm_data[0];
+          h = ReadHeader(c);
+          data = c.data().data();
+        } else {
+          const msg::NetChunk& c = s->net_data[0];
+          h = ReadHeader(c);
+          data = c.data().data();
+          if (c.data().size() < h.count) h.job = ~o_.job;  // malformed: drop it
+        }
+        const uint32_t version = shm_ ? s->shm_data[0].version() : s->net_data[0].version();
+        if (!info.valid_data || version != msg::kCollectiveVersion || h.job != o_.job ||
+            h.generation < min_generation || h.count > o_.chunk_floats) {
+          if (info.valid_data) {
+            std::lock_guard<std::mutex> lock(stats_mu_);
+            stats_.stale_dropped++;
+          }
+          ReturnHeld(s);
+          continue;
+        }
+        out->header = h;
+        out->data = data;
+        out->slot = 0;
+        out->src = src;
+        out->channel = ch;
+        std::lock_guard<std::mutex> lock(stats_mu_);
+        stats_.chunks_received++;
+        stats_.bytes_received += h.count * sizeof(float);
+        return Status::Ok();
+      }
+      if (rc != ReturnCode_t::RETCODE_NO_DATA) {
+        return Status::Internal("collective: take failed (" + std::to_string(rc()) + ")");
+      }
+      if (deadline.Expired()) {
+        return Status::Timeout("nothing from member " + std::to_string(src));
+      }
+      // A short spin catches the common case of a peer that is microseconds behind
+      // without paying a thread wake-up; then block on the reader.
+      bool got = false;
+      for (int i = 0; i < 64 && !got; ++i) got = s->reader->get_unread_count() > 0;
+      if (!got) {
+        const int64_t left = deadline.Remaining().count() / 1000;  // us
+        s->reader->wait_for_unread_message(
+            Duration_t(0, static_cast<uint32_t>(std::min<int64_t>(left, 20000) * 1000)));
+      }
+    }
+  }
+
+  Status Release(Received* r) override {
+    auto& streams = r->channel == Channel::kBroadcast ? in_all_ : in_direct_;
+    Stream* s = streams.at(r->src).get();
+    WLA3_CHECK(s->held) << "release of a chunk not held";
+    bool valid = true;
+    if (shm_) valid = s->reader->is_sample_valid(&s->shm_data[0], &s->infos[0]);
+    ReturnHeld(s);
+    r->slot = -1;
+    r->data = nullptr;
+    if (!valid) {
+      std::lock_guard<std::mutex> lock(stats_mu_);
+      stats_.overwritten++;
+      return Status::Internal("collective: shared-memory chunk from member " +
+                              std::to_string(r->src) +
+                              " was overwritten while in use (writer extra_samples too small)");
+    }
+    return Status::Ok();
+  }
+
+  Status PublishPresence(const Presence& p) override {
+    std::lock_guard<std::mutex> lock(presence_mu_);
+    msg::Presence m;
+    m.version(msg::kCollectiveVersion);
+    m.job(o_.job);
+    m.member(o_.member);
+    m.state(static_cast<uint32_t>(p.state));
+    m.generation(p.generation);
+    m.view(p.view);
+    m.committed_step(p.committed_step);
+    m.host(host_);
+    m.seq(p.seq);
+    Presence self = p;
+    self.member = o_.member;
+    self.host = host_;
+    presences_[o_.member] = {self, MonotonicNanos()};
+    if (!presence_writer_->write(&m)) {
+      return Status::Unavailable("collective: presence write failed");
+    }
+    return Status::Ok();
+  }
+
+  void ReadPresences(std::vector<Presence>* out) override {
+    std::lock_guard<std::mutex> lock(presence_mu_);
+    while (presence_reader_->take(presence_in_, presence_infos_) == ReturnCode_t::RETCODE_OK) {
+      const int64_t now = MonotonicNanos();
+      for (fdds::LoanableCollection::size_type i = 0; i < presence_in_.length(); ++i) {
+        if (!presence_infos_[i].valid_data) continue;
+        const msg::Presence& m = presence_in_[i];
+        if (m.version() != msg::kCollectiveVersion || m.job() != o_.job ||
+            m.member() >= kMaxMembers || m.member() == o_.member) {
+          continue;
+        }
+        auto& slot = presences_[m.member()];
+        if (m.seq() < slot.first.seq) continue;  // reordered older heartbeat
+        slot.first.member = m.member();
+        slot.first.state = static_cast<PresenceState>(m.state());
+        slot.first.generation = m.generation();
+        slot.first.view = m.view();
+        slot.first.committed_step = m.committed_step();
+        slot.first.host = m.host();
+        slot.first.seq = m.seq();
+        slot.second = now;
+      }
+      presence_reader_->return_loan(presence_in_, presence_infos_);
+    }
+    out->clear();
+    const int64_t now = MonotonicNanos();
+    for (const auto& [member, value] : presences_) {
+      out->push_back(value.first);
+      out->back().age_ms = (now - value.second) / 1000000;
+    }
+  }
+
+  TransportStats stats() const override {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    return stats_;
+  }
+
+ private:
+  // One incoming stream: a reader of one source's topic and the sample it holds.
+  struct Stream {
+    fdds::DataReader* reader = nullptr;
+    ChunkSeq shm_data;    // loaned from the writer's shared-memory pool
+    NetChunkSeq net_data;  // one owned sample, deserialised into
+    fdds::SampleInfoSeq infos;
+    bool held = false;
+  };
+
+  ReturnCode_t TakeOne(Stream* s) {
+    ReturnCode_t rc = shm_ ? s->reader->take(s->shm_data, s->infos, 1)
+                           : s->reader->take(s->net_data, s->infos, 1);
+    if (rc == ReturnCode_t::RETCODE_OK) s->held = true;
+    return rc;
+  }
+
+  void ReturnHeld(Stream* s) {
+    if (!s->held) return;
+    if (shm_) {
+      s->reader->return_loan(s->shm_data, s->infos);
+    }
+    // Network mode takes into preallocated samples owned by the stream: nothing to return.
+    s->held = false;
+  }
+
+  Expected<fdds::Topic*> GetTopic(const std::string& name, fdds::TypeSupport& type) {
+    auto it = topics_.find(name);
+    if (it != topics_.end()) return it->second;
+    fdds::Topic* t = participant_->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+    if (t == nullptr) return Status::Unavailable("collective: Fast DDS refused topic " + name);
+    topics_[name] = t;
+    return t;
+  }
+
+  Expected<fdds::DataWriter*> MakeWriter(const std::string& name) {
+    WLA3_ASSIGN_OR_RETURN(fdds::Topic * topic, GetTopic(name, shm_ ? chunk_type_ : net_type_));
+    fdds::DataWriterQos q = fdds::DATAWRITER_QOS_DEFAULT;
+    q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    // Send loops on this until its own deadline, so the wait stays bounded.
+    q.reliability().max_blocking_time = Millis(20);
+    q.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+    q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+    q.resource_limits().max_samples = o_.depth;
+    q.resource_limits().max_instances = 1;
+    q.resource_limits().max_samples_per_instance = o_.depth;
+    q.resource_limits().allocated_samples = o_.depth;
+    // Slots beyond the history: a slot acknowledged at the reader's take() is not reused
+    // while the reader may still hold it (PLATFORM.md, data-sharing overwrite hazard).
+    q.resource_limits().extra_samples = 2 * o_.depth + 1;
+    q.publish_mode().kind = fdds::SYNCHRONOUS_PUBLISH_MODE;
+    if (shm_) {
+      q.data_sharing().automatic();
+    } else {
+      q.data_sharing().off();
+    }
+    // Samples are sent whole; a retransmission of one lost fragment is cheap.
+    q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+    fdds::DataWriter* w = publisher_->create_datawriter(topic, q);
+    if (w == nullptr) return Status::Unavailable("collective: Fast DDS refused a writer on " + name);
+    return w;
+  }
+
+  Expected<std::unique_ptr<Stream>> MakeReader(const std::string& name) {
+    WLA3_ASSIGN_OR_RETURN(fdds::Topic * topic, GetTopic(name, shm_ ? chunk_type_ : net_type_));
+    fdds::DataReaderQos q = fdds::DATAREADER_QOS_DEFAULT;
+    q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    q.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+    q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+    // Deeper than the writer's history, or reliable large samples are rejected and
+    // resent (PLATFORM.md).
+    q.resource_limits().max_samples = 2 * o_.depth;
+    q.resource_limits().max_instances = 1;
+    q.resource_limits().max_samples_per_instance = 2 * o_.depth;
+    q.resource_limits().allocated_samples = 2 * o_.depth;
+    if (shm_) {
+      q.data_sharing().automatic();
+    } else {
+      q.data_sharing().off();
+    }
+    q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+    auto s = std::make_unique<Stream>();
+    s->reader = subscriber_->create_datareader(topic, q);
+    if (s->reader == nullptr) return Status::Unavailable("collective: Fast DDS refused a reader on " + name);
+    if (!shm_) {
+      // One owned sample with full capacity: take() deserialises into it, no allocation.
+      s->net_data.length(1);
+      s->net_data[0].data().reserve(o_.chunk_floats);
+      s->net_data.length(0);
+    }
+    return s;
+  }
+
+  DdsTransportOptions o_;
+  const uint64_t host_;
+  std::string prefix_;
+  bool shm_ = true;
+  fdds::DomainParticipant* participant_ = nullptr;
+  bool own_participant_ = false;
+  fdds::Publisher* publisher_ = nullptr;
+  fdds::Subscriber* subscriber_ = nullptr;
+  fdds::TypeSupport chunk_type_, net_type_, presence_type_;
+  std::map<std::string, fdds::Topic*> topics_;
+  fdds::DataWriter* out_all_ = nullptr;
+  std::map<uint16_t, fdds::DataWriter*> out_direct_;
+  std::map<uint16_t, std::unique_ptr<Stream>> in_all_, in_direct_;
+  msg::NetChunk net_sample_;
+  fdds::DataWriter* presence_writer_ = nullptr;
+  fdds::DataReader* presence_reader_ = nullptr;
+  std::mutex presence_mu_;
+  PresenceSeq presence_in_;
+  fdds::SampleInfoSeq presence_infos_;
+  std::map<uint16_t, std::pair<Presence, int64_t>> presences_;
+  mutable std::mutex stats_mu_;
+  TransportStats stats_;
+};
+
+}  // namespace
+
+Expected<std::unique_ptr<Transport>> CreateDdsTransport(const DdsTransportOptions& options) {
+  WLA3_RETURN_IF_ERROR(options.Validate());
+  auto t = std::make_unique<DdsTransport>(options);
+  WLA3_RETURN_IF_ERROR(t->Init());
+  return std::unique_ptr<Transport>(std::move(t));
+}
+
+}  // namespace wla3::collective
