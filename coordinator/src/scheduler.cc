@@ -12,7 +12,8 @@
 namespace wla3::coordinator {
 namespace {
 
-using nlohmann::json;
+// ordered_json: replies keep the field order they are built in (result-table columns).
+using json = nlohmann::ordered_json;
 constexpr const char* kLog = "coordinator";
 
 jobs::ControlReplyMsg Reply(const jobs::ControlRequestMsg& r, const Status& s,
@@ -424,15 +425,17 @@ Status Scheduler::CompleteAttempt(Running& run, int64_t now) {
   running_.erase(a.id);
   a.state = jobs::kReportSucceeded;
   a.ended_ms = now;
-  json ranks = json::array();
+  // ordered_json keeps each stage's column order for the result table.
+  nlohmann::ordered_json ranks = nlohmann::ordered_json::array();
   for (const auto& rk : a.ranks) {
-    json row = ParseOr(rk.result_json, json::object());
+    nlohmann::ordered_json row = nlohmann::ordered_json::parse(rk.result_json, nullptr, false);
+    if (row.is_discarded()) row = nlohmann::ordered_json::object();
     if (!row.is_object()) row = {{"value", row}};
-    json entry = {{"rank", rk.rank}, {"worker", rk.worker_id}};
-    entry.update(row);
+    nlohmann::ordered_json entry = {{"rank", rk.rank}, {"worker", rk.worker_id}};
+    for (auto it = row.begin(); it != row.end(); ++it) entry[it.key()] = it.value();
     ranks.push_back(entry);
   }
-  json stage_result = {{"attempt", a.id}, {"ranks", ranks}};
+  nlohmann::ordered_json stage_result = {{"attempt", a.id}, {"ranks", ranks}};
   WLA3_ASSIGN_OR_RETURN(JobRecord job, store_->GetJob(a.job_id));
   WLA3_ASSIGN_OR_RETURN(auto stages, store_->GetStages(a.job_id));
   StageRecord& st = stages[size_t(a.stage_index)];
@@ -444,10 +447,12 @@ Status Scheduler::CompleteAttempt(Running& run, int64_t now) {
   bool last = size_t(a.stage_index) + 1 == stages.size();
   std::string event = "stage " + st.name + " succeeded (attempt " + a.id + ")";
   if (!IsTerminalJobState(job.state) && last) {
-    json result = {{"stages", json::array()}};
-    for (const auto& s : stages)
-      result["stages"].push_back({{"name", s.name}, {"kind", s.kind},
-                                  {"result", ParseOr(s.result_json, nullptr)}});
+    nlohmann::ordered_json result = {{"stages", nlohmann::ordered_json::array()}};
+    for (const auto& s : stages) {
+      nlohmann::ordered_json sr = nlohmann::ordered_json::parse(s.result_json, nullptr, false);
+      if (sr.is_discarded()) sr = nullptr;
+      result["stages"].push_back({{"name", s.name}, {"kind", s.kind}, {"result", sr}});
+    }
     job.state = kJobSucceeded;
     job.result_json = result.dump();
     job.ended_ms = now;
@@ -565,6 +570,16 @@ void Scheduler::HandleReport(const jobs::AttemptReportMsg& r) {
   run.unclaimed.erase(r.rank);
   RankRecord& rk = run.rec.ranks[size_t(r.rank)];
   if (rk.state != jobs::kReportRunning) return;  // already final
+  if (r.state == jobs::kReportRunning && !r.message.empty() && r.message != rk.message) {
+    // A stage's log line becomes an event, so `wla3 logs` shows it.
+    Status s = store_->AddEvent(r.job_id, "log",
+                                "rank " + std::to_string(r.rank) + " (" + r.worker_id + "): " +
+                                    r.message.substr(0, 4096),
+                                now);
+    if (!s.ok()) {
+      WLA3_LOG(kError, kLog) << s.ToString();
+    }
+  }
   rk.step = r.step;
   rk.total = r.total;
   rk.metrics_json = r.metrics_json;
@@ -742,7 +757,15 @@ jobs::ControlReplyMsg Scheduler::Submit(const jobs::ControlRequestMsg& r) {
   auto spec = jobs::ParseJobSpec(r.spec_text, name);
   if (!spec.ok()) return Reply(r, spec.status());
   std::lock_guard<std::mutex> lock(mu_);
-  std::string key = r.request_id.empty() ? "" : r.client_id + "/" + r.request_id;
+  // A client that retries a submit after a timeout sends the same submit_key, so the
+  // job is created once.
+  std::string key;
+  json args = ParseOr(r.args_json, json::object());
+  if (args.is_object() && args.contains("submit_key") && args["submit_key"].is_string()) {
+    key = args["submit_key"].get<std::string>();
+    if (key.size() > 128)
+      return Reply(r, Status::InvalidArgument("submit_key longer than 128 bytes"));
+  }
   auto job = store_->CreateJob(*spec, name, r.spec_text, key, WallMillis());
   if (!job.ok()) return Reply(r, job.status());
   WLA3_LOG(kInfo, kLog) << "job " << job->id << " (" << job->name << ") submitted";

@@ -1,0 +1,11 @@
+# wla3_cli_lib: the CLI's commands over any ClientTransport; `wla3` wires them to DDS.
+wla3_library(wla3_cli_lib
+  SOURCES src/cli.cc
+  PUBLIC_LIBS wla3_jobs
+  PRIVATE_LIBS nlohmann_json::nlohmann_json)
+
+if(TARGET wla3_jobs_dds)
+  wla3_executable(wla3
+    SOURCES src/main.cc
+    LIBS wla3_cli_lib wla3_jobs_dds CLI11::CLI11)
+endif()

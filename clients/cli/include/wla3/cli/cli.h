@@ -1,0 +1,79 @@
+// The `wla3` command-line client's commands, over any ClientTransport (DDS in the
+// binary, the in-process bus in tests). Each command writes to `out`/`err` and returns
+// the process exit code (docs/cli.md):
+//
+//   0  success (watch: the job succeeded)
+//   1  watch: the job failed
+//   2  watch: the job was cancelled
+//   3  no coordinator reachable, or it stopped answering (Unavailable, Timeout)
+//   4  refused: bad spec, unknown job, wrong state (InvalidArgument, NotFound, ...)
+//   5  internal error
+#pragma once
+
+#include <cstdint>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "wla3/common/status.h"
+#include "wla3/jobs/transport.h"
+
+namespace wla3::cli {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitJobFailed = 1;
+inline constexpr int kExitJobCancelled = 2;
+inline constexpr int kExitUnavailable = 3;
+inline constexpr int kExitRefused = 4;
+inline constexpr int kExitInternal = 5;
+
+// The exit code for a failed request.
+int ExitCodeFor(const Status& status);
+
+struct CliOptions {
+  bool json = false;                 // machine-readable output (--json)
+  int64_t request_timeout_ms = 4000;  // bound on each request, discovery included
+  // watch: give up when the coordinator has not answered for this long. Unit: ms.
+  int64_t watch_stale_ms = 30000;
+  // watch: give up after this long in any case; 0: until the job ends. Unit: ms.
+  int64_t watch_timeout_ms = 0;
+  // watch: draw the bar in place (\r) instead of one line per change. Default: tty.
+  bool interactive = false;
+};
+
+class Cli {
+ public:
+  // `transport`, `out` and `err` must outlive the Cli.
+  Cli(jobs::ClientTransport* transport, CliOptions options, std::ostream& out,
+      std::ostream& err);
+
+  int Workers();
+  // Validates the file locally (file:line:column errors without a round trip), then
+  // submits it; prints the job id (or {"job_id": ...} with --json).
+  int Submit(const std::string& path);
+  // One job in detail, or (empty id) the list of recent jobs.
+  int Status(const std::string& job_id);
+  // Follows the job until it ends: a progress bar for the running stage (step/total,
+  // rate, ETA, latest metrics), then the result. Exit code: how the job ended.
+  int Watch(const std::string& job_id);
+  int Cancel(const std::string& job_id);
+  int Logs(const std::string& job_id);
+
+ private:
+  // Sends a request; on failure prints the error and returns its exit code in `code`.
+  bool Request(jobs::ControlRequestMsg req, jobs::ControlReplyMsg* reply, int* code);
+
+  jobs::ClientTransport* transport_;
+  CliOptions options_;
+  std::ostream& out_;
+  std::ostream& err_;
+  std::string client_id_;
+};
+
+// Renders rows under a header as aligned columns (two spaces apart).
+std::string RenderTable(const std::vector<std::string>& header,
+                        const std::vector<std::vector<std::string>>& rows);
+// "[#####-----]" of `width` cells for done/total.
+std::string ProgressBar(int64_t done, int64_t total, int width);
+
+}  // namespace wla3::cli

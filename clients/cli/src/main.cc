@@ -1,0 +1,71 @@
+// wla3: the command-line client. See docs/cli.md.
+//
+//   wla3 submit deploy/jobs/doctor.yaml      -> job-1
+//   wla3 watch job-1                         progress, then the result; exit code = outcome
+//   wla3 status [job-1] | workers | logs job-1 | cancel job-1     (--json on each)
+#include <unistd.h>
+
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "wla3/cli/cli.h"
+#include "wla3/jobs/process_flags.h"
+
+int main(int argc, char** argv) {
+  using namespace wla3;
+  CLI::App app{"wla3: submit, watch and inspect wla3 jobs"};
+  app.require_subcommand(1);
+  jobs::ProcessFlags flags;
+  flags.Add(app, "wla3");
+  cli::CliOptions opts;
+  opts.interactive = ::isatty(STDOUT_FILENO) != 0;
+  app.add_flag("--json", opts.json, "machine-readable output");
+  app.add_option("--timeout-ms", opts.request_timeout_ms,
+                 "bound on each request to the coordinator, discovery included")
+      ->capture_default_str();
+  std::string job, file;
+  auto* workers = app.add_subcommand("workers", "list the workers the coordinator knows");
+  auto* submit = app.add_subcommand("submit", "submit a job spec (YAML); prints the job id");
+  submit->add_option("file", file, "job spec file")->required();
+  auto* status = app.add_subcommand("status", "a job in detail, or the recent jobs");
+  status->add_option("job", job, "job id");
+  auto* watch = app.add_subcommand("watch", "follow a job until it ends");
+  watch->add_option("job", job, "job id")->required();
+  int64_t watch_timeout_s = 0;
+  watch->add_option("--timeout-s", watch_timeout_s, "give up after this long (0: never)");
+  watch->add_flag("--no-tty{false}", opts.interactive, "one line per update, never redraw");
+  auto* cancel = app.add_subcommand("cancel", "cancel a job");
+  cancel->add_option("job", job, "job id")->required();
+  auto* logs = app.add_subcommand("logs", "a job's events");
+  logs->add_option("job", job, "job id")->required();
+  for (auto* sub : {workers, submit, status, watch, cancel, logs}) {
+    sub->add_flag("--json", opts.json, "machine-readable output");
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    int rc = app.exit(e);
+    return rc == 0 ? 0 : cli::kExitRefused;
+  }
+  opts.watch_timeout_ms = watch_timeout_s * 1000;
+  auto dds_opts = flags.Resolve();
+  if (!dds_opts.ok()) {
+    std::cerr << "wla3: " << dds_opts.status().message() << "\n";
+    return cli::kExitRefused;
+  }
+  // The CLI only talks; keep its DDS logging quiet unless asked.
+  auto transport = jobs::MakeDdsClientTransport(*dds_opts);
+  if (!transport.ok()) {
+    std::cerr << "wla3: " << transport.status().message() << "\n";
+    return cli::ExitCodeFor(transport.status());
+  }
+  cli::Cli c(transport->get(), opts, std::cout, std::cerr);
+  if (*workers) return c.Workers();
+  if (*submit) return c.Submit(file);
+  if (*status) return c.Status(job);
+  if (*watch) return c.Watch(job);
+  if (*cancel) return c.Cancel(job);
+  if (*logs) return c.Logs(job);
+  return cli::kExitRefused;
+}

@@ -1,0 +1,111 @@
+#include "wla3/stages/stage.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "wla3/stages/doctor.h"
+
+namespace wla3::stages {
+
+Expected<std::string> StageContext::CheckpointPath(int64_t step) const {
+  std::filesystem::path p =
+      std::filesystem::path(attempt.artifact_dir) / "checkpoints" / ("step-" + std::to_string(step));
+  std::error_code ec;
+  std::filesystem::create_directories(p, ec);
+  if (ec) return Status::IoError("checkpoint folder " + p.string() + ": " + ec.message());
+  return p.string();
+}
+
+Expected<std::string> StageContext::RankDir() const {
+  std::filesystem::path p =
+      std::filesystem::path(attempt.artifact_dir) / ("rank-" + std::to_string(attempt.rank));
+  std::error_code ec;
+  std::filesystem::create_directories(p, ec);
+  if (ec) return Status::IoError("rank folder " + p.string() + ": " + ec.message());
+  return p.string();
+}
+
+bool StageContext::CheckpointDue(int64_t step, int64_t fallback) const {
+  int64_t every = attempt.checkpoint_interval > 0 ? attempt.checkpoint_interval : fallback;
+  return every > 0 && step > 0 && step % every == 0;
+}
+
+const StageRegistry& StageRegistry::Builtin() {
+  static const StageRegistry* registry = [] {
+    auto* r = new StageRegistry();
+    RegisterBuiltinStages(*r);
+    return r;
+  }();
+  return *registry;
+}
+
+Status StageRegistry::Register(const std::string& kind, StageFactory factory) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (factories_.count(kind)) return Status::AlreadyExists("stage kind " + kind + " registered twice");
+  factories_[kind] = std::move(factory);
+  return Status::Ok();
+}
+
+Expected<std::unique_ptr<Stage>> StageRegistry::Create(const std::string& kind) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = factories_.find(kind);
+  if (it == factories_.end())
+    return Status::NotFound("no stage implementation for kind '" + kind + "' in this worker");
+  return it->second();
+}
+
+std::vector<std::string> StageRegistry::Kinds() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  std::vector<std::string> out;
+  for (const auto& [k, f] : factories_) out.push_back(k);
+  return out;
+}
+
+void RegisterBuiltinStages(StageRegistry& registry) {
+  // One line per stage kind; keep in step with core/jobs/src/stage_schema.cc.
+  (void)registry.Register("doctor", [] { return MakeDoctorStage(); });
+}
+
+Status WriteFileAtomic(const std::string& path, const std::string& data) {
+  std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return Status::IoError(tmp + ": " + std::strerror(errno));
+  size_t off = 0;
+  while (off < data.size()) {
+    ssize_t n = ::write(fd, data.data() + off, data.size() - off);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      std::string err = std::strerror(errno);
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      return Status::IoError(tmp + ": write: " + err);
+    }
+    off += size_t(n);
+  }
+  if (::fsync(fd) != 0 || ::close(fd) != 0) {
+    ::unlink(tmp.c_str());
+    return Status::IoError(tmp + ": fsync/close: " + std::strerror(errno));
+  }
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::string err = std::strerror(errno);
+    ::unlink(tmp.c_str());
+    return Status::IoError("rename " + tmp + " -> " + path + ": " + err);
+  }
+  return Status::Ok();
+}
+
+Expected<std::string> ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::NotFound(path + ": cannot open");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+}  // namespace wla3::stages

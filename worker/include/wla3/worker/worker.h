@@ -1,0 +1,90 @@
+// A wla3 worker: announces itself (host, cores, idle/busy/draining), takes assignments
+// addressed to it, runs each attempt's rank through the Stage interface on a thread of
+// its own, and reports progress, checkpoints and the result. One attempt at a time.
+//
+//   Worker w(opts, transport.get(), &stages::StageRegistry::Builtin());
+//   WLA3_RETURN_IF_ERROR(w.Start());
+//   ...
+//   w.Drain(Deadline::InMillis(30000));   // SIGTERM: finish or hand back, then
+//   w.Stop();
+//
+// Thread-safety: public methods may be called from any thread.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+
+#include "wla3/jobs/transport.h"
+#include "wla3/stages/stage.h"
+
+namespace wla3::worker {
+
+struct WorkerOptions {
+  // Unique in the cluster: [A-Za-z0-9_.-]{1,128}. REQUIRED.
+  std::string worker_id;
+  std::string host;        // Default: gethostname()
+  uint32_t cores = 0;      // Default: std::thread::hardware_concurrency()
+  // Least time between two progress reports of a running attempt. Unit: ms.
+  // Default: 200. REQUIRES: >= 0.
+  int64_t progress_interval_ms = 200;
+  // The worker's DDS settings, handed to stages (nullptr: no DDS). Not owned.
+  const dds::ParticipantOptions* dds = nullptr;
+
+  Status Validate() const;
+};
+
+class Worker {
+ public:
+  // `transport` and `registry` must outlive the Worker.
+  Worker(WorkerOptions options, jobs::WorkerTransport* transport,
+         const stages::StageRegistry* registry);
+  ~Worker();  // Stop()
+  Worker(const Worker&) = delete;
+  Worker& operator=(const Worker&) = delete;
+
+  Status Start();
+  // Stops taking work and waits until the running attempt ends or `deadline` passes;
+  // then cancels it and reports it handed back. Returns true if nothing was handed back.
+  bool Drain(Deadline deadline);
+  // Cancels any running attempt (reported cancelled) and stops the transport.
+  void Stop();
+
+  // "idle", "busy" or "draining".
+  std::string state() const;
+  // Attempts this worker has finished (any outcome), oldest first, at most 1000.
+  std::vector<std::string> finished_attempts() const;
+
+ private:
+  class AttemptReporter;
+
+  void OnAssignment(const jobs::AssignmentMsg& a);
+  void RunAttempt(jobs::AssignmentMsg a, std::shared_ptr<stages::CancellationToken> cancel);
+  void PublishStatusLocked();
+  void ReportFinal(const jobs::AssignmentMsg& a, const std::string& state,
+                   const std::string& message, const std::string& result);
+
+  WorkerOptions options_;
+  jobs::WorkerTransport* transport_;
+  const stages::StageRegistry* registry_;
+  int64_t started_ms_ = 0;
+
+  mutable std::mutex mu_;
+  std::string state_ = jobs::kWorkerIdle;
+  bool draining_ = false;
+  bool stopped_ = false;
+  std::string current_attempt_;
+  jobs::AssignmentMsg current_;
+  std::shared_ptr<stages::CancellationToken> cancel_;
+  std::string cancel_reason_;  // "cancelled" or "handed_back"
+  std::deque<std::string> finished_;
+  std::set<std::string> finished_set_;
+  std::thread runner_;
+  std::condition_variable idle_cv_;
+};
+
+}  // namespace wla3::worker

@@ -1,0 +1,64 @@
+// wla3-worker: runs stage attempts assigned by the coordinator.
+//
+//   wla3-worker --name w1 [--domain N] [--profile local] [--drain-timeout-ms 30000]
+//
+// SIGTERM/SIGINT drain it: it takes no new work, finishes the running attempt within
+// --drain-timeout-ms or hands it back to the coordinator, then exits 0.
+#include <csignal>
+#include <iostream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+
+#include "wla3/common/log.h"
+#include "wla3/jobs/process_flags.h"
+#include "wla3/worker/worker.h"
+
+namespace {
+volatile std::sig_atomic_t g_stop = 0;
+void OnSignal(int) { g_stop = 1; }
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace wla3;
+  CLI::App app{"wla3-worker: runs wla3 stage attempts"};
+  jobs::ProcessFlags flags;
+  flags.Add(app, "wla3-worker");
+  worker::WorkerOptions opts;
+  int64_t drain_ms = 30000;
+  app.add_option("--name", opts.worker_id, "worker id, unique in the cluster")->required();
+  app.add_option("--drain-timeout-ms", drain_ms,
+                 "on SIGTERM, how long the running attempt may take before it is handed back")
+      ->capture_default_str();
+  app.add_option("--progress-interval-ms", opts.progress_interval_ms,
+                 "least time between progress reports")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  auto dds_opts = flags.Resolve();
+  if (!dds_opts.ok()) {
+    std::cerr << "wla3-worker: " << dds_opts.status().ToString() << "\n";
+    return 2;
+  }
+  if (Status s = opts.Validate(); !s.ok()) {
+    std::cerr << "wla3-worker: " << s.ToString() << "\n";
+    return 2;
+  }
+  opts.dds = &dds_opts->participant;
+  auto transport = jobs::MakeDdsWorkerTransport(*dds_opts);
+  if (!transport.ok()) {
+    std::cerr << "wla3-worker: " << transport.status().ToString() << "\n";
+    return 1;
+  }
+  worker::Worker w(opts, transport->get(), &stages::StageRegistry::Builtin());
+  if (Status s = w.Start(); !s.ok()) {
+    std::cerr << "wla3-worker: " << s.ToString() << "\n";
+    return 1;
+  }
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  bool clean = w.Drain(Deadline::InMillis(drain_ms));
+  w.Stop();
+  WLA3_LOG(kInfo, "worker") << "stopped" << (clean ? "" : " (handed an attempt back)");
+  return 0;
+}
