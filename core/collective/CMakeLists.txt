@@ -7,5 +7,6 @@ wla3_library(wla3_collective
     src/membership.cc
     transport/inproc/inproc_transport.cc
     transport/dds/dds_transport.cc
+    transport/shm/shm_transport.cc
   PUBLIC_LIBS wla3_common
-  PRIVATE_LIBS wla3_idl_collective fastrtps fastcdr)
+  PRIVATE_LIBS wla3_idl_collective fastrtps fastcdr rt)

@@ -90,11 +90,7 @@ Status Allreduce::RunBucket(uint32_t bucket, float* data, size_t n, uint64_t ste
 Status Allreduce::Bucket(uint32_t op, uint32_t bucket, float* data, size_t n, uint64_t step) {
   if (n == 0) return Status::Ok();
   WLA3_CHECK_LE(n, size_t{UINT32_MAX});
-  if (resolved_algorithm() == AllreduceAlgorithm::kRing && comm_->world() > 2) {
-    return Ring(op, bucket, data, n, step);
-  }
-  // With two ranks the ring and publish-all move the same bytes; publish-all has one
-  // phase instead of two, so it is used for both.
+  if (resolved_algorithm() == AllreduceAlgorithm::kRing) return Ring(op, bucket, data, n, step);
   return PublishAll(op, bucket, data, n, step);
 }
 

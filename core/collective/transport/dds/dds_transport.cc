@@ -346,10 +346,15 @@ class DdsTransport final : public Transport {
       if (deadline.Expired()) {
         return Status::Timeout("nothing from member " + std::to_string(src));
       }
-      // A short spin catches the common case of a peer that is microseconds behind
-      // without paying a thread wake-up; then block on the reader.
+      // Spinning (with yields, so the reader's own delivery thread can run on a busy
+      // core) catches a peer that is microseconds behind without paying a futex
+      // wake-up; after spin_us the reader blocks.
+      const int64_t spin_until = MonotonicNanos() + spin_ns_;
       bool got = false;
-      for (int i = 0; i < 64 && !got; ++i) got = s->reader->get_unread_count() > 0;
+      while (!got && MonotonicNanos() < spin_until) {
+        got = s->reader->get_unread_count() > 0;
+        if (!got) std::this_thread::yield();
+      }
       if (!got) {
         const int64_t left = deadline.Remaining().count() / 1000;  // us
         s->reader->wait_for_unread_message(
@@ -531,6 +536,7 @@ class DdsTransport final : public Transport {
 
   DdsTransportOptions o_;
   const uint64_t host_;
+  const int64_t spin_ns_ = 20000;
   std::string prefix_;
   bool shm_ = true;
   fdds::DomainParticipant* participant_ = nullptr;

@@ -31,8 +31,8 @@ struct CommunicatorOptions {
   // Default: 10000. REQUIRES: > 0.
   int64_t timeout_ms = 10000;
   // Chunks a rank sends ahead of what it has received, per stream. Clamped below the
-  // transport's stream depth. Default: 4. REQUIRES: >= 1.
-  int window = 4;
+  // transport's stream depth. Default: 8. REQUIRES: >= 1.
+  int window = 8;
   // Asked between slices of every wait (every poll_ms): a non-OK Status ends the wait
   // with that Status. The training loop passes Membership::CheckView here so that a
   // lost peer ends a collective within its lease rather than after timeout_ms.

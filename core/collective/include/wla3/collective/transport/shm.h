@@ -1,0 +1,46 @@
+// Shared-memory transport for members on one host: chunk streams are rings in POSIX
+// shared memory, heartbeats and presence go over DDS (a DdsTransport it owns).
+//
+// Why next to DdsMode::kSharedMemory: Fast DDS data-sharing moves the same plain chunks
+// with one copy, but every sample costs a wake-up of the reader's delivery thread
+// (~100 us here), which caps small allreduces at ~10 k/s and large ones at ~2.5 GB/s
+// (docs/collective.md, docs/benchmarks.md). These rings are read by polling, so a
+// chunk is visible to its reader within a microsecond.
+//
+// Layout: one segment per stream, /dev/shm/wla3c.<domain>.<job>.m<src>.all (read by every
+// peer) and ....m<src>.to.m<dst>; each holds `depth` slots of (ChunkHeader, floats), a
+// write sequence and one read cursor per member. The writer reuses a slot only after
+// every reader of the generation has released it, so there is no overwrite hazard.
+// Segments are touched when created (no page faults later) and unlinked by their writer
+// on destruction; a killed writer's segments are removed by the next writer of the
+// same name.
+//
+// Thread-safety: as Transport (transport.h).
+#pragma once
+
+#include <memory>
+
+#include "wla3/collective/transport.h"
+#include "wla3/collective/transport/dds.h"
+
+namespace wla3::collective {
+
+struct ShmTransportOptions {
+  // Domain, job and member (shared with the presence DdsTransport). Only `domain`,
+  // `job`, `member`, `participant_lease_ms`, `lease_ms` and `participant` are used.
+  DdsTransportOptions dds;
+  // Slots per stream. Default: 16. REQUIRES: 2 <= depth <= 1024.
+  int depth = 16;
+  // Floats per slot. Default: 65536 (256 KiB). REQUIRES: 1 <= chunk_floats <=
+  // kMaxChunkFloats.
+  size_t chunk_floats = 65536;
+  // How long a wait spins before it yields and then sleeps. Unit: us. Default: 100.
+  int64_t spin_us = 100;
+
+  Status Validate() const;
+};
+
+// Errors: InvalidArgument, IoError (shm_open/mmap), Unavailable (DDS).
+Expected<std::unique_ptr<Transport>> CreateShmTransport(const ShmTransportOptions& options);
+
+}  // namespace wla3::collective
