@@ -90,7 +90,7 @@ class Parser {
                                const OptionSchema& o) const {
     if (!n.IsScalar())
       return Error(Code::kInvalidArgument, n, path,
-                   std::string("must be a ") + std::string(OptionTypeName(o.type)));
+                   "must be a scalar of type " + std::string(OptionTypeName(o.type)));
     const std::string& s = n.Scalar();
     OptionValue v;
     switch (o.type) {

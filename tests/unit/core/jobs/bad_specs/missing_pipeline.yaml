@@ -1,0 +1,3 @@
+# expect: missing required key 'pipeline'
+version: 1
+name: x

@@ -1,0 +1,4 @@
+# expect: missing required key 'version'
+name: x
+pipeline:
+  - stage: doctor

@@ -1,0 +1,6 @@
+# expect: YAML syntax:
+version: 1
+name: x
+pipeline:
+  - stage: doctor
+    options: {rounds: 3
