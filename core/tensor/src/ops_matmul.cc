@@ -34,12 +34,20 @@ void ForBatch(int64_t batch, int64_t flops_per_entry, Fn&& fn) {
   }
 }
 
-// out[r, :] += bias for every row (parallel over rows).
-void AddBias(float* out, const float* bias, int64_t rows, int64_t cols) {
-  internal::ParallelFor(rows, 64, [&](int64_t s, int64_t e) {
-    const Eigen::Map<const Eigen::ArrayXf> b(bias, cols);
-    for (int64_t r = s; r < e; ++r) Eigen::Map<Eigen::ArrayXf>(out + r * cols, cols) += b;
+// out = x W^T + bias. The bias rows are written first and the product accumulated onto
+// them: Eigen's "C = A B" zeroes C before accumulating anyway, so the bias costs no
+// extra pass over the output.
+void LinearForward(const float* x, const float* w, const float* bias, float* out, int64_t n,
+                   int64_t in, int64_t outf) {
+  if (bias == nullptr) {
+    Gemm(x, n, in, false, w, outf, in, true, out, false);
+    return;
+  }
+  internal::ParallelFor(n, 256, [&](int64_t s, int64_t e) {
+    const Eigen::Map<const Eigen::ArrayXf> b(bias, outf);
+    for (int64_t r = s; r < e; ++r) Eigen::Map<Eigen::ArrayXf>(out + r * outf, outf) = b;
   });
+  Gemm(x, n, in, false, w, outf, in, true, out, true);
 }
 
 // bias_grad += column sums of g (rows x cols), in fixed order so that results do not
@@ -168,8 +176,8 @@ Tensor Linear(const Tensor& x, const Tensor& weight, const Tensor& bias) {
   const Shape out_shape = LinearOutShape(x, weight, bias);
   const int64_t n = x.shape().rows(), in = weight.dim(1), outf = weight.dim(0);
   Tensor out = internal::NewTensor(out_shape);
-  Gemm(x.data(), n, in, false, weight.data(), outf, in, true, out.data(), false);
-  if (bias.defined()) AddBias(out.data(), bias.data(), n, outf);
+  LinearForward(x.data(), weight.data(), bias.defined() ? bias.data() : nullptr, out.data(), n, in,
+                outf);
   if (internal::ShouldRecord({&x, &weight, &bias})) {
     ImplPtr xi = x.impl(), wi = weight.impl(), oi = out.impl();
     ImplPtr bi = bias.defined() ? bias.impl() : nullptr;
@@ -185,16 +193,13 @@ Tensor LinearGelu(const Tensor& x, const Tensor& weight, const Tensor& bias) {
   // The pre-activation is kept for the backward rule only when recording.
   Tensor pre = internal::NewTensor(out_shape);
   Tensor out = internal::NewTensor(out_shape);
-  Gemm(x.data(), n, in, false, weight.data(), outf, in, true, pre.data(), false);
-  float* pz = pre.data();
+  LinearForward(x.data(), weight.data(), bias.defined() ? bias.data() : nullptr, pre.data(), n, in,
+                outf);
+  const float* pz = pre.data();
   float* py = out.data();
-  const float* pb = bias.defined() ? bias.data() : nullptr;
-  internal::ParallelFor(n, 16, [&](int64_t s, int64_t e) {
-    for (int64_t r = s; r < e; ++r) {
-      Eigen::Map<Eigen::ArrayXf> z(pz + r * outf, outf);
-      if (pb) z += Eigen::Map<const Eigen::ArrayXf>(pb, outf);
-      Eigen::Map<Eigen::ArrayXf>(py + r * outf, outf) = internal::GeluForward(z);
-    }
+  internal::ParallelFor(n * outf, internal::kElementwiseGrain, [&](int64_t s, int64_t e) {
+    Eigen::Map<Eigen::ArrayXf>(py + s, e - s) =
+        internal::GeluForward(Eigen::Map<const Eigen::ArrayXf>(pz + s, e - s));
   });
   if (record) {
     ImplPtr xi = x.impl(), wi = weight.impl(), oi = out.impl(), zi = pre.impl();
