@@ -70,11 +70,17 @@ void Gemm(const float* a, int64_t a_rows, int64_t a_cols, int64_t lda, bool tran
                    accumulate);
     return;
   }
-  // Split the longer side of C, at multiples of 16 (whole SIMD registers).
+  // Split the longer side of C, at multiples of 16 (whole SIMD registers). Products
+  // with a long inner dim (weight gradients) get one block per thread, since every
+  // block re-packs the whole other operand; the rest get a few blocks per thread,
+  // handed out dynamically (see ParallelFor).
   const bool split_rows = m >= n;
   const int64_t extent = split_rows ? m : n;
-  const int64_t parts = std::min<int64_t>(threads, std::max<int64_t>(1, extent / 16));
-#pragma omp parallel for num_threads(static_cast <int>(parts)) schedule(static)
+  const bool reduction_heavy = k >= 4 * std::max(m, n);
+  const int64_t per_thread = reduction_heavy ? 1 : 4;
+  const int64_t parts = std::min<int64_t>(per_thread * threads, std::max<int64_t>(1, extent / 32));
+  const int team = static_cast<int>(std::min<int64_t>(threads, parts));
+#pragma omp parallel for num_threads(team) schedule(dynamic, 1)
   for (int64_t t = 0; t < parts; ++t) {
     const int64_t begin = (extent * t / parts) / 16 * 16;
     const int64_t end = t + 1 == parts ? extent : (extent * (t + 1) / parts) / 16 * 16;

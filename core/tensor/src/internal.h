@@ -47,7 +47,9 @@ inline float* GradOf(const Tensor& t) {
 }
 
 // Runs fn(begin, end) over [0, n) in chunks on the OpenMP team when n is large enough
-// that threading pays (cost: rough work units per element).
+// that threading pays (grain: the smallest chunk worth a thread). Chunks are handed
+// out dynamically, a few per thread, so that a thread descheduled by another process
+// on a shared machine delays only its current chunk, not the whole op.
 template <typename Fn>
 void ParallelFor(int64_t n, int64_t grain, Fn&& fn) {
   const int threads = omp_in_parallel() ? 1 : omp_get_max_threads();
@@ -55,8 +57,9 @@ void ParallelFor(int64_t n, int64_t grain, Fn&& fn) {
     if (n > 0) fn(int64_t{0}, n);
     return;
   }
-  const int64_t chunks = std::min<int64_t>(threads, (n + grain - 1) / grain);
-#pragma omp parallel for num_threads(static_cast <int>(chunks)) schedule(static)
+  const int64_t chunks = std::min<int64_t>(4 * int64_t(threads), (n + grain - 1) / grain);
+  const int team = static_cast<int>(std::min<int64_t>(threads, chunks));
+#pragma omp parallel for num_threads(team) schedule(dynamic, 1)
   for (int64_t c = 0; c < chunks; ++c) {
     const int64_t begin = n * c / chunks;
     const int64_t end = n * (c + 1) / chunks;

@@ -29,6 +29,12 @@ if ! /usr/bin/python3 -c "import torch" 2>/dev/null; then
 fi
 echo "# core benchmark: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"
 echo "# rounds=$rounds steps=$steps; load average: $(cut -d' ' -f1-3 /proc/loadavg)"
+# Threads that sleep at barriers instead of spinning: on a machine shared with other
+# processes spinning threads steal the cores their own team needs (measured here:
+# 2-thread steps 2-4x slower with the default spin policy under load). Applies to
+# both sides alike (PyTorch uses the same libgomp).
+export OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-passive}"
+echo "# OMP_WAIT_POLICY=$OMP_WAIT_POLICY"
 out="$(mktemp)"
 trap 'rm -f "$out"' EXIT
 for ((r = 1; r <= rounds; r++)); do
