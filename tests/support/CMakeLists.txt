@@ -3,3 +3,10 @@
 wla3_library(wla3_test_support
   SOURCES src/support.cc
   PUBLIC_LIBS wla3_common)
+
+# wla3_test_cluster: coordinator + workers + client in one process over the in-process
+# transport ("wla3/testing/in_process_cluster.h").
+wla3_library(wla3_test_cluster
+  SOURCES src/in_process_cluster.cc
+  PUBLIC_LIBS wla3_coordinator_lib wla3_worker_lib wla3_test_support
+  PRIVATE_LIBS nlohmann_json::nlohmann_json)
