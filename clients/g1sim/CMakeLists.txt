@@ -1,0 +1,17 @@
+# wla3_g1sim: the simulated AgiBot G1 (MuJoCo), its scenes and tasks, headless
+# rendering, the Ceres-IK scripted expert, episode recording, and the DDS robot client.
+# wla3-g1sim: the command line (record, render, inspect, run, expert-serve).
+find_package(mujoco REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+find_package(Ceres 2.1 REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio video)
+
+wla3_library(wla3_g1sim
+  SOURCES
+    src/task.cc src/scene.cc src/sim.cc src/renderer.cc src/contact_sheet.cc src/ik.cc
+    src/expert.cc src/recorder.cc
+  PUBLIC_LIBS wla3_common wla3_data
+  PRIVATE_LIBS mujoco::mujoco PkgConfig::OSMESA Ceres::ceres ${OpenCV_LIBS})
+
+wla3_executable(wla3-g1sim SOURCES src/main.cc LIBS wla3_g1sim CLI11::CLI11)

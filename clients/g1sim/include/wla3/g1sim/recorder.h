@@ -1,0 +1,46 @@
+// Runs scripted-expert episodes in the simulator and (optionally) records them as
+// episode files (core/data) for a data family:
+//   g1    head + both wrist cameras with depth, joint/effector/lift/head/end-pose state,
+//         joint and gripper actions, primitive labels;
+//   human the head camera only, showing a human hand (no state, no actions);
+//   umi   the acting hand-held gripper's camera, its pose and opening (no arm state).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "wla3/common/status.h"
+#include "wla3/data/episode.h"
+#include "wla3/g1sim/expert.h"
+#include "wla3/g1sim/renderer.h"
+#include "wla3/g1sim/task.h"
+
+namespace wla3::g1sim {
+
+struct EpisodeOptions {
+  Task task = Task::kEraser;
+  Setting setting = Setting::kStandard;
+  Family family = Family::kG1;
+  uint64_t seed = 0;
+  RenderOptions render;       // camera size; Default: 64×64 with depth
+  int max_steps = 450;        // episode timeout in control steps; Default: 450 (15 s)
+  int success_hold = 5;       // steps the goal must hold after the plan ends; Default: 5
+  double expert_noise = 1.0;  // Default: 1
+  Status Validate() const;
+};
+
+struct EpisodeOutcome {
+  bool success = false;
+  int steps = 0;
+  Arm arm = Arm::kLeft;
+  ExpertStats expert;
+};
+
+// Runs one expert episode. With `record` non-null, renders every step and fills it in
+// the layout of docs/data-format.md (without rendering it runs physics only).
+Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& options, data::Episode* record);
+
+// The file name of an episode: "<task>_<setting>_<family>_<seed>.h5".
+std::string EpisodeFileName(const EpisodeOptions& options);
+
+}  // namespace wla3::g1sim

@@ -1,0 +1,163 @@
+#include "wla3/g1sim/recorder.h"
+
+#include <cstdio>
+
+namespace wla3::g1sim {
+namespace {
+
+// Appends one row to a per-step float array.
+void Push(data::Array<float>* a, std::initializer_list<double> v) {
+  for (double x : v) a->data.push_back(static_cast<float>(x));
+}
+
+}  // namespace
+
+Status EpisodeOptions::Validate() const {
+  WLA3_RETURN_IF_ERROR(render.Validate());
+  if (max_steps < 10 || max_steps > 100000)
+    return Status::InvalidArgument("EpisodeOptions: max_steps must be within 10..100000");
+  if (success_hold < 1) return Status::InvalidArgument("EpisodeOptions: success_hold must be >= 1");
+  return Status::Ok();
+}
+
+std::string EpisodeFileName(const EpisodeOptions& o) {
+  return std::string(TaskName(o.task)) + "_" + std::string(SettingName(o.setting)) + "_" +
+         std::string(FamilyName(o.family)) + "_" + std::to_string(o.seed) + ".h5";
+}
+
+Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& o, data::Episode* rec) {
+  WLA3_RETURN_IF_ERROR(o.Validate());
+  SimOptions so;
+  so.model.render_width = o.render.width;
+  so.model.render_height = o.render.height;
+  WLA3_ASSIGN_OR_RETURN(auto sim, Sim::Create(MakeScene(o.task, o.setting, o.family, o.seed), so));
+  ExpertOptions eo;
+  eo.seed = o.seed;
+  eo.noise = o.expert_noise;
+  WLA3_ASSIGN_OR_RETURN(auto expert, Expert::Plan(*sim, eo));
+  std::unique_ptr<Renderer> renderer;
+  if (rec) {
+    WLA3_ASSIGN_OR_RETURN(renderer, Renderer::Create(*sim, o.render));
+  }
+
+  EpisodeOutcome out;
+  out.arm = sim->scene().arm;
+  out.expert = expert->stats();
+  const int a = static_cast<int>(out.arm);
+  const std::string umi_cam = a == 0 ? "hand_left" : "hand_right";
+  std::vector<std::string> cams;
+  if (o.family == Family::kG1)
+    cams = CameraNames();
+  else if (o.family == Family::kHuman)
+    cams = {"head"};
+  else
+    cams = {umi_cam};
+  const bool depth = o.render.depth && o.family == Family::kG1;
+
+  data::Array<float> joint, effector, lift, head, end_pos, end_quat, act_joint, act_eff, stamp;
+  std::vector<uint8_t> labels;
+  std::map<std::string, data::Array<uint8_t>> images;
+  std::map<std::string, data::Array<uint16_t>> depths;
+  CameraFrame frame;
+  int hold = 0;
+  for (int t = 0; t < o.max_steps; ++t) {
+    const ExpertStep& step = expert->At(t);
+    if (rec) {
+      for (const auto& c : cams) {
+        WLA3_RETURN_IF_ERROR(renderer->Render(c, o.family, &frame));
+        auto& img = images[c].data;
+        img.insert(img.end(), frame.rgb.begin(), frame.rgb.end());
+        if (depth) {
+          auto& d = depths[c].data;
+          d.insert(d.end(), frame.depth_mm.begin(), frame.depth_mm.end());
+        }
+      }
+      const NativeVector s = sim->State();
+      const auto extra = sim->ExtraState();
+      Push(&stamp, {t * sim->control_dt()});
+      labels.push_back(static_cast<uint8_t>(step.label));
+      if (o.family == Family::kG1) {
+        for (int i = 0; i < 14; ++i) joint.data.push_back(static_cast<float>(s[i]));
+        Push(&effector, {s[14], s[15]});
+        Push(&lift, {extra[0]});
+        Push(&head, {extra[1], extra[2]});
+        for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+          Vec3 p;
+          Quat q;
+          sim->EndPose(arm, &p, &q);
+          Push(&end_pos, {p[0], p[1], p[2]});
+          Push(&end_quat, {q[0], q[1], q[2], q[3]});
+        }
+        for (int i = 0; i < 14; ++i) act_joint.data.push_back(static_cast<float>(step.action[i]));
+        Push(&act_eff, {step.action[14], step.action[15]});
+      } else if (o.family == Family::kUmi) {
+        Vec3 p;
+        Quat q;
+        sim->EndPose(out.arm, &p, &q);
+        Push(&end_pos, {p[0], p[1], p[2]});
+        Push(&end_quat, {q[0], q[1], q[2], q[3]});
+        Push(&effector, {s[14 + a]});
+      }
+    }
+    sim->Step(step.action);
+    out.steps = t + 1;
+    if (t + 1 >= expert->size() && sim->TaskSuccess()) {
+      if (++hold >= o.success_hold) {
+        out.success = true;
+        break;
+      }
+    } else {
+      hold = 0;
+    }
+  }
+  if (!rec) return out;
+
+  const size_t T = static_cast<size_t>(out.steps);
+  const size_t H = static_cast<size_t>(o.render.height), W = static_cast<size_t>(o.render.width);
+  data::Episode& ep = *rec;
+  ep = data::Episode{};
+  ep.num_steps = out.steps;
+  ep.attrs.embodiment = std::string(EmbodimentProfile(o.family));
+  ep.attrs.family = std::string(FamilyName(o.family));
+  ep.attrs.instruction = Instruction(o.task, o.seed);
+  ep.attrs.task = std::string(TaskName(o.task));
+  ep.attrs.setting = std::string(SettingName(o.setting));
+  ep.attrs.arm = std::string(ArmName(out.arm));
+  ep.attrs.fps = 1.0 / sim->control_dt();
+  ep.attrs.success = out.success;
+  ep.attrs.seed = static_cast<int64_t>(o.seed);
+  auto put = [&](const char* key, data::Array<float>& arr, std::vector<size_t> tail) {
+    arr.dims = {T};
+    arr.dims.insert(arr.dims.end(), tail.begin(), tail.end());
+    ep.arrays[key] = std::move(arr);
+  };
+  put(data::kTimestamp, stamp, {});
+  if (o.family == Family::kG1) {
+    put(data::kStateJointPosition, joint, {14});
+    put(data::kStateEffectorPosition, effector, {2});
+    put(data::kStateLiftPosition, lift, {1});
+    put(data::kStateHeadPosition, head, {2});
+    put(data::kStateEndPosition, end_pos, {2, 3});
+    put(data::kStateEndOrientation, end_quat, {2, 4});
+    put(data::kActionJointPosition, act_joint, {14});
+    put(data::kActionEffectorPosition, act_eff, {2});
+  } else if (o.family == Family::kUmi) {
+    put(data::kStateEndPosition, end_pos, {1, 3});
+    put(data::kStateEndOrientation, end_quat, {1, 4});
+    put(data::kStateEffectorPosition, effector, {1});
+  }
+  for (auto& [c, img] : images) {
+    img.dims = {T, H, W, 3};
+    ep.images[c] = std::move(img);
+  }
+  for (auto& [c, d] : depths) {
+    d.dims = {T, H, W};
+    ep.depth[c] = std::move(d);
+  }
+  ep.primitive.dims = {T};
+  ep.primitive.data = std::move(labels);
+  ep.primitive_names = PrimitiveNames();
+  return out;
+}
+
+}  // namespace wla3::g1sim
