@@ -1,0 +1,104 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "wla3/g1sim/expert.h"
+#include "wla3/g1sim/recorder.h"
+#include "wla3/g1sim/renderer.h"
+#include "wla3/g1sim/sim.h"
+
+namespace wla3::g1sim {
+namespace {
+
+TEST(Sim, ObjectRestsWhileTheRobotHoldsHome) {
+  auto sim = Sim::Create(MakeScene(Task::kCharger, Setting::kStandard, Family::kG1, 1), {});
+  ASSERT_TRUE(sim.ok()) << sim.status().ToString();
+  const Vec3 p0 = (*sim)->ObjectPos();
+  for (int i = 0; i < 60; ++i) (*sim)->Step((*sim)->HomeAction());
+  const Vec3 p1 = (*sim)->ObjectPos();
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(p0[i], p1[i], 2e-3);
+  EXPECT_FALSE((*sim)->TaskSuccess());
+}
+
+TEST(Sim, ClosingAnEmptyHandNeverWelds) {
+  auto sim = Sim::Create(MakeScene(Task::kEraser, Setting::kStandard, Family::kG1, 2), {});
+  ASSERT_TRUE(sim.ok());
+  NativeVector a = (*sim)->HomeAction();
+  a[14] = a[15] = 0;  // close both grippers in the air
+  for (int i = 0; i < 30; ++i) (*sim)->Step(a);
+  EXPECT_FALSE((*sim)->Grasped(Arm::kLeft));
+  EXPECT_FALSE((*sim)->Grasped(Arm::kRight));
+  EXPECT_LT((*sim)->State()[14], 0.005);  // fingers really closed
+}
+
+TEST(Sim, NanActionsAreIgnoredNotPropagated) {
+  auto sim = Sim::Create(MakeScene(Task::kEraser, Setting::kStandard, Family::kG1, 2), {});
+  ASSERT_TRUE(sim.ok());
+  NativeVector a = (*sim)->HomeAction();
+  a[3] = std::nan("");
+  (*sim)->Step(a);
+  for (double v : (*sim)->State()) EXPECT_TRUE(std::isfinite(v));
+}
+
+// One full expert episode per task family (shelf, bookshelf, bin); the full 50-seed
+// figures come from clients/g1sim/scripts/expert_success.sh.
+class ExpertEpisode : public ::testing::TestWithParam<Task> {};
+TEST_P(ExpertEpisode, SucceedsAndLabelsEveryPrimitive) {
+  EpisodeOptions o;
+  o.task = GetParam();
+  o.seed = 5;
+  o.render.width = o.render.height = 16;
+  data::Episode ep;
+  auto r = RunExpertEpisode(o, &ep);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_TRUE(r->success);
+  EXPECT_EQ(r->expert.collisions_left, 0);
+  std::vector<int> seen(kNumPrimitives, 0);
+  for (uint8_t l : ep.primitive.data) seen.at(l)++;
+  for (int p = 0; p < kNumPrimitives; ++p) EXPECT_GT(seen[p], 0) << PrimitiveNames()[p];
+  EXPECT_EQ(ep.images.size(), 3u);
+  EXPECT_EQ(ep.arrays.at(data::kStateJointPosition).dims[0], static_cast<size_t>(r->steps));
+}
+INSTANTIATE_TEST_SUITE_P(Tasks, ExpertEpisode,
+                         ::testing::Values(Task::kPencilCase, Task::kBook, Task::kTrash));
+
+TEST(Recorder, FamiliesRecordOnlyTheirModalities) {
+  EpisodeOptions o;
+  o.task = Task::kEraser;
+  o.seed = 1;
+  o.render.width = o.render.height = 16;
+  o.max_steps = 20;
+  data::Episode human, umi;
+  o.family = Family::kHuman;
+  ASSERT_TRUE(RunExpertEpisode(o, &human).ok());
+  EXPECT_TRUE(human.arrays.count(data::kStateJointPosition) == 0);
+  EXPECT_TRUE(human.arrays.count(data::kActionJointPosition) == 0);
+  EXPECT_EQ(human.images.count("head"), 1u);
+  o.family = Family::kUmi;
+  ASSERT_TRUE(RunExpertEpisode(o, &umi).ok());
+  EXPECT_EQ(umi.arrays.count(data::kStateJointPosition), 0u);
+  EXPECT_EQ(umi.arrays.at(data::kStateEndPosition).dims, (std::vector<size_t>{20, 1, 3}));
+}
+
+TEST(Renderer, CamerasSeeDifferentThingsAndDepthIsMetric) {
+  auto sim = Sim::Create(MakeScene(Task::kBook, Setting::kStandard, Family::kG1, 0), {});
+  ASSERT_TRUE(sim.ok());
+  auto r = Renderer::Create(**sim, {});
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  CameraFrame head, hand;
+  ASSERT_TRUE((*r)->Render("head", Family::kG1, &head).ok());
+  ASSERT_TRUE((*r)->Render("hand_left", Family::kG1, &hand).ok());
+  EXPECT_EQ(head.rgb.size(), 64u * 64 * 3);
+  EXPECT_NE(head.rgb, hand.rgb);
+  // The head is ~1.3 m above the floor and looks at the table: depth in 0.2..3 m.
+  const uint16_t centre = head.depth_mm[32 * 64 + 32];
+  EXPECT_GT(centre, 200);
+  EXPECT_LT(centre, 3000);
+  CameraFrame human;
+  ASSERT_TRUE((*r)->Render("head", Family::kHuman, &human).ok());
+  EXPECT_NE(human.rgb, head.rgb);  // the robot's arms are replaced by a human hand
+  EXPECT_FALSE((*r)->Render("tail", Family::kG1, &head).ok());
+}
+
+}  // namespace
+}  // namespace wla3::g1sim

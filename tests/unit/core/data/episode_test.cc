@@ -1,0 +1,131 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <unistd.h>
+
+#include "wla3/data/episode.h"
+
+namespace wla3::data {
+namespace {
+
+std::string TempPath(const std::string& name) {
+  return (std::filesystem::temp_directory_path() /
+          ("wla3_data_" + std::to_string(::getpid()) + "_" + name))
+      .string();
+}
+
+Episode MakeG1(int T) {
+  Episode ep;
+  ep.num_steps = T;
+  ep.attrs = {.embodiment = "agibot_g1", .family = "g1", .instruction = "put the eraser on the shelf",
+              .task = "eraser", .setting = "standard", .arm = "left", .fps = 30, .success = true,
+              .seed = 7};
+  auto arr = [&](size_t cols) {
+    Array<float> a{{static_cast<size_t>(T), cols}, {}};
+    for (size_t i = 0; i < a.size(); ++i) a.data.push_back(0.01f * i);
+    return a;
+  };
+  ep.arrays[kStateJointPosition] = arr(14);
+  ep.arrays[kStateEffectorPosition] = arr(2);
+  ep.arrays[kActionJointPosition] = arr(14);
+  ep.arrays[kActionEffectorPosition] = arr(2);
+  Array<uint8_t> img{{static_cast<size_t>(T), 8, 8, 3}, {}};
+  for (size_t i = 0; i < img.size(); ++i) img.data.push_back(static_cast<uint8_t>(i * 7));
+  ep.images["head"] = img;
+  ep.depth["head"] = {{static_cast<size_t>(T), 8, 8}, std::vector<uint16_t>(T * 64, 800)};
+  ep.primitive = {{static_cast<size_t>(T)}, std::vector<uint8_t>(T, 3)};
+  ep.primitive_names = {"reach", "grasp", "lift", "transport", "place", "release", "retreat"};
+  return ep;
+}
+
+TEST(Episode, RoundTripsEveryStreamAndAttribute) {
+  const std::string path = TempPath("round.h5");
+  const Episode ep = MakeG1(5);
+  ASSERT_TRUE(WriteEpisode(path, ep).ok());
+  auto back = ReadEpisode(path);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->attrs.instruction, ep.attrs.instruction);
+  EXPECT_EQ(back->attrs.seed, 7);
+  EXPECT_TRUE(back->attrs.success);
+  EXPECT_EQ(back->num_steps, 5);
+  EXPECT_EQ(back->arrays.at(kStateJointPosition).data, ep.arrays.at(kStateJointPosition).data);
+  EXPECT_EQ(back->images.at("head").data, ep.images.at("head").data);
+  EXPECT_EQ(back->depth.at("head").data, ep.depth.at("head").data);
+  EXPECT_EQ(back->primitive_names, ep.primitive_names);
+  auto r = EpisodeReader::Open(path);
+  ASSERT_TRUE(r.ok());
+  auto frame = r->ReadImageFrame("head", 2);
+  ASSERT_TRUE(frame.ok());
+  EXPECT_EQ(frame->dims, (std::vector<size_t>{8, 8, 3}));
+  EXPECT_EQ(frame->data[0], ep.images.at("head").data[2 * 192]);
+  EXPECT_TRUE(ValidateEpisodeFile(path).ok());
+  std::filesystem::remove(path);
+}
+
+TEST(Episode, HumanEpisodeHasNoStateKeysAtAll) {
+  const std::string path = TempPath("human.h5");
+  Episode ep = MakeG1(4);
+  ep.attrs.family = "human";
+  ep.attrs.embodiment = "human_hand";
+  ep.arrays.clear();
+  ep.depth.clear();
+  ASSERT_TRUE(WriteEpisode(path, ep).ok());
+  auto r = EpisodeReader::Open(path);
+  ASSERT_TRUE(r.ok());
+  EXPECT_FALSE(r->Has(kStateJointPosition));
+  EXPECT_EQ(r->ReadFloat(kStateJointPosition).status().code(), Code::kNotFound);
+  EXPECT_TRUE(ValidateEpisodeFile(path).ok());
+  std::filesystem::remove(path);
+}
+
+TEST(Episode, ValidatorNamesAMissingRequiredStream) {
+  const std::string path = TempPath("missing.h5");
+  Episode ep = MakeG1(4);
+  ep.arrays.erase(kActionJointPosition);
+  ASSERT_TRUE(WriteEpisode(path, ep).ok());
+  const auto rep = ValidateEpisodeFile(path);
+  ASSERT_FALSE(rep.ok());
+  EXPECT_NE(rep.problems[0].find("action/joint/position"), std::string::npos);
+  std::filesystem::remove(path);
+}
+
+TEST(Episode, WriterRejectsRowsThatDisagreeWithNumSteps) {
+  Episode ep = MakeG1(4);
+  ep.num_steps = 5;
+  EXPECT_EQ(WriteEpisode(TempPath("bad.h5"), ep).code(), Code::kInvalidArgument);
+}
+
+TEST(Episode, TruncatedFileIsReportedAsCorruption) {
+  const std::string path = TempPath("trunc.h5");
+  ASSERT_TRUE(WriteEpisode(path, MakeG1(20)).ok());
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) / 2);
+  const auto rep = ValidateEpisodeFile(path);
+  ASSERT_FALSE(rep.ok());
+  EXPECT_NE(rep.problems[0].find("corruption"), std::string::npos) << rep.problems[0];
+  std::filesystem::remove(path);
+}
+
+TEST(Episode, FlippedBytesInAnImageChunkAreCaught) {
+  const std::string path = TempPath("flip.h5");
+  ASSERT_TRUE(WriteEpisode(path, MakeG1(20), {.deflate_level = 0}).ok());
+  // Overwrite bytes near the end (chunked image/depth data); the Fletcher-32
+  // checksum on every frame chunk must catch it.
+  const auto size = std::filesystem::file_size(path);
+  {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    for (std::streamoff off = size / 3; off < static_cast<std::streamoff>(2 * size / 3); off += 97) {
+      f.seekp(off);
+      f.put('\x5a');
+    }
+  }
+  EXPECT_FALSE(ValidateEpisodeFile(path).ok());
+  std::filesystem::remove(path);
+}
+
+TEST(Episode, MissingFileIsNotFound) {
+  EXPECT_EQ(EpisodeReader::Open("/nonexistent/ep.h5").status().code(), Code::kNotFound);
+}
+
+}  // namespace
+}  // namespace wla3::data
