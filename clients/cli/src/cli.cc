@@ -215,7 +215,9 @@ int Cli::Submit(const std::string& path) {
   req.op = jobs::kOpSubmit;
   req.spec_name = path;
   req.spec_text = text.str();
-  req.args_json = json{{"submit_key", client_id_ + "-submit"}}.dump();
+  // Unique per submit, the same for its retry (see below).
+  req.args_json =
+      json{{"submit_key", client_id_ + "-" + std::to_string(++submits_)}}.dump();
   req.client_id = client_id_;
   auto r = transport_->Call(req, Deadline::InMillis(options_.request_timeout_ms));
   if (!r.ok() && r.status().code() == Code::kTimeout) {

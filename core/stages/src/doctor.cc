@@ -127,8 +127,8 @@ class DoctorStage final : public Stage {
     nlohmann::ordered_json row = {{"host", ctx.host},
                 {"cores", ctx.cores},
                 {"gflops", round1(best_gflops, 10)},
-                {"rtt_us_p50", round1(Percentile(rtts_us, 0.5), 1)},
-                {"rtt_us_p99", round1(Percentile(rtts_us, 0.99), 1)},
+                {"rtt_us_p50", round1(Percentile(rtts_us, 0.5), 100)},
+                {"rtt_us_p99", round1(Percentile(rtts_us, 0.99), 100)},
                 {"bandwidth_MBps", round1(measured ? bw_sum / double(measured) : 0, 10)},
                 {"rounds", measured}};
     return row.dump();

@@ -68,6 +68,7 @@ class Cli {
   std::ostream& out_;
   std::ostream& err_;
   std::string client_id_;
+  int submits_ = 0;
 };
 
 // Renders rows under a header as aligned columns (two spaces apart).

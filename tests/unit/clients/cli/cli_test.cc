@@ -1,0 +1,162 @@
+#include "wla3/cli/cli.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "wla3/testing/gate_stage.h"
+#include "wla3/testing/in_process_cluster.h"
+#include "wla3/testing/support.h"
+
+namespace wla3::cli {
+namespace {
+
+TEST(RenderTable, AlignsColumnsUnderUpperCaseHeaders) {
+  std::string t = RenderTable({"id", "state"}, {{"w1", "idle"}, {"worker-22", "busy"}});
+  EXPECT_EQ(t, "ID         STATE\nw1         idle\nworker-22  busy\n");
+}
+
+TEST(ProgressBar, FillsInProportion) {
+  EXPECT_EQ(ProgressBar(0, 10, 10), "[----------]");
+  EXPECT_EQ(ProgressBar(5, 10, 10), "[#####-----]");
+  EXPECT_EQ(ProgressBar(12, 10, 4), "[####]");
+  EXPECT_EQ(ProgressBar(3, 0, 4), "[----]");
+}
+
+TEST(ExitCodeFor, SaysHowACommandEnded) {
+  EXPECT_EQ(ExitCodeFor(Status::Ok()), kExitOk);
+  EXPECT_EQ(ExitCodeFor(Status::Unavailable("x")), kExitUnavailable);
+  EXPECT_EQ(ExitCodeFor(Status::Timeout("x")), kExitUnavailable);
+  EXPECT_EQ(ExitCodeFor(Status::InvalidArgument("x")), kExitRefused);
+  EXPECT_EQ(ExitCodeFor(Status::NotFound("x")), kExitRefused);
+  EXPECT_EQ(ExitCodeFor(Status::Internal("x")), kExitInternal);
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    gate_ = std::make_shared<testing::GateState>();
+    testing::RegisterGateStage(reg_, "doctor", gate_);
+    testing::InProcessCluster::Options o;
+    o.db_path = dir_.File("jobs.db");
+    o.artifact_dir = dir_.File("art");
+    o.registry = &reg_;
+    cluster_ = std::make_unique<testing::InProcessCluster>(o);
+    ASSERT_TRUE(cluster_->StartCoordinator().ok());
+    ASSERT_TRUE(cluster_->AddWorker("w1").ok());
+  }
+  std::string WriteSpec(const std::string& text) {
+    std::string path = dir_.File("spec.yaml");
+    std::ofstream(path) << text;
+    return path;
+  }
+  testing::TempDir dir_;
+  std::shared_ptr<testing::GateState> gate_;
+  stages::StageRegistry reg_;
+  std::unique_ptr<testing::InProcessCluster> cluster_;
+  std::ostringstream out_, err_;
+};
+
+TEST_F(CliTest, SubmitPrintsTheIdAndWatchExitsZeroWithTheResult) {
+  Cli cli(cluster_->client(), {}, out_, err_);
+  ASSERT_EQ(cli.Submit(WriteSpec("version: 1\nname: t\npipeline:\n  - stage: doctor\n")), kExitOk)
+      << err_.str();
+  std::string id = out_.str().substr(0, out_.str().find('\n'));
+  EXPECT_EQ(id, "job-1");
+  out_.str("");
+  std::thread release([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    gate_->Release();
+  });
+  int rc = cli.Watch(id);
+  release.join();
+  EXPECT_EQ(rc, kExitOk) << err_.str();
+  std::string o = out_.str();
+  // Updates that arrive together are drawn once, so which steps show varies; the
+  // running line and its bar do not.
+  EXPECT_NE(o.find("job-1 t [running] stage 1/1 doctor"), std::string::npos) << o;
+  EXPECT_NE(o.find("/10 round"), std::string::npos) << o;
+  EXPECT_NE(o.find("job-1 succeeded"), std::string::npos) << o;
+  EXPECT_NE(o.find("RANK  WORKER  RESUMED_FROM"), std::string::npos) << o;
+}
+
+TEST_F(CliTest, WatchExitCodeSaysFailedOrCancelled) {
+  Cli cli(cluster_->client(), {}, out_, err_);
+  gate_->fail = true;
+  ASSERT_EQ(cli.Submit(WriteSpec("version: 1\nname: f\nmax_attempts: 1\npipeline:\n"
+                                 "  - stage: doctor\n")),
+            kExitOk);
+  EXPECT_EQ(cli.Watch("job-1"), kExitJobFailed);
+  gate_->fail = false;
+  ASSERT_EQ(cli.Submit(WriteSpec("version: 1\nname: c\npipeline:\n  - stage: doctor\n")), kExitOk);
+  std::thread cancel([&] {
+    ASSERT_TRUE(cluster_->WaitForJobState("job-2", "running", Deadline::InMillis(5000)));
+    std::ostringstream o, e;
+    Cli other(cluster_->client(), {}, o, e);
+    EXPECT_EQ(other.Cancel("job-2"), kExitOk) << e.str();
+  });
+  EXPECT_EQ(cli.Watch("job-2"), kExitJobCancelled);
+  cancel.join();
+}
+
+TEST_F(CliTest, BadSpecIsRefusedLocallyWithItsLocation) {
+  Cli cli(cluster_->client(), {}, out_, err_);
+  std::string path = WriteSpec("version: 1\nname: t\npipeline:\n  - stage: doctor\n    options:\n"
+                               "      gemm_n: 1\n");
+  EXPECT_EQ(cli.Submit(path), kExitRefused);
+  EXPECT_NE(err_.str().find(path + ":6:15: pipeline[0].options.gemm_n: 1 is out of range"),
+            std::string::npos)
+      << err_.str();
+  EXPECT_EQ(cli.Submit(dir_.File("missing.yaml")), kExitRefused);
+  EXPECT_EQ(cli.Watch("job-77"), kExitRefused);
+  EXPECT_NE(err_.str().find("no job job-77"), std::string::npos) << err_.str();
+}
+
+TEST_F(CliTest, JsonOutputsParse) {
+  CliOptions o;
+  o.json = true;
+  Cli cli(cluster_->client(), o, out_, err_);
+  ASSERT_EQ(cli.Submit(WriteSpec("version: 1\nname: j\npipeline:\n  - stage: doctor\n")), kExitOk);
+  EXPECT_EQ(nlohmann::json::parse(out_.str())["job_id"], "job-1");
+  gate_->Release();
+  ASSERT_TRUE(cluster_->WaitForJobState("job-1", "succeeded", Deadline::InMillis(5000)));
+  for (int which = 0; which < 4; ++which) {
+    out_.str("");
+    int rc = which == 0 ? cli.Status("job-1") : which == 1 ? cli.Status("")
+           : which == 2 ? cli.Workers() : cli.Logs("job-1");
+    ASSERT_EQ(rc, kExitOk) << err_.str();
+    auto j = nlohmann::json::parse(out_.str(), nullptr, false);
+    ASSERT_FALSE(j.is_discarded()) << out_.str();
+    if (which == 0) {
+      EXPECT_EQ(j["state"], "succeeded");
+    }
+    if (which == 1) {
+      EXPECT_EQ(j["jobs"].size(), 1u);
+    }
+    if (which == 2) {
+      EXPECT_EQ(j["workers"][0]["id"], "w1");
+    }
+    if (which == 3) {
+      EXPECT_EQ(j["events"][0]["kind"], "submitted");
+    }
+  }
+  out_.str("");
+  EXPECT_EQ(cli.Watch("job-1"), kExitOk);
+  std::string last = out_.str();
+  last.pop_back();  // the final newline
+  last = last.substr(last.rfind('\n') + 1);
+  EXPECT_EQ(nlohmann::json::parse(last)["state"], "succeeded");
+}
+
+TEST_F(CliTest, NoCoordinatorIsExitThreeWithAClearMessage) {
+  cluster_->StopCoordinator();
+  Cli cli(cluster_->client(), {}, out_, err_);
+  EXPECT_EQ(cli.Workers(), kExitUnavailable);
+  EXPECT_NE(err_.str().find("no coordinator reachable"), std::string::npos) << err_.str();
+}
+
+}  // namespace
+}  // namespace wla3::cli
