@@ -114,6 +114,15 @@ class DdsTransport final : public Transport {
     for (auto* s : {&in_all_, &in_direct_}) {
       for (auto& [m, stream] : *s) ReturnHeld(stream.get());
     }
+    // A writer deleted with chunks its readers have not taken loses them (the last
+    // chunks of a broadcast, say): give the readers a bounded moment to take them.
+    const Deadline linger = Deadline::InMillis(2000);
+    auto drain = [&](fdds::DataWriter* w) {
+      const int64_t left_ms = linger.Remaining().count() / 1000000;
+      if (w != nullptr && left_ms > 0) (void)w->wait_for_acknowledgments(Millis(left_ms));
+    };
+    drain(out_all_);
+    for (auto& [m, w] : out_direct_) drain(w);
     publisher_->delete_contained_entities();
     subscriber_->delete_contained_entities();
     participant_->delete_publisher(publisher_);
@@ -462,8 +471,12 @@ class DdsTransport final : public Transport {
     if (!s->held) return;
     if (shm_) {
       s->reader->return_loan(s->shm_data, s->infos);
+    } else {
+      // Owned, preallocated samples: empty the sequences so that the next take() fills
+      // them again (their buffers stay allocated).
+      s->net_data.length(0);
+      s->infos.length(0);
     }
-    // Network mode takes into preallocated samples owned by the stream: nothing to return.
     s->held = false;
   }
 
@@ -482,7 +495,10 @@ class DdsTransport final : public Transport {
     q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
     // Send loops on this until its own deadline, so the wait stays bounded.
     q.reliability().max_blocking_time = Millis(20);
-    q.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+    // Transient-local: a reader that matches after the writer's first chunks still gets
+    // them from the history (a data-sharing reader that matches late otherwise starts
+    // after them). What it gets from an older generation is dropped by generation.
+    q.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
     q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
     q.resource_limits().max_samples = o_.depth;
     q.resource_limits().max_instances = 1;
@@ -508,7 +524,7 @@ class DdsTransport final : public Transport {
     WLA3_ASSIGN_OR_RETURN(fdds::Topic * topic, GetTopic(name, shm_ ? chunk_type_ : net_type_));
     fdds::DataReaderQos q = fdds::DATAREADER_QOS_DEFAULT;
     q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-    q.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+    q.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
     q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
     // Deeper than the writer's history, or reliable large samples are rejected and
     // resent (PLATFORM.md).
@@ -530,6 +546,9 @@ class DdsTransport final : public Transport {
       s->net_data.length(1);
       s->net_data[0].data().reserve(o_.chunk_floats);
       s->net_data.length(0);
+      // take() into owned buffers needs equal maxima for data and infos.
+      s->infos.length(1);
+      s->infos.length(0);
     }
     return s;
   }

@@ -15,7 +15,8 @@
 //   wla3c/<job>/m<m>/all         broadcast stream, read by every peer
 //   wla3c/<job>/m<m>/to/m<d>     direct stream to member d
 //   wla3c/<job>/presence         heartbeats (Presence), liveliness lease = lease_ms
-// QoS: reliable, keep-all, writer history `depth`, reader history 2*depth, volatile;
+// QoS: reliable, keep-all, writer history `depth`, reader history 2*depth, transient-local
+// (a reader that matches late still gets the chunks written before);
 // a full writer history blocks Send (bounded by its deadline).
 //
 // Thread-safety: as Transport (transport.h). Owns its DDS entities (and the

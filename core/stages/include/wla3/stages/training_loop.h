@@ -1,0 +1,148 @@
+// The data-parallel training loop every training stage uses (DESIGN.md §5).
+//
+// Per step s, on every rank of the current generation:
+//   1. The global batch of s is a pure function of (seed, s): sample k of B is chosen by
+//      the model's dataset; this rank takes samples [rank*B/W, (rank+1)*B/W), and every
+//      random draw of sample k is seeded by (seed, s, k) (SampleSeed). So W ranks on
+//      B/W samples each compute what 1 rank computes on B, up to float round-off.
+//   2. Forward: the model returns, per loss branch b, the local mask count D_b (the
+//      denominator) and the local numerator N_b (sum of masked per-element losses).
+//   3. One small allreduce of [D, N, admit] gives the global sums, so masked losses are
+//      ratios of global sums: L_b = N_b / D_b. The per-branch EMA normaliser
+//      m_b <- rho m_b + (1 - rho) L_b (paper appendix; first value m_b = L_b) is updated
+//      from the global L_b, so every rank holds the same m_b.
+//   4. Backward of sum_b lambda_b N_b / (D_b sg(m_b)): after the bucketed allreduce of
+//      gradient sums, every rank holds the gradient of the global normalised loss.
+//   5. NaN/Inf anywhere in the reduced gradient (identical bits on every rank) skips the
+//      step on every rank: no parameter, moment or EMA change; the batch is consumed.
+//   6. AdamW step; the state is committed in memory (params, moments, EMA, step).
+//   7. Every hash_every steps the parameter hashes of all ranks are compared; a mismatch
+//      fails the job with both hashes named.
+// Membership (collective/membership.h): a lost peer (lease), a stalled collective or a
+// peer in a newer generation makes the survivors roll back to their last commit and form
+// the next generation (if at least min_world remain); the member with the most committed
+// progress then broadcasts its state to all (newcomers included) and training goes on
+// from that step. Joiners are admitted at a step boundary decided by rank 0. The global
+// batch does not depend on the world size, so neither learning rate nor batch changes
+// when the world changes (docs/collective.md).
+//
+// Thread-safety: one thread runs a TrainingLoop. Nothing is allocated per step by the
+// loop itself (the model's forward/backward allocate through the tensor pool).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "wla3/collective/allreduce.h"
+#include "wla3/collective/broadcast.h"
+#include "wla3/collective/communicator.h"
+#include "wla3/collective/membership.h"
+#include "wla3/common/status.h"
+#include "wla3/nn/optimizer.h"
+#include "wla3/nn/parameter_arena.h"
+
+namespace wla3::stages {
+
+// Seed of every random draw of global sample `index` at `step`.
+uint64_t SampleSeed(uint64_t seed, int64_t step, int64_t index);
+
+// What a model exposes to the loop. Implemented by each training stage's model.
+class DataParallelModel {
+ public:
+  virtual ~DataParallelModel() = default;
+  virtual nn::ParameterArena& arena() = 0;
+  virtual int num_branches() const = 0;
+  // Runs the forward pass on global samples [begin, end) of the batch of `step` (end -
+  // begin may be 0) and keeps what Backward needs. Writes per branch the local mask
+  // count counts[b] and the local loss numerator numerators[b].
+  virtual void Forward(int64_t step, int64_t begin, int64_t end, float* counts,
+                       float* numerators) = 0;
+  // Accumulates into arena().grads() the gradient of sum_b weights[b] * N_b of the last
+  // Forward.
+  virtual void Backward(const float* weights) = 0;
+};
+
+struct TrainingLoopOptions {
+  // Steps to train (global batches). REQUIRES: >= 1.
+  int64_t steps = 50;
+  // Samples per global batch, split over the ranks. REQUIRES: >= 1.
+  int64_t global_batch = 64;
+  // lambda_b per branch; empty means 1 for every branch.
+  std::vector<float> branch_weights;
+  // EMA factor rho of the loss normalisers. REQUIRES: 0 <= ema_rho < 1. Default: 0.99.
+  float ema_rho = 0.99f;
+  // Normalise branch losses by their EMA (the paper's scheme); false: plain sum of
+  // lambda_b L_b (EMA still tracked). Default: true.
+  bool normalise = true;
+  float learning_rate = 1e-3f;
+  nn::AdamWOptions adamw;
+  // Steps between parameter-hash comparisons. Default: 10. REQUIRES: >= 1.
+  int64_t hash_every = 10;
+  // Gradient bucket size (fixed for the job). Unit: floats. Default: 1 Mi.
+  size_t bucket_floats = size_t{1} << 20;
+  collective::AllreduceAlgorithm algorithm = collective::AllreduceAlgorithm::kAuto;
+  // Bound of every collective wait. Unit: ms. Default: 10000.
+  int64_t timeout_ms = 10000;
+  collective::MembershipOptions membership;
+  // Bound on forming a generation. Unit: ms. Default: 20000.
+  int64_t form_timeout_ms = 20000;
+  // Membership changes after which the attempt gives up. Default: 16.
+  int max_reforms = 16;
+  // Fault injection for tests: NaN into this member's local gradient at this step.
+  int64_t inject_nan_step = -1;
+  int inject_nan_member = -1;
+
+  Status Validate() const;
+};
+
+// What a step did, for progress reports and tests.
+struct StepReport {
+  int64_t step = 0;  // the step just completed (0-based)
+  uint32_t generation = 0;
+  int world = 0;
+  int rank = 0;
+  bool skipped = false;  // non-finite gradient: no update
+  std::vector<float> branch_loss;  // global L_b (NaN where D_b == 0)
+  std::vector<float> ema;          // m_b after the step
+  double compute_ms = 0;           // forward + backward + optimizer
+  double comm_ms = 0;              // gradient allreduce
+  double wait_ms = 0;              // small allreduce: mostly waiting for the slowest rank
+  uint64_t param_hash = 0;         // set on steps whose hash was compared, else 0
+};
+
+struct TrainingResult {
+  int64_t steps = 0;
+  int64_t skipped_steps = 0;
+  uint32_t generation = 0;
+  int world = 0;
+  int reforms = 0;
+  uint64_t param_hash = 0;
+  std::vector<float> ema;
+  std::vector<float> branch_loss;  // of the last step
+  double samples_per_s = 0;        // global samples per second of this run
+  double compute_ms = 0, comm_ms = 0, wait_ms = 0;  // totals
+};
+
+class TrainingLoop {
+ public:
+  // Neither the model nor the transport is owned; both outlive the loop.
+  TrainingLoop(DataParallelModel* model, collective::Transport* transport,
+               TrainingLoopOptions options);
+  ~TrainingLoop();
+
+  // Trains to options.steps. `cancelled` (may be empty) is asked between steps;
+  // `on_step` (may be empty) sees every completed step. Errors: FailedPrecondition
+  // (fewer than min_world members), Corruption (parameter hashes differ), Cancelled,
+  // Timeout/Unavailable after max_reforms membership changes.
+  Expected<TrainingResult> Run(const std::function<bool()>& cancelled,
+                               const std::function<void(const StepReport&)>& on_step);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace wla3::stages

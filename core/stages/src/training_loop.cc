@@ -1,0 +1,359 @@
+#include "wla3/stages/training_loop.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <sstream>
+
+#include "wla3/common/check.h"
+#include "wla3/common/hash.h"
+#include "wla3/common/log.h"
+
+namespace wla3::stages {
+
+using collective::Allreduce;
+using collective::AllreduceOptions;
+using collective::Broadcast;
+using collective::Communicator;
+using collective::CommunicatorOptions;
+using collective::Generation;
+using collective::Membership;
+
+uint64_t SampleSeed(uint64_t seed, int64_t step, int64_t index) {
+  const uint64_t words[3] = {seed, static_cast<uint64_t>(step), static_cast<uint64_t>(index)};
+  return Hash64(words, sizeof(words), 0x5a3b1e);
+}
+
+Status TrainingLoopOptions::Validate() const {
+  if (steps < 1) return Status::InvalidArgument("TrainingLoopOptions::steps must be >= 1");
+  if (global_batch < 1) return Status::InvalidArgument("TrainingLoopOptions::global_batch must be >= 1");
+  if (!(ema_rho >= 0.0f && ema_rho < 1.0f)) {
+    return Status::InvalidArgument("TrainingLoopOptions::ema_rho must be in [0, 1)");
+  }
+  if (hash_every < 1) return Status::InvalidArgument("TrainingLoopOptions::hash_every must be >= 1");
+  if (bucket_floats < 1) return Status::InvalidArgument("TrainingLoopOptions::bucket_floats must be >= 1");
+  if (timeout_ms <= 0 || form_timeout_ms <= 0) {
+    return Status::InvalidArgument("TrainingLoopOptions::timeout_ms and form_timeout_ms must be > 0");
+  }
+  std::string error;
+  if (!adamw.IsValid(&error)) return Status::InvalidArgument(error);
+  return membership.Validate();
+}
+
+namespace {
+
+// uint64 <-> four exact 16-bit floats, so integers survive float collectives.
+void PutU64(float* out, uint64_t v) {
+  for (int i = 0; i < 4; ++i) out[i] = static_cast<float>((v >> (16 * i)) & 0xffff);
+}
+uint64_t GetU64(const float* in) {
+  uint64_t v = 0;
+  for (int i = 0; i < 4; ++i) v |= static_cast<uint64_t>(in[i]) << (16 * i);
+  return v;
+}
+
+double Ms(int64_t a, int64_t b) { return (b - a) / 1e6; }
+
+}  // namespace
+
+struct TrainingLoop::Impl {
+  Impl(DataParallelModel* m, collective::Transport* t, TrainingLoopOptions opts)
+      : model(m),
+        transport(t),
+        o(std::move(opts)),
+        arena(m->arena()),
+        opt(arena, o.adamw),
+        membership(t, o.membership),
+        comm(t, MakeCommOptions()),
+        grads_ar(&comm, AllreduceOptions{o.algorithm, o.bucket_floats}),
+        small_ar(&comm, AllreduceOptions{o.algorithm, size_t{1} << 20}),
+        bcast(&comm) {
+    nb = model->num_branches();
+    P = arena.size();
+    if (o.branch_weights.empty()) o.branch_weights.assign(nb, 1.0f);
+    WLA3_CHECK_EQ(o.branch_weights.size(), size_t(nb)) << "one branch weight per branch";
+    ema.assign(nb, 0.0f);
+    ema_valid.assign(nb, 0.0f);
+    new_ema.assign(nb, 0.0f);
+    weights.assign(nb, 0.0f);
+    loss.assign(nb, 0.0f);
+    small.assign(2 * nb + 1, 0.0f);
+    hashes.assign(4 * collective::kMaxMembers, 0.0f);
+    state.assign(3 * P + 2 * nb + 16, 0.0f);
+    c_params.assign(P, 0.0f);
+    c_m.assign(P, 0.0f);
+    c_v.assign(P, 0.0f);
+    report.branch_loss.assign(nb, 0.0f);
+    report.ema.assign(nb, 0.0f);
+    Commit();
+  }
+
+  CommunicatorOptions MakeCommOptions() {
+    CommunicatorOptions c;
+    c.timeout_ms = o.timeout_ms;
+    c.abort_check = [this] { return membership.CheckView(comm.view()); };
+    return c;
+  }
+
+  void Commit() {
+    std::memcpy(c_params.data(), arena.data(), P * sizeof(float));
+    std::memcpy(c_m.data(), opt.m().data(), P * sizeof(float));
+    std::memcpy(c_v.data(), opt.v().data(), P * sizeof(float));
+    c_ema = ema;
+    c_ema_valid = ema_valid;
+    c_step = step;
+    c_skipped = skipped;
+    c_adam_step = opt.step();
+    c_adam_skipped = opt.skipped_steps();
+    membership.SetCommittedStep(static_cast<uint64_t>(step));
+  }
+
+  void Rollback() {
+    std::memcpy(arena.data(), c_params.data(), P * sizeof(float));
+    opt.RestoreState(c_m, c_v, c_adam_step, c_adam_skipped);
+    ema = c_ema;
+    ema_valid = c_ema_valid;
+    step = c_step;
+    skipped = c_skipped;
+  }
+
+  void Pack() {
+    float* s = state.data();
+    std::memcpy(s, arena.data(), P * sizeof(float));
+    std::memcpy(s + P, opt.m().data(), P * sizeof(float));
+    std::memcpy(s + 2 * P, opt.v().data(), P * sizeof(float));
+    float* tail = s + 3 * P;
+    std::memcpy(tail, ema.data(), nb * sizeof(float));
+    std::memcpy(tail + nb, ema_valid.data(), nb * sizeof(float));
+    PutU64(tail + 2 * nb, static_cast<uint64_t>(step));
+    PutU64(tail + 2 * nb + 4, static_cast<uint64_t>(skipped));
+    PutU64(tail + 2 * nb + 8, static_cast<uint64_t>(opt.step()));
+    PutU64(tail + 2 * nb + 12, static_cast<uint64_t>(opt.skipped_steps()));
+  }
+
+  void Unpack() {
+    const float* s = state.data();
+    std::memcpy(arena.data(), s, P * sizeof(float));
+    const float* tail = s + 3 * P;
+    opt.RestoreState(std::vector<float>(s + P, s + 2 * P), std::vector<float>(s + 2 * P, s + 3 * P),
+                     static_cast<int64_t>(GetU64(tail + 2 * nb + 8)),
+                     static_cast<int64_t>(GetU64(tail + 2 * nb + 12)));
+    std::memcpy(ema.data(), tail, nb * sizeof(float));
+    std::memcpy(ema_valid.data(), tail + nb, nb * sizeof(float));
+    step = static_cast<int64_t>(GetU64(tail + 2 * nb));
+    skipped = static_cast<int64_t>(GetU64(tail + 2 * nb + 4));
+  }
+
+  // Forms the generation after `last`, connects to it and adopts the root's state.
+  // Errors from Form (too few members) are final; the others may be retried.
+  Status Reform(uint32_t last, bool* final_error) {
+    *final_error = false;
+    Expected<Generation> g = membership.Form(last, Deadline::InMillis(o.form_timeout_ms));
+    if (!g.ok()) {
+      *final_error = true;
+      return g.status();
+    }
+    WLA3_RETURN_IF_ERROR(comm.SetGeneration(g->id, g->members, Deadline::InMillis(o.form_timeout_ms)));
+    membership.SetActive(*g);
+    int root = 0;
+    for (int r = 0; r < comm.world(); ++r) {
+      if (comm.member(r) == g->root) root = r;
+    }
+    if (comm.rank() == root) Pack();
+    WLA3_RETURN_IF_ERROR(bcast.Run(root, state.data(), state.size(), g->root_step));
+    if (comm.rank() != root) Unpack();
+    Commit();
+    WLA3_LOG(kInfo, "train") << "member " << transport->member() << ": generation " << g->id
+                             << " members " << collective::FormatMembers(g->view) << " rank "
+                             << comm.rank() << "/" << comm.world() << ", state of member "
+                             << g->root << " at step " << step;
+    return Status::Ok();
+  }
+
+  Status CompareHashes() {
+    const int world = comm.world();
+    std::fill_n(hashes.begin(), 4 * world, 0.0f);
+    const uint64_t mine = arena.Hash();
+    PutU64(hashes.data() + 4 * comm.rank(), mine);
+    WLA3_RETURN_IF_ERROR(small_ar.Run(hashes.data(), 4 * world, static_cast<uint64_t>(step)));
+    for (int r = 0; r < world; ++r) {
+      const uint64_t theirs = GetU64(hashes.data() + 4 * r);
+      if (theirs != mine) {
+        return Status::Corruption("parameter hashes differ after step " + std::to_string(step) +
+                                  " of generation " + std::to_string(comm.generation()) + ": rank " +
+                                  std::to_string(comm.rank()) + " has " + Hex64(mine) + ", rank " +
+                                  std::to_string(r) + " has " + Hex64(theirs));
+      }
+    }
+    report.param_hash = mine;
+    return Status::Ok();
+  }
+
+  Status Step(bool* admit) {
+    const int world = comm.world();
+    const int rank = comm.rank();
+    const int64_t B = o.global_batch;
+    const int64_t begin = rank * B / world, end = (rank + 1) * B / world;
+    const int64_t t0 = MonotonicNanos();
+    arena.ZeroGrad();
+    model->Forward(step, begin, end, small.data(), small.data() + nb);
+    // Rank 0 decides for everyone whether waiting joiners are admitted after this step.
+    small[2 * nb] = (rank == 0 && world < o.membership.max_world && membership.Joining() != 0)
+                        ? 1.0f
+                        : 0.0f;
+    const int64_t t1 = MonotonicNanos();
+    WLA3_RETURN_IF_ERROR(small_ar.Run(small.data(), small.size(), static_cast<uint64_t>(step)));
+    const int64_t t2 = MonotonicNanos();
+    *admit = small[2 * nb] > 0.0f;
+    for (int b = 0; b < nb; ++b) {
+      const float d = small[b], n = small[nb + b];
+      if (d > 0.0f) {
+        loss[b] = n / d;
+        new_ema[b] = ema_valid[b] > 0.0f ? o.ema_rho * ema[b] + (1.0f - o.ema_rho) * loss[b] : loss[b];
+        const float norm = o.normalise ? std::max(new_ema[b], 1e-12f) : 1.0f;
+        weights[b] = o.branch_weights[b] / (d * norm);
+      } else {
+        loss[b] = std::nanf("");
+        new_ema[b] = ema[b];
+        weights[b] = 0.0f;
+      }
+    }
+    model->Backward(weights.data());
+    if (step == o.inject_nan_step && transport->member() == o.inject_nan_member && P > 0) {
+      arena.grads()[0] = std::nanf("");
+    }
+    const int64_t t3 = MonotonicNanos();
+    WLA3_RETURN_IF_ERROR(grads_ar.Run(arena.grads(), P, static_cast<uint64_t>(step)));
+    const int64_t t4 = MonotonicNanos();
+    // The reduced gradient has the same bits on every rank, so this decision is too.
+    const bool finite = nn::GradsFinite(arena);
+    if (finite) {
+      opt.Step(o.learning_rate);
+      for (int b = 0; b < nb; ++b) {
+        if (small[b] > 0.0f) {
+          ema[b] = new_ema[b];
+          ema_valid[b] = 1.0f;
+        }
+      }
+    } else {
+      ++skipped;
+      WLA3_LOG(kWarning, "train") << "step " << step << ": non-finite gradient, skipped on every rank";
+    }
+    const int64_t t5 = MonotonicNanos();
+    report.step = step;
+    ++step;
+    report.param_hash = 0;
+    if (step % o.hash_every == 0 || step == o.steps) WLA3_RETURN_IF_ERROR(CompareHashes());
+    report.generation = comm.generation();
+    report.world = world;
+    report.rank = rank;
+    report.skipped = !finite;
+    report.branch_loss = loss;
+    report.ema = ema;
+    report.compute_ms = Ms(t0, t1) + Ms(t2, t3) + Ms(t4, t5);
+    report.wait_ms = Ms(t1, t2);
+    report.comm_ms = Ms(t3, t4);
+    return Status::Ok();
+  }
+
+  Expected<TrainingResult> Run(const std::function<bool()>& cancelled,
+                               const std::function<void(const StepReport&)>& on_step) {
+    TrainingResult result;
+    bool final_error = false;
+    Status s = Reform(0, &final_error);
+    int reforms = 0;
+    auto recover = [&](const Status& why) -> Status {
+      Status cause = why;
+      while (true) {
+        if (++reforms > o.max_reforms) {
+          return cause.WithContext("giving up after " + std::to_string(o.max_reforms) +
+                                   " membership changes");
+        }
+        WLA3_LOG(kWarning, "train") << "member " << transport->member() << " at step " << step
+                                    << ": " << cause.ToString() << "; rolling back to step " << c_step
+                                    << " and re-forming";
+        Rollback();
+        Status r = Reform(comm.generation(), &final_error);
+        if (r.ok()) return r;
+        if (final_error) return r.WithContext("after " + cause.message());
+        cause = r;
+      }
+    };
+    if (!s.ok()) {
+      if (final_error) return s;
+      WLA3_RETURN_IF_ERROR(recover(s));
+    }
+    const int64_t t_start = MonotonicNanos();
+    const int64_t first_step = step;
+    while (step < o.steps) {
+      if (cancelled && cancelled()) {
+        return Status::Cancelled("training cancelled at step " + std::to_string(step));
+      }
+      bool admit = false;
+      s = Step(&admit);
+      if (s.ok()) {
+        Commit();
+        result.compute_ms += report.compute_ms;
+        result.comm_ms += report.comm_ms;
+        result.wait_ms += report.wait_ms;
+        if (on_step) on_step(report);
+        if (admit) {
+          WLA3_LOG(kInfo, "train") << "admitting joiners after step " << report.step;
+          s = Reform(comm.generation(), &final_error);
+          if (!s.ok() && final_error) return s;
+          if (!s.ok()) WLA3_RETURN_IF_ERROR(recover(s));
+        }
+        continue;
+      }
+      const Code c = s.code();
+      if (c != Code::kUnavailable && c != Code::kTimeout && c != Code::kFailedPrecondition) return s;
+      WLA3_RETURN_IF_ERROR(recover(s));
+    }
+    const double seconds = (MonotonicNanos() - t_start) / 1e9;
+    result.steps = step;
+    result.skipped_steps = skipped;
+    result.generation = comm.generation();
+    result.world = comm.world();
+    result.reforms = reforms;
+    result.param_hash = arena.Hash();
+    result.ema = ema;
+    result.branch_loss = loss;
+    result.samples_per_s = seconds > 0 ? (step - first_step) * o.global_batch / seconds : 0;
+    membership.SetLeaving();
+    return result;
+  }
+
+  DataParallelModel* model;
+  collective::Transport* transport;
+  TrainingLoopOptions o;
+  nn::ParameterArena& arena;
+  nn::AdamW opt;
+  Membership membership;
+  Communicator comm;
+  Allreduce grads_ar;
+  Allreduce small_ar;
+  Broadcast bcast;
+  int nb = 0;
+  size_t P = 0;
+  int64_t step = 0, skipped = 0;
+  std::vector<float> ema, ema_valid, new_ema, weights, loss, small, hashes, state;
+  std::vector<float> c_params, c_m, c_v, c_ema, c_ema_valid;
+  int64_t c_step = 0, c_skipped = 0, c_adam_step = 0, c_adam_skipped = 0;
+  StepReport report;
+};
+
+TrainingLoop::TrainingLoop(DataParallelModel* model, collective::Transport* transport,
+                           TrainingLoopOptions options) {
+  Status s = options.Validate();
+  WLA3_CHECK(s.ok()) << s.ToString();
+  impl_ = std::make_unique<Impl>(model, transport, std::move(options));
+}
+
+TrainingLoop::~TrainingLoop() = default;
+
+Expected<TrainingResult> TrainingLoop::Run(const std::function<bool()>& cancelled,
+                                           const std::function<void(const StepReport&)>& on_step) {
+  return impl_->Run(cancelled, on_step);
+}
+
+}  // namespace wla3::stages

@@ -1,0 +1,54 @@
+// Allreduce, reduce and broadcast across real processes, over each transport.
+#include <gtest/gtest.h>
+
+#include "process_util.h"
+
+namespace wla3::testing {
+namespace {
+
+struct TransportCase {
+  const char* mode;
+  int world;
+};
+
+class CollectiveProcesses : public ::testing::TestWithParam<TransportCase> {};
+
+TEST_P(CollectiveProcesses, EveryCollectiveIsRightOnEveryRank) {
+  const TransportCase c = GetParam();
+  const std::string name = std::string("coll-") + c.mode + std::to_string(c.world);
+  const int domain = TestDomain(name);
+  const std::string dir = TempDir(name);
+  Processes procs;
+  std::vector<pid_t> pids;
+  for (int r = 0; r < c.world; ++r) {
+    pids.push_back(procs.Start({BinDir() + "/wla3_collective_node", "--rank", std::to_string(r),
+                                "--world", std::to_string(c.world), "--domain",
+                                std::to_string(domain), "--mode", c.mode},
+                               dir + "/rank" + std::to_string(r) + ".log"));
+    ASSERT_GT(pids.back(), 0);
+  }
+  std::vector<std::string> hashes;
+  for (int r = 0; r < c.world; ++r) {
+    const int rc = procs.Wait(pids[r], std::chrono::seconds(90));
+    const std::string log = ReadAll(dir + "/rank" + std::to_string(r) + ".log");
+    EXPECT_EQ(0, rc) << "rank " << r << " log:\n" << log;
+    // Results identical on every rank: compare the allreduce and broadcast hashes.
+    std::string h;
+    for (const auto& kv : Lines(log, "ok allreduce")) h += kv.at("hash") + ",";
+    for (const auto& kv : Lines(log, "ok broadcast")) h += kv.at("hash") + ",";
+    EXPECT_EQ(5u * 3u, Lines(log, "ok allreduce").size() + Lines(log, "ok broadcast").size())
+        << log;
+    hashes.push_back(h);
+  }
+  for (int r = 1; r < c.world; ++r) EXPECT_EQ(hashes[0], hashes[r]) << "rank " << r;
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, CollectiveProcesses,
+                         ::testing::Values(TransportCase{"shm", 2}, TransportCase{"shm", 3},
+                                           TransportCase{"dds", 3}, TransportCase{"net", 2}),
+                         [](const auto& info) {
+                           return std::string(info.param.mode) + std::to_string(info.param.world);
+                         });
+
+}  // namespace
+}  // namespace wla3::testing
