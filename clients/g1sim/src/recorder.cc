@@ -31,6 +31,8 @@ Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& o, data::Episode
   so.model.render_width = o.render.width;
   so.model.render_height = o.render.height;
   WLA3_ASSIGN_OR_RETURN(auto sim, Sim::Create(MakeScene(o.task, o.setting, o.family, o.seed), so));
+  // Let the object and lift settle on their contacts before the expert looks at them.
+  for (int i = 0; i < 5; ++i) sim->Step(sim->HomeAction());
   ExpertOptions eo;
   eo.seed = o.seed;
   eo.noise = o.expert_noise;
