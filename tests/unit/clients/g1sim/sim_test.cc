@@ -77,7 +77,9 @@ TEST(Recorder, FamiliesRecordOnlyTheirModalities) {
   o.family = Family::kUmi;
   ASSERT_TRUE(RunExpertEpisode(o, &umi).ok());
   EXPECT_EQ(umi.arrays.count(data::kStateJointPosition), 0u);
-  EXPECT_EQ(umi.arrays.at(data::kStateEndPosition).dims, (std::vector<size_t>{20, 1, 3}));
+  EXPECT_EQ(umi.arrays.at(data::kStateEndPosition).dims,
+            (std::vector<size_t>{static_cast<size_t>(umi.num_steps), 1, 3}));
+  EXPECT_EQ(umi.num_steps, 20);
 }
 
 TEST(Renderer, CamerasSeeDifferentThingsAndDepthIsMetric) {
