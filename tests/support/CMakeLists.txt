@@ -1,8 +1,9 @@
 # wla3_test_support: child processes that are always reaped, unique DDS domains, temp
 # folders, binary paths (include "wla3/testing/support.h"); netns.sh for multi-host tests.
 wla3_library(wla3_test_support
-  SOURCES src/support.cc
-  PUBLIC_LIBS wla3_common)
+  SOURCES src/support.cc src/process_cluster.cc
+  PUBLIC_LIBS wla3_common
+  PRIVATE_LIBS nlohmann_json::nlohmann_json)
 
 # wla3_test_cluster: coordinator + workers + client in one process over the in-process
 # transport ("wla3/testing/in_process_cluster.h").
