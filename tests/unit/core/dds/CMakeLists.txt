@@ -1,5 +1,5 @@
 wla3_idl(TARGET wla3_idl_dds_test_types IDL ${CMAKE_CURRENT_SOURCE_DIR}/dds_test_types.idl)
 wla3_unit_test(dds_test
-  SOURCES participant_test.cc endpoint_test.cc rpc_test.cc
+  SOURCES participant_test.cc endpoint_test.cc rpc_test.cc discovery_server_test.cc
   LIBS wla3_dds wla3_idl_dds_test_types
   TIMEOUT 60)
