@@ -225,7 +225,20 @@ Expected<Generation> Membership::Form(uint32_t last_generation, Deadline deadlin
       if (drop < 0) break;
       view &= ~(uint64_t{1} << drop);
     }
-    if (!wait_for_invitation) {
+    if (wait_for_invitation) {
+      // It may have proposed before it discovered the running generation: go back to
+      // asking to join, which is what the running members look for.
+      bool changed = false;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        changed = me_.state != PresenceState::kJoining;
+        me_.state = PresenceState::kJoining;
+        me_.generation = 0;
+        me_.view = 0;
+      }
+      if (changed) Publish();
+      proposing = false;
+    } else {
       bool changed = false;
       {
         std::lock_guard<std::mutex> lock(mu_);

@@ -1,0 +1,164 @@
+// Faults of the data-parallel training loop across real processes (shared-memory
+// transport, presence over DDS): kill -9 of a worker, a worker joining mid-run, too few
+// workers left, and NaN in one rank's gradients.
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "../../integration/collective/regress_runs.h"
+
+namespace wla3::testing {
+namespace {
+
+constexpr int kLeaseMs = 1000;
+
+// Waits until `log` shows a step line with step >= `step`; false after `timeout`.
+bool WaitForStep(const std::string& log, int step, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    auto lines = Lines(ReadAll(log), "step=");
+    if (!lines.empty() && std::stoi(lines.back().at("step")) >= step) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
+int64_t NowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+struct Cluster {
+  RegressConfig config;
+  int domain = 0;
+  std::string dir;
+  Processes procs;
+  std::map<int, pid_t> pids;
+
+  explicit Cluster(RegressConfig c) : config(std::move(c)) {
+    domain = TestDomain(config.name);
+    dir = TempDir(config.name);
+  }
+  std::string Log(int m) const { return dir + "/m" + std::to_string(m) + ".log"; }
+  void Start(int member) {
+    pids[member] = procs.Start(RegressArgs(config, member, domain, dir), Log(member));
+    ASSERT_GT(pids[member], 0);
+  }
+  int Wait(int member, int seconds) { return procs.Wait(pids[member], std::chrono::seconds(seconds)); }
+};
+
+std::vector<std::string> SlowSteps(std::vector<std::string> extra = {}) {
+  std::vector<std::string> f = {"--lease-ms", std::to_string(kLeaseMs), "--step-sleep-ms", "25",
+                                "--timeout-ms", "4000"};
+  f.insert(f.end(), extra.begin(), extra.end());
+  return f;
+}
+
+TEST(CollectiveFaults, KillNineOfOneWorkerOfThreeTrainingContinuesOnTwo) {
+  const int steps = 60;
+  RegressRun reference = RunRegress({.name = "killref", .world = 1, .steps = steps});
+  ASSERT_EQ(0, reference.exit_codes[0]) << reference.logs[0];
+
+  Cluster c({.name = "kill9", .world = 3, .steps = steps,
+             .flags = SlowSteps({"--min-world", "2", "--max-world", "3"})});
+  for (int m = 0; m < 3; ++m) c.Start(m);
+  ASSERT_TRUE(WaitForStep(c.Log(2), 15, std::chrono::seconds(30))) << ReadAll(c.Log(2));
+  const int64_t killed_ms = NowMs();
+  c.procs.Kill9(c.pids[2]);
+  for (int m = 0; m < 2; ++m) {
+    const int rc = c.Wait(m, 60);
+    const std::string log = ReadAll(c.Log(m));
+    ASSERT_EQ(0, rc) << log;
+    auto lines = Lines(log, "step=");
+    ASSERT_FALSE(lines.empty());
+    EXPECT_EQ("2", lines.back().at("world")) << log;
+    EXPECT_EQ(std::to_string(steps - 1), lines.back().at("step"));
+    // The first step completed by the world of two: within the lease plus a step (plus
+    // slack for forming the generation on a busy machine).
+    int64_t resumed_ms = -1;
+    for (const auto& l : lines) {
+      if (l.at("world") == "2") {
+        resumed_ms = std::stoll(l.at("t_ms"));
+        break;
+      }
+    }
+    ASSERT_GT(resumed_ms, 0) << log;
+    std::printf("member %d: first step on two workers %lld ms after kill -9 (lease %d ms)\n", m,
+                static_cast<long long>(resumed_ms - killed_ms), kLeaseMs);
+    EXPECT_LT(resumed_ms - killed_ms, kLeaseMs + 1500) << log;
+  }
+  const auto p0 = ReadFloats(c.dir + "/m0.params"), p1 = ReadFloats(c.dir + "/m1.params");
+  ASSERT_EQ(p0.size(), p1.size());
+  EXPECT_EQ(0, std::memcmp(p0.data(), p1.data(), p0.size() * sizeof(float)));
+  // Rolled back to the last commit and replayed the same global batches: the result is
+  // the uninterrupted single-worker run's, up to round-off.
+  EXPECT_LE(RelativeDifference(reference.params[0], p0), 1e-5);
+}
+
+TEST(CollectiveFaults, WorkerJoiningMidRunReceivesTheStateAndTakesPart) {
+  // Long enough (~4 s) for a new process to be discovered (~1 s) and admitted.
+  const int steps = 150;
+  RegressRun reference = RunRegress({.name = "joinref", .world = 1, .steps = steps});
+  ASSERT_EQ(0, reference.exit_codes[0]) << reference.logs[0];
+  Cluster c({.name = "join", .world = 2, .steps = steps,
+             .flags = SlowSteps({"--min-world", "2", "--max-world", "3"})});
+  c.Start(0);
+  c.Start(1);
+  ASSERT_TRUE(WaitForStep(c.Log(0), 10, std::chrono::seconds(30))) << ReadAll(c.Log(0));
+  c.Start(5);  // member id 5: a new process
+  for (int m : {0, 1, 5}) {
+    const int rc = c.Wait(m, 60);
+    ASSERT_EQ(0, rc) << "member " << m << ":\n" << ReadAll(c.Log(m));
+  }
+  auto joiner = Lines(ReadAll(c.Log(5)), "step=");
+  ASSERT_FALSE(joiner.empty());
+  EXPECT_GT(std::stoi(joiner.front().at("step")), 10);  // it started from the broadcast state
+  EXPECT_EQ("3", joiner.front().at("world"));
+  EXPECT_EQ(std::to_string(steps - 1), joiner.back().at("step"));
+  const auto p0 = ReadFloats(c.dir + "/m0.params"), p5 = ReadFloats(c.dir + "/m5.params");
+  ASSERT_EQ(p0.size(), p5.size());
+  EXPECT_EQ(0, std::memcmp(p0.data(), p5.data(), p0.size() * sizeof(float)));
+  EXPECT_LE(RelativeDifference(reference.params[0], p0), 1e-5);
+}
+
+TEST(CollectiveFaults, BelowMinWorldTheAttemptFailsWithAClearReason) {
+  Cluster c({.name = "minworld", .world = 3, .steps = 400,
+             .flags = SlowSteps({"--min-world", "3", "--max-world", "3"})});
+  for (int m = 0; m < 3; ++m) c.Start(m);
+  ASSERT_TRUE(WaitForStep(c.Log(0), 5, std::chrono::seconds(30))) << ReadAll(c.Log(0));
+  const int64_t killed_ms = NowMs();
+  c.procs.Kill9(c.pids[1]);
+  for (int m : {0, 2}) {
+    const int rc = c.Wait(m, 30);  // bounded: no hang
+    const std::string log = ReadAll(c.Log(m));
+    EXPECT_EQ(3, rc) << log;
+    EXPECT_NE(std::string::npos, log.find("min world size")) << log;
+    EXPECT_NE(std::string::npos, log.find("members [1] lost")) << log;
+  }
+  std::printf("survivors gave up %lld ms after kill -9\n",
+              static_cast<long long>(NowMs() - killed_ms));
+  EXPECT_LT(NowMs() - killed_ms, 15000);
+}
+
+TEST(CollectiveFaults, NanInOneRanksGradientIsSkippedIdenticallyEverywhere) {
+  const int steps = 20;
+  RegressRun run = RunRegress({.name = "nan", .world = 3, .steps = steps,
+                               .flags = {"--inject-nan-step", "7", "--inject-nan-member", "1"}});
+  for (int m = 0; m < 3; ++m) {
+    ASSERT_EQ(0, run.exit_codes[m]) << run.logs[m];
+    ASSERT_EQ(static_cast<size_t>(steps), run.steps[m].size());
+    for (int s = 0; s < steps; ++s) {
+      EXPECT_EQ(s == 7 ? "1" : "0", run.steps[m][s].at("skipped")) << "member " << m << " step " << s;
+      EXPECT_EQ(run.steps[0][s].at("ema0"), run.steps[m][s].at("ema0"));
+    }
+    // The EMA did not move on the skipped step.
+    EXPECT_EQ(run.steps[m][6].at("ema0"), run.steps[m][7].at("ema0"));
+    EXPECT_NE(std::string::npos, run.logs[m].find("done steps=20 skipped=1")) << run.logs[m];
+    EXPECT_EQ(0, std::memcmp(run.params[0].data(), run.params[m].data(),
+                             run.params[0].size() * sizeof(float)));
+  }
+}
+
+}  // namespace
+}  // namespace wla3::testing
