@@ -9,6 +9,7 @@ wla3_executable(wla3_collective_node
 wla3_unit_test(collective_integration_test
   SOURCES ${CMAKE_CURRENT_LIST_DIR}/collective/transport_test.cc
           ${CMAKE_CURRENT_LIST_DIR}/collective/exactness_test.cc
+          ${CMAKE_CURRENT_LIST_DIR}/collective/netns_test.cc
   LIBS wla3_common
   LABELS integration
   TIMEOUT 240)
