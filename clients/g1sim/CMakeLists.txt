@@ -7,6 +7,12 @@ pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 find_package(Ceres 2.1 REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio video)
 
+# wla3_g1sim_loop: the robot side of the action-chunk protocol without DDS or MuJoCo
+# (chunk checks, the blended action queue, the chunk gate).
+wla3_library(wla3_g1sim_loop
+  SOURCES src/action_queue.cc
+  PUBLIC_LIBS wla3_common)
+
 wla3_library(wla3_g1sim
   SOURCES
     src/task.cc src/scene.cc src/sim.cc src/renderer.cc src/contact_sheet.cc src/ik.cc

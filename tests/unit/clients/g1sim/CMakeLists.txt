@@ -2,3 +2,6 @@ wla3_unit_test(g1sim_test
   SOURCES task_test.cc sim_test.cc
   LIBS wla3_g1sim
   TIMEOUT 300)
+wla3_unit_test(g1sim_action_queue_test
+  SOURCES action_queue_test.cc
+  LIBS wla3_g1sim_loop)
