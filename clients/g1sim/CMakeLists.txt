@@ -20,4 +20,10 @@ wla3_library(wla3_g1sim
   PUBLIC_LIBS wla3_common wla3_data
   PRIVATE_LIBS mujoco::mujoco PkgConfig::OSMESA Ceres::ceres ${OpenCV_LIBS})
 
-wla3_executable(wla3-g1sim SOURCES src/main.cc LIBS wla3_g1sim CLI11::CLI11)
+# wla3_g1sim_robot: the simulator as a DDS robot and the expert as a DDS policy.
+wla3_library(wla3_g1sim_robot
+  SOURCES src/robot_loop.cc
+  PUBLIC_LIBS wla3_g1sim wla3_g1sim_loop wla3_common
+  PRIVATE_LIBS wla3_dds wla3_idl_robot)
+
+wla3_executable(wla3-g1sim SOURCES src/main.cc LIBS wla3_g1sim_robot wla3_dds CLI11::CLI11)

@@ -2,22 +2,31 @@
 //   record       scripted-expert episodes to HDF5 (parallel worker processes)
 //   render       a PNG contact sheet of every camera for one task and setting
 //   inspect      validate episode files and print what they hold
+//   run          the simulator as a DDS robot against a policy (success table)
+//   expert-serve the scripted expert as a DDS policy (an oracle, for testing the loop)
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <atomic>
+#include <csignal>
 #include <filesystem>
 #include <iostream>
 
 #include "wla3/common/build_info.h"
 #include "wla3/common/log.h"
 #include "wla3/data/episode.h"
+#include "wla3/dds/participant.h"
 #include "wla3/g1sim/recorder.h"
+#include "wla3/g1sim/robot_loop.h"
 
 using namespace wla3;
 using namespace wla3::g1sim;
 
 namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop.store(true); }
 
 int Fail(const Status& s) {
   std::cerr << "wla3-g1sim: " << s.ToString() << "\n";
@@ -162,6 +171,66 @@ int Inspect(const std::vector<std::string>& files) {
   return bad == 0 ? 0 : 1;
 }
 
+struct DdsArgs {
+  int domain = -1;  // -1: env WLA3_DOMAIN or 0
+  std::string profile;
+};
+
+Expected<std::unique_ptr<dds::Participant>> MakeParticipant(const DdsArgs& a,
+                                                            const std::string& name) {
+  dds::ParticipantOptions opts = dds::ParticipantOptionsFromEnv();
+  if (a.domain >= 0) opts.domain = a.domain;
+  if (!a.profile.empty()) opts.profile = a.profile;
+  opts.name = name;
+  return dds::Participant::Create(opts);
+}
+
+struct RunArgs {
+  std::string task = "eraser", setting = "standard";
+  RobotOptions robot;
+  double min_rate = 0;
+};
+
+int Run(const DdsArgs& d, RunArgs& a) {
+  auto tasks = ParseTaskList(a.task);
+  if (!tasks.ok()) return Fail(tasks.status());
+  auto settings = ParseSettingList(a.setting);
+  if (!settings.ok()) return Fail(settings.status());
+  a.robot.tasks = *tasks;
+  a.robot.settings = *settings;
+  if (auto st = a.robot.Validate(); !st.ok()) return Fail(st);
+  auto participant = MakeParticipant(d, "wla3-g1sim-run");
+  if (!participant.ok()) return Fail(participant.status());
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  auto report = RunRobot(**participant, a.robot, &g_stop);
+  if (!report.ok()) {
+    Fail(report.status());
+    return report.status().code() == Code::kCancelled ? 130 : 3;
+  }
+  std::cout << "\n"
+            << report->SuccessTable() << "\nchunks " << report->counters.ToString() << std::endl;
+  if (report->MinTaskRate() * 100 < a.min_rate) {
+    std::cerr << "wla3-g1sim: a task is below --min-rate " << a.min_rate << "%\n";
+    return 1;
+  }
+  return 0;
+}
+
+int Serve(const DdsArgs& d, const ExpertServeOptions& o) {
+  if (auto st = o.Validate(); !st.ok()) return Fail(st);
+  auto participant = MakeParticipant(d, "wla3-g1sim-expert");
+  if (!participant.ok()) return Fail(participant.status());
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  auto c = ServeExpert(**participant, o, g_stop);
+  if (!c.ok()) return Fail(c.status());
+  std::cout << "expert-serve stopped: observations " << c->observations << " answered "
+            << c->answered << " plans " << c->plans << " bad_scene " << c->bad_scene << " results "
+            << c->results << std::endl;
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -199,12 +268,57 @@ int main(int argc, char** argv) {
   auto* ins = app.add_subcommand("inspect", "validate episode files and print their contents");
   ins->add_option("files", files, "episode .h5 files")->required();
 
+  DdsArgs dds_args;
+  app.add_option("--domain", dds_args.domain, "DDS domain (default: env WLA3_DOMAIN or 0)");
+  app.add_option("--profile", dds_args.profile,
+                 "DDS profile local, lan or tcp (default: env WLA3_DDS_PROFILE or local)");
+
+  RunArgs runa;
+  RobotOptions& ro = runa.robot;
+  auto* run = app.add_subcommand("run", "run episodes as a DDS robot against a policy");
+  run->add_option("--task", runa.task, "task, comma list or 'all'")->capture_default_str();
+  run->add_option("--setting", runa.setting, "setting, comma list or 'all'")->capture_default_str();
+  run->add_option("--episodes", ro.episodes, "episodes per task and setting")
+      ->capture_default_str();
+  run->add_option("--seed", ro.seed, "first seed")->capture_default_str();
+  run->add_option("--robot-id", ro.robot_id, "key of this robot (default g1sim-<pid>)");
+  run->add_option("--refill", ro.refill, "request a chunk below this fraction of one")
+      ->capture_default_str();
+  run->add_option("--blend", ro.blend, "overlapping chunks: latest or average")
+      ->capture_default_str();
+  run->add_option("--chunk-deadline-ms", ro.chunk_deadline_ms,
+                  "drop chunks answering observations older than this")
+      ->capture_default_str();
+  run->add_option("--episode-timeout-s", ro.episode_timeout_s, "wall-clock bound per episode")
+      ->capture_default_str();
+  run->add_option("--max-steps", ro.max_steps, "control-step bound per episode")
+      ->capture_default_str();
+  run->add_option("--policy-timeout-ms", ro.policy_timeout_ms,
+                  "fail when no policy answers for this long")
+      ->capture_default_str();
+  run->add_option("--rate-hz", ro.rate_hz, "pace the simulation (0: as fast as chunks come)")
+      ->capture_default_str();
+  run->add_option("--size", ro.render.width, "camera width and height, px")->capture_default_str();
+  run->add_option("--min-rate", runa.min_rate, "exit 1 if a task's success rate (%) is lower")
+      ->capture_default_str();
+
+  ExpertServeOptions so;
+  auto* serve = app.add_subcommand("expert-serve", "serve the scripted expert as a DDS policy");
+  serve->add_option("--noise", so.noise, "expert noise")->capture_default_str();
+  serve->add_option("--horizon", so.horizon, "steps per chunk (1..30)")->capture_default_str();
+  serve->add_option("--max-robots", so.max_robots, "sessions kept at once")->capture_default_str();
+  serve->add_option("--max-answers", so.max_answers, "stop after this many answers (0: never)")
+      ->capture_default_str();
+
   CLI11_PARSE(app, argc, argv);
+  ro.render.height = ro.render.width;
   auto level = ParseLogLevel(log_level);
   if (!level.ok()) return Fail(level.status());
   SetLogLevel(*level);
   if (*rec) return Record(ra);
   if (*ren) return Render(rtask, rsetting, rseed, rsize, rout);
   if (*ins) return Inspect(files);
+  if (*run) return Run(dds_args, runa);
+  if (*serve) return Serve(dds_args, so);
   return 2;
 }

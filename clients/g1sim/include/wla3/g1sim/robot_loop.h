@@ -1,0 +1,135 @@
+// The simulator as a DDS robot (RunRobot) and the scripted expert as a DDS policy
+// (ServeExpert), speaking the chunk protocol of docs/topics.md ("Robot topics"):
+//
+//   robot  --Observation-->  rt/wla3/observations    (best effort, keep-last 1)
+//   policy --ActionChunk-->  rt/wla3/action_chunks   (reliable, keep-last 1)
+//   robot  --EpisodeResult-> rt/wla3/episode_results (reliable)
+//
+// An observation is also the robot's request for a chunk: the robot publishes one when
+// fewer than refill × chunk-length actions are queued (and again when the answer is
+// later than the chunk deadline). Received chunks are checked (action_queue.h), dropped
+// when late or answering an observation older than one already executed, and blended
+// into the queue. The simulator does not advance while the queue is empty (a simulated
+// robot can wait; the time spent waiting is counted), and every wait is bounded.
+//
+// Fast DDS types stay in the .cc files; callers pass a Participant.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "wla3/common/status.h"
+#include "wla3/g1sim/action_queue.h"
+#include "wla3/g1sim/renderer.h"
+#include "wla3/g1sim/task.h"
+
+namespace wla3::dds {
+class Participant;
+}
+
+namespace wla3::g1sim {
+
+inline constexpr char kObservationTopic[] = "rt/wla3/observations";
+inline constexpr char kActionChunkTopic[] = "rt/wla3/action_chunks";
+inline constexpr char kEpisodeResultTopic[] = "rt/wla3/episode_results";
+
+// "eraser/standard/3": the Observation::scene_id of a simulated episode.
+std::string SceneId(Task task, Setting setting, uint64_t seed);
+struct SceneRef {
+  Task task = Task::kEraser;
+  Setting setting = Setting::kStandard;
+  uint64_t seed = 0;
+};
+// Errors: InvalidArgument naming what is wrong (never throws on garbage).
+Expected<SceneRef> ParseSceneId(const std::string& scene_id);
+
+struct RobotOptions {
+  std::vector<Task> tasks{Task::kEraser};
+  std::vector<Setting> settings{Setting::kStandard};
+  int episodes = 1;   // per task and setting. REQUIRES: >= 1
+  uint64_t seed = 0;  // first seed; episode i uses seed + i
+  // Key of this robot on the shared topics. Default (empty): "g1sim-<pid>".
+  std::string robot_id;
+  double refill = 0.5;               // request when queued < refill × chunk length. Default: 0.5
+  std::string blend = "latest";      // "latest" or "average". Default: latest
+  int64_t chunk_deadline_ms = 2000;  // drop chunks whose observation is older. Default: 2000
+  double episode_timeout_s = 120;    // wall-clock bound per episode. Default: 120
+  int max_steps = 450;               // control-step bound per episode (15 s). Default: 450
+  int success_hold = 5;              // steps the goal must hold to count as success. Default: 5
+  // No accepted chunk for this long (or no policy subscribed at the start): the run
+  // fails with Unavailable. Default: 20000.
+  int64_t policy_timeout_ms = 20000;
+  // Control rate the simulator is paced to; 0 runs as fast as chunks arrive. Default: 30
+  double rate_hz = 30;
+  RenderOptions render;  // cameras of the observations. Default: 64×64 with depth
+  Status Validate() const;
+};
+
+// Counts of what the robot did with the chunks it received (whole run).
+struct RobotCounters {
+  int64_t observations = 0;     // published
+  int64_t chunks_received = 0;  // for this robot
+  int64_t chunks_accepted = 0;
+  std::array<int64_t, kNumChunkRejects> rejected{};  // by ChunkReject
+  int64_t other_robot = 0;          // chunks addressed to another robot_id (ignored)
+  int64_t other_episode = 0;        // answers to an earlier episode (ignored)
+  int64_t unknown_observation = 0;  // answers an obs seq/step this robot never sent
+  int64_t inbox_overflow = 0;       // dropped because the client fell behind
+  int64_t wait_ms = 0;              // time the simulator waited on an empty queue
+  int64_t rejected_total() const;
+  std::string ToString() const;  // "observations=.. chunks_received=.. ..."
+};
+
+struct RobotEpisode {
+  Task task = Task::kEraser;
+  Setting setting = Setting::kStandard;
+  uint64_t seed = 0;
+  uint64_t episode_id = 0;
+  bool success = false;
+  int steps = 0;
+  std::string reason;  // "success", "step_limit", "timeout"
+};
+
+struct RobotReport {
+  std::vector<RobotEpisode> episodes;
+  RobotCounters counters;
+  // Markdown table: task, setting, seeds, episodes, successes, success rate.
+  std::string SuccessTable() const;
+  // Lowest success rate of any task (over all settings), in [0, 1].
+  double MinTaskRate() const;
+};
+
+// Runs the episodes against whatever policy answers on the participant's domain.
+// `stop` (optional) ends the run early with Cancelled. Errors: InvalidArgument
+// (options), Unavailable (no policy, or no chunk within policy_timeout_ms), Internal
+// (simulator).
+Expected<RobotReport> RunRobot(dds::Participant& participant, const RobotOptions& options,
+                               const std::atomic<bool>* stop = nullptr);
+
+struct ExpertServeOptions {
+  double noise = 1.0;   // expert noise (as in `record`). Default: 1
+  int horizon = 30;     // rows per chunk. REQUIRES: 1..30. Default: 30
+  int max_robots = 16;  // sessions kept at once (least recent evicted). Default: 16
+  // Stop after answering this many observations (0: until `stop`). For tests.
+  int64_t max_answers = 0;
+  Status Validate() const;
+};
+
+struct ExpertServeCounters {
+  int64_t observations = 0;
+  int64_t answered = 0;
+  int64_t bad_scene = 0;  // observations whose scene_id could not be used
+  int64_t plans = 0;      // episodes planned
+  int64_t results = 0;    // episode results seen
+};
+
+// Serves the scripted expert until `stop` is set (polled every 50 ms). Prints one line
+// per episode result it sees on rt/wla3/episode_results to stdout.
+Expected<ExpertServeCounters> ServeExpert(dds::Participant& participant,
+                                          const ExpertServeOptions& options,
+                                          const std::atomic<bool>& stop);
+
+}  // namespace wla3::g1sim
