@@ -1,0 +1,185 @@
+// WLAM: the World Latent Action Model (paper §3.1 and Appendix A; DESIGN.md §6).
+//
+//   WlamOptions o = WlamOptions::Preset("tiny").value();
+//   nn::ParameterArena arena(seed);
+//   WlamModel model(arena, o);
+//   TransitionBatch b(o, n);            // fill images, state, masks (dataset code)
+//   EncoderOutput e = model.Encode(b);  // g [n, dim], mu and log_sigma [n, 32]
+//   Tensor z = tensor::Reparameterize(e.mu, e.Logvar(), b.NoiseTensor());
+//   DecoderOutput d = model.Decode(b, z);
+//   LossTerms l = ReconstructionLosses(o, b, d);  // losses.h
+//
+// Encoder tokens (one sequence per transition (t, t+h)):
+//   [CLS] | profile | state(t) | state(t+h) | camera s patches at t | at t+h  (s = 0..2)
+// Every camera slot has its own patch embedding (modality-specific tokens); the two
+// endpoints add a learned endpoint embedding; the state token is a linear map of the
+// 32-D padded state and its validity mask. Tokens of a stream that is absent from the
+// source or dropped by cross-modal dropout are blocked in attention (keep mask), so the
+// [CLS] output g never depends on them. mu = W_mu g, log sigma = W_sigma g.
+//
+// Decoder tokens: z | profile | state(t) | camera s patches at t, every token shifted by
+// a linear map of z. The decoder always receives every recorded initial-state modality
+// (no dropout on its side). Heads reconstruct the endpoint t+h: pixels (as a residual
+// on the patches at t), optical flow t -> t+h, depth at t+h, and the state at t+h (as
+// a residual on the state at t).
+//
+// Camera slots are fixed: 0 = head (the primary view), 1 = hand_left, 2 = hand_right.
+// The state is the 32-D padded native state of docs/wlam.md (g1 in dims 0..21, UMI in
+// 22..29), already standardised by the caller.
+//
+// Thread-safety: Encode/Decode may run concurrently on distinct threads only when no
+// tape records (NoGradGuard); the arena is read-only for them.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "wla3/common/status.h"
+#include "wla3/nn/attention.h"
+#include "wla3/nn/embedding.h"
+#include "wla3/nn/layers.h"
+#include "wla3/nn/parameter_arena.h"
+#include "wla3/tensor/ops.h"
+
+namespace wla3::models::wlam {
+
+using tensor::Tensor;
+
+inline constexpr int kNumCameraSlots = 3;
+inline constexpr int kStateDim = 32;
+inline constexpr int kLatentDim = 32;
+inline constexpr int kNumProfiles = 3;  // agibot_g1, human_hand, umi_gripper
+inline constexpr const char* kCameraSlotNames[kNumCameraSlots] = {"head", "hand_left",
+                                                                  "hand_right"};
+
+// Camera slot index of a camera name, or -1.
+int CameraSlot(const std::string& camera);
+// Embodiment-profile index of a profile name ("agibot_g1" ...), or -1.
+int ProfileIndex(const std::string& embodiment);
+
+// Which recorded streams a variant may use (paper Table 5).
+enum class InputVariant {
+  kPrimary,  // the primary (head) camera only; no wrist views, no state
+  kCameras,  // every camera, no embodiment state
+  kFull,     // every camera and the embodiment state
+};
+std::string InputVariantName(InputVariant v);
+Expected<InputVariant> ParseInputVariant(const std::string& name);
+
+struct WlamOptions {
+  // Camera frames are image_size x image_size RGB. REQUIRES: divisible by patch.
+  int64_t image_size = 32;
+  int64_t patch = 8;
+  // Token width; g has this width (paper: 1024). REQUIRES: divisible by num_heads.
+  int64_t dim = 64;
+  int num_heads = 4;
+  int encoder_layers = 2;
+  int decoder_layers = 2;
+  int64_t mlp_ratio = 4;
+  InputVariant inputs = InputVariant::kFull;
+
+  // tiny (dim 64, 2+2 layers), small (dim 256, 4+2 layers), paper (dim 1024, 12+4).
+  static Expected<WlamOptions> Preset(const std::string& name);
+  Status Validate() const;
+  // Identifies the architecture in checkpoints (nn::SaveCheckpoint's model_config).
+  std::string ConfigString() const;
+  static Expected<WlamOptions> FromConfigString(const std::string& config);
+  int64_t patches_per_camera() const { return (image_size / patch) * (image_size / patch); }
+  bool CameraUsed(int slot) const { return inputs != InputVariant::kPrimary || slot == 0; }
+  bool StateUsed() const { return inputs == InputVariant::kFull; }
+};
+
+// A batch of n transitions (s_t, s_{t+h}) in host memory, filled by the dataset code.
+// Per-sample modality masks let families with different streams share one batch.
+struct TransitionBatch {
+  TransitionBatch(const WlamOptions& options, int64_t n);
+  int64_t n = 0;
+  int64_t image_size = 0;
+  // Per slot: [n, 3, H, W] RGB in [0, 1] at t and at t+h (zeros where not recorded).
+  std::array<std::vector<float>, kNumCameraSlots> image0, image1;
+  // Per slot: [n, 1, H, W] depth at t+h in metres; [n, 2, H, W] flow t -> t+h in units
+  // of kFlowUnitPixels.
+  std::array<std::vector<float>, kNumCameraSlots> depth1, flow;
+  // Per slot: [n] 1 where the stream is recorded (camera / depth / flow target).
+  std::array<std::vector<float>, kNumCameraSlots> camera_recorded, depth_recorded, flow_recorded;
+  // Per slot: [n] 1 where the encoder sees the camera (recorded and not dropped).
+  std::array<std::vector<float>, kNumCameraSlots> camera_input;
+  // [n, 32] standardised state at t and t+h; [n, 32] 1 on the dims the embodiment has.
+  std::vector<float> state0, state1, state_dims;
+  // [n] 1 where state is recorded; [n] 1 where the encoder sees it.
+  std::vector<float> state_recorded, state_input;
+  std::vector<int64_t> profile;  // [n] ProfileIndex
+  std::vector<float> noise;      // [n, 32] standard normal (reparameterisation)
+
+  // Sets camera_input / state_input to the recorded streams the variant uses (the
+  // complete transition: what annotation uses).
+  void InputAllRecorded(const WlamOptions& options);
+  Tensor NoiseTensor() const;
+};
+
+// One flow unit is this many pixels (keeps flow targets O(1) at 32-64 px frames).
+inline constexpr float kFlowUnitPixels = 4.0f;
+
+struct EncoderOutput {
+  Tensor g;          // [n, dim]: the [CLS] output, the transition feature
+  Tensor mu;         // [n, 32]: posterior mean, z-bar
+  Tensor log_sigma;  // [n, 32]
+  Tensor Logvar() const { return tensor::Scale(log_sigma, 2.0f); }
+};
+
+struct DecoderOutput {
+  // Per slot: [n, P, 3 p p] pixels at t+h, [n, P, 2 p p] flow, [n, P, p p] depth, in
+  // tensor::Patchify's layout.
+  std::array<Tensor, kNumCameraSlots> pixels, flow, depth;
+  Tensor state;  // [n, 32] standardised state at t+h
+};
+
+class WlamModel {
+ public:
+  // Registers every parameter under "wlam." in `arena`, which must outlive the model.
+  // REQUIRES: options.Validate().ok().
+  WlamModel(nn::ParameterArena& arena, const WlamOptions& options);
+  const WlamOptions& options() const { return options_; }
+
+  // Encodes each transition from the streams marked in camera_input / state_input
+  // (cameras or state the variant does not use are never read).
+  EncoderOutput Encode(const TransitionBatch& batch) const;
+  // Decodes z [n, 32] given every recorded initial-state modality of `batch`.
+  DecoderOutput Decode(const TransitionBatch& batch, const Tensor& z) const;
+
+  // The state standardisation (raw - mean) / std the dataset applies, kept in the
+  // arena as frozen parameters "wlam.norm.state_mean" / ".state_std" [32] so that it
+  // travels with every checkpoint (the optimiser never changes them).
+  const float* state_mean() const;
+  const float* state_std() const;
+  // REQUIRES: both of kStateDim floats, std > 0.
+  void SetStateStatistics(const float* mean, const float* std);
+
+ private:
+  Tensor Images(const std::vector<float>& data, int64_t n) const;  // [n, 3, H, W]
+  Tensor ProfileTokens(const nn::ParamId table, const std::vector<int64_t>& profile) const;
+  Tensor StateToken(const nn::Linear& proj, const std::vector<float>& state,
+                    const std::vector<float>& dims, int64_t n) const;
+
+  WlamOptions options_;
+  nn::ParameterArena* arena_;
+  nn::ParamId state_mean_ = -1, state_std_ = -1;
+  // Encoder.
+  nn::ParamId cls_ = -1, enc_profile_ = -1, endpoint_ = -1;
+  std::array<nn::PatchEmbed, kNumCameraSlots> enc_patch_;
+  nn::Linear enc_state_;
+  std::vector<nn::TransformerBlock> enc_blocks_;
+  nn::LayerNorm enc_norm_;
+  nn::Linear mu_head_, log_sigma_head_;
+  // Decoder.
+  nn::ParamId dec_profile_ = -1;
+  std::array<nn::PatchEmbed, kNumCameraSlots> dec_patch_;
+  nn::Linear dec_state_, z_token_, z_shift_;
+  std::vector<nn::TransformerBlock> dec_blocks_;
+  nn::LayerNorm dec_norm_;
+  nn::Linear pixel_head_, flow_head_, depth_head_, state_head_;
+};
+
+}  // namespace wla3::models::wlam

@@ -1,0 +1,279 @@
+#include "wla3/models/wlam/wlam.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "wla3/models/wlam/dropout.h"
+#include "wla3/models/wlam/flow.h"
+#include "wla3/models/wlam/losses.h"
+#include "wla3/nn/optimizer.h"
+#include "wla3/tensor/rng.h"
+
+namespace wla3::models::wlam {
+namespace {
+
+WlamOptions TestOptions() {
+  WlamOptions o;
+  o.image_size = 16;
+  o.patch = 8;
+  o.dim = 32;
+  o.num_heads = 2;
+  o.encoder_layers = 1;
+  o.decoder_layers = 1;
+  o.mlp_ratio = 2;
+  return o;
+}
+
+// Four transitions of three families: 0 and 3 g1 (every camera, depth, state dims
+// 0..21), 1 human (head only), 2 UMI (right wrist camera, state dims 22..29).
+TransitionBatch SyntheticBatch(const WlamOptions& o, uint64_t seed) {
+  TransitionBatch b(o, 4);
+  tensor::Rng rng(seed);
+  const int64_t hw = o.image_size * o.image_size;
+  auto recorded = [](int i, int s) {
+    if (i == 0 || i == 3) return true;
+    if (i == 1) return s == 0;
+    return s == 2;
+  };
+  for (int s = 0; s < kNumCameraSlots; ++s) {
+    for (int64_t i = 0; i < b.n; ++i) {
+      if (!recorded(static_cast<int>(i), s)) continue;
+      b.camera_recorded[s][i] = 1;
+      b.flow_recorded[s][i] = 1;
+      b.depth_recorded[s][i] = (i == 0 || i == 3) ? 1.0f : 0.0f;
+      for (int64_t k = 0; k < 3 * hw; ++k) {
+        const float x = rng.Uniform();
+        b.image0[s][i * 3 * hw + k] = x;
+        b.image1[s][i * 3 * hw + k] =
+            std::fmin(1.0f, std::fmax(0.0f, x + 0.2f * (rng.Uniform() - 0.5f)));
+      }
+      for (int64_t k = 0; k < 2 * hw; ++k) b.flow[s][i * 2 * hw + k] = rng.Normal();
+      for (int64_t k = 0; k < hw; ++k) b.depth1[s][i * hw + k] = 0.5f + rng.Uniform();
+    }
+  }
+  b.profile = {0, 1, 2, 0};
+  for (int64_t i : {0, 2, 3}) {
+    b.state_recorded[i] = 1;
+    const int begin = i == 2 ? 22 : 0, end = i == 2 ? 30 : 22;
+    for (int j = begin; j < end; ++j) {
+      b.state_dims[i * kStateDim + j] = 1;
+      b.state0[i * kStateDim + j] = rng.Normal();
+      b.state1[i * kStateDim + j] = b.state0[i * kStateDim + j] + 0.3f * rng.Normal();
+    }
+  }
+  for (float& e : b.noise) e = rng.Normal();
+  b.InputAllRecorded(o);
+  return b;
+}
+
+std::vector<float> G(const WlamModel& m, const TransitionBatch& b) {
+  tensor::NoGradGuard ng;
+  return m.Encode(b).g.ToVector();
+}
+
+// Largest absolute difference. Equal computations on buffers of different alignment
+// may differ in the last bit (SIMD paths), so "unchanged" means below 1e-5 here.
+float MaxDiff(const std::vector<float>& a, const std::vector<float>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  float m = 0;
+  for (size_t i = 0; i < a.size() && i < b.size(); ++i) m = std::fmax(m, std::fabs(a[i] - b[i]));
+  return m;
+}
+
+std::vector<float> Row(const std::vector<float>& v, int64_t i, int64_t width) {
+  return std::vector<float>(v.begin() + i * width, v.begin() + (i + 1) * width);
+}
+
+TEST(WlamModel, OutputShapesAndDeterminism) {
+  WlamOptions o = TestOptions();
+  nn::ParameterArena arena(5);
+  WlamModel m(arena, o);
+  TransitionBatch b = SyntheticBatch(o, 1);
+  tensor::NoGradGuard ng;
+  EncoderOutput e = m.Encode(b);
+  EXPECT_EQ(e.g.shape(), (tensor::Shape{4, 32}));
+  EXPECT_EQ(e.mu.shape(), (tensor::Shape{4, kLatentDim}));
+  EXPECT_EQ(e.log_sigma.shape(), (tensor::Shape{4, kLatentDim}));
+  EXPECT_EQ(m.Encode(b).g.ToVector(), e.g.ToVector());
+  DecoderOutput d = m.Decode(b, e.mu);
+  for (int s = 0; s < kNumCameraSlots; ++s) {
+    EXPECT_EQ(d.pixels[s].shape(), (tensor::Shape{4, 4, 3 * 64}));
+    EXPECT_EQ(d.flow[s].shape(), (tensor::Shape{4, 4, 2 * 64}));
+    EXPECT_EQ(d.depth[s].shape(), (tensor::Shape{4, 4, 64}));
+  }
+  EXPECT_EQ(d.state.shape(), (tensor::Shape{4, kStateDim}));
+  nn::ParameterArena arena2(5);
+  WlamModel m2(arena2, o);
+  EXPECT_LT(MaxDiff(G(m2, b), e.g.ToVector()), 1e-5f);  // initialisation is a function of the seed
+}
+
+TEST(WlamModel, ADroppedStreamAtBothEndpointsNeverReachesTheEncoder) {
+  WlamOptions o = TestOptions();
+  nn::ParameterArena arena(7);
+  WlamModel m(arena, o);
+  TransitionBatch b = SyntheticBatch(o, 2);
+  StreamMask drop_wrist;
+  drop_wrist.camera = {true, false, true};
+  drop_wrist.state = true;
+  ApplyStreamMask(drop_wrist, 0, &b);
+  const std::vector<float> before = G(m, b);
+  TransitionBatch changed = b;
+  const int64_t frame = 3 * o.image_size * o.image_size;
+  for (int64_t k = 0; k < frame; ++k) {
+    changed.image0[1][k] = 1.0f - changed.image0[1][k];
+    changed.image1[1][k] = 0.5f;
+  }
+  EXPECT_LT(MaxDiff(Row(G(m, changed), 0, o.dim), Row(before, 0, o.dim)), 1e-5f);
+  // The state stream dropped: its values at t and t+h are not read.
+  StreamMask drop_state = drop_wrist;
+  drop_state.camera[1] = true;
+  drop_state.state = false;
+  ApplyStreamMask(drop_state, 0, &b);
+  ApplyStreamMask(drop_state, 0, &changed);
+  const std::vector<float> with_wrist = G(m, b);
+  EXPECT_GT(MaxDiff(Row(G(m, changed), 0, o.dim), Row(with_wrist, 0, o.dim)),
+            1e-3f);  // now it is seen
+  TransitionBatch state_changed = b;
+  for (int j = 0; j < kStateDim; ++j) {
+    state_changed.state0[j] += 1.0f;
+    state_changed.state1[j] -= 1.0f;
+  }
+  EXPECT_LT(MaxDiff(Row(G(m, state_changed), 0, o.dim), Row(with_wrist, 0, o.dim)), 1e-5f);
+}
+
+TEST(WlamModel, AbsentModalitiesAreNeverInTheLossAndPresentOnesAre) {
+  WlamOptions o = TestOptions();
+  nn::ParameterArena arena(9);
+  WlamModel m(arena, o);
+  TransitionBatch b = SyntheticBatch(o, 3);
+  tensor::NoGradGuard ng;
+  // The decoding is computed once, so that only the targets differ between calls.
+  const DecoderOutput d = m.Decode(b, m.Encode(b).mu);
+  auto losses = [&](const TransitionBatch& x) {
+    std::array<LossTerm, 4> t = ReconstructionLosses(o, x, d);
+    std::array<double, 4> v{};
+    for (int k = 0; k < 4; ++k) v[k] = t[k].count > 0 ? t[k].numerator.item() : 0.0;
+    return v;
+  };
+  const auto base = losses(b);
+  // The human sample (1) has no wrist cameras, no depth and no state: garbage there
+  // changes nothing.
+  TransitionBatch garbage = b;
+  const int64_t hw = o.image_size * o.image_size;
+  for (int s : {1, 2})
+    for (int64_t k = 0; k < 3 * hw; ++k) garbage.image1[s][1 * 3 * hw + k] = 9.0f;
+  for (int64_t k = 0; k < hw; ++k) garbage.depth1[0][1 * hw + k] = 9.0f;
+  for (int j = 0; j < kStateDim; ++j) garbage.state1[1 * kStateDim + j] = 9.0f;
+  EXPECT_EQ(losses(garbage), base);
+  // Padding dims of a recorded state are not in the loss either.
+  TransitionBatch padding = b;
+  padding.state1[0 * kStateDim + 25] = 9.0f;
+  EXPECT_EQ(losses(padding)[kState], base[kState]);
+  // Recorded targets are.
+  TransitionBatch present = b;
+  present.image1[0][1 * 3 * hw] += 1.0f;
+  present.state1[2 * kStateDim + 23] += 1.0f;
+  EXPECT_NE(losses(present)[kPixel], base[kPixel]);
+  EXPECT_NE(losses(present)[kState], base[kState]);
+  std::array<LossTerm, 4> t = ReconstructionLosses(o, b, d);
+  const double patch_values = 4.0 * 3 * 64;  // patches x channels x pixels per camera
+  // head: samples 0, 1, 3; hand_left: 0, 3; hand_right: 0, 2, 3.
+  EXPECT_DOUBLE_EQ(t[kPixel].count, 8 * patch_values);
+  EXPECT_DOUBLE_EQ(t[kDepth].count, 2.0 * 3 * 4 * 64);  // two g1 samples x 3 cameras
+  EXPECT_DOUBLE_EQ(t[kState].count, 2.0 * 22 + 8);
+}
+
+TEST(WlamModel, PixelTermEqualsTheHandComputedSumOverRecordedCameras) {
+  WlamOptions o = TestOptions();
+  nn::ParameterArena arena(11);
+  WlamModel m(arena, o);
+  TransitionBatch b = SyntheticBatch(o, 4);
+  tensor::NoGradGuard ng;
+  DecoderOutput d = m.Decode(b, m.Encode(b).mu);
+  std::array<LossTerm, 4> t = ReconstructionLosses(o, b, d);
+  const int64_t hw = o.image_size, p = o.patch, grid = hw / p;
+  double sum = 0, count = 0;
+  for (int s = 0; s < kNumCameraSlots; ++s) {
+    std::vector<float> pred = d.pixels[s].ToVector();
+    for (int64_t i = 0; i < b.n; ++i) {
+      if (b.camera_recorded[s][i] == 0) continue;
+      for (int64_t py = 0; py < grid; ++py)
+        for (int64_t px = 0; px < grid; ++px)
+          for (int64_t c = 0; c < 3; ++c)
+            for (int64_t dy = 0; dy < p; ++dy)
+              for (int64_t dx = 0; dx < p; ++dx) {
+                const float target =
+                    b.image1[s][((i * 3 + c) * hw + py * p + dy) * hw + px * p + dx];
+                const float y =
+                    pred[((i * grid * grid + py * grid + px) * 3 + c) * p * p + dy * p + dx];
+                sum += double(y - target) * (y - target);
+                count += 1;
+              }
+    }
+  }
+  EXPECT_NEAR(t[kPixel].numerator.item(), sum, 1e-3 * sum);
+  EXPECT_DOUBLE_EQ(t[kPixel].count, count);
+}
+
+TEST(WlamModel, TrainingOnAFixedBatchLowersEveryTerm) {
+  WlamOptions o = TestOptions();
+  nn::ParameterArena arena(13);
+  WlamModel m(arena, o);
+  TransitionBatch b = SyntheticBatch(o, 5), shifted = SyntheticBatch(o, 6);
+  nn::AdamWOptions ao;
+  ao.weight_decay = 0.0f;
+  nn::AdamW opt(arena, ao);
+  std::array<float, kNumBranches> first{}, last{};
+  const float weights[kNumBranches] = {1, 1, 1, 1, 0.05f, 1};
+  for (int step = 0; step < 30; ++step) {
+    arena.ZeroGrad();
+    tensor::Tape tape;
+    EncoderOutput e = m.Encode(b), e2 = m.Encode(shifted);
+    DecoderOutput d = m.Decode(b, tensor::Reparameterize(e.mu, e.Logvar(), b.NoiseTensor()));
+    std::array<LossTerm, 4> rec = ReconstructionLosses(o, b, d);
+    std::array<LossTerm, kNumBranches> terms = {rec[0],
+                                                rec[1],
+                                                rec[2],
+                                                rec[3],
+                                                KlTerm(e.mu, e.Logvar(), {1, 1, 1, 1}),
+                                                OverlapTerm(e.mu, e2.mu, {1, 1, 1, 1})};
+    Tensor total;
+    for (int k = 0; k < kNumBranches; ++k) {
+      (step == 0 ? first : last)[k] = terms[k].Value();
+      Tensor part = tensor::Scale(terms[k].numerator, weights[k] / float(terms[k].count));
+      total = total.defined() ? tensor::Add(total, part) : part;
+    }
+    tape.Backward(total);
+    ASSERT_TRUE(opt.Step(5e-3f).applied);
+  }
+  for (int k = 0; k < kNumBranches; ++k)
+    EXPECT_LT(last[k], first[k]) << BranchName(k) << " from " << first[k] << " to " << last[k];
+}
+
+TEST(WlamFlow, DisRecoversATranslation) {
+  const int w = 32, h = 32;
+  std::vector<uint8_t> a(w * h * 3), b(w * h * 3);
+  auto pattern = [](float x, float y) {
+    return static_cast<uint8_t>(127 + 60 * std::sin(0.5f * x) + 60 * std::cos(0.4f * y));
+  };
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int c = 0; c < 3; ++c) {
+        a[(y * w + x) * 3 + c] = pattern(float(x), float(y));
+        b[(y * w + x) * 3 + c] = pattern(float(x) - 2.0f, float(y) - 1.0f);  // moved (+2, +1)
+      }
+  std::vector<float> f = DisFlow(a.data(), b.data(), w, h);
+  double dx = 0, dy = 0;
+  int count = 0;
+  for (int y = 8; y < 24; ++y)
+    for (int x = 8; x < 24; ++x, ++count) {
+      dx += f[(y * w + x) * 2];
+      dy += f[(y * w + x) * 2 + 1];
+    }
+  EXPECT_NEAR(dx / count, 2.0, 0.5);
+  EXPECT_NEAR(dy / count, 1.0, 0.5);
+}
+
+}  // namespace
+}  // namespace wla3::models::wlam
