@@ -69,7 +69,10 @@ std::vector<StageSchema> MakeSchemas() {
       Int("round_interval_ms", 0, 0, 3600000, "ms",
           "Pause after each round (turns the doctor into a soak test)."),
       Int("timeout_ms", 5000, 100, 600000, "ms",
-          "Bound on each echo round trip; a late reply fails the stage."),
+          "Bound on each echo round trip."),
+      Int("outage_tolerance_ms", 30000, 0, 3600000, "ms",
+          "How long a probe that got no reply is retried (a coordinator restarting) "
+          "before the stage fails; retried probes are not measured."),
       Float("min_gflops", 0.0, 0.0, 1.0e6, "GFLOP/s",
             "Fail the stage when a worker measures less; 0 disables the check."),
   };

@@ -23,6 +23,28 @@ double Percentile(std::vector<double> v, double q) {
   return v[i];
 }
 
+// Retries `req` until the coordinator answers, the outage tolerance runs out, or the
+// attempt is cancelled.
+Status AwaitCoordinator(StageContext& ctx, jobs::EchoRequestMsg req, int64_t timeout_ms,
+                        int64_t outage_ms) {
+  Deadline give_up = Deadline::InMillis(outage_ms);
+  ctx.reporter->Log("no reply from the coordinator; retrying for up to " +
+                    std::to_string(outage_ms / 1000) + " s");
+  Status last = Status::Timeout("no reply within timeout_ms");
+  while (!give_up.Expired()) {
+    if (ctx.cancel->cancelled()) return Status::Cancelled("doctor cancelled while waiting");
+    int64_t bound = std::min<int64_t>(
+        timeout_ms, std::chrono::duration_cast<std::chrono::milliseconds>(give_up.Remaining()).count() + 1);
+    req.request_id += "r";
+    auto rep = ctx.echo(req, Deadline::InMillis(bound));
+    if (rep.ok()) return Status::Ok();
+    last = rep.status();
+    if (!ctx.cancel->SleepFor(std::chrono::milliseconds(100)))
+      return Status::Cancelled("doctor cancelled while waiting");
+  }
+  return last.WithContext("still no reply after outage_tolerance_ms " + std::to_string(outage_ms));
+}
+
 class DoctorStage final : public Stage {
  public:
   Expected<std::string> Run(StageContext& ctx) override {
@@ -36,6 +58,7 @@ class DoctorStage final : public Stage {
     const int64_t bw_msgs = o.GetInt("bandwidth_messages");
     const int64_t interval_ms = o.GetInt("round_interval_ms");
     const int64_t timeout_ms = o.GetInt("timeout_ms");
+    const int64_t outage_ms = o.GetInt("outage_tolerance_ms");
     const double min_gflops = o.GetFloat("min_gflops");
     if (!ctx.echo) return Status::FailedPrecondition("doctor: the worker gave no echo channel");
 
@@ -77,7 +100,14 @@ class DoctorStage final : public Stage {
         int64_t t0 = MonotonicNanos();
         auto rep = ctx.echo(req, Deadline::InMillis(timeout_ms));
         int64_t t1 = MonotonicNanos();
-        if (!rep.ok()) return rep.status().WithContext("doctor latency probe to the coordinator");
+        if (!rep.ok()) {
+          // No reply: the coordinator may be restarting. Wait for it (bounded), and
+          // measure the next probe instead of this one.
+          Status s = AwaitCoordinator(ctx, req, timeout_ms, outage_ms);
+          if (!s.ok()) return s.WithContext("doctor latency probe to the coordinator");
+          --i;
+          continue;
+        }
         if (rep->payload != small)
           return Status::Corruption("doctor: the coordinator echoed different bytes");
         round_rtts.push_back(double(t1 - t0) / 1e3);
@@ -93,7 +123,13 @@ class DoctorStage final : public Stage {
         req.echo_payload = false;
         req.payload = big;
         auto rep = ctx.echo(req, Deadline::InMillis(timeout_ms));
-        if (!rep.ok()) return rep.status().WithContext("doctor bandwidth probe to the coordinator");
+        if (!rep.ok()) {
+          Status s = AwaitCoordinator(ctx, req, timeout_ms, outage_ms);
+          if (!s.ok()) return s.WithContext("doctor bandwidth probe to the coordinator");
+          t0 = MonotonicNanos();  // the outage is not bandwidth: measure afresh
+          i = -1;
+          continue;
+        }
         if (int64_t(rep->received_bytes) != payload)
           return Status::Corruption("doctor: the coordinator received " +
                                     std::to_string(rep->received_bytes) + " of " +

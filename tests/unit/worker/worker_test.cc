@@ -80,7 +80,7 @@ std::string DoctorOptions(int rounds) {
   return "{\"rounds\":" + std::to_string(rounds) +
          ",\"gemm_n\":32,\"gemm_repeats\":1,\"threads\":1,\"ping_count\":3,"
          "\"payload_bytes\":2048,\"bandwidth_messages\":2,\"round_interval_ms\":0,"
-         "\"timeout_ms\":2000,\"min_gflops\":0.0}";
+         "\"timeout_ms\":2000,\"outage_tolerance_ms\":0,\"min_gflops\":0.0}";
 }
 
 TEST(Worker, RunsTheDoctorAndReportsARowWithItsFigures) {

@@ -4,10 +4,10 @@
 //
 //   TempDir dir("coord");                                    // removed on destruction
 //   int domain = UniqueDomain();                             // held until the test exits
-//   ProcessOptions p{.program = BinPath("wla3-coordinator"),
-//                    .args = {"--db", dir.path() + "/jobs.db", "--artifacts", dir.path()},
-//                    .env = {{"WLA3_DOMAIN", std::to_string(domain)}},
-//                    .output_path = dir.path() + "/coordinator.log"};
+//   ProcessOptions p = Command(BinPath("wla3-coordinator"),
+//                              {"--db", dir.File("jobs.db"), "--artifacts", dir.path()});
+//   p.env = {{"WLA3_DOMAIN", std::to_string(domain)}};
+//   p.output_path = dir.File("coordinator.log");
 //   auto coord = ChildProcess::Spawn(p);                     // Expected<unique_ptr<...>>
 //   ASSERT_TRUE((*coord)->WaitForOutput("ready", Deadline::InMillis(10000)));
 //   (*coord)->Kill9();                                       // or Terminate() (SIGTERM)
@@ -69,6 +69,14 @@ struct ProcessOptions {
   // Run the program under `ip netns exec <netns>` (multi-host tests).
   std::string netns;
 };
+
+// ProcessOptions for `program args...`, everything else default.
+inline ProcessOptions Command(std::string program, std::vector<std::string> args = {}) {
+  ProcessOptions p;
+  p.program = std::move(program);
+  p.args = std::move(args);
+  return p;
+}
 
 class ChildProcess {
  public:

@@ -1,0 +1,14 @@
+# g1sim: malformed, non-finite, out-of-limit, stale and late action chunks from a broken
+# policy never crash `wla3-g1sim run`; they are rejected and counted, and a policy whose
+# every answer is late (or no policy at all) ends the run with a clear error.
+if(TARGET wla3-g1sim)
+  add_executable(g1sim_bad_policy ${CMAKE_CURRENT_LIST_DIR}/g1sim/bad_policy.cc)
+  set_target_properties(g1sim_bad_policy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  target_link_libraries(g1sim_bad_policy PRIVATE wla3_dds wla3_idl_robot CLI11::CLI11)
+  wla3_apply_flags(g1sim_bad_policy)
+  add_test(NAME g1sim_fault_chunks
+    COMMAND ${CMAKE_CURRENT_LIST_DIR}/g1sim/bad_chunks_test.sh)
+  set_tests_properties(g1sim_fault_chunks PROPERTIES
+    LABELS fault TIMEOUT 180
+    ENVIRONMENT "WLA3_BIN_DIR=${CMAKE_BINARY_DIR}/bin;WLA3_TEST_BIN_DIR=${CMAKE_BINARY_DIR}/tests;WLA3_REPO_DIR=${WLA3_REPO_DIR}")
+endif()

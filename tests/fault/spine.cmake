@@ -1,0 +1,8 @@
+# Control-plane fault tests: kill -9 of coordinator and workers, SIGTERM drains, and a
+# multi-host run in network namespaces (skipped where namespaces are not permitted).
+wla3_unit_test(wla3_spine_fault_test
+  SOURCES ${CMAKE_CURRENT_LIST_DIR}/spine/spine_fault_test.cc
+  LIBS wla3_test_support nlohmann_json::nlohmann_json
+  LABELS fault
+  TIMEOUT 300)
+add_dependencies(wla3_spine_fault_test wla3 wla3-coordinator wla3-worker)
