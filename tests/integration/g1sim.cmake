@@ -6,7 +6,15 @@ if(TARGET wla3-g1sim)
     COMMAND ${CMAKE_CURRENT_LIST_DIR}/g1sim/cli_test.sh)
   add_test(NAME g1sim_expert_success
     COMMAND ${WLA3_REPO_DIR}/clients/g1sim/scripts/expert_success.sh --episodes 2 --jobs 2)
-  set_tests_properties(g1sim_cli g1sim_expert_success PROPERTIES
+  # Closed loop over DDS: run against expert-serve in separate processes, every task
+  # (the figures in docs/simulator.md come from the same script with more episodes),
+  # and two robots served at once by key.
+  add_test(NAME g1sim_closed_loop_success
+    COMMAND ${WLA3_REPO_DIR}/clients/g1sim/scripts/closed_loop_success.sh --episodes 1 --min-rate 100)
+  add_test(NAME g1sim_closed_loop_two_robots
+    COMMAND ${CMAKE_CURRENT_LIST_DIR}/g1sim/closed_loop_test.sh)
+  set_tests_properties(g1sim_cli g1sim_expert_success g1sim_closed_loop_success
+    g1sim_closed_loop_two_robots PROPERTIES
     LABELS integration TIMEOUT 240
     ENVIRONMENT "WLA3_BIN_DIR=${CMAKE_BINARY_DIR}/bin;WLA3_REPO_DIR=${WLA3_REPO_DIR}")
 endif()

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Closed loop over DDS with two robots: one `wla3-g1sim expert-serve` serves two
+# `wla3-g1sim run` processes (different --robot-id keys, latest and average blending)
+# at the same time on a private domain. Every episode must succeed, each robot must
+# execute only its own chunks, and the policy must see every episode's result.
+set -uo pipefail
+bin="${WLA3_BIN_DIR:?}/wla3-g1sim"
+dir="$(mktemp -d)"
+domain=$(( 100 + ($$ + 71) % 130 ))
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -9 "$p" 2> /dev/null; done
+  wait 2> /dev/null
+  rm -rf "$dir"
+}
+trap cleanup EXIT
+fail() { echo "FAIL: $*"; for f in "$dir"/*.log; do echo "== $f"; tail -20 "$f"; done; exit 1; }
+count() { grep -o "$1=[0-9]*" "$2" | tail -1 | cut -d= -f2; }
+cd "$dir"
+
+"$bin" --domain $domain expert-serve > serve.log 2>&1 & pids+=($!)
+for _ in $(seq 200); do grep -q "expert-serve ready" serve.log && break; sleep 0.1; done
+grep -q "expert-serve ready" serve.log || fail "expert-serve did not start"
+timeout 120 "$bin" --domain $domain run --robot-id left-bench --task eraser,trash --episodes 1 \
+  --seed 7 --blend latest --rate-hz 0 --min-rate 100 > a.log 2>&1 & a=$!
+timeout 120 "$bin" --domain $domain run --robot-id right-bench --task book,stapler \
+  --episodes 1 --seed 8 --blend average --refill 0.8 --rate-hz 0 --min-rate 100 > b.log 2>&1 & b=$!
+wait $a; rca=$?
+wait $b; rcb=$?
+[[ $rca -eq 0 ]] || fail "robot left-bench exited $rca"
+[[ $rcb -eq 0 ]] || fail "robot right-bench exited $rcb"
+for f in a.log b.log; do
+  [[ $(grep -c "success 1" $f) -eq 2 ]] || fail "$f: not every episode succeeded"
+  [[ $(count rejected $f) -eq 0 ]] || fail "$f: the expert's chunks were rejected"
+  [[ $(count chunks_accepted $f) -gt 0 ]] || fail "$f: no chunk accepted"
+  grep -q "| .* | standard | .* | 1 | 1 | 100.0% |" $f || fail "$f: no success table"
+done
+# Both robots share the chunk topic: each saw (and ignored) the other's chunks.
+[[ $(count other_robot a.log) -gt 0 && $(count other_robot b.log) -gt 0 ]] ||
+  fail "robots did not share the chunk topic"
+for _ in $(seq 50); do [[ $(grep -c "^result robot" serve.log) -ge 4 ]] && break; sleep 0.1; done
+[[ $(grep -c "^result robot left-bench .* success 1" serve.log) -eq 2 ]] || fail "left results"
+[[ $(grep -c "^result robot right-bench .* success 1" serve.log) -eq 2 ]] || fail "right results"
+echo "PASS"
