@@ -4,7 +4,8 @@
      process only connect out) and discovers through a discovery server reached over
      TCP at WLA3_DISCOVERY_SERVER ("ip:port"); start it with
          fastdds discovery -x deploy/dds/tcp-server.xml
-     after setting the server's address in that file. -->
+     after setting the server's address in that file. A process that must be reachable
+     by others (coordinator, workers) needs its own WLA3_TCP_PORT. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <transport_descriptors>

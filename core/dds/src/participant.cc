@@ -76,6 +76,10 @@ Status ParticipantOptions::Validate() const {
   if (profile != "local" && profile != "lan" && profile != "tcp")
     return Status::InvalidArgument("unknown DDS profile '" + profile +
                                    "' (valid: local, lan, tcp)");
+  if (tcp_listen_port < 0 || tcp_listen_port > 65535)
+    return Status::InvalidArgument("ParticipantOptions::tcp_listen_port " +
+                                   std::to_string(tcp_listen_port) +
+                                   " violates 0 <= tcp_listen_port <= 65535");
   if (participant_lease_ms < 200)
     return Status::InvalidArgument("ParticipantOptions::participant_lease_ms violates >= 200");
   std::string host;
@@ -101,6 +105,7 @@ ParticipantOptions ParticipantOptionsFromEnv() {
   o.profiles_dir = EnvOr("WLA3_DDS_DIR", "");
   o.discovery_server = EnvOr("WLA3_DISCOVERY_SERVER", "");
   o.interfaces = SplitCommas(EnvOr("WLA3_DDS_INTERFACES", ""));
+  o.tcp_listen_port = std::atoi(EnvOr("WLA3_TCP_PORT", "0").c_str());
   return o;
 }
 
@@ -136,18 +141,23 @@ Expected<std::unique_ptr<Participant>> Participant::Create(const ParticipantOpti
   builtin.discovery_config.leaseDuration_announcementperiod =
       eprosima::fastrtps::Duration_t(static_cast<double>(options.participant_lease_ms) / 3000.0);
 
-  const int tcp_port = std::atoi(EnvOr("WLA3_TCP_PORT", "0").c_str());
+  const int tcp_port = options.tcp_listen_port;
+  // The descriptors belong to the loaded profile and are shared by every participant
+  // made from it: change copies, never the originals.
   for (auto& t : qos.transport().user_transports) {
     if (auto udp =
             std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(t)) {
-      if (!options.interfaces.empty()) {
-        udp->interfaceWhiteList = options.interfaces;
-      }
-    }
-    if (auto tcp =
-            std::dynamic_pointer_cast<eprosima::fastdds::rtps::TCPv4TransportDescriptor>(t)) {
-      if (!options.interfaces.empty()) tcp->interfaceWhiteList = options.interfaces;
-      if (tcp_port > 0) tcp->add_listener_port(static_cast<uint16_t>(tcp_port));
+      auto copy = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(*udp);
+      if (!options.interfaces.empty()) copy->interfaceWhiteList = options.interfaces;
+      t = copy;
+    } else if (auto tcp =
+                   std::dynamic_pointer_cast<eprosima::fastdds::rtps::TCPv4TransportDescriptor>(
+                       t)) {
+      auto copy = std::make_shared<eprosima::fastdds::rtps::TCPv4TransportDescriptor>(*tcp);
+      if (!options.interfaces.empty()) copy->interfaceWhiteList = options.interfaces;
+      copy->listening_ports.clear();
+      if (tcp_port > 0) copy->add_listener_port(static_cast<uint16_t>(tcp_port));
+      t = copy;
     }
   }
 

@@ -4,6 +4,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <fstream>
+#include <sstream>
 #include <thread>
 
 #include "test_domain.h"
@@ -41,13 +43,16 @@ class DiscoveryServer {
 
 int UniquePort() { return 20000 + static_cast<int>(getpid() % 20000); }
 
-void ExpectSampleCrosses(const std::string& profile, const std::string& server) {
+void ExpectSampleCrosses(const std::string& profile, const std::string& server, int tcp_port_a = 0,
+                         int tcp_port_b = 0) {
   ParticipantOptions o;
   o.domain = testing::UniqueDomain();
   o.profile = profile;
   o.discovery_server = server;
   o.interfaces = {"127.0.0.1"};
+  o.tcp_listen_port = tcp_port_a;
   auto a = Participant::Create(o);
+  o.tcp_listen_port = tcp_port_b;
   auto b = Participant::Create(o);
   ASSERT_TRUE(a.ok()) << a.status().ToString();
   ASSERT_TRUE(b.ok()) << b.status().ToString();
@@ -73,6 +78,32 @@ TEST(DiscoveryServer, LanProfileParticipantsMatchThroughTheServer) {
   DiscoveryServer server(
       {"fast-discovery-server", "-i", "0", "-l", "127.0.0.1", "-p", std::to_string(port)});
   ExpectSampleCrosses("lan", "127.0.0.1:" + std::to_string(port));
+}
+
+TEST(DiscoveryServer, TcpProfileParticipantsMatchThroughATcpServer) {
+  const int port = UniquePort() + 1;
+  // The server's configuration, as deploy/dds/tcp-server.xml documents it, on a port of
+  // this test's own.
+  std::string xml;
+  {
+    auto in = std::ifstream(std::string(WLA3_DDS_PROFILES_DIR) + "/tcp-server.xml");
+    ASSERT_TRUE(in.good());
+    std::stringstream buf;
+    buf << in.rdbuf();
+    xml = buf.str();
+  }
+  for (size_t at; (at = xml.find("11812")) != std::string::npos;)
+    xml.replace(at, 5, std::to_string(port));
+  char path[] = "/tmp/wla3-tcp-server-XXXXXX.xml";
+  const int fd = mkstemps(path, 4);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(write(fd, xml.data(), xml.size()), static_cast<ssize_t>(xml.size()));
+  close(fd);
+  {
+    DiscoveryServer server({"fast-discovery-server", "-x", path});
+    ExpectSampleCrosses("tcp", "127.0.0.1:" + std::to_string(port), port + 1, port + 2);
+  }
+  unlink(path);
 }
 
 }  // namespace

@@ -52,6 +52,10 @@ struct ParticipantOptions {
   // IPv4 addresses the participant may use (UDP/TCP). Empty: the profile's choice.
   // Default: env WLA3_DDS_INTERFACES (comma separated).
   std::vector<std::string> interfaces;
+  // tcp profile: the port this participant accepts TCP connections on, so that peers
+  // can reach it. 0: connect out only (then it can talk only to listening peers).
+  // Default: env WLA3_TCP_PORT, else 0. REQUIRES: 0 <= tcp_listen_port <= 65535.
+  int tcp_listen_port = 0;
   // Participant liveliness lease: how long peers wait before dropping this
   // participant after it dies. Unit: ms. Default: 3000. REQUIRES: >= 200.
   int64_t participant_lease_ms = 3000;
