@@ -23,7 +23,8 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 dir="$(mktemp -d)"
-domain=$(( 100 + $$ % 130 ))
+source "$repo/clients/g1sim/scripts/private_domain.sh"
+take_private_domain || exit 3
 serve=""
 cleanup() {
   [[ -n "$serve" ]] && kill -9 "$serve" 2> /dev/null && wait "$serve" 2> /dev/null

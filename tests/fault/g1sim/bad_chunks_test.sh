@@ -10,7 +10,8 @@ set -uo pipefail
 bin="${WLA3_BIN_DIR:?}/wla3-g1sim"
 bad="${WLA3_TEST_BIN_DIR:?}/g1sim_bad_policy"
 dir="$(mktemp -d)"
-domain=$(( 100 + ($$ + 37) % 130 ))
+source "${WLA3_REPO_DIR:?}/clients/g1sim/scripts/private_domain.sh"
+take_private_domain || exit 1
 pids=()
 cleanup() {
   for p in "${pids[@]}"; do kill -9 "$p" 2> /dev/null; done
