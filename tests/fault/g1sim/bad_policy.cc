@@ -92,7 +92,12 @@ int main(int argc, char** argv) {
   auto reader = wla3::dds::Reader<msg::ObservationPubSubType>::Create(
       **participant, "rt/wla3/observations", {.reliable = false, .history_depth = 8},
       [&](const msg::Observation& o, const wla3::dds::SampleMeta&) {
-        Obs x{o.robot_id(), o.episode_id(), o.seq(), o.step(), o.stamp(), o.state(),
+        Obs x{o.robot_id(),
+              o.episode_id(),
+              o.seq(),
+              o.step(),
+              o.stamp(),
+              o.state(),
               std::chrono::steady_clock::now()};
         std::lock_guard<std::mutex> lock(mu);
         if (inbox.size() < 64) inbox.push_back(std::move(x));
