@@ -350,7 +350,12 @@ class DdsTransport final : public Transport {
         return Status::Ok();
       }
       if (rc != ReturnCode_t::RETCODE_NO_DATA) {
-        return Status::Internal("collective: take failed (" + std::to_string(rc()) + ")");
+        return Status::Internal("collective: take from member " + std::to_string(src) +
+                                " failed (" + std::to_string(rc()) + "; data " +
+                                std::to_string(shm_ ? s->shm_data.length() : s->net_data.length()) + "/" +
+                                std::to_string(shm_ ? s->shm_data.maximum() : s->net_data.maximum()) +
+                                ", infos " + std::to_string(s->infos.length()) + "/" +
+                                std::to_string(s->infos.maximum()) + ")");
       }
       if (deadline.Expired()) {
         return Status::Timeout("nothing from member " + std::to_string(src));
@@ -508,6 +513,10 @@ class DdsTransport final : public Transport {
     // while the reader may still hold it (PLATFORM.md, data-sharing overwrite hazard).
     q.resource_limits().extra_samples = 2 * o_.depth + 1;
     q.publish_mode().kind = fdds::SYNCHRONOUS_PUBLISH_MODE;
+    // A lost datagram (a full socket buffer, a shaped link) is repaired after the next
+    // heartbeat: send them often, and answer NACKs at once (defaults: 3 s, 5 ms).
+    q.reliable_writer_qos().times.heartbeatPeriod = Millis(20);
+    q.reliable_writer_qos().times.nackResponseDelay = Millis(0);
     if (shm_) {
       q.data_sharing().automatic();
     } else {
@@ -538,6 +547,7 @@ class DdsTransport final : public Transport {
       q.data_sharing().off();
     }
     q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+    q.reliable_reader_qos().times.heartbeatResponseDelay = Millis(0);
     auto s = std::make_unique<Stream>();
     s->reader = subscriber_->create_datareader(topic, q);
     if (s->reader == nullptr) return Status::Unavailable("collective: Fast DDS refused a reader on " + name);
