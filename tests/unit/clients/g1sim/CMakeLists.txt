@@ -5,3 +5,6 @@ wla3_unit_test(g1sim_test
 wla3_unit_test(g1sim_action_queue_test
   SOURCES action_queue_test.cc
   LIBS wla3_g1sim_loop)
+wla3_unit_test(g1sim_robot_loop_test
+  SOURCES robot_loop_test.cc
+  LIBS wla3_g1sim_robot)

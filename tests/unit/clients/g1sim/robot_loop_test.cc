@@ -1,0 +1,80 @@
+#include "wla3/g1sim/robot_loop.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace wla3::g1sim {
+namespace {
+
+TEST(SceneId, RoundTripsAndRejectsGarbage) {
+  const std::string id = SceneId(Task::kPencilCase, Setting::kIllumination, 42);
+  EXPECT_EQ(id, "pencil_case/illumination/42");
+  auto r = ParseSceneId(id);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->task, Task::kPencilCase);
+  EXPECT_EQ(r->setting, Setting::kIllumination);
+  EXPECT_EQ(r->seed, 42u);
+  for (const char* bad :
+       {"", "/", "//", "eraser", "eraser/standard", "eraser/standard/", "eraser/standard/-1",
+        "eraser/standard/1x", "sponge/standard/1", "eraser/night/1", "eraser/standard/1/2",
+        "eraser/standard/99999999999999999999"})
+    EXPECT_FALSE(ParseSceneId(bad).ok()) << bad;
+  std::mt19937 rng(3);
+  for (int i = 0; i < 500; ++i) {
+    std::string s(rng() % 40, ' ');
+    for (char& c : s) c = static_cast<char>(rng() % 256);
+    (void)ParseSceneId(s);  // must not throw or crash
+  }
+}
+
+TEST(RobotReport, SuccessTablePerTaskAndSetting) {
+  RobotReport r;
+  auto add = [&](Task t, uint64_t seed, bool ok) {
+    RobotEpisode e;
+    e.task = t, e.seed = seed, e.success = ok;
+    r.episodes.push_back(e);
+  };
+  add(Task::kEraser, 0, true);
+  add(Task::kEraser, 1, false);
+  add(Task::kBook, 5, true);
+  const std::string table = r.SuccessTable();
+  EXPECT_NE(table.find("| eraser | standard | 0–1 | 2 | 1 | 50.0% |"), std::string::npos) << table;
+  EXPECT_NE(table.find("| book | standard | 5–5 | 1 | 1 | 100.0% |"), std::string::npos) << table;
+  EXPECT_DOUBLE_EQ(r.MinTaskRate(), 0.5);
+}
+
+TEST(RobotOptions, ValidateNamesTheBadOption) {
+  RobotOptions o;
+  EXPECT_TRUE(o.Validate().ok());
+  o.refill = 1.5;
+  EXPECT_NE(o.Validate().message().find("refill"), std::string::npos);
+  o = {};
+  o.blend = "median";
+  EXPECT_NE(o.Validate().message().find("latest, average"), std::string::npos);
+  o = {};
+  o.chunk_deadline_ms = 0;
+  EXPECT_FALSE(o.Validate().ok());
+  o = {};
+  o.episode_timeout_s = 0;
+  EXPECT_FALSE(o.Validate().ok());
+  ExpertServeOptions s;
+  EXPECT_TRUE(s.Validate().ok());
+  s.horizon = 31;
+  EXPECT_NE(s.Validate().message().find("horizon"), std::string::npos);
+}
+
+TEST(RobotCounters, PrintsEveryRejectReason) {
+  RobotCounters c;
+  c.rejected[static_cast<int>(ChunkReject::kNonFinite)] = 3;
+  c.rejected[static_cast<int>(ChunkReject::kLate)] = 2;
+  EXPECT_EQ(c.rejected_total(), 5);
+  const std::string s = c.ToString();
+  EXPECT_NE(s.find("rejected=5 "), std::string::npos) << s;
+  EXPECT_NE(s.find("rejected_non_finite=3"), std::string::npos) << s;
+  EXPECT_NE(s.find("rejected_late=2"), std::string::npos) << s;
+  EXPECT_NE(s.find("rejected_malformed=0"), std::string::npos) << s;
+}
+
+}  // namespace
+}  // namespace wla3::g1sim
