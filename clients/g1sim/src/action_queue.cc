@@ -163,7 +163,8 @@ int ActionQueue::Remaining(int64_t step) const {
 }
 
 bool ActionQueue::NeedsRefill(int64_t step, double refill) const {
-  return Remaining(step) < refill * chunk_length_;
+  const int left = Remaining(step);
+  return left == 0 || left < refill * chunk_length_;
 }
 
 void ActionQueue::Clear() {

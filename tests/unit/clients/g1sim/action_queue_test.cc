@@ -194,6 +194,8 @@ TEST(ActionQueue, RefillBelowTheThresholdOfTheLastChunkLength) {
   EXPECT_FALSE(q.NeedsRefill(10, 0.5));  // 10 left of 20: not below half
   EXPECT_TRUE(q.NeedsRefill(11, 0.5));
   EXPECT_FALSE(q.NeedsRefill(11, 0.0));
+  EXPECT_FALSE(q.NeedsRefill(19, 0.0));
+  EXPECT_TRUE(q.NeedsRefill(20, 0.0));  // empty: even refill 0 asks
   EXPECT_TRUE(q.NeedsRefill(0, 1.01));
   EXPECT_EQ(q.chunk_length(), 20);
   q.Clear();

@@ -134,8 +134,9 @@ class ActionQueue {
 
   // Queued actions for `step` and later.
   int Remaining(int64_t step) const;
-  // True when fewer than refill × chunk_length actions remain for `step` onwards, where
-  // chunk_length is the horizon of the last pushed chunk (30 before any).
+  // True when nothing, or fewer than refill × chunk_length actions, remain for `step`
+  // onwards, where chunk_length is the horizon of the last pushed chunk (30 before any).
+  // With refill 0 the robot asks only once the queue is empty.
   bool NeedsRefill(int64_t step, double refill) const;
   void Clear();
 
