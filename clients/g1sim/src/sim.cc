@@ -3,13 +3,19 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <mutex>
 #include <string>
 
 #include "sim_impl.h"
 #include "wla3/common/check.h"
+#include "wla3/common/log.h"
 
 namespace wla3::g1sim {
 namespace {
+
+// MuJoCo warnings go to the wla3 log (stderr) instead of MUJOCO_LOG.TXT in the working
+// directory.
+void LogMujocoWarning(const char* msg) { WLA3_LOG(kWarning, "mujoco") << msg; }
 
 mjModel* LoadFromString(const std::string& xml, std::string* error) {
   auto vfs = std::make_unique<mjVFS>();
@@ -61,6 +67,8 @@ Sim::~Sim() = default;
 
 Expected<std::unique_ptr<Sim>> Sim::Create(const SceneSpec& scene, const SimOptions& options) {
   WLA3_RETURN_IF_ERROR(options.Validate());
+  static std::once_flag log_once;
+  std::call_once(log_once, [] { mju_user_warning = LogMujocoWarning; });
   std::unique_ptr<Sim> sim(new Sim(scene, options));
   Impl& s = *sim->impl_;
   std::string error;
