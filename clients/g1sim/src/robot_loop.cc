@@ -695,7 +695,9 @@ class ExpertServer {
     for (auto& row : actions) row.fill(0.f);
     for (auto& row : valid) row.fill(false);
     for (int i = 0; i < o_.horizon; ++i) {
-      const NativeVector& a = s->expert->At(static_cast<int>(obs.step) + i).action;
+      // Any step past the plan (even a garbage one) holds the plan's last action.
+      const int64_t t = std::min<int64_t>(static_cast<int64_t>(obs.step) + i, 1 << 30);
+      const NativeVector& a = s->expert->At(static_cast<int>(t)).action;
       for (int j = 0; j < kNativeDim; ++j) {
         actions[i][j] = static_cast<float>(a[j]);
         valid[i][j] = true;
