@@ -1,0 +1,58 @@
+// The policy service over DDS: a PolicyEngine (engine.h) fed by the observation topic,
+// publishing action chunks, per-chunk timing and the metadata/health topic.
+//
+//   rt/wla3/observations  (Observation_, best effort)      -> engine (listener thread copies)
+//   rt/wla3/action_chunks (ActionChunk_, reliable)          <- inference thread
+//   rt/wla3/chunk_timing  (ChunkTiming_, best effort)       <- inference thread, per chunk
+//   rt/wla3/policy_status (PolicyStatus_, reliable, transient-local, keep-last 1)
+//                         <- at start, on every robot state change, every status_period_ms
+//
+// The DDS listener thread only copies the observation and queues it; inference, checks
+// and every write happen on the thread that calls RunPolicyServer().
+//
+// Thread-safety: RunPolicyServer() blocks its caller until `stop` is set (polled at least
+// every 50 ms); `stop` may be set from any thread or a signal handler.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "wla3/common/status.h"
+#include "wla3/policy/engine.h"
+#include "wla3/policy/policy.h"
+
+namespace wla3::dds {
+class Participant;
+}
+
+namespace wla3::policy {
+
+inline constexpr char kObservationTopic[] = "rt/wla3/observations";
+inline constexpr char kActionChunkTopic[] = "rt/wla3/action_chunks";
+inline constexpr char kPolicyStatusTopic[] = "rt/wla3/policy_status";
+inline constexpr char kChunkTimingTopic[] = "rt/wla3/chunk_timing";
+
+struct ServerOptions {
+  EngineOptions engine;
+  // Unique name on the status topic. Default (empty): "wla3-policy-<host>-<pid>".
+  std::string service_id;
+  int64_t status_period_ms = 1000;  // REQUIRES: >= 10. Default: 1000
+  // Stop after publishing this many chunks (0: until `stop`). For benchmarks and tests.
+  int64_t max_chunks = 0;
+  Status Validate() const;
+};
+
+struct ServerCounters {
+  EngineSnapshot snapshot;
+  int64_t status_published = 0;
+};
+
+// Opens the endpoints, prints "wla3-policy ready ..." to stdout and serves until `stop`.
+// Errors: InvalidArgument (options), Unavailable (DDS entities).
+Expected<ServerCounters> RunPolicyServer(dds::Participant& participant, Policy& policy,
+                                         const ServerOptions& options,
+                                         const std::atomic<bool>& stop);
+
+}  // namespace wla3::policy

@@ -1,0 +1,116 @@
+#include "wla3/policy/gpm_policy.h"
+
+#include <algorithm>
+#include <fstream>
+
+#include "wla3/common/hash.h"
+#include "wla3/models/gpm/inference.h"
+#include "wla3/policy/embodiment.h"
+
+namespace wla3::policy {
+namespace gpm = models::gpm;
+namespace {
+
+class GpmChunkPolicy final : public Policy {
+ public:
+  GpmChunkPolicy(std::unique_ptr<gpm::GpmPolicy> model, PolicyMetadata meta)
+      : model_(std::move(model)), meta_(std::move(meta)) {}
+
+  const PolicyMetadata& metadata() const override { return meta_; }
+
+  Status Infer(const Observation& obs, uint64_t seed, const RtcGuide*, ChunkOut* out,
+               bool* guided) override {
+    in_.embodiment = obs.embodiment;
+    in_.instruction = obs.instruction;
+    in_.state = obs.state;
+    in_.images.resize(meta_.cameras.size());
+    for (size_t i = 0; i < meta_.cameras.size(); ++i) {
+      const CameraImage* im = obs.FindRgb(meta_.cameras[i]);  // present: CheckObservation
+      gpm::PolicyImage& p = in_.images[i];
+      p.camera = im->camera;
+      p.height = im->height;
+      p.width = im->width;
+      p.rgb = im->data;
+    }
+    gpm::InferenceOptions io;
+    io.flow_steps = meta_.flow_steps;
+    io.seed = seed;
+    WLA3_ASSIGN_OR_RETURN(gpm::PolicyChunk c, model_->Predict(in_, io));
+    if (c.steps < 1 || c.steps > kHorizonMax || c.action_dim != meta_.action_dim ||
+        c.actions.size() != static_cast<size_t>(c.steps) * gpm::kActionDim)
+      return Status::Internal("GPM chunk has " + std::to_string(c.steps) + " steps of " +
+                              std::to_string(c.action_dim) + " actions (" +
+                              std::to_string(c.actions.size()) + " values)");
+    out->horizon = std::min(c.steps, meta_.horizon);
+    out->action_dim = c.action_dim;
+    for (int i = 0; i < out->horizon; ++i)
+      for (int j = 0; j < kDimMax; ++j)
+        out->actions[i][j] = j < c.action_dim ? c.actions[static_cast<size_t>(i) * gpm::kActionDim + j]
+                                              : 0.0f;
+    out->SetMask();
+    out->latents_valid = c.latents.size() == static_cast<size_t>(c.steps) * gpm::kLatentDim;
+    if (out->latents_valid)
+      for (int i = 0; i < out->horizon; ++i)
+        for (int j = 0; j < kDimMax && j < gpm::kLatentDim; ++j)
+          out->latents[i][j] = c.latents[static_cast<size_t>(i) * gpm::kLatentDim + j];
+    if (guided != nullptr) *guided = false;
+    return Status::Ok();
+  }
+
+ private:
+  std::unique_ptr<gpm::GpmPolicy> model_;
+  PolicyMetadata meta_;
+  gpm::PolicyObservation in_;  // reused
+};
+
+}  // namespace
+
+Status GpmPolicyOptions::Validate() const {
+  if (checkpoint.empty()) return Status::InvalidArgument("GpmPolicyOptions: checkpoint is required");
+  if (flow_steps < 1 || flow_steps > 1000)
+    return Status::InvalidArgument("GpmPolicyOptions: flow_steps must be within 1..1000");
+  if (image_size < 8 || image_size > 2048)
+    return Status::InvalidArgument("GpmPolicyOptions: image_size must be within 8..2048");
+  if (!(fps > 0)) return Status::InvalidArgument("GpmPolicyOptions: fps must be > 0");
+  return Status::Ok();
+}
+
+Expected<std::string> FileSha256(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return Status::IoError("cannot read " + path);
+  Sha256 h;
+  std::vector<char> buf(1 << 16);
+  while (f) {
+    f.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    if (f.gcount() > 0) h.Update(buf.data(), static_cast<size_t>(f.gcount()));
+  }
+  if (f.bad()) return Status::IoError("read error in " + path);
+  return h.FinishHex();
+}
+
+Expected<std::unique_ptr<Policy>> LoadGpmPolicy(const GpmPolicyOptions& o) {
+  WLA3_RETURN_IF_ERROR(o.Validate());
+  const Embodiment* e = FindEmbodiment(o.embodiment);
+  if (e == nullptr || gpm::NativeActionDim(o.embodiment) != e->action_dim ||
+      gpm::NativeStateDim(o.embodiment) != e->state_dim)
+    return Status::InvalidArgument("the policy service cannot serve embodiment '" + o.embodiment +
+                                   "' (known: " + KnownEmbodiments() + ")");
+  auto model = gpm::GpmPolicy::Load(o.checkpoint);
+  if (!model.ok()) return model.status().WithContext("wla3-policy --checkpoint " + o.checkpoint);
+  const gpm::PolicyInfo& info = (*model)->info();
+  PolicyMetadata m;
+  m.kind = "gpm";
+  m.embodiment = e->name;
+  m.state_dim = e->state_dim;
+  m.action_dim = e->action_dim;
+  m.horizon = gpm::kChunkSteps;
+  m.fps = o.fps;
+  m.flow_steps = o.flow_steps;
+  m.cameras = info.cameras.empty() ? e->cameras : info.cameras;
+  m.image_height = m.image_width = o.image_size;
+  m.checkpoint_path = o.checkpoint;
+  WLA3_ASSIGN_OR_RETURN(m.checkpoint_hash, FileSha256(o.checkpoint));
+  return std::unique_ptr<Policy>(new GpmChunkPolicy(std::move(*model), std::move(m)));
+}
+
+}  // namespace wla3::policy

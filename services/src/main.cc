@@ -1,0 +1,131 @@
+// wla3-policy: the policy service. Loads a GPM checkpoint (or, with --policy zero, the
+// zero-compute transport yardstick), subscribes to observations and publishes action
+// chunks, per-chunk timing and its metadata/health on the robot-facing topics
+// (docs/policy.md, docs/topics.md "Policy topics").
+//
+//   wla3-policy --checkpoint artifacts/gpm_post/policy.ckpt --flow-steps 10 --rtc on
+//   wla3-policy --policy zero            # no model: measures the DDS loop alone
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <csignal>
+#include <iostream>
+
+#include "wla3/common/build_info.h"
+#include "wla3/common/log.h"
+#include "wla3/dds/participant.h"
+#include "wla3/policy/server.h"
+#include "wla3/policy/zero_policy.h"
+#ifdef WLA3_POLICY_HAVE_GPM
+#include "wla3/policy/gpm_policy.h"
+#endif
+
+using namespace wla3;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop.store(true); }
+
+int Fail(const Status& s, int code) {
+  std::cerr << "wla3-policy: " << s.ToString() << "\n";
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"wla3-policy: serve a trained GPM to robots over DDS"};
+  app.set_version_flag("--version", VersionString("wla3-policy"));
+  std::string log_level = "warning", profile, policy_kind = "gpm", rtc = "off", embodiment =
+                                                                              "agibot_g1";
+  std::string checkpoint;
+  int domain = -1, flow_steps = 10, image_size = 64;
+  policy::ServerOptions so;
+  app.add_option("--checkpoint", checkpoint, "gpm_post or gpm_mid checkpoint to serve");
+  app.add_option("--policy", policy_kind,
+                 "gpm (needs --checkpoint) or zero (zero-compute transport yardstick, no model)")
+      ->capture_default_str();
+  app.add_option("--domain", domain, "DDS domain (default: env WLA3_DOMAIN or 0)");
+  app.add_option("--profile", profile, "DDS profile: local, lan or tcp (default: env or local)");
+  app.add_option("--log-level", log_level, "debug, info, warning, error, off")
+      ->capture_default_str();
+  app.add_option("--flow-steps", flow_steps, "Euler steps per chunk (1..1000)")
+      ->capture_default_str();
+  app.add_option("--seed", so.engine.seed, "seed of the chunk noise (with robot, episode, obs seq)")
+      ->capture_default_str();
+  app.add_option("--rtc", rtc, "real-time chunking: on or off")->capture_default_str();
+  app.add_option("--embodiment", embodiment, "embodiment served")->capture_default_str();
+  app.add_option("--image-size", image_size, "camera width and height the robot sends, px")
+      ->capture_default_str();
+  app.add_option("--max-robots", so.engine.max_robots, "robots served at once")
+      ->capture_default_str();
+  app.add_option("--max-jump", so.engine.max_jump,
+                 "largest |first action - current state| of a joint, rad")
+      ->capture_default_str();
+  app.add_option("--max-step-jump", so.engine.max_step_jump,
+                 "largest change of a joint between consecutive rows, rad")
+      ->capture_default_str();
+  app.add_option("--service-id", so.service_id, "name on the status topic");
+  app.add_option("--status-period-ms", so.status_period_ms, "status publishing period")
+      ->capture_default_str();
+  app.add_option("--max-chunks", so.max_chunks, "exit after publishing this many chunks (0: never)")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  auto level = ParseLogLevel(log_level);
+  if (!level.ok()) return Fail(level.status(), 2);
+  SetLogLevel(*level);
+  if (rtc != "on" && rtc != "off")
+    return Fail(Status::InvalidArgument("--rtc must be on or off, not '" + rtc + "'"), 2);
+  so.engine.rtc = rtc == "on";
+  if (Status st = so.Validate(); !st.ok()) return Fail(st, 2);
+
+  std::unique_ptr<policy::Policy> policy;
+  if (policy_kind == "zero") {
+    if (!checkpoint.empty())
+      return Fail(Status::InvalidArgument("--policy zero takes no --checkpoint"), 2);
+    policy::ZeroComputeOptions zo;
+    zo.embodiment = embodiment;
+    zo.image_size = image_size;
+    auto p = policy::MakeZeroComputePolicy(zo);
+    if (!p.ok()) return Fail(p.status(), 2);
+    policy = std::move(*p);
+  } else if (policy_kind == "gpm") {
+    if (checkpoint.empty())
+      return Fail(Status::InvalidArgument(
+                      "--checkpoint PATH is required (or --policy zero for the zero-compute "
+                      "transport yardstick)"),
+                  2);
+#ifdef WLA3_POLICY_HAVE_GPM
+    policy::GpmPolicyOptions go;
+    go.checkpoint = checkpoint;
+    go.embodiment = embodiment;
+    go.flow_steps = flow_steps;
+    go.image_size = image_size;
+    auto p = policy::LoadGpmPolicy(go);
+    if (!p.ok()) return Fail(p.status(), 3);
+    policy = std::move(*p);
+#else
+    return Fail(Status::FailedPrecondition("this build has no GPM inference (wla3_models)"), 3);
+#endif
+  } else {
+    return Fail(Status::InvalidArgument("--policy must be gpm or zero, not '" + policy_kind + "'"),
+                2);
+  }
+
+  dds::ParticipantOptions opts = dds::ParticipantOptionsFromEnv();
+  if (domain >= 0) opts.domain = domain;
+  if (!profile.empty()) opts.profile = profile;
+  opts.name = "wla3-policy";
+  auto participant = dds::Participant::Create(opts);
+  if (!participant.ok()) return Fail(participant.status(), 4);
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  auto c = policy::RunPolicyServer(**participant, *policy, so, g_stop);
+  if (!c.ok()) return Fail(c.status(), 4);
+  const auto& s = c->snapshot;
+  std::cout << "wla3-policy stopped: observations " << s.observations << " chunks "
+            << s.chunks_published << " rejected " << s.chunks_rejected << " bad_observations "
+            << s.bad_observations << " robots " << s.robots.size() << std::endl;
+  return 0;
+}
