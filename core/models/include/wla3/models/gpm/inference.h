@@ -56,9 +56,9 @@
 
 namespace wla3::models::gpm {
 
-inline constexpr int kChunkSteps = 30;   // H_act = T = 30 control steps
-inline constexpr int kLatentDim = 32;    // d_z
-inline constexpr int kActionDim = 32;    // the robot-action interface
+inline constexpr int kChunkSteps = 30;      // H_act = T = 30 control steps
+inline constexpr int kLatentDim = 32;       // d_z
+inline constexpr int kActionDim = 32;       // the robot-action interface
 inline constexpr int kPolicyStateDim = 32;  // r_pol
 
 // Native action dimension d_e of an embodiment profile ("agibot_g1" 16, "umi_gripper"
@@ -75,8 +75,8 @@ struct PolicyImage {
 };
 
 struct PolicyObservation {
-  std::string embodiment;  // "agibot_g1", "umi_gripper" or "human_hand"
-  std::string instruction;  // English; unknown words map to the unknown token
+  std::string embodiment;    // "agibot_g1", "umi_gripper" or "human_hand"
+  std::string instruction;   // English; unknown words map to the unknown token
   std::vector<float> state;  // native state, NativeStateDim(embodiment) floats
   std::vector<PolicyImage> images;
 };
@@ -104,9 +104,9 @@ struct PolicyChunk {
 
 // What a loaded checkpoint is.
 struct PolicyInfo {
-  std::string kind;     // "gpm_post" or "gpm_mid"
-  std::string variant;  // "baseline", "lacwm", "lara" or "full"
-  int image_size = 0;   // frames are resized to image_size x image_size
+  std::string kind;                  // "gpm_post" or "gpm_mid"
+  std::string variant;               // "baseline", "lacwm", "lara" or "full"
+  int image_size = 0;                // frames are resized to image_size x image_size
   std::vector<std::string> cameras;  // the camera slots the VLM reads
   bool has_latents = false;          // the variant predicts the latent branch
   int vocabulary_size = 0;           // instruction words, pad and unknown included

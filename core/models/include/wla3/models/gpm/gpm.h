@@ -1,0 +1,217 @@
+// The generalist policy model (paper §3.2 and Appendix B; DESIGN.md §6): the VLM V_xi
+// with the semantic query and SLA head, and the LARA expert F_eta, a time-conditioned
+// Perceiver flow-matching expert over joint chunks X = [z_bar ; a_rob].
+//
+//   GpmOptions o = GpmOptions::Preset("tiny").value();
+//   o.vocabulary = tokenizer.Serialize();  o.sla_dim = 64;   // WLAM feature width
+//   nn::ParameterArena arena(seed);
+//   GpmModel model(arena, o);              // registers "gpm.*" (+ frozen "lacwm.*")
+//   GpmBatch b(o, n);                      // data.h fills it from episodes
+//   GpmForward f = model.Forward(b);
+//   GpmLossSums l = GpmLosses(o, b, f);    // per-branch masked sums and counts
+//
+// VLM tokens, one sequence per sample (bidirectional; absent cameras and pad words are
+// blocked as keys): [ camera slot 0 patches | slot 1 | slot 2 | words | q_sem ]; each
+// camera slot has its own patch embedding; q_sem (mid-training of the full variant
+// only) is a learned token whose output feeds the SLA head P_sem -> c_hat_seg.
+// H^vlm is every VLM output token.
+//
+// Policy context H_pol = [ H^vlm ; LN(P_wm(H^wm)) ; P_state(r_pol) ] where H^wm is the
+// frozen LAC-WM's causal first-frame features of the primary camera and instruction
+// (variants with LAC-WM), and the last token carries the 32-D state condition r_pol.
+// The expert embeds the noised chunk X_tau [n, 30, W] (W = 64 with the latent branch,
+// 32 without) into 30 query tokens, adds a learned step embedding and the flow time
+// (sinusoidal -> MLP), runs expert_layers Perceiver blocks (cross-attention to H_pol,
+// then self-attention over the 30 tokens) and maps back to a velocity [n, 30, W].
+//
+// Variants (the paper's cumulative ablation):
+//   baseline  VLM + Perceiver flow-matching expert, robot actions only (W = 32)
+//   lacwm     + LAC-WM context
+//   lara      + the latent branch (W = 64)
+//   full      + SLA (q_sem, P_sem, L_sem) in mid-training
+// Post-training (phase kPost) never has q_sem, the SLA head or L_sem.
+//
+// Parameters: "gpm.vlm.*", "gpm.sem.*" (q_sem and P_sem), "gpm.wm.*" (P_wm and its LN),
+// "gpm.expert.*", frozen "gpm.norm.*" (standardisation, travels with checkpoints) and,
+// with LAC-WM, the frozen "lacwm.*" (copied from the lacwm checkpoint).
+//
+// Thread-safety: Forward/Sample may run concurrently on distinct threads only under
+// NoGradGuard.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "wla3/common/status.h"
+#include "wla3/models/gpm/inference.h"
+#include "wla3/models/lacwm/lacwm.h"
+#include "wla3/nn/attention.h"
+#include "wla3/nn/embedding.h"
+#include "wla3/nn/layers.h"
+#include "wla3/nn/parameter_arena.h"
+#include "wla3/tensor/ops.h"
+
+namespace wla3::models::gpm {
+
+using tensor::Tensor;
+
+inline constexpr int kNumCameraSlots = 3;  // 0 head (primary), 1 hand_left, 2 hand_right
+inline constexpr const char* kCameraSlotNames[kNumCameraSlots] = {"head", "hand_left",
+                                                                  "hand_right"};
+inline constexpr int kNumEmbodiments = 3;  // 0 agibot_g1, 1 human_hand, 2 umi_gripper
+// -1 when unknown.
+int CameraSlot(const std::string& camera);
+int EmbodimentIndex(const std::string& embodiment);
+
+// Loss branches as the training loop sees them.
+inline constexpr int kBranchLatent = 0;
+inline constexpr int kBranchRobot = 1;
+inline constexpr int kBranchSemantic = 2;
+inline constexpr int kNumBranches = 3;
+
+enum class Variant { kBaseline, kLacwm, kLara, kFull };
+std::string VariantName(Variant v);
+Expected<Variant> ParseVariant(const std::string& name);
+
+enum class Phase { kMid, kPost };
+std::string PhaseName(Phase p);  // "gpm_mid", "gpm_post"
+
+struct GpmOptions {
+  Variant variant = Variant::kFull;
+  Phase phase = Phase::kMid;
+  // Camera frames are image_size x image_size. REQUIRES: divisible by patch.
+  int64_t image_size = 32;
+  int64_t patch = 8;
+  int64_t dim = 64;  // VLM width. REQUIRES: divisible by num_heads.
+  int num_heads = 4;
+  int vlm_layers = 2;
+  int max_words = 16;
+  std::string vocabulary;  // Tokenizer::Serialize()
+  // Width of the SLA target c_seg (the WLAM transition-feature width). REQUIRES: >= 1.
+  int64_t sla_dim = 64;
+  int64_t expert_dim = 64;  // REQUIRES: divisible by num_heads.
+  int expert_layers = 2;
+  // The frozen world model (variants with LAC-WM); its vocabulary must equal ours.
+  lacwm::LacwmOptions world_model;
+
+  bool HasWorldModel() const { return variant != Variant::kBaseline; }
+  bool HasLatentBranch() const { return variant == Variant::kLara || variant == Variant::kFull; }
+  bool HasSemantic() const { return variant == Variant::kFull && phase == Phase::kMid; }
+  int64_t chunk_width() const { return HasLatentBranch() ? kLatentDim + kActionDim : kActionDim; }
+  int64_t patches() const { return (image_size / patch) * (image_size / patch); }
+  int64_t vocabulary_size() const;
+
+  // tiny (dims 64, 2 + 2 layers) and small (dims 128, 4 + 3 layers).
+  static Expected<GpmOptions> Preset(const std::string& name);
+  Status Validate() const;
+  // "<phase> variant=... key=value ... || <lacwm config>"; the phase name leads so that
+  // a checkpoint's kind can be read from its model_config.
+  std::string ConfigString() const;
+  static Expected<GpmOptions> FromConfigString(const std::string& config);
+};
+
+// A batch in host memory (filled by data.h or by inference).
+struct GpmBatch {
+  GpmBatch(const GpmOptions& options, int64_t n);
+  int64_t n = 0;
+  std::array<std::vector<float>, kNumCameraSlots> images;  // [n, 3, S, S] in [0, 1]
+  std::vector<float> camera_present;                       // [n, 3]
+  std::vector<int64_t> words;                              // [n, max_words]
+  std::vector<float> state;           // [n, 32] r_pol, standardised; zeros for human
+  std::vector<float> latents;         // [n, 30, 32] standardised z_bar targets
+  std::vector<float> latent_mask;     // [n, 30] 1 where z_bar_{t+k} exists
+  std::vector<float> actions;         // [n, 30, 32] standardised robot-action interface
+  std::vector<float> action_mask;     // [n, 30, 32] m_rob (valid coordinates and steps)
+  std::vector<float> c_seg;           // [n, sla_dim] SLA target
+  std::vector<float> sla_mask;        // [n] 1 where c_seg exists
+  std::vector<float> tau;             // [n]
+  std::vector<float> noise;           // [n, 30, W] epsilon
+  int primary_slot(int64_t i) const;  // head when present, else the first present slot
+};
+
+struct GpmForward {
+  Tensor v_hat;   // [n, 30, W]
+  Tensor v_star;  // [n, 30, W], no gradient
+  Tensor c_hat;   // [n, sla_dim]; undefined without the semantic head
+};
+
+// Sums of one branch: numerator sum_n ||M_n (.) (V_hat_n - V*_n)||_F^2, count
+// sum_n ||M_n||_1 (the appendix's masked branch loss is numerator / (count + eps_mask),
+// computed by the training loop from global sums).
+struct BranchSums {
+  Tensor numerator;  // rank-0; undefined when the branch does not exist in the variant
+  double count = 0;
+};
+struct GpmLossSums {
+  std::array<BranchSums, kNumBranches> branch;  // kBranchLatent, kBranchRobot, kBranchSemantic
+};
+// lat: mask latent_mask broadcast over the 32 latent dims; rob: action_mask; sem:
+// sla_mask per sample, numerator sum_n sla_n ||c_hat_n - c_n||^2, count sum_n sla_n (so
+// L_sem is the per-sample squared norm of the paper, averaged over samples).
+GpmLossSums GpmLosses(const GpmOptions& options, const GpmBatch& batch, const GpmForward& f);
+
+class GpmModel {
+ public:
+  // REQUIRES: options.Validate().ok(). The arena must outlive the model.
+  GpmModel(nn::ParameterArena& arena, const GpmOptions& options);
+  const GpmOptions& options() const { return options_; }
+  // Null for the baseline.
+  const lacwm::LacwmModel* world_model() const { return wm_ ? &*wm_ : nullptr; }
+  lacwm::LacwmModel* world_model() { return wm_ ? &*wm_ : nullptr; }
+
+  // Training forward with X_tau = (1 - tau) eps + tau X, V* = X - eps.
+  GpmForward Forward(const GpmBatch& batch) const;
+  // Explicit Euler from X_0 = batch.noise at tau = 0 to tau = 1 in `steps` steps; the
+  // observation is encoded once. Returns X_1 [n, 30, W] (standardised units).
+  // REQUIRES: steps >= 1.
+  Tensor Sample(const GpmBatch& batch, int steps) const;
+
+  // Standardisation tables (frozen parameters): per embodiment [3, 32] for the state
+  // and the robot action, and [32] for latents. Setters REQUIRE std > 0.
+  const float* state_mean(int embodiment) const;
+  const float* state_std(int embodiment) const;
+  const float* action_mean(int embodiment) const;
+  const float* action_std(int embodiment) const;
+  const float* latent_mean() const;
+  const float* latent_std() const;
+  void SetStateStatistics(int embodiment, const float* mean, const float* std);
+  void SetActionStatistics(int embodiment, const float* mean, const float* std);
+  void SetLatentStatistics(const float* mean, const float* std);
+
+ private:
+  struct Context {
+    Tensor tokens;  // [n, S, dim]
+    Tensor keep;    // [n, 1, S]
+    Tensor c_hat;   // [n, sla_dim] or undefined
+  };
+  Context Encode(const GpmBatch& batch) const;
+  Tensor Velocity(const Context& ctx, const Tensor& x, const std::vector<float>& tau) const;
+  float* Row(nn::ParamId id, int row);
+  const float* Row(nn::ParamId id, int row) const;
+
+  GpmOptions options_;
+  nn::ParameterArena* arena_;
+  std::optional<lacwm::LacwmModel> wm_;
+  // VLM.
+  std::array<nn::PatchEmbed, kNumCameraSlots> patch_;
+  nn::ParamId words_ = -1, word_pos_ = -1, q_sem_ = -1;
+  std::vector<nn::TransformerBlock> vlm_blocks_;
+  nn::LayerNorm vlm_norm_;
+  nn::Linear sem_head_;
+  // Context fusion.
+  nn::Linear wm_proj_, state_proj_;
+  nn::LayerNorm wm_norm_;
+  // Expert.
+  nn::Linear in_proj_, time_fc1_, time_fc2_, out_proj_;
+  nn::ParamId step_pos_ = -1;
+  std::vector<nn::PerceiverBlock> expert_;
+  nn::LayerNorm out_norm_;
+  // Standardisation.
+  nn::ParamId state_mean_ = -1, state_std_ = -1, action_mean_ = -1, action_std_ = -1,
+              latent_mean_ = -1, latent_std_ = -1;
+};
+
+}  // namespace wla3::models::gpm
