@@ -2,11 +2,14 @@
 // the three cameras (RGB + depth) rendered every step at --size, following the
 // scripted expert's plan; and the same with physics only.
 //   wla3_bench_g1sim [--size 64] [--steps 300] [--task eraser]
-// Prints "render_steps_per_s=... physics_steps_per_s=... plan_ms=..."
+// Prints "render_steps_per_s=... render_steps_per_cpu_s=... physics_steps_per_s=...
+// plan_ms=...": wall-clock rates, and steps per second of process CPU time (all threads,
+// llvmpipe's included), which is what one dedicated core would do on a loaded machine.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <string>
 
 #include "wla3/g1sim/expert.h"
@@ -16,6 +19,12 @@
 
 using namespace wla3::g1sim;
 using Clock = std::chrono::steady_clock;
+
+static double CpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
 
 int main(int argc, char** argv) {
   int size = 64, steps = 300;
@@ -53,6 +62,7 @@ int main(int argc, char** argv) {
   CameraFrame frame;
   size_t checksum = 0;
   auto t0 = Clock::now();
+  const double c0 = CpuSeconds();
   for (int t = 0; t < steps; ++t) {
     for (const auto& cam : CameraNames()) {
       if (!(*renderer)->Render(cam, Family::kG1, &frame).ok()) return 1;
@@ -61,14 +71,15 @@ int main(int argc, char** argv) {
     (*sim)->Step((*expert)->At(t).action);
   }
   const double render_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  const double render_cpu_s = CpuSeconds() - c0;
   (*sim)->Reset();
   for (int i = 0; i < 5; ++i) (*sim)->Step((*sim)->HomeAction());
   t0 = Clock::now();
   for (int t = 0; t < steps; ++t) (*sim)->Step((*expert)->At(t).action);
   const double physics_s = std::chrono::duration<double>(Clock::now() - t0).count();
   std::printf(
-      "render_steps_per_s=%.1f physics_steps_per_s=%.1f plan_ms=%.0f size=%d steps=%d "
-      "checksum=%zu\n",
-      steps / render_s, steps / physics_s, plan_ms, size, steps, checksum);
+      "render_steps_per_s=%.1f render_steps_per_cpu_s=%.1f physics_steps_per_s=%.1f "
+      "plan_ms=%.0f size=%d steps=%d checksum=%zu\n",
+      steps / render_s, steps / render_cpu_s, steps / physics_s, plan_ms, size, steps, checksum);
   return 0;
 }
