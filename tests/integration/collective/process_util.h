@@ -9,8 +9,8 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <cstring>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -22,9 +22,15 @@ extern char** environ;
 
 namespace wla3::testing {
 
+// WLA3_BIN_DIR, else <folder of this test binary>/../bin (tests live in <build>/tests).
 inline std::string BinDir() {
   const char* d = std::getenv("WLA3_BIN_DIR");
-  return d ? d : "build/bin";
+  if (d != nullptr && *d != '\0') return d;
+  char self[4096] = {};
+  const ssize_t n = readlink("/proc/self/exe", self, sizeof(self) - 1);
+  std::string exe =
+      n > 0 ? std::string(self, static_cast<size_t>(n)) : std::string("build/tests/x");
+  return exe.substr(0, exe.rfind('/')) + "/../bin";
 }
 
 inline std::string ReadAll(const std::string& path) {
@@ -43,7 +49,7 @@ inline std::vector<float> ReadFloats(const std::string& path) {
 
 // key=value fields of every line of `text` that starts with `prefix`.
 inline std::vector<std::map<std::string, std::string>> Lines(const std::string& text,
-                                                            const std::string& prefix) {
+                                                             const std::string& prefix) {
   std::vector<std::map<std::string, std::string>> out;
   std::istringstream in(text);
   std::string line;
