@@ -156,9 +156,11 @@ Expected<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
   }
   sqlite3_busy_timeout(db, 5000);
   std::unique_ptr<JobStore> store(new JobStore(db));
-  // WAL: readers never block the writer and a kill -9 loses no committed transaction;
-  // synchronous=FULL also survives a power cut.
-  Status s = store->Exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL; "
+  // WAL with synchronous=NORMAL: a kill -9 of the coordinator loses no committed
+  // transaction (the WAL is written before COMMIT returns), readers never block the
+  // writer, and commits do not wait for an fsync each (a power cut may lose the last
+  // few; FULL would avoid that at one fsync per commit).
+  Status s = store->Exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; "
                          "PRAGMA foreign_keys=ON;");
   if (!s.ok()) return s.WithContext("job store " + path);
   s = store->Exec(kSchema);

@@ -1,7 +1,11 @@
 #include "wla3/jobs/dds_transport.h"
 
+#include <condition_variable>
+#include <deque>
 #include <map>
 #include <mutex>
+#include <optional>
+#include <thread>
 
 #include "wla3/common/log.h"
 #include "wla3/dds/endpoint.h"
@@ -303,6 +307,49 @@ std::string Where(const DdsTransportOptions& o) {
   return s;
 }
 
+// Runs queued work on one thread of its own, so that DDS listener threads only enqueue
+// and never wait for the coordinator's lock (a listener blocked behind a slow store
+// write would delay other samples on the same receive thread).
+class Dispatcher {
+ public:
+  Dispatcher() : thread_([this] { Run(); }) {}
+  ~Dispatcher() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  void Post(std::function<void()> fn) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (stop_) return;
+      queue_.push_back(std::move(fn));
+    }
+    cv_.notify_one();
+  }
+
+ private:
+  void Run() {
+    std::unique_lock<std::mutex> lock(mu_);
+    for (;;) {
+      cv_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+      if (queue_.empty()) return;  // stopping, and drained
+      auto fn = std::move(queue_.front());
+      queue_.pop_front();
+      lock.unlock();
+      fn();
+      lock.lock();
+    }
+  }
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<std::function<void()>> queue_;
+  bool stop_ = false;
+  std::thread thread_;
+};
+
 class DdsCoordinator final : public CoordinatorTransport {
  public:
   explicit DdsCoordinator(DdsTransportOptions o) : options_(std::move(o)) {}
@@ -320,6 +367,7 @@ class DdsCoordinator final : public CoordinatorTransport {
 
   Status Start(Handlers h) override {
     handlers_ = std::move(h);
+    dispatcher_ = std::make_unique<Dispatcher>();
     auto& p = *participant_;
     dds::ReaderEvents ev;
     ev.on_writer_lost = [this](const std::string& guid) {
@@ -329,14 +377,24 @@ class DdsCoordinator final : public CoordinatorTransport {
         auto it = guid_to_worker_.find(guid);
         if (it == guid_to_worker_.end()) return;
         worker = it->second;
-        guid_to_worker_.erase(it);
         // A newer incarnation of the same worker has its own writer: only the current
         // writer's loss is the worker's loss.
         auto cur = worker_guid_.find(worker);
         if (cur == worker_guid_.end() || cur->second != guid) return;
-        worker_guid_.erase(cur);
       }
-      handlers_.on_worker_lost(worker);
+      dispatcher_->Post([this, worker] { handlers_.on_worker_lost(worker); });
+    };
+    ev.on_writer_alive = [this](const std::string& guid) {
+      // A writer whose lease ran out (a stalled host) and that asserts itself again:
+      // its worker is back, in the state it last announced.
+      std::optional<WorkerStatusMsg> last;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        auto it = last_status_.find(guid);
+        if (it != last_status_.end() && worker_guid_[it->second.worker_id] == guid)
+          last = it->second;
+      }
+      if (last) dispatcher_->Post([this, s = *last] { handlers_.on_worker_status(s); });
     };
     WLA3_ASSIGN_OR_RETURN(
         status_r_,
@@ -344,19 +402,22 @@ class DdsCoordinator final : public CoordinatorTransport {
             p, kWorkerStatusTopic, LatestPerKey(options_.liveliness_lease_ms),
             [this](const ctl::WorkerStatus& s, const dds::SampleMeta& meta) {
               if (s.version() != kControlVersion) return;
+              WorkerStatusMsg m = FromIdl(s);
               {
                 std::lock_guard<std::mutex> lock(mu_);
                 guid_to_worker_[meta.writer_guid] = s.worker_id();
                 worker_guid_[s.worker_id()] = meta.writer_guid;
+                last_status_[meta.writer_guid] = m;
               }
-              handlers_.on_worker_status(FromIdl(s));
+              dispatcher_->Post([this, m] { handlers_.on_worker_status(m); });
             },
             ev));
     WLA3_ASSIGN_OR_RETURN(
         report_r_, ReportR::Create(p, kReportTopic, LatestPerKey(),
                                    [this](const ctl::AttemptReport& r, const dds::SampleMeta&) {
                                      if (r.version() != kControlVersion) return;
-                                     handlers_.on_report(FromIdl(r));
+                                     dispatcher_->Post(
+                                         [this, m = FromIdl(r)] { handlers_.on_report(m); });
                                    }));
     WLA3_ASSIGN_OR_RETURN(
         jobs_s_, JobsServer::Create(p, kJobsService, [this](const ctl::ControlRequest& r) {
@@ -384,6 +445,7 @@ class DdsCoordinator final : public CoordinatorTransport {
     jobs_s_.reset();
     report_r_.reset();
     status_r_.reset();
+    dispatcher_.reset();  // runs what was queued, then joins
     state_w_.reset();
     assign_w_.reset();
     participant_.reset();
@@ -395,7 +457,9 @@ class DdsCoordinator final : public CoordinatorTransport {
   std::mutex mu_;
   std::map<std::string, std::string> guid_to_worker_;
   std::map<std::string, std::string> worker_guid_;
+  std::map<std::string, WorkerStatusMsg> last_status_;  // by writer guid
   std::unique_ptr<dds::Participant> participant_;
+  std::unique_ptr<Dispatcher> dispatcher_;
   std::unique_ptr<StateW> state_w_;
   std::unique_ptr<AssignW> assign_w_;
   std::unique_ptr<StatusR> status_r_;

@@ -37,6 +37,120 @@ OptionSchema Float(std::string name, double def, double min, double max, std::st
   return o;
 }
 
+// WLAM pre-training, annotation and probe (docs/wlam.md, docs/job-spec.md).
+void AddWlamSchemas(std::vector<StageSchema>* all) {
+  auto text = [](std::string name, std::string def, std::string description) {
+    OptionSchema o;
+    o.name = std::move(name);
+    o.type = OptionType::kString;
+    o.default_value = std::move(def);
+    o.description = std::move(description);
+    return o;
+  };
+  auto flag = [](std::string name, bool def, std::string description) {
+    OptionSchema o;
+    o.name = std::move(name);
+    o.type = OptionType::kBool;
+    o.default_value = def;
+    o.description = std::move(description);
+    return o;
+  };
+  auto choice = [](std::string name, std::string def, std::vector<std::string> choices,
+                   std::string description, std::map<std::string, OptionValue> presets = {}) {
+    OptionSchema o;
+    o.name = std::move(name);
+    o.type = OptionType::kEnum;
+    o.default_value = std::move(def);
+    o.choices = std::move(choices);
+    o.preset_defaults = std::move(presets);
+    o.description = std::move(description);
+    return o;
+  };
+  const std::string paths = " Relative paths are relative to the stage's artifact folder.";
+  StageSchema w;
+  w.kind = "wlam";
+  w.description =
+      "WLAM pre-training (paper 3.1, Appendix A): transition encoder over endpoint camera "
+      "views, embodiment state and profile to g and z (32-D), decoder reconstructing pixels, "
+      "DIS flow, depth and state; cross-modal transition dropout, overlap consistency, "
+      "beta-KL. Data-parallel. Writes wlam.ckpt.";
+  w.step_unit = "step";
+  w.default_world_min = 1;
+  w.default_world_max = 8;
+  w.options = {
+      text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+      choice("model", "tiny", {"tiny", "small", "paper"},
+             "Model widths (g): tiny 64, small 128, paper 1024.",
+             {{"small", std::string("small")}, {"paper", std::string("paper")}}),
+      choice("inputs", "full", {"primary", "cameras", "full"},
+             "Streams used (ablations): primary view only, every camera without state, or "
+             "every camera and the state."),
+      flag("dropout", true, "Cross-modal transition dropout."),
+      Float("dropout_p", 0.5, 0.0, 1.0, "", "Per-stream drop probability (one stream is always kept)."),
+      flag("overlap", true, "Overlap consistency between windows delta apart (when h > 1)."),
+      Int("h", 2, 1, 16, "steps", "Endpoint offset of training transitions."),
+      Int("steps", 200, 1, 10000000, "steps", "Optimiser steps.",
+          {{"small", int64_t{1200}}, {"paper", int64_t{200000}}}),
+      Int("global_batch", 16, 1, 65536, "transitions", "Transitions per global batch.",
+          {{"small", int64_t{32}}, {"paper", int64_t{512}}}),
+      Float("learning_rate", 1e-3, 1e-7, 1.0, "", "AdamW learning rate (constant)."),
+      Float("weight_decay", 0.01, 0.0, 1.0, "", "AdamW decoupled weight decay."),
+      Float("lambda_pixel", 1.0, 0.0, 1e6, "", "Weight of the pixel term."),
+      Float("lambda_flow", 0.1, 0.0, 1e6, "", "Weight of the optical-flow term."),
+      Float("lambda_depth", 1.0, 0.0, 1e6, "", "Weight of the depth term."),
+      Float("lambda_state", 1.0, 0.0, 1e6, "", "Weight of the state term."),
+      Float("lambda_overlap", 0.1, 0.0, 1e6, "", "Weight of overlap consistency."),
+      Float("beta", 1e-4, 0.0, 1e6, "", "Weight of the KL term."),
+      Int("max_episodes", 0, 0, 100000000, "episodes", "Use at most this many episodes; 0: all."),
+      Int("hash_every", 10, 1, 1000000, "steps", "Steps between parameter-hash comparisons."),
+      Int("timeout_ms", 60000, 100, 3600000, "ms", "Bound of every collective wait."),
+      Int("lease_ms", 3000, 100, 600000, "ms", "Liveliness lease of a training peer."),
+      Int("min_world", 0, 0, 1024, "workers", "Fewest members to go on with; 0: the assigned world."),
+  };
+  all->push_back(std::move(w));
+
+  StageSchema a;
+  a.kind = "annotate";
+  a.description =
+      "Frozen WLAM over every episode with h = 1 and no dropout: per-step z_bar (32-D) and g, "
+      "and the SLA target c_seg (mean of g over the segment). Writes <episode>.wlam files "
+      "and index.json.";
+  a.step_unit = "episode";
+  a.default_world_min = 1;
+  a.default_world_max = 8;
+  a.options = {
+      text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+      text("checkpoint", "../0-wlam/wlam.ckpt", "WLAM checkpoint (the wlam stage's wlam.ckpt)." + paths),
+      Int("segment", 30, 1, 100000, "steps", "Segment length T of c_seg."),
+      Int("batch", 64, 1, 65536, "transitions", "Transitions per encoder batch."),
+      Int("max_episodes", 0, 0, 100000000, "episodes", "Annotate at most this many episodes; 0: all."),
+  };
+  all->push_back(std::move(a));
+
+  StageSchema p;
+  p.kind = "probe";
+  p.description =
+      "Latent-action probes (LARYBench protocol): linear top-1 on primitive classes for a "
+      "human and a robot composite, control-regression MSE on standardised native actions, "
+      "human<->robot transfer; baselines chance, random-init WLAM, pixel difference. Writes "
+      "probe.md and probe.json.";
+  p.step_unit = "feature";
+  p.default_world_min = 1;
+  p.default_world_max = 1;
+  p.options = {
+      text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+      text("annotations", "../1-annotate", "The annotate stage's folder." + paths),
+      text("checkpoint", "../0-wlam/wlam.ckpt", "The WLAM checkpoint (architecture and state statistics)." + paths),
+      Int("test_seed_mod", 3, 2, 1000, "", "An episode is a test episode when seed % m == m - 1."),
+      Int("random_seed", 12345, 0, 1000000000, "", "Seed of the random-init WLAM baseline."),
+      Int("iterations", 300, 1, 100000, "iterations", "Full-batch Adam iterations of each classifier."),
+      Float("probe_learning_rate", 0.05, 1e-6, 10.0, "", "Classifier learning rate."),
+      Float("ridge", 1e-3, 0.0, 1e6, "", "Ridge penalty per training sample of the regression."),
+      Int("max_episodes", 0, 0, 100000000, "episodes", "Use at most this many episodes; 0: all."),
+  };
+  all->push_back(std::move(p));
+}
+
 std::vector<StageSchema> MakeSchemas() {
   std::vector<StageSchema> all;
 
@@ -77,6 +191,7 @@ std::vector<StageSchema> MakeSchemas() {
             "Fail the stage when a worker measures less; 0 disables the check."),
   };
   all.push_back(std::move(doctor));
+  AddWlamSchemas(&all);
   return all;
 }
 

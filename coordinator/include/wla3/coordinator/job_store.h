@@ -1,7 +1,7 @@
 // The coordinator's job store: jobs, stages, attempts (with one row per rank),
-// artifacts and events in SQLite (WAL, synchronous=FULL), so that the coordinator can
-// be killed at any moment and restarted on the same file without losing anything it
-// acknowledged. A submit is acknowledged only after its transaction commits.
+// artifacts and events in SQLite (WAL, synchronous=NORMAL), so that the coordinator
+// can be killed at any moment (kill -9) and restarted on the same file without losing
+// anything it acknowledged. A submit is acknowledged only after its transaction commits.
 //
 // Thread-safety: one JobStore may be used from several threads; calls are serialised
 // by an internal mutex. Transaction() runs `fn` atomically (all or nothing).

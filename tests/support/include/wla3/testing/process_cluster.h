@@ -23,8 +23,9 @@ class ProcessCluster {
  public:
   struct Options {
     int workers = 2;         // started by Start(): w1, w2, ...
-    // Worker liveliness lease for every process (env WLA3_LEASE_MS). Unit: ms.
-    int64_t lease_ms = 2000;
+    // Worker liveliness lease for every process (env WLA3_LEASE_MS). Unit: ms. The
+    // default, as in production: shorter leases expire spuriously on a loaded machine.
+    int64_t lease_ms = 3000;
     std::string profile = "local";
     std::map<std::string, std::string> env;  // extra environment for every process
     std::vector<std::string> worker_args;    // extra flags for every worker

@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# A local wla3 cluster: one coordinator and N workers on this machine, on one DDS domain,
+# with their database, artifacts, logs and pid files in one folder.
+#
+#   deploy/cluster.sh start DIR [--workers N] [--domain D] [--profile P]
+#   deploy/cluster.sh wait DIR          until every worker is listed idle (bounded, 60 s)
+#   deploy/cluster.sh stop DIR          SIGTERM (workers drain, then the coordinator);
+#                                       SIGKILL after a bound; idempotent
+#   deploy/cluster.sh env DIR           prints the environment the CLI needs: eval it
+#
+# Binaries come from $WLA3_BIN_DIR (default: build/bin of this checkout).
+set -euo pipefail
+
+repo=$(cd "$(dirname "$0")/.." && pwd)
+bin=${WLA3_BIN_DIR:-$repo/build/bin}
+usage() { echo "usage: deploy/cluster.sh start|wait|stop|env DIR [--workers N] [--domain D] [--profile P]" >&2; exit 2; }
+
+[[ $# -ge 2 ]] || usage
+cmd=$1; dir=$2; shift 2
+workers=2; domain=${WLA3_DOMAIN:-0}; profile=${WLA3_DDS_PROFILE:-local}
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --workers) workers=$2; shift 2 ;;
+    --domain) domain=$2; shift 2 ;;
+    --profile) profile=$2; shift 2 ;;
+    *) usage ;;
+  esac
+done
+
+# Waits up to $2 seconds for pid $1 to exit; returns 1 if it is still there.
+wait_pid() {
+  local pid=$1 limit=$2 i
+  for ((i = 0; i < limit * 10; i++)); do
+    kill -0 "$pid" 2>/dev/null || return 0
+    sleep 0.1
+  done
+  return 1
+}
+
+case "$cmd" in
+  start)
+    for b in wla3 wla3-coordinator wla3-worker; do
+      [[ -x "$bin/$b" ]] || { echo "cluster.sh: $bin/$b is missing: build first (cmake --build --preset dev)" >&2; exit 1; }
+    done
+    mkdir -p "$dir/logs" "$dir/run"
+    if [[ -f "$dir/run/coordinator.pid" ]] && kill -0 "$(cat "$dir/run/coordinator.pid")" 2>/dev/null; then
+      echo "cluster.sh: a cluster is already running in $dir" >&2; exit 1
+    fi
+    cat > "$dir/env" <<ENV
+export WLA3_DOMAIN=$domain
+export WLA3_DDS_PROFILE=$profile
+export WLA3_BIN_DIR=$bin
+ENV
+    export WLA3_DOMAIN=$domain WLA3_DDS_PROFILE=$profile
+    "$bin/wla3-coordinator" --db "$dir/jobs.db" --artifacts "$dir/artifacts" \
+      >"$dir/logs/coordinator.log" 2>&1 &
+    echo $! >"$dir/run/coordinator.pid"
+    for ((i = 1; i <= workers; i++)); do
+      "$bin/wla3-worker" --name "w$i" >"$dir/logs/w$i.log" 2>&1 &
+      echo $! >"$dir/run/w$i.pid"
+    done
+    echo "cluster: coordinator + $workers workers on DDS domain $domain ($profile profile); logs in $dir/logs"
+    ;;
+  wait)
+    # shellcheck disable=SC1091
+    source "$dir/env"
+    n=$(ls "$dir/run" | grep -c '^w.*\.pid$' || true)
+    for ((i = 0; i < 120; i++)); do
+      idle=$("$WLA3_BIN_DIR/wla3" --json --timeout-ms 3000 workers 2>/dev/null |
+             grep -Eo '"state": *"idle"' | wc -l || true)
+      if [[ "$idle" -ge "$n" ]]; then echo "cluster: $n workers ready"; exit 0; fi
+      sleep 0.5
+    done
+    echo "cluster.sh: workers did not all come up within 60 s; see $dir/logs" >&2
+    exit 1
+    ;;
+  stop)
+    [[ -d "$dir/run" ]] || exit 0
+    # Workers first (they drain and hand back what they run), then the coordinator.
+    for f in "$dir"/run/w*.pid "$dir/run/coordinator.pid"; do
+      [[ -f "$f" ]] || continue
+      pid=$(cat "$f")
+      if kill -0 "$pid" 2>/dev/null; then
+        kill -TERM "$pid" 2>/dev/null || true
+        if ! wait_pid "$pid" 35; then
+          echo "cluster.sh: $(basename "$f" .pid) did not stop within 35 s; killing it" >&2
+          kill -KILL "$pid" 2>/dev/null || true
+        fi
+      fi
+      rm -f "$f"
+    done
+    echo "cluster: stopped"
+    ;;
+  env)
+    cat "$dir/env"
+    ;;
+  *) usage ;;
+esac
