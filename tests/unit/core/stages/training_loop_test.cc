@@ -22,10 +22,14 @@ constexpr uint64_t kJob = 0x7e57;
 // whose gradient is the weighted numerator sum.
 class KnownSumsModel final : public DataParallelModel {
  public:
-  KnownSumsModel() : arena_(3) { arena_.Add("w", {1}, nn::Init::Constant(1.0f)); (void)arena_.View(0); }
+  KnownSumsModel() : arena_(3) {
+    arena_.Add("w", {1}, nn::Init::Constant(1.0f));
+    (void)arena_.View(0);
+  }
   nn::ParameterArena& arena() override { return arena_; }
   int num_branches() const override { return 2; }
-  void Forward(int64_t step, int64_t begin, int64_t end, float* counts, float* numerators) override {
+  void Forward(int64_t step, int64_t begin, int64_t end, float* counts,
+               float* numerators) override {
     counts[0] = counts[1] = numerators[0] = numerators[1] = 0;
     for (int64_t k = begin; k < end; ++k) {
       counts[0] += 1.0f;
@@ -88,8 +92,9 @@ TEST(TrainingLoop, MaskedLossesAreRatiosOfGlobalSumsAndEmaFollowsThem) {
   for (int world : {1, 2, 3, 5}) {
     std::vector<std::vector<float>> params;
     std::vector<Status> statuses;
-    auto reports = RunThreads(world, FastOptions(world, 3),
-                              [] { return std::make_unique<KnownSumsModel>(); }, &params, &statuses);
+    auto reports = RunThreads(
+        world, FastOptions(world, 3), [] { return std::make_unique<KnownSumsModel>(); }, &params,
+        &statuses);
     // B = 12: L0 = sum(k+1)/12 = 6.5; branch 1 over odd k: sum(2k)/6 = 12.
     for (int r = 0; r < world; ++r) {
       ASSERT_TRUE(statuses[r].ok()) << statuses[r].ToString();
@@ -124,7 +129,8 @@ TEST(TrainingLoop, OneTwoThreeRanksAgreeAndRanksAreBitwiseIdentical) {
     EXPECT_LE(std::sqrt(num / den), 1e-5) << "world " << world;
     for (int r = 0; r < world; ++r) {
       ASSERT_TRUE(st[r].ok()) << st[r].ToString();
-      EXPECT_EQ(0, std::memcmp(params[0].data(), params[r].data(), params[0].size() * sizeof(float)));
+      EXPECT_EQ(0,
+                std::memcmp(params[0].data(), params[r].data(), params[0].size() * sizeof(float)));
       for (size_t s = 0; s < reports[r].size(); ++s) {
         EXPECT_EQ(reports[0][s].ema, reports[r][s].ema);
         EXPECT_NEAR(one[0][s].ema[0], reports[r][s].ema[0], 1e-5 * one[0][s].ema[0]);
@@ -140,10 +146,12 @@ TEST(TrainingLoop, NonFiniteGradientSkipsTheStepOnEveryRank) {
   o.inject_nan_member = 2;
   std::vector<std::vector<float>> params;
   std::vector<Status> st;
-  auto reports = RunThreads(3, o, [&] { return std::make_unique<RegressModel>(ro); }, &params, &st);
+  auto reports = RunThreads(
+      3, o, [&] { return std::make_unique<RegressModel>(ro); }, &params, &st);
   for (int r = 0; r < 3; ++r) {
     ASSERT_TRUE(st[r].ok()) << st[r].ToString();
-    for (int s = 0; s < 6; ++s) EXPECT_EQ(s == 2, reports[r][s].skipped) << "rank " << r << " step " << s;
+    for (int s = 0; s < 6; ++s)
+      EXPECT_EQ(s == 2, reports[r][s].skipped) << "rank " << r << " step " << s;
     EXPECT_EQ(reports[r][1].ema, reports[r][2].ema);  // EMA unchanged by the skipped step
     EXPECT_EQ(0, std::memcmp(params[0].data(), params[r].data(), params[0].size() * sizeof(float)));
   }

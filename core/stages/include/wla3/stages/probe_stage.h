@@ -1,0 +1,64 @@
+// The `probe` stage: LARYBench's protocol (paper §4) on our episodes, with frozen
+// features (docs/wlam.md, "Probe protocol").
+//
+// Features per transition (t, t + 1): the WLAM transition feature g and the final
+// latent z_bar from the annotate stage's files; the same two from a randomly
+// initialised WLAM of the same architecture (seed random_seed, never trained); the
+// pixel difference x_{t+1} - x_t of the first recorded camera, average-pooled to
+// 8 x 8 x 3. Chance is the majority class of the training split (classification) and
+// the training mean (regression).
+//
+// Splits are by episode: an episode is in the test split when its scene seed satisfies
+// seed % test_seed_mod == test_seed_mod - 1, else in the training split; frames of one
+// episode never straddle the split.
+//   human composite: human-family episodes; robot composite: g1 + UMI episodes.
+//   classification: linear softmax probe (standardised features, AdamW, full batch),
+//     top-1 accuracy (%) on the primitive label of step t;
+//   control regression: ridge regression on g1 episodes to the standardised
+//     commanded change a_t - q_t (16-D), test MSE averaged over dims;
+//   transfer: a classifier trained on human (robot) training episodes, tested on robot
+//     (human) test episodes, on the labels both training splits contain.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "wla3/stages/stage.h"
+
+namespace wla3::stages {
+
+// Row-major samples with integer labels (classification) or target rows (regression).
+struct ProbeSet {
+  int dim = 0;
+  std::vector<float> x;       // n x dim
+  std::vector<int> label;     // n
+  std::vector<float> target;  // n x target_dim
+  int target_dim = 0;
+  size_t size() const { return label.empty() ? (dim ? x.size() / dim : 0) : label.size(); }
+};
+
+struct LinearProbeOptions {
+  int iterations = 300;
+  float learning_rate = 0.05f;
+  float weight_decay = 1e-3f;
+  uint64_t seed = 1;
+};
+
+// Trains a softmax classifier on `train` over the classes `classes` (others are
+// dropped from both sets) and returns top-1 accuracy on `test` in [0, 1] (NaN when the
+// test set has no sample of those classes).
+double LinearProbeAccuracy(const ProbeSet& train, const ProbeSet& test,
+                           const std::vector<int>& classes, const LinearProbeOptions& options);
+// Accuracy of always answering the most frequent training class.
+double MajorityAccuracy(const ProbeSet& train, const ProbeSet& test,
+                        const std::vector<int>& classes);
+// Ridge regression (features standardised on train, targets standardised on train);
+// test MSE averaged over target dims. ridge_lambda is relative to the sample count.
+double RidgeRegressionMse(const ProbeSet& train, const ProbeSet& test, double ridge_lambda);
+// MSE of predicting the (standardised) training mean: 1 per dim on a matching split.
+double MeanPredictorMse(const ProbeSet& train, const ProbeSet& test);
+
+std::unique_ptr<Stage> MakeProbeStage();
+
+}  // namespace wla3::stages

@@ -1,0 +1,99 @@
+// The `wlam` stage: WLAM pre-training (paper §3.1, Appendix A; docs/wlam.md) on recorded
+// episodes, data-parallel through the shared TrainingLoop (training_loop.h).
+//
+// Sampling (DESIGN.md §5): the transitions of the dataset are every (episode, t) with
+// t + h + (h - 1 if overlap) < steps, over the episodes that have at least one stream
+// the input variant uses. Global sample k of step s is transition
+// HashCounter(seed, s * B + k) mod N; its random draws (cross-modal dropout mask,
+// overlap shift delta in [1, h-1], reparameterisation noise) come from
+// Rng(SampleSeed(seed, s, k)), so they do not depend on which rank computes them.
+//
+// Branches (the loop's masked-loss ratios of global sums): pixel, flow, depth, state,
+// kl, overlap, weighted by lambda_pixel, lambda_flow, lambda_depth, lambda_state, beta,
+// lambda_overlap. The loop runs without EMA normalisation, so the update follows
+// L_WLAM = L_rec + lambda_overlap L_overlap + beta KL exactly.
+//
+// Checkpoints (rank 0): <artifact_dir>/checkpoints/step-<s>/wlam.ckpt every
+// checkpoint_interval steps (nn::SaveCheckpoint, model config = WlamOptions), announced
+// with Reporter::Checkpoint; the final parameters go to <artifact_dir>/wlam.ckpt. A
+// resumed attempt loads the parameters of ctx.attempt.resume_path and continues the
+// sample stream at resume_step; the loop's AdamW moments are not in the checkpoint
+// (the loop owns its optimiser), so they restart from zero after a resume.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "wla3/jobs/stage_schema.h"
+#include "wla3/models/wlam/losses.h"
+#include "wla3/stages/stage.h"
+#include "wla3/stages/training_loop.h"
+#include "wla3/stages/wlam_dataset.h"
+
+namespace wla3::stages {
+
+struct WlamTrainOptions {
+  wlam::WlamOptions model;
+  uint64_t seed = 1;
+  int h = 2;               // endpoint offset. REQUIRES: 1 <= h < the shortest episode
+  bool overlap = true;     // overlap consistency (active when h > 1)
+  bool dropout = true;     // cross-modal transition dropout
+  float dropout_p = 0.5f;  // per-stream drop probability
+  float lambda_pixel = 1.0f, lambda_flow = 0.1f, lambda_depth = 1.0f, lambda_state = 1.0f;
+  float lambda_overlap = 0.1f, beta = 1e-4f;
+  int64_t global_batch = 16;
+  // Added to the loop's step to index the sample stream (a resumed attempt).
+  int64_t step_offset = 0;
+  Status Validate() const;
+  std::vector<float> BranchWeights() const;  // in wlam::Branch order
+};
+
+// Reads the `wlam` stage's options (schema in core/jobs) into WlamTrainOptions.
+Expected<WlamTrainOptions> WlamTrainOptionsFrom(const jobs::StageOptions& options, uint64_t seed);
+
+class WlamTrainModel final : public DataParallelModel {
+ public:
+  // `data` must outlive the model. Sets the model's state statistics from `data`.
+  WlamTrainModel(const WlamDataset* data, const WlamTrainOptions& options);
+  ~WlamTrainModel() override;
+  nn::ParameterArena& arena() override { return arena_; }
+  int num_branches() const override { return wlam::kNumBranches; }
+  void Forward(int64_t step, int64_t begin, int64_t end, float* counts, float* numerators) override;
+  void Backward(const float* weights) override;
+
+  const wlam::WlamModel& model() const { return model_; }
+  int64_t num_transitions() const { return static_cast<int64_t>(index_.size()); }
+
+  // What global sample k of `step` is.
+  struct Draw {
+    int episode = 0;
+    int t = 0;
+    int delta = 0;  // 0: no overlap pair
+    wlam::StreamMask mask;
+  };
+  Draw DrawSample(int64_t step, int64_t k) const;
+
+ private:
+  const WlamDataset* data_;
+  WlamTrainOptions options_;
+  nn::ParameterArena arena_;
+  wlam::WlamModel model_;
+  std::vector<std::pair<int, int>> index_;  // (episode, t)
+  std::unique_ptr<tensor::Tape> tape_;
+  std::array<tensor::Tensor, wlam::kNumBranches> numerators_;
+};
+
+// A collective transport for a stage attempt: shared memory + DDS presence on one host
+// ("local" profile or no DDS settings), DDS streams otherwise.
+Expected<std::unique_ptr<collective::Transport>> MakeStageTransport(const StageContext& ctx,
+                                                                    int64_t lease_ms);
+
+std::unique_ptr<Stage> MakeWlamStage();
+
+// Resolves a path option: absolute as given, relative against `base`.
+std::string ResolvePath(const std::string& base, const std::string& path);
+
+}  // namespace wla3::stages

@@ -1,0 +1,384 @@
+#include "wla3/stages/probe_stage.h"
+
+// GCC 12 reports its own AVX-512 intrinsics (_mm512_undefined_pd, reached through
+// Eigen's double-precision kernels) as uninitialised where they are instantiated, i.e.
+// in this file; the warning is about the compiler's header, not this code.
+#pragma GCC diagnostic ignored "-Wuninitialized"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <map>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "wla3/common/check.h"
+#include "wla3/stages/annotate_stage.h"
+#include "wla3/stages/wlam_stage.h"
+#include "wla3/tensor/rng.h"
+
+namespace wla3::stages {
+
+namespace {
+
+using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Rows of `set` whose label is in `classes` (all rows when classes is empty), as a
+// matrix, with their class positions.
+void Select(const ProbeSet& set, const std::vector<int>& classes, Matrix* x, std::vector<int>* y) {
+  std::vector<size_t> rows;
+  y->clear();
+  for (size_t i = 0; i < set.label.size(); ++i) {
+    auto it = std::find(classes.begin(), classes.end(), set.label[i]);
+    if (it == classes.end()) continue;
+    rows.push_back(i);
+    y->push_back(static_cast<int>(it - classes.begin()));
+  }
+  x->resize(static_cast<Eigen::Index>(rows.size()), set.dim);
+  for (size_t r = 0; r < rows.size(); ++r)
+    for (int j = 0; j < set.dim; ++j) (*x)(Eigen::Index(r), j) = set.x[rows[r] * set.dim + j];
+}
+
+void Standardise(Matrix* train, Matrix* test) {
+  if (train->rows() == 0) return;
+  Eigen::RowVectorXd mean = train->colwise().mean();
+  Eigen::RowVectorXd sd =
+      ((train->rowwise() - mean).array().square().colwise().mean()).sqrt().max(1e-6).matrix();
+  *train = ((train->rowwise() - mean).array().rowwise() / sd.array()).matrix();
+  if (test->rows() > 0) *test = ((test->rowwise() - mean).array().rowwise() / sd.array()).matrix();
+}
+
+Matrix Targets(const ProbeSet& set) {
+  Matrix y(static_cast<Eigen::Index>(set.size()), set.target_dim);
+  for (size_t i = 0; i < set.size(); ++i)
+    for (int j = 0; j < set.target_dim; ++j)
+      y(Eigen::Index(i), j) = set.target[i * set.target_dim + j];
+  return y;
+}
+
+}  // namespace
+
+double LinearProbeAccuracy(const ProbeSet& train, const ProbeSet& test,
+                           const std::vector<int>& classes, const LinearProbeOptions& o) {
+  Matrix xtr, xte;
+  std::vector<int> ytr, yte;
+  Select(train, classes, &xtr, &ytr);
+  Select(test, classes, &xte, &yte);
+  if (yte.empty() || ytr.empty()) return NAN;
+  Standardise(&xtr, &xte);
+  const Eigen::Index n = xtr.rows(), d = xtr.cols(), k = static_cast<Eigen::Index>(classes.size());
+  Matrix onehot = Matrix::Zero(n, k);
+  for (Eigen::Index i = 0; i < n; ++i) onehot(i, ytr[size_t(i)]) = 1.0;
+  Matrix w = Matrix::Zero(d, k);
+  Eigen::RowVectorXd b = Eigen::RowVectorXd::Zero(k);
+  Matrix mw = Matrix::Zero(d, k), vw = Matrix::Zero(d, k);
+  Eigen::RowVectorXd mb = b, vb = b;
+  const double beta1 = 0.9, beta2 = 0.999, eps = 1e-8;
+  // Full-batch Adam on the mean cross-entropy with decoupled weight decay; zero
+  // initialisation makes the result a function of the data alone.
+  for (int it = 1; it <= o.iterations; ++it) {
+    Matrix logits = (xtr * w).rowwise() + b;
+    Eigen::VectorXd mx = logits.rowwise().maxCoeff();
+    Matrix p = (logits.colwise() - mx).array().exp().matrix();
+    Eigen::VectorXd z = p.rowwise().sum();
+    p = (p.array().colwise() / z.array()).matrix();
+    Matrix grad = (p - onehot) / double(n);
+    Matrix gw = xtr.transpose() * grad;
+    Eigen::RowVectorXd gb = grad.colwise().sum();
+    mw = beta1 * mw + (1 - beta1) * gw;
+    vw = beta2 * vw + (1 - beta2) * gw.cwiseProduct(gw);
+    mb = beta1 * mb + (1 - beta1) * gb;
+    vb = beta2 * vb + (1 - beta2) * gb.cwiseProduct(gb);
+    const double c1 = 1 - std::pow(beta1, it), c2 = 1 - std::pow(beta2, it);
+    w *= (1 - o.learning_rate * o.weight_decay);
+    w -= (o.learning_rate * (mw / c1).array() / ((vw / c2).array().sqrt() + eps)).matrix();
+    b -= (o.learning_rate * (mb / c1).array() / ((vb / c2).array().sqrt() + eps)).matrix();
+  }
+  Matrix logits = (xte * w).rowwise() + b;
+  int correct = 0;
+  for (Eigen::Index i = 0; i < logits.rows(); ++i) {
+    Eigen::Index arg;
+    logits.row(i).maxCoeff(&arg);
+    correct += arg == yte[size_t(i)] ? 1 : 0;
+  }
+  return double(correct) / double(yte.size());
+}
+
+double MajorityAccuracy(const ProbeSet& train, const ProbeSet& test,
+                        const std::vector<int>& classes) {
+  std::map<int, int> counts;
+  for (int l : train.label)
+    if (std::find(classes.begin(), classes.end(), l) != classes.end()) ++counts[l];
+  if (counts.empty()) return NAN;
+  int best = counts.begin()->first;
+  for (const auto& [l, c] : counts)
+    if (c > counts[best]) best = l;
+  int total = 0, correct = 0;
+  for (int l : test.label) {
+    if (std::find(classes.begin(), classes.end(), l) == classes.end()) continue;
+    ++total;
+    correct += l == best ? 1 : 0;
+  }
+  return total ? double(correct) / total : NAN;
+}
+
+namespace {
+
+// Standardised targets of train and test with the training statistics.
+void StandardTargets(const ProbeSet& train, const ProbeSet& test, Matrix* ytr, Matrix* yte) {
+  *ytr = Targets(train);
+  *yte = Targets(test);
+  Eigen::RowVectorXd mean = ytr->colwise().mean();
+  Eigen::RowVectorXd sd =
+      ((ytr->rowwise() - mean).array().square().colwise().mean()).sqrt().max(1e-6).matrix();
+  *ytr = ((ytr->rowwise() - mean).array().rowwise() / sd.array()).matrix();
+  *yte = ((yte->rowwise() - mean).array().rowwise() / sd.array()).matrix();
+}
+
+}  // namespace
+
+double RidgeRegressionMse(const ProbeSet& train, const ProbeSet& test, double ridge_lambda) {
+  if (train.size() == 0 || test.size() == 0) return NAN;
+  Matrix ytr, yte;
+  StandardTargets(train, test, &ytr, &yte);
+  Matrix xtr(static_cast<Eigen::Index>(train.size()), train.dim),
+      xte(static_cast<Eigen::Index>(test.size()), test.dim);
+  for (size_t i = 0; i < train.size(); ++i)
+    for (int j = 0; j < train.dim; ++j) xtr(Eigen::Index(i), j) = train.x[i * train.dim + j];
+  for (size_t i = 0; i < test.size(); ++i)
+    for (int j = 0; j < test.dim; ++j) xte(Eigen::Index(i), j) = test.x[i * test.dim + j];
+  Standardise(&xtr, &xte);
+  // Targets and features are centred on train, so no bias column is needed.
+  Matrix a = xtr.transpose() * xtr;
+  a.diagonal().array() += ridge_lambda * double(xtr.rows());
+  Matrix w = a.ldlt().solve(xtr.transpose() * ytr);
+  return (xte * w - yte).array().square().mean();
+}
+
+double MeanPredictorMse(const ProbeSet& train, const ProbeSet& test) {
+  if (train.size() == 0 || test.size() == 0) return NAN;
+  Matrix ytr, yte;
+  StandardTargets(train, test, &ytr, &yte);
+  return yte.array().square().mean();
+}
+
+namespace {
+
+// The four splits a feature is evaluated on.
+struct FeatureSets {
+  ProbeSet human_train, human_test, robot_train, robot_test, control_train, control_test;
+};
+
+struct EpisodeFeatures {
+  std::vector<float> values;  // transitions x dim
+  int dim = 0;
+};
+
+// x_{t+1} - x_t of the first recorded camera, average-pooled to 8 x 8 x 3.
+EpisodeFeatures PixelDifference(const WlamEpisode& ep, int image_size) {
+  int slot = 0;
+  while (slot < wlam::kNumCameraSlots && !ep.HasCamera(slot)) ++slot;
+  WLA3_CHECK(slot < wlam::kNumCameraSlots) << ep.path << " has no camera";
+  const int grid = 8, cell = image_size / grid;
+  EpisodeFeatures f;
+  f.dim = grid * grid * 3;
+  f.values.assign(static_cast<size_t>(ep.steps - 1) * f.dim, 0.0f);
+  const size_t frame = size_t(image_size) * image_size * 3;
+  for (int t = 0; t + 1 < ep.steps; ++t) {
+    const uint8_t* a = ep.images[slot].data() + t * frame;
+    const uint8_t* b = a + frame;
+    float* out = f.values.data() + size_t(t) * f.dim;
+    for (int y = 0; y < grid * cell; ++y)
+      for (int x = 0; x < grid * cell; ++x)
+        for (int c = 0; c < 3; ++c) {
+          const size_t p = (size_t(y) * image_size + x) * 3 + c;
+          out[((y / cell) * grid + x / cell) * 3 + c] +=
+              (float(b[p]) - float(a[p])) / (255.0f * cell * cell);
+        }
+  }
+  return f;
+}
+
+void AddEpisode(const WlamEpisode& ep, const EpisodeFeatures& f, bool test, FeatureSets* sets) {
+  const bool human = ep.attrs.family == "human";
+  const int transitions = ep.steps - 1;
+  for (int t = 0; t < transitions; ++t) {
+    const float* row = f.values.data() + size_t(t) * f.dim;
+    if (!ep.labels.empty()) {
+      ProbeSet& s = human ? (test ? sets->human_test : sets->human_train)
+                          : (test ? sets->robot_test : sets->robot_train);
+      s.dim = f.dim;
+      s.x.insert(s.x.end(), row, row + f.dim);
+      s.label.push_back(ep.labels[t]);
+    }
+    if (!ep.action_change.empty()) {
+      ProbeSet& s = test ? sets->control_test : sets->control_train;
+      s.dim = f.dim;
+      s.target_dim = kProbeActionDim;
+      s.x.insert(s.x.end(), row, row + f.dim);
+      s.target.insert(s.target.end(), ep.action_change.begin() + size_t(t) * kProbeActionDim,
+                      ep.action_change.begin() + size_t(t + 1) * kProbeActionDim);
+    }
+  }
+}
+
+std::vector<int> Labels(const ProbeSet& s) {
+  std::vector<int> l(s.label);
+  std::sort(l.begin(), l.end());
+  l.erase(std::unique(l.begin(), l.end()), l.end());
+  return l;
+}
+
+std::vector<int> Shared(const std::vector<int>& a, const std::vector<int>& b) {
+  std::vector<int> out;
+  std::set_intersection(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(out));
+  return out;
+}
+
+struct Row {
+  std::string name;
+  double human = NAN, robot = NAN, control = NAN, human_to_robot = NAN, robot_to_human = NAN;
+};
+
+Row Evaluate(const std::string& name, const FeatureSets& s, const LinearProbeOptions& lo,
+             double ridge) {
+  Row r;
+  r.name = name;
+  r.human = LinearProbeAccuracy(s.human_train, s.human_test, Labels(s.human_train), lo);
+  r.robot = LinearProbeAccuracy(s.robot_train, s.robot_test, Labels(s.robot_train), lo);
+  r.control = RidgeRegressionMse(s.control_train, s.control_test, ridge);
+  const std::vector<int> shared = Shared(Labels(s.human_train), Labels(s.robot_train));
+  r.human_to_robot = LinearProbeAccuracy(s.human_train, s.robot_test, shared, lo);
+  r.robot_to_human = LinearProbeAccuracy(s.robot_train, s.human_test, shared, lo);
+  return r;
+}
+
+std::string Fixed(double v, int digits) {
+  if (!std::isfinite(v)) return "n/a";
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(digits) << v;
+  return s.str();
+}
+
+nlohmann::json JsonValue(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
+}
+
+class ProbeStage final : public Stage {
+ public:
+  Expected<std::string> Run(StageContext& ctx) override {
+    const jobs::StageOptions& so = ctx.options;
+    const std::string dir = ctx.attempt.artifact_dir;
+    const std::string ckpt = ResolvePath(dir, so.GetString("checkpoint"));
+    const std::string annotations = ResolvePath(dir, so.GetString("annotations"));
+    const std::string data_dir = ResolvePath(dir, so.GetString("data"));
+    const int mod = static_cast<int>(so.GetInt("test_seed_mod"));
+    Expected<LoadedWlam> trained = LoadWlam(ckpt);
+    if (!trained.ok()) return trained.status().WithContext("probe: WLAM checkpoint");
+    const wlam::WlamOptions& mo = trained->model->options();
+    // The random-init baseline: same architecture and input statistics, untrained.
+    nn::ParameterArena random_arena(static_cast<uint64_t>(so.GetInt("random_seed")));
+    wlam::WlamModel random_model(random_arena, mo);
+    random_model.SetStateStatistics(trained->model->state_mean(), trained->model->state_std());
+    WlamDatasetOptions dso;
+    dso.max_episodes = static_cast<int>(so.GetInt("max_episodes"));
+    Expected<WlamDataset> data = WlamDataset::Load(data_dir, dso);
+    if (!data.ok()) return data.status().WithContext("probe data");
+    enum { kPixel, kRandomG, kRandomZ, kG, kZ, kNumFeatures };
+    const char* names[kNumFeatures] = {"pixel difference", "random-init WLAM g",
+                                       "random-init WLAM z_bar", "WLAM g", "WLAM z_bar"};
+    std::array<FeatureSets, kNumFeatures> sets;
+    int train_episodes = 0, test_episodes = 0;
+    for (const WlamEpisode& ep : data->episodes()) {
+      if (ctx.cancel->cancelled()) return Status::Cancelled("probe cancelled");
+      if (ep.steps < 2) continue;
+      const bool test = ep.attrs.seed % mod == mod - 1;
+      (test ? test_episodes : train_episodes) += 1;
+      const std::string file =
+          annotations + "/" + std::filesystem::path(ep.path).stem().string() + ".wlam";
+      Expected<EpisodeAnnotation> a = ReadAnnotation(file);
+      if (!a.ok()) return a.status().WithContext("probe (run the annotate stage first)");
+      if (a->transitions != ep.steps - 1)
+        return Status::FailedPrecondition("probe: " + file + " does not match " + ep.path);
+      EpisodeAnnotation r = AnnotateEpisode(random_model, *data, ep, a->segment);
+      AddEpisode(ep, PixelDifference(ep, data->image_size()), test, &sets[kPixel]);
+      AddEpisode(ep, {r.g, r.feature_dim}, test, &sets[kRandomG]);
+      AddEpisode(ep, {r.z_bar, r.latent_dim}, test, &sets[kRandomZ]);
+      AddEpisode(ep, {a->g, a->feature_dim}, test, &sets[kG]);
+      AddEpisode(ep, {a->z_bar, a->latent_dim}, test, &sets[kZ]);
+    }
+    if (train_episodes == 0 || test_episodes == 0)
+      return Status::FailedPrecondition("probe: need training and test episodes (test: seed % " +
+                                        std::to_string(mod) + " == " + std::to_string(mod - 1) +
+                                        ")");
+    LinearProbeOptions lo;
+    lo.iterations = static_cast<int>(so.GetInt("iterations"));
+    lo.learning_rate = static_cast<float>(so.GetFloat("probe_learning_rate"));
+    const double ridge = so.GetFloat("ridge");
+    std::vector<Row> rows;
+    {
+      const FeatureSets& s = sets[kPixel];
+      Row chance;
+      chance.name = "chance (majority class / mean)";
+      chance.human = MajorityAccuracy(s.human_train, s.human_test, Labels(s.human_train));
+      chance.robot = MajorityAccuracy(s.robot_train, s.robot_test, Labels(s.robot_train));
+      chance.control = MeanPredictorMse(s.control_train, s.control_test);
+      const std::vector<int> shared = Shared(Labels(s.human_train), Labels(s.robot_train));
+      chance.human_to_robot = MajorityAccuracy(s.human_train, s.robot_test, shared);
+      chance.robot_to_human = MajorityAccuracy(s.robot_train, s.human_test, shared);
+      rows.push_back(chance);
+    }
+    for (int f = 0; f < kNumFeatures; ++f) {
+      rows.push_back(Evaluate(names[f], sets[f], lo, ridge));
+      ctx.reporter->Progress(f + 1, kNumFeatures, {});
+    }
+    std::ostringstream md;
+    md << "| feature | human top-1 % | robot top-1 % | avg % | control MSE | human->robot % | "
+          "robot->human % |\n"
+       << "| --- | --- | --- | --- | --- | --- | --- |\n";
+    nlohmann::json table = nlohmann::json::array();
+    for (const Row& r : rows) {
+      const double avg = (r.human + r.robot) / 2;
+      md << "| " << r.name << " | " << Fixed(100 * r.human, 2) << " | " << Fixed(100 * r.robot, 2)
+         << " | " << Fixed(100 * avg, 2) << " | " << Fixed(r.control, 3) << " | "
+         << Fixed(100 * r.human_to_robot, 2) << " | " << Fixed(100 * r.robot_to_human, 2) << " |\n";
+      table.push_back({{"feature", r.name},
+                       {"human_top1", JsonValue(r.human)},
+                       {"robot_top1", JsonValue(r.robot)},
+                       {"avg_top1", JsonValue(avg)},
+                       {"control_mse", JsonValue(r.control)},
+                       {"human_to_robot_top1", JsonValue(r.human_to_robot)},
+                       {"robot_to_human_top1", JsonValue(r.robot_to_human)}});
+    }
+    const FeatureSets& s0 = sets[kPixel];
+    nlohmann::json result = {{"rank", ctx.attempt.rank},
+                             {"model_config", mo.ConfigString()},
+                             {"train_episodes", train_episodes},
+                             {"test_episodes", test_episodes},
+                             {"frames",
+                              {{"human_train", s0.human_train.size()},
+                               {"human_test", s0.human_test.size()},
+                               {"robot_train", s0.robot_train.size()},
+                               {"robot_test", s0.robot_test.size()},
+                               {"control_train", s0.control_train.size()},
+                               {"control_test", s0.control_test.size()}}},
+                             {"table", table}};
+    if (ctx.attempt.rank == 0) {
+      std::error_code ec;
+      std::filesystem::create_directories(dir, ec);
+      WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/probe.md", md.str()));
+      WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/probe.json", result.dump(1)));
+    }
+    ctx.reporter->Log("probe:\n" + md.str());
+    return result.dump();
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<Stage> MakeProbeStage() { return std::make_unique<ProbeStage>(); }
+
+}  // namespace wla3::stages

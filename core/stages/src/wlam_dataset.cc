@@ -1,0 +1,269 @@
+#include "wla3/stages/wlam_dataset.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "wla3/common/check.h"
+#include "wla3/models/wlam/flow.h"
+
+namespace wla3::stages {
+
+namespace {
+
+constexpr float kFlowQuantum = 1.0f / 256.0f;  // px per stored unit
+
+// Copies `cols` floats of every row of `a` into dims [offset, offset + cols) of the
+// steps x 32 state.
+Status PutState(const data::Array<float>& a, int steps, size_t cols, int offset,
+                std::vector<float>* state, std::vector<float>* dims) {
+  if (a.dims.empty() || static_cast<int>(a.dims[0]) != steps || a.row_size() != cols)
+    return Status::InvalidArgument("state stream of unexpected shape");
+  for (int t = 0; t < steps; ++t)
+    for (size_t j = 0; j < cols; ++j)
+      (*state)[static_cast<size_t>(t) * wlam::kStateDim + offset + j] = a.data[t * cols + j];
+  for (size_t j = 0; j < cols; ++j) (*dims)[offset + j] = 1.0f;
+  return Status::Ok();
+}
+
+}  // namespace
+
+wlam::StreamMask WlamEpisode::Streams(const wlam::WlamOptions& options) const {
+  wlam::StreamMask m;
+  for (int s = 0; s < wlam::kNumCameraSlots; ++s)
+    m.camera[s] = HasCamera(s) && options.CameraUsed(s);
+  m.state = HasState() && options.StateUsed();
+  return m;
+}
+
+Expected<WlamEpisode> ReadWlamEpisode(const std::string& path) {
+  WLA3_ASSIGN_OR_RETURN(data::EpisodeReader r, data::EpisodeReader::Open(path));
+  WlamEpisode ep;
+  ep.path = path;
+  ep.attrs = r.attributes();
+  ep.steps = r.num_steps();
+  ep.profile = wlam::ProfileIndex(ep.attrs.embodiment);
+  if (ep.profile < 0)
+    return Status::InvalidArgument(path + ": unknown embodiment profile '" + ep.attrs.embodiment +
+                                   "'");
+  for (const std::string& cam : r.Cameras()) {
+    const int slot = wlam::CameraSlot(cam);
+    if (slot < 0) return Status::InvalidArgument(path + ": camera '" + cam + "' has no WLAM slot");
+    WLA3_ASSIGN_OR_RETURN(data::Array<uint8_t> img, r.ReadImages(cam));
+    if (img.dims.size() != 4 || img.dims[1] != img.dims[2] || img.dims[3] != 3)
+      return Status::InvalidArgument(path + ": camera " + cam + " frames are not square RGB");
+    ep.images[slot] = std::move(img.data);
+  }
+  for (const std::string& cam : r.DepthCameras()) {
+    const int slot = wlam::CameraSlot(cam);
+    if (slot < 0) continue;
+    WLA3_ASSIGN_OR_RETURN(data::Array<uint16_t> d, r.ReadDepth(cam));
+    ep.depth[slot] = std::move(d.data);
+  }
+  const std::string& family = ep.attrs.family;
+  if (family == "g1" || family == "umi") {
+    ep.state.assign(static_cast<size_t>(ep.steps) * wlam::kStateDim, 0.0f);
+    ep.state_dims.assign(wlam::kStateDim, 0.0f);
+    struct Part {
+      const char* key;
+      size_t cols;
+      int offset;
+    };
+    std::vector<Part> parts;
+    if (family == "g1") {
+      parts = {{data::kStateJointPosition, 14, 0},
+               {data::kStateEffectorPosition, 2, 14},
+               {data::kStateEndPosition, 6, 16}};
+    } else {
+      parts = {{data::kStateEffectorPosition, 1, 22},
+               {data::kStateEndPosition, 3, 23},
+               {data::kStateEndOrientation, 4, 26}};
+    }
+    for (const Part& p : parts) {
+      WLA3_ASSIGN_OR_RETURN(data::Array<float> a, r.ReadFloat(p.key));
+      Status s = PutState(a, ep.steps, p.cols, p.offset, &ep.state, &ep.state_dims);
+      if (!s.ok()) return s.WithContext(path + ": " + p.key);
+    }
+  }
+  if (family == "g1") {
+    WLA3_ASSIGN_OR_RETURN(data::Array<float> aj, r.ReadFloat(data::kActionJointPosition));
+    WLA3_ASSIGN_OR_RETURN(data::Array<float> ae, r.ReadFloat(data::kActionEffectorPosition));
+    WLA3_ASSIGN_OR_RETURN(data::Array<float> sj, r.ReadFloat(data::kStateJointPosition));
+    WLA3_ASSIGN_OR_RETURN(data::Array<float> se, r.ReadFloat(data::kStateEffectorPosition));
+    ep.action_change.resize(static_cast<size_t>(ep.steps) * kProbeActionDim);
+    for (int t = 0; t < ep.steps; ++t) {
+      for (int j = 0; j < 14; ++j)
+        ep.action_change[t * kProbeActionDim + j] = aj.data[t * 14 + j] - sj.data[t * 14 + j];
+      for (int j = 0; j < 2; ++j)
+        ep.action_change[t * kProbeActionDim + 14 + j] = ae.data[t * 2 + j] - se.data[t * 2 + j];
+    }
+  }
+  if (r.Has(data::kPrimitiveLabel)) {
+    WLA3_ASSIGN_OR_RETURN(data::Array<uint8_t> labels, r.ReadPrimitives());
+    ep.labels = std::move(labels.data);
+  }
+  return ep;
+}
+
+Expected<WlamDataset> WlamDataset::Load(const std::string& dir, const WlamDatasetOptions& options) {
+  std::vector<std::string> paths;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    if (entry.path().extension() == ".h5") paths.push_back(entry.path().string());
+  }
+  if (ec) return Status::NotFound("episode folder " + dir + ": " + ec.message());
+  std::sort(paths.begin(), paths.end());
+  std::vector<WlamEpisode> episodes;
+  int image_size = 0;
+  for (const std::string& path : paths) {
+    if (options.max_episodes > 0 && static_cast<int>(episodes.size()) >= options.max_episodes)
+      break;
+    WLA3_ASSIGN_OR_RETURN(data::EpisodeReader r, data::EpisodeReader::Open(path));
+    const std::string family = r.attributes().family;
+    if (!options.families.empty() && std::find(options.families.begin(), options.families.end(),
+                                               family) == options.families.end())
+      continue;
+    WLA3_ASSIGN_OR_RETURN(WlamEpisode ep, ReadWlamEpisode(path));
+    for (const std::string& cam : r.Cameras()) {
+      WLA3_ASSIGN_OR_RETURN(std::vector<size_t> shape,
+                            r.Shape(std::string(data::kImagesGroup) + "/" + cam));
+      const int size = static_cast<int>(shape[1]);
+      if (image_size == 0) image_size = size;
+      if (size != image_size)
+        return Status::InvalidArgument(path + ": frames of " + std::to_string(size) +
+                                       " px, other episodes " + std::to_string(image_size) +
+                                       " px (record every episode with one --size)");
+    }
+    episodes.push_back(std::move(ep));
+  }
+  if (episodes.empty()) return Status::NotFound("no episodes (*.h5) in " + dir);
+  return FromEpisodes(std::move(episodes), image_size, options);
+}
+
+Expected<WlamDataset> WlamDataset::FromEpisodes(std::vector<WlamEpisode> episodes, int image_size,
+                                                const WlamDatasetOptions& options) {
+  WlamDataset ds;
+  ds.options_ = options;
+  ds.image_size_ = image_size;
+  ds.episodes_ = std::move(episodes);
+  WLA3_RETURN_IF_ERROR(ds.Finish());
+  return ds;
+}
+
+Status WlamDataset::Finish() {
+  const int h = options_.flow_h, size = image_size_;
+  const size_t frame = static_cast<size_t>(size) * size;
+  for (WlamEpisode& ep : episodes_) {
+    for (int s = 0; s < wlam::kNumCameraSlots; ++s) {
+      if (ep.HasCamera(s) && ep.images[s].size() != static_cast<size_t>(ep.steps) * frame * 3)
+        return Status::InvalidArgument(ep.path + ": camera stream of unexpected size");
+      if (h <= 0 || !ep.HasCamera(s) || ep.steps <= h) continue;
+      const int pairs = ep.steps - h;
+      ep.flow[s].resize(static_cast<size_t>(pairs) * frame * 2);
+      const uint8_t* img = ep.images[s].data();
+      int16_t* out = ep.flow[s].data();
+      // Targets are computed once per dataset, in parallel over the pairs (DIS itself
+      // runs single-threaded per pair and is deterministic).
+#pragma omp parallel for schedule(dynamic, 8)
+      for (int t = 0; t < pairs; ++t) {
+        std::vector<float> f =
+            wlam::DisFlow(img + t * frame * 3, img + (t + h) * frame * 3, size, size);
+        for (size_t k = 0; k < f.size(); ++k) {
+          const float q = std::round(f[k] / kFlowQuantum);
+          out[t * frame * 2 + k] = static_cast<int16_t>(std::clamp(q, -32767.0f, 32767.0f));
+        }
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+void WlamDataset::StateStatistics(float* mean, float* std) const {
+  std::array<double, wlam::kStateDim> sum{}, sq{}, count{};
+  for (const WlamEpisode& ep : episodes_) {
+    if (!ep.HasState()) continue;
+    for (int t = 0; t < ep.steps; ++t)
+      for (int j = 0; j < wlam::kStateDim; ++j) {
+        if (ep.state_dims[j] == 0) continue;
+        const double x = ep.state[t * wlam::kStateDim + j];
+        sum[j] += x, sq[j] += x * x, count[j] += 1;
+      }
+  }
+  for (int j = 0; j < wlam::kStateDim; ++j) {
+    if (count[j] == 0) {
+      mean[j] = 0.0f, std[j] = 1.0f;
+      continue;
+    }
+    const double m = sum[j] / count[j];
+    mean[j] = static_cast<float>(m);
+    std[j] = static_cast<float>(std::max(1e-3, std::sqrt(std::max(0.0, sq[j] / count[j] - m * m))));
+  }
+}
+
+void WlamDataset::Fill(const WlamEpisode& ep, int t, int h, const wlam::WlamModel& model,
+                       wlam::TransitionBatch* b, int64_t i) const {
+  WLA3_CHECK(t >= 0 && t + h < ep.steps && h >= 0)
+      << "transition (" << t << ", " << t + h << ") of " << ep.steps << " steps";
+  WLA3_CHECK(b->image_size == image_size_) << "batch and dataset frame sizes differ";
+  const size_t frame = static_cast<size_t>(image_size_) * image_size_;
+  const bool flow = h == options_.flow_h && h > 0;
+  for (int s = 0; s < wlam::kNumCameraSlots; ++s) {
+    float* x0 = b->image0[s].data() + i * 3 * frame;
+    float* x1 = b->image1[s].data() + i * 3 * frame;
+    float* d1 = b->depth1[s].data() + i * frame;
+    float* f = b->flow[s].data() + i * 2 * frame;
+    const bool has = ep.HasCamera(s);
+    b->camera_recorded[s][i] = has ? 1.0f : 0.0f;
+    b->depth_recorded[s][i] = has && !ep.depth[s].empty() ? 1.0f : 0.0f;
+    b->flow_recorded[s][i] = has && flow ? 1.0f : 0.0f;
+    if (!has) {
+      std::fill(x0, x0 + 3 * frame, 0.0f), std::fill(x1, x1 + 3 * frame, 0.0f);
+      std::fill(d1, d1 + frame, 0.0f), std::fill(f, f + 2 * frame, 0.0f);
+      continue;
+    }
+    // HWC uint8 -> CHW in [0, 1].
+    const uint8_t* a = ep.images[s].data() + static_cast<size_t>(t) * frame * 3;
+    const uint8_t* c = ep.images[s].data() + static_cast<size_t>(t + h) * frame * 3;
+    for (size_t p = 0; p < frame; ++p)
+      for (int ch = 0; ch < 3; ++ch) {
+        x0[ch * frame + p] = a[p * 3 + ch] * (1.0f / 255.0f);
+        x1[ch * frame + p] = c[p * 3 + ch] * (1.0f / 255.0f);
+      }
+    if (!ep.depth[s].empty()) {
+      const uint16_t* d = ep.depth[s].data() + static_cast<size_t>(t + h) * frame;
+      for (size_t p = 0; p < frame; ++p) d1[p] = d[p] * 1e-3f;  // mm -> m
+    } else {
+      std::fill(d1, d1 + frame, 0.0f);
+    }
+    if (flow) {
+      // Stored HW2 -> CHW (dx plane, dy plane), in kFlowUnitPixels.
+      const int16_t* q = ep.flow[s].data() + static_cast<size_t>(t) * frame * 2;
+      const float scale = kFlowQuantum / wlam::kFlowUnitPixels;
+      for (size_t p = 0; p < frame; ++p) {
+        f[p] = q[p * 2] * scale;
+        f[frame + p] = q[p * 2 + 1] * scale;
+      }
+    } else {
+      std::fill(f, f + 2 * frame, 0.0f);
+    }
+  }
+  float* s0 = b->state0.data() + i * wlam::kStateDim;
+  float* s1 = b->state1.data() + i * wlam::kStateDim;
+  float* dims = b->state_dims.data() + i * wlam::kStateDim;
+  b->state_recorded[i] = ep.HasState() ? 1.0f : 0.0f;
+  const float* mean = model.state_mean();
+  const float* sd = model.state_std();
+  for (int j = 0; j < wlam::kStateDim; ++j) {
+    const bool on = ep.HasState() && ep.state_dims[j] != 0;
+    dims[j] = on ? 1.0f : 0.0f;
+    s0[j] = on ? (ep.state[t * wlam::kStateDim + j] - mean[j]) / sd[j] : 0.0f;
+    s1[j] = on ? (ep.state[(t + h) * wlam::kStateDim + j] - mean[j]) / sd[j] : 0.0f;
+  }
+  b->profile[i] = ep.profile;
+  const wlam::WlamOptions& o = model.options();
+  for (int s = 0; s < wlam::kNumCameraSlots; ++s)
+    b->camera_input[s][i] = o.CameraUsed(s) ? b->camera_recorded[s][i] : 0.0f;
+  b->state_input[i] = o.StateUsed() ? b->state_recorded[i] : 0.0f;
+}
+
+}  // namespace wla3::stages

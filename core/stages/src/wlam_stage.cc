@@ -1,0 +1,307 @@
+#include "wla3/stages/wlam_stage.h"
+
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+#include "wla3/collective/transport/dds.h"
+#include "wla3/collective/transport/shm.h"
+#include "wla3/common/check.h"
+#include "wla3/common/hash.h"
+#include "wla3/dds/participant.h"
+#include "wla3/nn/checkpoint.h"
+#include "wla3/tensor/rng.h"
+
+namespace wla3::stages {
+
+using tensor::Tensor;
+
+Status WlamTrainOptions::Validate() const {
+  WLA3_RETURN_IF_ERROR(model.Validate());
+  auto fail = [](const std::string& rule) {
+    return Status::InvalidArgument("Violated constraint: WlamTrainOptions::" + rule);
+  };
+  if (h < 1) return fail("h >= 1");
+  if (dropout_p < 0.0f || dropout_p > 1.0f) return fail("0 <= dropout_p <= 1");
+  if (global_batch < 1) return fail("global_batch >= 1");
+  if (lambda_pixel < 0 || lambda_flow < 0 || lambda_depth < 0 || lambda_state < 0 ||
+      lambda_overlap < 0 || beta < 0)
+    return fail("loss weights >= 0");
+  return Status::Ok();
+}
+
+std::vector<float> WlamTrainOptions::BranchWeights() const {
+  std::vector<float> w(wlam::kNumBranches);
+  w[wlam::kPixel] = lambda_pixel;
+  w[wlam::kFlow] = lambda_flow;
+  w[wlam::kDepth] = lambda_depth;
+  w[wlam::kState] = lambda_state;
+  w[wlam::kKl] = beta;
+  w[wlam::kOverlap] = lambda_overlap;
+  return w;
+}
+
+Expected<WlamTrainOptions> WlamTrainOptionsFrom(const jobs::StageOptions& so, uint64_t seed) {
+  WlamTrainOptions o;
+  WLA3_ASSIGN_OR_RETURN(o.model, wlam::WlamOptions::Preset(so.GetString("model")));
+  WLA3_ASSIGN_OR_RETURN(o.model.inputs, wlam::ParseInputVariant(so.GetString("inputs")));
+  o.seed = seed;
+  o.h = static_cast<int>(so.GetInt("h"));
+  o.overlap = so.GetBool("overlap");
+  o.dropout = so.GetBool("dropout");
+  o.dropout_p = static_cast<float>(so.GetFloat("dropout_p"));
+  o.lambda_pixel = static_cast<float>(so.GetFloat("lambda_pixel"));
+  o.lambda_flow = static_cast<float>(so.GetFloat("lambda_flow"));
+  o.lambda_depth = static_cast<float>(so.GetFloat("lambda_depth"));
+  o.lambda_state = static_cast<float>(so.GetFloat("lambda_state"));
+  o.lambda_overlap = static_cast<float>(so.GetFloat("lambda_overlap"));
+  o.beta = static_cast<float>(so.GetFloat("beta"));
+  o.global_batch = so.GetInt("global_batch");
+  return o;
+}
+
+WlamTrainModel::WlamTrainModel(const WlamDataset* data, const WlamTrainOptions& options)
+    : data_(data), options_(options), arena_(options.seed), model_(arena_, options.model) {
+  WLA3_CHECK(options.Validate().ok()) << options.Validate().ToString();
+  WLA3_CHECK(data->image_size() == options.model.image_size)
+      << "dataset frames " << data->image_size() << " px, model " << options.model.image_size;
+  float mean[wlam::kStateDim], sd[wlam::kStateDim];
+  data->StateStatistics(mean, sd);
+  model_.SetStateStatistics(mean, sd);
+  const int span = options.h + (options.overlap && options.h > 1 ? options.h - 1 : 0);
+  for (size_t e = 0; e < data->episodes().size(); ++e) {
+    const WlamEpisode& ep = data->episodes()[e];
+    if (ep.Streams(options.model).kept() == 0) continue;  // nothing the variant can see
+    for (int t = 0; t + span < ep.steps; ++t) index_.emplace_back(static_cast<int>(e), t);
+  }
+}
+
+WlamTrainModel::~WlamTrainModel() = default;
+
+WlamTrainModel::Draw WlamTrainModel::DrawSample(int64_t step, int64_t k) const {
+  WLA3_CHECK(!index_.empty()) << "no transitions to sample";
+  const int64_t global_step = step + options_.step_offset;
+  const uint64_t pick = tensor::HashCounter(
+      options_.seed, static_cast<uint64_t>(global_step * options_.global_batch + k));
+  const auto& [e, t] = index_[pick % index_.size()];
+  Draw d;
+  d.episode = e;
+  d.t = t;
+  tensor::Rng rng(SampleSeed(options_.seed, global_step, k));
+  const wlam::StreamMask recorded = data_->episodes()[e].Streams(options_.model);
+  d.mask = wlam::SampleStreamMask(recorded, options_.dropout ? options_.dropout_p : 0.0f, rng);
+  const uint64_t shift = rng.NextU64();
+  if (options_.overlap && options_.h > 1) d.delta = 1 + static_cast<int>(shift % (options_.h - 1));
+  return d;
+}
+
+void WlamTrainModel::Forward(int64_t step, int64_t begin, int64_t end, float* counts,
+                             float* numerators) {
+  for (int b = 0; b < wlam::kNumBranches; ++b) counts[b] = numerators[b] = 0.0f;
+  tape_.reset();
+  for (Tensor& n : numerators_) n = Tensor();
+  const int64_t n = end - begin;
+  if (n <= 0) return;
+  const wlam::WlamOptions& mo = options_.model;
+  wlam::TransitionBatch batch(mo, n), shifted(mo, n);
+  std::vector<float> ones(static_cast<size_t>(n), 1.0f), pairs(static_cast<size_t>(n), 0.0f);
+  bool any_pair = false;
+  for (int64_t i = 0; i < n; ++i) {
+    const int64_t k = begin + i;
+    const Draw d = DrawSample(step, k);
+    const WlamEpisode& ep = data_->episodes()[d.episode];
+    data_->Fill(ep, d.t, options_.h, model_, &batch, i);
+    wlam::ApplyStreamMask(d.mask, i, &batch);
+    // The noise comes after the mask and shift in the sample's stream of draws.
+    tensor::Rng rng(SampleSeed(options_.seed, step + options_.step_offset, k) ^ 0x6e6f697365ull);
+    for (int j = 0; j < wlam::kLatentDim; ++j) batch.noise[i * wlam::kLatentDim + j] = rng.Normal();
+    if (d.delta > 0) {
+      // The shifted window sees the same streams as the first one.
+      data_->Fill(ep, d.t + d.delta, options_.h, model_, &shifted, i);
+      wlam::ApplyStreamMask(d.mask, i, &shifted);
+      pairs[i] = 1.0f;
+      any_pair = true;
+    }
+  }
+  tape_ = std::make_unique<tensor::Tape>();
+  wlam::EncoderOutput e = model_.Encode(batch);
+  Tensor logvar = e.Logvar();
+  Tensor z = tensor::Reparameterize(e.mu, logvar, batch.NoiseTensor());
+  wlam::DecoderOutput dec = model_.Decode(batch, z);
+  std::array<wlam::LossTerm, 4> rec = wlam::ReconstructionLosses(mo, batch, dec);
+  std::array<wlam::LossTerm, wlam::kNumBranches> terms;
+  for (int b = 0; b < 4; ++b) terms[b] = rec[b];
+  terms[wlam::kKl] = wlam::KlTerm(e.mu, logvar, ones);
+  if (any_pair) {
+    wlam::EncoderOutput e2 = model_.Encode(shifted);
+    terms[wlam::kOverlap] = wlam::OverlapTerm(e.mu, e2.mu, pairs);
+  }
+  for (int b = 0; b < wlam::kNumBranches; ++b) {
+    counts[b] = static_cast<float>(terms[b].count);
+    if (terms[b].count > 0) {
+      numerators_[b] = terms[b].numerator;
+      numerators[b] = terms[b].numerator.item();
+    }
+  }
+}
+
+void WlamTrainModel::Backward(const float* weights) {
+  if (!tape_) return;
+  Tensor total;
+  for (int b = 0; b < wlam::kNumBranches; ++b) {
+    if (!numerators_[b].defined() || weights[b] == 0.0f) continue;
+    Tensor part = tensor::Scale(numerators_[b], weights[b]);
+    total = total.defined() ? tensor::Add(total, part) : part;
+  }
+  if (total.defined()) tape_->Backward(total);
+  tape_.reset();
+  for (Tensor& n : numerators_) n = Tensor();
+}
+
+Expected<std::unique_ptr<collective::Transport>> MakeStageTransport(const StageContext& ctx,
+                                                                    int64_t lease_ms) {
+  collective::DdsTransportOptions dto;
+  dto.job = Hash64(ctx.attempt.attempt_id);
+  dto.member = static_cast<uint16_t>(ctx.attempt.rank);
+  dto.lease_ms = lease_ms;
+  const bool network = ctx.dds != nullptr && ctx.dds->profile != "local";
+  if (ctx.dds != nullptr) {
+    dto.domain = ctx.dds->domain;
+    dto.interfaces = ctx.dds->interfaces;
+  }
+  if (network) {
+    dto.mode = collective::DdsMode::kNetwork;
+    return collective::CreateDdsTransport(dto);
+  }
+  collective::ShmTransportOptions so;
+  so.dds = dto;
+  return collective::CreateShmTransport(so);
+}
+
+std::string ResolvePath(const std::string& base, const std::string& path) {
+  if (path.empty() || path[0] == '/' || base.empty()) return path;
+  return (std::filesystem::path(base) / path).lexically_normal().string();
+}
+
+namespace {
+
+// NaN (a branch without any target in the batch) is not JSON: null.
+std::string JsonNumber(double v) {
+  if (!std::isfinite(v)) return "null";
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+class WlamStage final : public Stage {
+ public:
+  Expected<std::string> Run(StageContext& ctx) override {
+    const jobs::StageOptions& so = ctx.options;
+    WLA3_ASSIGN_OR_RETURN(WlamTrainOptions to, WlamTrainOptionsFrom(so, ctx.attempt.seed));
+    WlamDatasetOptions dso;
+    dso.flow_h = to.h;
+    dso.max_episodes = static_cast<int>(so.GetInt("max_episodes"));
+    const std::string data_dir = ResolvePath(ctx.attempt.artifact_dir, so.GetString("data"));
+    ctx.reporter->Log("wlam: loading episodes from " + data_dir +
+                      " (flow targets h=" + std::to_string(to.h) + ")");
+    Expected<WlamDataset> data = WlamDataset::Load(data_dir, dso);
+    if (!data.ok()) return data.status().WithContext("wlam data");
+    to.model.image_size = data->image_size();
+    WLA3_RETURN_IF_ERROR(to.Validate().WithContext("wlam"));
+    to.step_offset = ctx.attempt.resume_path.empty() ? 0 : ctx.attempt.resume_step;
+    WlamTrainModel model(&*data, to);
+    if (model.num_transitions() == 0)
+      return Status::InvalidArgument("wlam: no transition in " + data_dir + " has a stream the '" +
+                                     wlam::InputVariantName(to.model.inputs) + "' inputs use");
+    const std::string config = to.model.ConfigString();
+    if (!ctx.attempt.resume_path.empty()) {
+      nn::TrainingState state;
+      Status s = nn::LoadCheckpoint(ctx.attempt.resume_path, config, model.arena(), &state);
+      if (!s.ok()) return s.WithContext("wlam resume");
+      to.step_offset = state.step;
+    }
+    const int64_t total_steps = so.GetInt("steps");
+    const int64_t remaining = total_steps - to.step_offset;
+    if (remaining < 1) return Status::InvalidArgument("wlam: resume step past the last step");
+    const int64_t lease_ms = so.GetInt("lease_ms");
+    WLA3_ASSIGN_OR_RETURN(std::unique_ptr<collective::Transport> transport,
+                          MakeStageTransport(ctx, lease_ms));
+
+    TrainingLoopOptions lo;
+    lo.steps = remaining;
+    lo.global_batch = to.global_batch;
+    lo.branch_weights = to.BranchWeights();
+    lo.normalise = false;
+    lo.learning_rate = static_cast<float>(so.GetFloat("learning_rate"));
+    lo.adamw.weight_decay = static_cast<float>(so.GetFloat("weight_decay"));
+    lo.adamw.max_grad_norm = 1.0f;
+    lo.hash_every = so.GetInt("hash_every");
+    lo.timeout_ms = so.GetInt("timeout_ms");
+    lo.membership.initial_world = ctx.attempt.world;
+    lo.membership.max_world = std::max(ctx.attempt.world, 1);
+    lo.membership.min_world =
+        static_cast<int>(so.GetInt("min_world") > 0 ? so.GetInt("min_world") : ctx.attempt.world);
+    lo.membership.lease_ms = lease_ms;
+    TrainingLoop loop(&model, transport.get(), lo);
+    Status checkpoint_error = Status::Ok();
+    auto save = [&](int64_t global_step, const std::string& path) {
+      nn::TrainingState state;
+      state.step = global_step;
+      return nn::SaveCheckpoint(path, config, model.arena(), state);
+    };
+    std::vector<float> first_loss;
+    Expected<TrainingResult> r = loop.Run(
+        [&] { return ctx.cancel->cancelled(); },
+        [&](const StepReport& s) {
+          const int64_t global_step = s.step + 1 + to.step_offset;
+          if (first_loss.empty()) first_loss = s.branch_loss;
+          Metrics m = {{"world", s.world}, {"compute_ms", s.compute_ms}, {"comm_ms", s.comm_ms}};
+          for (int b = 0; b < wlam::kNumBranches; ++b)
+            m[std::string("loss_") + wlam::BranchName(b)] = s.branch_loss[b];
+          ctx.reporter->Progress(global_step, total_steps, m);
+          if (ctx.attempt.rank == 0 && global_step < total_steps &&
+              ctx.CheckpointDue(global_step, std::max<int64_t>(total_steps / 4, 1))) {
+            Expected<std::string> dir = ctx.CheckpointPath(global_step);
+            if (!dir.ok()) {
+              checkpoint_error = dir.status();
+              return;
+            }
+            const std::string path = *dir + "/wlam.ckpt";
+            Status st = save(global_step, path);
+            if (st.ok())
+              ctx.reporter->Checkpoint(global_step, path);
+            else
+              checkpoint_error = st;
+          }
+        });
+    if (!r.ok()) return r.status().WithContext("wlam rank " + std::to_string(ctx.attempt.rank));
+    WLA3_RETURN_IF_ERROR(checkpoint_error.WithContext("wlam checkpoint"));
+    const std::string final_path = ctx.attempt.artifact_dir + "/wlam.ckpt";
+    if (ctx.attempt.rank == 0) {
+      std::error_code ec;
+      std::filesystem::create_directories(ctx.attempt.artifact_dir, ec);
+      WLA3_RETURN_IF_ERROR(save(total_steps, final_path).WithContext("wlam final checkpoint"));
+      ctx.reporter->Checkpoint(total_steps, final_path);
+    }
+    std::ostringstream out;
+    out << "{\"rank\": " << ctx.attempt.rank << ", \"steps\": " << total_steps
+        << ", \"world\": " << r->world << ", \"transitions\": " << model.num_transitions()
+        << ", \"episodes\": " << data->episodes().size() << ", \"inputs\": \""
+        << wlam::InputVariantName(to.model.inputs) << "\", \"dim\": " << to.model.dim;
+    for (int b = 0; b < wlam::kNumBranches; ++b) {
+      out << ", \"first_" << wlam::BranchName(b)
+          << "\": " << JsonNumber(first_loss.empty() ? NAN : first_loss[b]) << ", \"loss_"
+          << wlam::BranchName(b) << "\": " << JsonNumber(r->branch_loss[b]);
+    }
+    out << ", \"param_hash\": \"" << Hex64(r->param_hash)
+        << "\", \"samples_per_s\": " << r->samples_per_s << ", \"checkpoint\": \"" << final_path
+        << "\"}";
+    return out.str();
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<Stage> MakeWlamStage() { return std::make_unique<WlamStage>(); }
+
+}  // namespace wla3::stages

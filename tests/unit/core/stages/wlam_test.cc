@@ -1,0 +1,310 @@
+// WLAM data pipeline, training through the TrainingLoop, annotation and probes.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include "wla3/collective/transport/inproc.h"
+#include "wla3/data/episode.h"
+#include "wla3/stages/annotate_stage.h"
+#include "wla3/stages/probe_stage.h"
+#include "wla3/stages/wlam_stage.h"
+
+namespace wla3::stages {
+namespace {
+
+constexpr int kSize = 16;
+
+// A fresh folder under the system temp dir, removed on destruction.
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& name)
+      : path_((std::filesystem::temp_directory_path() /
+               (name + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter_++)))
+                  .string()) {
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  const std::string& path() const { return path_; }
+  std::string File(const std::string& name) const { return path_ + "/" + name; }
+
+ private:
+  static inline int counter_ = 0;
+  std::string path_;
+};
+
+// A bright square moving across a dark frame, shifted per camera; state following it.
+WlamEpisode SyntheticEpisode(const std::string& family, int steps, int seed) {
+  WlamEpisode ep;
+  ep.path = family + "_" + std::to_string(seed) + ".h5";
+  ep.attrs.family = family;
+  ep.attrs.seed = seed;
+  ep.attrs.embodiment = family == "g1"      ? "agibot_g1"
+                        : family == "human" ? "human_hand"
+                                            : "umi_gripper";
+  ep.profile = wlam::ProfileIndex(ep.attrs.embodiment);
+  ep.steps = steps;
+  const size_t frame = kSize * kSize;
+  for (int s = 0; s < wlam::kNumCameraSlots; ++s) {
+    const bool has = family == "g1" || (family == "human" ? s == 0 : s == 2);
+    if (!has) continue;
+    ep.images[s].assign(steps * frame * 3, 20);
+    if (family == "g1") ep.depth[s].assign(steps * frame, 0);
+    for (int t = 0; t < steps; ++t) {
+      const int x0 = (t + 3 * s + seed) % (kSize - 4), y0 = (t / 2 + s) % (kSize - 4);
+      for (int y = y0; y < y0 + 4; ++y)
+        for (int x = x0; x < x0 + 4; ++x) {
+          for (int c = 0; c < 3; ++c)
+            ep.images[s][(t * frame + y * kSize + x) * 3 + c] = uint8_t(80 + 60 * c);
+          if (family == "g1") ep.depth[s][t * frame + y * kSize + x] = 600;
+        }
+      if (family == "g1")
+        for (size_t p = 0; p < frame; ++p)
+          if (ep.depth[s][t * frame + p] == 0) ep.depth[s][t * frame + p] = 1200;
+    }
+  }
+  if (family != "human") {
+    ep.state.assign(steps * wlam::kStateDim, 0.0f);
+    ep.state_dims.assign(wlam::kStateDim, 0.0f);
+    const int begin = family == "g1" ? 0 : 22, end = family == "g1" ? 22 : 30;
+    for (int j = begin; j < end; ++j) ep.state_dims[j] = 1;
+    for (int t = 0; t < steps; ++t)
+      for (int j = begin; j < end; ++j)
+        ep.state[t * wlam::kStateDim + j] = 0.05f * t * (1 + j % 3) + 0.1f * seed;
+  }
+  ep.labels.resize(steps);
+  for (int t = 0; t < steps; ++t) ep.labels[t] = static_cast<uint8_t>(t * 3 / steps);
+  if (family == "g1") {
+    ep.action_change.resize(steps * kProbeActionDim);
+    for (int t = 0; t < steps; ++t)
+      for (int j = 0; j < kProbeActionDim; ++j)
+        ep.action_change[t * kProbeActionDim + j] = 0.01f * (t % 5);
+  }
+  return ep;
+}
+
+WlamDataset SyntheticDataset(int flow_h) {
+  std::vector<WlamEpisode> eps = {SyntheticEpisode("g1", 24, 0), SyntheticEpisode("human", 24, 1),
+                                  SyntheticEpisode("umi", 24, 2), SyntheticEpisode("g1", 24, 3)};
+  WlamDatasetOptions o;
+  o.flow_h = flow_h;
+  Expected<WlamDataset> ds = WlamDataset::FromEpisodes(std::move(eps), kSize, o);
+  EXPECT_TRUE(ds.ok()) << ds.status().ToString();
+  return std::move(*ds);
+}
+
+WlamTrainOptions TinyOptions() {
+  WlamTrainOptions o;
+  o.model.image_size = kSize;
+  o.model.patch = 8;
+  o.model.dim = 32;
+  o.model.num_heads = 2;
+  o.model.encoder_layers = 1;
+  o.model.decoder_layers = 1;
+  o.model.mlp_ratio = 2;
+  o.h = 2;
+  o.global_batch = 8;
+  o.seed = 3;
+  return o;
+}
+
+TEST(WlamDataset, ReadsARecordedEpisodeFile) {
+  ScratchDir dir("wlam-ds");
+  data::Episode ep;
+  const int T = 6;
+  ep.num_steps = T;
+  ep.attrs = {.embodiment = "agibot_g1",
+              .family = "g1",
+              .instruction = "put the eraser on the shelf",
+              .task = "eraser",
+              .setting = "standard",
+              .arm = "left",
+              .fps = 30,
+              .success = true,
+              .seed = 4};
+  auto arr = [&](std::vector<size_t> dims, float scale) {
+    data::Array<float> a{dims, {}};
+    for (size_t i = 0; i < a.size(); ++i) a.data.push_back(scale * float(i));
+    return a;
+  };
+  ep.arrays[data::kStateJointPosition] = arr({T, 14}, 0.01f);
+  ep.arrays[data::kStateEffectorPosition] = arr({T, 2}, 0.001f);
+  ep.arrays[data::kStateEndPosition] = arr({T, 2, 3}, 0.02f);
+  ep.arrays[data::kActionJointPosition] = arr({T, 14}, 0.02f);
+  ep.arrays[data::kActionEffectorPosition] = arr({T, 2}, 0.002f);
+  for (const char* cam : {"head", "hand_right"}) {
+    data::Array<uint8_t> img{{T, kSize, kSize, 3}, {}};
+    for (size_t i = 0; i < img.size(); ++i) img.data.push_back(static_cast<uint8_t>((i * 7) % 251));
+    ep.images[cam] = img;
+    ep.depth[cam] = {{T, kSize, kSize}, std::vector<uint16_t>(T * kSize * kSize, 800)};
+  }
+  ep.primitive = {{T}, {0, 0, 1, 1, 2, 2}};
+  ep.primitive_names = {"reach", "grasp", "lift", "transport", "place", "release", "retreat"};
+  ASSERT_TRUE(data::WriteEpisode(dir.File("ep.h5"), ep).ok());
+  Expected<WlamDataset> ds = WlamDataset::Load(dir.path(), {.flow_h = 1});
+  ASSERT_TRUE(ds.ok()) << ds.status().ToString();
+  ASSERT_EQ(ds->episodes().size(), 1u);
+  const WlamEpisode& w = ds->episodes()[0];
+  EXPECT_EQ(ds->image_size(), kSize);
+  EXPECT_TRUE(w.HasCamera(0));
+  EXPECT_FALSE(w.HasCamera(1));
+  EXPECT_TRUE(w.HasCamera(2));
+  EXPECT_EQ(w.flow[0].size(), size_t(T - 1) * kSize * kSize * 2);
+  EXPECT_TRUE(w.flow[1].empty());
+  for (int j = 0; j < wlam::kStateDim; ++j) EXPECT_EQ(w.state_dims[j], j < 22 ? 1.0f : 0.0f) << j;
+  // Row 1 of the joints is 0.01 * (14..27); the effector sits in dims 14..15.
+  EXPECT_FLOAT_EQ(w.state[1 * wlam::kStateDim + 0], 0.14f);
+  EXPECT_FLOAT_EQ(w.state[1 * wlam::kStateDim + 15], 0.003f);
+  // Commanded change = action - state.
+  EXPECT_NEAR(w.action_change[2 * kProbeActionDim + 3], 0.02f * 31 - 0.01f * 31, 1e-6);
+  EXPECT_EQ(w.labels, (std::vector<uint8_t>{0, 0, 1, 1, 2, 2}));
+
+  // One transition through the batch: recorded masks, depth in metres.
+  nn::ParameterArena arena(1);
+  wlam::WlamOptions mo = TinyOptions().model;
+  wlam::WlamModel model(arena, mo);
+  wlam::TransitionBatch b(mo, 1);
+  ds->Fill(w, 2, 1, model, &b, 0);
+  EXPECT_EQ(b.camera_recorded[0][0], 1.0f);
+  EXPECT_EQ(b.camera_recorded[1][0], 0.0f);
+  EXPECT_EQ(b.flow_recorded[2][0], 1.0f);
+  EXPECT_FLOAT_EQ(b.depth1[0][5], 0.8f);
+  EXPECT_EQ(b.state_recorded[0], 1.0f);
+  EXPECT_FLOAT_EQ(b.image0[0][0], float((2 * kSize * kSize * 3 * 7) % 251) / 255.0f);
+}
+
+TEST(WlamTrainModel, SamplesAndDrawsArePureFunctionsOfSeedStepAndIndex) {
+  WlamDataset ds = SyntheticDataset(2);
+  WlamTrainModel a(&ds, TinyOptions()), b(&ds, TinyOptions());
+  int differ = 0;
+  for (int64_t step = 0; step < 4; ++step)
+    for (int64_t k = 0; k < 8; ++k) {
+      WlamTrainModel::Draw x = a.DrawSample(step, k), y = b.DrawSample(step, k);
+      EXPECT_EQ(x.episode, y.episode);
+      EXPECT_EQ(x.t, y.t);
+      EXPECT_EQ(x.delta, y.delta);
+      EXPECT_EQ(x.mask.camera, y.mask.camera);
+      EXPECT_EQ(x.mask.state, y.mask.state);
+      EXPECT_EQ(x.delta, 1);  // h = 2: the only shift with 0 < delta < h
+      EXPECT_GE(x.mask.kept(), 1);
+      const wlam::StreamMask rec = ds.episodes()[x.episode].Streams(TinyOptions().model);
+      EXPECT_LE(x.mask.kept(), rec.kept());
+      differ += x.mask.kept() < rec.kept() ? 1 : 0;
+    }
+  EXPECT_GT(differ, 0);  // dropout does drop streams
+  WlamTrainOptions no_dropout = TinyOptions();
+  no_dropout.dropout = false;
+  WlamTrainModel c(&ds, no_dropout);
+  for (int64_t k = 0; k < 8; ++k) {
+    WlamTrainModel::Draw x = c.DrawSample(0, k);
+    EXPECT_EQ(x.mask.kept(), ds.episodes()[x.episode].Streams(no_dropout.model).kept());
+  }
+}
+
+TEST(WlamTraining, TinyTrainingThroughTheLoopLowersEveryLossTerm) {
+  WlamDataset ds = SyntheticDataset(2);
+  WlamTrainOptions o = TinyOptions();
+  o.beta = 0.01f;
+  o.lambda_overlap = 1.0f;
+  WlamTrainModel model(&ds, o);
+  collective::InprocHub hub;
+  std::unique_ptr<collective::Transport> t = hub.Join(1, 0);
+  TrainingLoopOptions lo;
+  lo.steps = 40;
+  lo.global_batch = o.global_batch;
+  lo.branch_weights = o.BranchWeights();
+  lo.normalise = false;
+  lo.learning_rate = 3e-3f;
+  lo.membership.initial_world = 1;
+  lo.membership.min_world = 1;
+  lo.membership.max_world = 1;
+  std::vector<std::vector<float>> losses;
+  TrainingLoop loop(&model, t.get(), lo);
+  Expected<TrainingResult> r =
+      loop.Run({}, [&](const StepReport& s) { losses.push_back(s.branch_loss); });
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(losses.size(), 40u);
+  for (int b = 0; b < wlam::kNumBranches; ++b) {
+    double first = 0, last = 0;
+    for (int i = 0; i < 8; ++i) first += losses[i][b], last += losses[32 + i][b];
+    EXPECT_LT(last, first) << wlam::BranchName(b) << ": first 8 steps " << first / 8 << ", last 8 "
+                           << last / 8;
+  }
+}
+
+TEST(Annotate, ShapesDeterminismSegmentMeansAndFiles) {
+  WlamDataset ds = SyntheticDataset(0);
+  nn::ParameterArena arena(5);
+  wlam::WlamModel model(arena, TinyOptions().model);
+  const WlamEpisode& ep = ds.episodes()[1];  // human: head camera only
+  EpisodeAnnotation a = AnnotateEpisode(model, ds, ep, 30, 7);
+  EXPECT_EQ(a.transitions, 23);
+  EXPECT_EQ(a.z_bar.size(), 23u * 32);
+  EXPECT_EQ(a.g.size(), 23u * 32);
+  EXPECT_EQ(a.c_seg.size(), 23u * 32);
+  EpisodeAnnotation again = AnnotateEpisode(model, ds, ep, 30, 7);
+  EXPECT_EQ(again.z_bar, a.z_bar);
+  EXPECT_EQ(again.g, a.g);
+  // The batch split does not change what a transition gets (beyond round-off).
+  EpisodeAnnotation one = AnnotateEpisode(model, ds, ep, 30, 23);
+  for (size_t i = 0; i < a.z_bar.size(); ++i) ASSERT_NEAR(one.z_bar[i], a.z_bar[i], 1e-4);
+  // With 23 transitions and T = 30, c_seg[0] is the mean of every g.
+  for (int j = 0; j < 32; ++j) {
+    double mean = 0;
+    for (int t = 0; t < 23; ++t) mean += a.g[t * 32 + j];
+    EXPECT_NEAR(a.c_seg[j], mean / 23, 1e-5);
+  }
+  EXPECT_EQ(SegmentMeans({1, 2, 3, 4}, 4, 1, 2), (std::vector<float>{1.5f, 2.5f, 3.5f, 4.0f}));
+  EXPECT_EQ(SegmentMeans({1, 10, 2, 20, 3, 30}, 3, 2, 3),
+            (std::vector<float>{2, 20, 2.5f, 25, 3, 30}));
+
+  ScratchDir dir("wlam-anno");
+  ASSERT_TRUE(WriteAnnotation(dir.File("a.wlam"), a).ok());
+  Expected<EpisodeAnnotation> back = ReadAnnotation(dir.File("a.wlam"));
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->z_bar, a.z_bar);
+  EXPECT_EQ(back->c_seg, a.c_seg);
+  EXPECT_EQ(back->feature_dim, 32);
+  EXPECT_EQ(back->episode, ep.path);
+  std::filesystem::resize_file(dir.File("a.wlam"),
+                               std::filesystem::file_size(dir.File("a.wlam")) - 5);
+  Expected<EpisodeAnnotation> cut = ReadAnnotation(dir.File("a.wlam"));
+  EXPECT_EQ(cut.status().code(), Code::kCorruption);
+}
+
+TEST(Probe, LinearProbeRidgeAndBaselinesOnSyntheticFeatures) {
+  tensor::Rng rng(2);
+  auto make = [&](int n, ProbeSet* s) {
+    s->dim = 4;
+    s->target_dim = 2;
+    for (int i = 0; i < n; ++i) {
+      const int label = i % 3;
+      float x[4];
+      for (float& v : x) v = 0.3f * rng.Normal();
+      x[label] += 2.0f;  // classes separable along their own axis
+      s->x.insert(s->x.end(), x, x + 4);
+      s->label.push_back(label);
+      s->target.push_back(x[0] - 2 * x[3]);
+      s->target.push_back(0.5f * x[1]);
+    }
+  };
+  ProbeSet train, test;
+  make(300, &train);
+  make(150, &test);
+  EXPECT_GT(LinearProbeAccuracy(train, test, {0, 1, 2}, {}), 0.95);
+  EXPECT_NEAR(MajorityAccuracy(train, test, {0, 1, 2}), 1.0 / 3, 1e-9);
+  EXPECT_LT(RidgeRegressionMse(train, test, 1e-4), 0.01);
+  EXPECT_NEAR(MeanPredictorMse(train, test), 1.0, 0.3);
+  // Only shared classes count: restricting to {1, 2} leaves a two-class problem.
+  EXPECT_GT(LinearProbeAccuracy(train, test, {1, 2}, {}), 0.95);
+  EXPECT_NEAR(MajorityAccuracy(train, test, {1, 2}), 0.5, 1e-9);
+}
+
+}  // namespace
+}  // namespace wla3::stages
