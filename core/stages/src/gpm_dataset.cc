@@ -1,0 +1,367 @@
+#include "wla3/stages/gpm_dataset.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <set>
+
+#include "wla3/common/check.h"
+#include "wla3/data/episode.h"
+#include "wla3/stages/annotate_stage.h"
+#include "wla3/tensor/ops.h"
+#include "wla3/tensor/rng.h"
+
+namespace wla3::stages {
+namespace {
+
+// Appends `cols` columns of a T x cols array to the T x width rows of `out` at `offset`.
+Status PutColumns(const data::Array<float>& a, int steps, size_t cols, int offset, int width,
+                  std::vector<float>* out, const std::string& what) {
+  if (a.dims.empty() || static_cast<int>(a.dims[0]) != steps || a.row_size() != cols) {
+    return Status::InvalidArgument(what + ": unexpected shape");
+  }
+  for (int t = 0; t < steps; ++t) {
+    for (size_t j = 0; j < cols; ++j) {
+      (*out)[static_cast<size_t>(t * width + offset) + j] =
+          a.data[static_cast<size_t>(t) * cols + j];
+    }
+  }
+  return Status::Ok();
+}
+
+Expected<gpm::PolicyEpisode> ReadPolicyEpisode(const std::string& path, int image_size) {
+  WLA3_ASSIGN_OR_RETURN(data::EpisodeReader r, data::EpisodeReader::Open(path));
+  gpm::PolicyEpisode ep;
+  ep.path = path;
+  const data::EpisodeAttributes& a = r.attributes();
+  ep.embodiment = a.embodiment;
+  ep.instruction = a.instruction;
+  ep.task = a.task;
+  ep.seed = a.seed;
+  ep.steps = r.num_steps();
+  ep.image_size = image_size;
+  const int e = ep.embodiment_index();
+  if (e < 0) return Status::InvalidArgument(path + ": unknown embodiment '" + a.embodiment + "'");
+  const size_t frame = static_cast<size_t>(image_size) * image_size * 3;
+  for (const std::string& cam : r.Cameras()) {
+    const int slot = gpm::CameraSlot(cam);
+    if (slot < 0) continue;
+    WLA3_ASSIGN_OR_RETURN(data::Array<uint8_t> im, r.ReadImages(cam));
+    if (im.dims.size() != 4 || static_cast<int>(im.dims[0]) != ep.steps || im.dims[3] != 3) {
+      return Status::InvalidArgument(path + ": camera " + cam + " has an unexpected shape");
+    }
+    const int h = static_cast<int>(im.dims[1]), w = static_cast<int>(im.dims[2]);
+    std::vector<uint8_t>& dst = ep.images[static_cast<size_t>(slot)];
+    dst.resize(frame * static_cast<size_t>(ep.steps));
+    for (int t = 0; t < ep.steps; ++t) {
+      gpm::ResizeRgb(im.data.data() + static_cast<size_t>(t) * h * w * 3, h, w, image_size,
+                     dst.data() + static_cast<size_t>(t) * frame);
+    }
+  }
+  const int ds = gpm::NativeStateDim(ep.embodiment);
+  if (e == 0) {
+    WLA3_ASSIGN_OR_RETURN(data::Array<float> q, r.ReadFloat(data::kStateJointPosition));
+    WLA3_ASSIGN_OR_RETURN(data::Array<float> g, r.ReadFloat(data::kStateEffectorPosition));
+    WLA3_ASSIGN_OR_RETURN(data::Array<float> aq, r.ReadFloat(data::kActionJointPosition));
+    WLA3_ASSIGN_OR_RETURN(data::Array<float> ag, r.ReadFloat(data::kActionEffectorPosition));
+    ep.state.assign(static_cast<size_t>(ep.steps * ds), 0.0f);
+    ep.actions.assign(static_cast<size_t>(ep.steps * ds), 0.0f);
+    WLA3_RETURN_IF_ERROR(PutColumns(q, ep.steps, 14, 0, ds, &ep.state, path + " joint state"));
+    WLA3_RETURN_IF_ERROR(PutColumns(g, ep.steps, 2, 14, ds, &ep.state, path + " gripper state"));
+    WLA3_RETURN_IF_ERROR(PutColumns(aq, ep.steps, 14, 0, ds, &ep.actions, path + " joint action"));
+    WLA3_RETURN_IF_ERROR(
+        PutColumns(ag, ep.steps, 2, 14, ds, &ep.actions, path + " gripper action"));
+  } else if (e == 2) {
+    WLA3_ASSIGN_OR_RETURN(data::Array<float> g, r.ReadFloat(data::kStateEffectorPosition));
+    WLA3_ASSIGN_OR_RETURN(data::Array<float> p, r.ReadFloat(data::kStateEndPosition));
+    WLA3_ASSIGN_OR_RETURN(data::Array<float> o, r.ReadFloat(data::kStateEndOrientation));
+    ep.state.assign(static_cast<size_t>(ep.steps * ds), 0.0f);
+    WLA3_RETURN_IF_ERROR(PutColumns(g, ep.steps, 1, 0, ds, &ep.state, path + " gripper width"));
+    WLA3_RETURN_IF_ERROR(PutColumns(p, ep.steps, 3, 1, ds, &ep.state, path + " tool position"));
+    WLA3_RETURN_IF_ERROR(PutColumns(o, ep.steps, 4, 4, ds, &ep.state, path + " tool orientation"));
+  }
+  gpm::DeriveInterfaces(&ep);
+  return ep;
+}
+
+}  // namespace
+
+Expected<std::vector<gpm::PolicyEpisode>> LoadPolicyEpisodes(const std::string& episodes_dir,
+                                                             const std::string& annotations_dir,
+                                                             const PolicyDataOptions& options) {
+  std::error_code ec;
+  std::vector<std::string> files;
+  for (const auto& entry : std::filesystem::directory_iterator(episodes_dir, ec)) {
+    if (entry.path().extension() == ".h5") files.push_back(entry.path().string());
+  }
+  if (ec) return Status::NotFound("episodes folder " + episodes_dir + ": " + ec.message());
+  std::sort(files.begin(), files.end());
+  if (options.max_episodes > 0 && static_cast<int>(files.size()) > options.max_episodes) {
+    files.resize(static_cast<size_t>(options.max_episodes));
+  }
+  std::vector<gpm::PolicyEpisode> out;
+  const std::set<std::string> tasks(options.tasks.begin(), options.tasks.end());
+  for (const std::string& f : files) {
+    WLA3_ASSIGN_OR_RETURN(gpm::PolicyEpisode ep, ReadPolicyEpisode(f, options.image_size));
+    if (options.test_seed_mod > 0) {
+      const bool held = ep.seed % options.test_seed_mod == options.test_seed_mod - 1;
+      if (held != options.held_out) continue;
+    }
+    if (!tasks.empty() && tasks.count(ep.task) == 0) continue;
+    if (!annotations_dir.empty()) {
+      const std::string a = (std::filesystem::path(annotations_dir) /
+                             (std::filesystem::path(f).stem().string() + ".wlam"))
+                                .string();
+      if (std::filesystem::exists(a)) {
+        WLA3_ASSIGN_OR_RETURN(EpisodeAnnotation ann, ReadAnnotation(a));
+        if (ann.transitions != ep.steps - 1 || ann.latent_dim != gpm::kLatentDim) {
+          return Status::InvalidArgument(
+              "annotation " + a + " has " + std::to_string(ann.transitions) +
+              " transitions of width " + std::to_string(ann.latent_dim) + " for an episode of " +
+              std::to_string(ep.steps) + " steps");
+        }
+        ep.transitions = ann.transitions;
+        ep.sla_dim = ann.feature_dim;
+        ep.latents = std::move(ann.z_bar);
+        ep.c_seg = std::move(ann.c_seg);
+      }
+    }
+    out.push_back(std::move(ep));
+  }
+  if (out.empty()) {
+    return Status::NotFound("no episode in " + episodes_dir +
+                            " matches the split and tasks asked for");
+  }
+  return out;
+}
+
+std::vector<std::string> Instructions(const std::vector<gpm::PolicyEpisode>& episodes) {
+  std::vector<std::string> out;
+  for (const gpm::PolicyEpisode& ep : episodes) out.push_back(ep.instruction);
+  return out;
+}
+
+// ---- LAC-WM -------------------------------------------------------------------------
+
+LacwmTrainModel::LacwmTrainModel(const std::vector<gpm::PolicyEpisode>* episodes,
+                                 const lacwm::LacwmOptions& options, uint64_t seed,
+                                 int64_t global_batch)
+    : episodes_(episodes),
+      options_(options),
+      tokenizer_(gpm::Tokenizer::Parse(options.vocabulary).value()),
+      seed_(seed),
+      global_batch_(global_batch),
+      arena_(seed),
+      model_(arena_, options) {
+  gpm::SetLatentStatistics(*episodes, &model_);
+  for (size_t e = 0; e < episodes->size(); ++e) {
+    const gpm::PolicyEpisode& ep = (*episodes)[e];
+    for (int t = 0; t + options.horizon < ep.steps && t + options.horizon <= ep.transitions; ++t) {
+      index_.emplace_back(static_cast<int>(e), t);
+    }
+  }
+}
+
+void LacwmTrainModel::Forward(int64_t step, int64_t begin, int64_t end, float* counts,
+                              float* numerators) {
+  counts[0] = counts[1] = numerators[0] = numerators[1] = 0.0f;
+  tape_.reset();
+  numerators_ = {};
+  const int64_t n = end - begin;
+  if (n <= 0 || index_.empty()) return;
+  lacwm::LacwmBatch b(options_, n);
+  for (int64_t i = 0; i < n; ++i) {
+    const int64_t k = begin + i;
+    const auto [e, t] =
+        index_[tensor::HashCounter(seed_, static_cast<uint64_t>(step * global_batch_ + k)) %
+               index_.size()];
+    gpm::FillLacwmSample(model_, tokenizer_, (*episodes_)[static_cast<size_t>(e)], t,
+                         SampleSeed(seed_, step, k), &b, i);
+  }
+  tape_ = std::make_unique<tensor::Tape>();
+  lacwm::LacwmLossSums l = lacwm::LacwmLosses(model_.Forward(b), options_);
+  numerators_ = {l.velocity, l.temporal};
+  counts[0] = static_cast<float>(l.count_velocity);
+  counts[1] = static_cast<float>(l.count_temporal);
+  numerators[0] = l.velocity.item();
+  numerators[1] = l.temporal.item();
+}
+
+void LacwmTrainModel::Backward(const float* weights) {
+  if (!tape_) return;
+  tensor::Tensor loss = tensor::Add(tensor::Scale(numerators_[0], weights[0]),
+                                    tensor::Scale(numerators_[1], weights[1]));
+  tape_->Backward(loss);
+  tape_.reset();
+  numerators_ = {};
+}
+
+LacwmEvaluation EvaluateLacwm(const lacwm::LacwmModel& model,
+                              const std::vector<gpm::PolicyEpisode>& episodes, int stride,
+                              int flow_steps, uint64_t seed) {
+  tensor::NoGradGuard no_grad;
+  const lacwm::LacwmOptions& o = model.options();
+  const gpm::Tokenizer tok = gpm::Tokenizer::Parse(o.vocabulary).value();
+  std::vector<std::pair<int, int>> items;
+  for (size_t e = 0; e < episodes.size(); ++e) {
+    const gpm::PolicyEpisode& ep = episodes[e];
+    for (int t = 0; t + o.horizon < ep.steps && t + o.horizon <= ep.transitions;
+         t += std::max(stride, 1)) {
+      items.emplace_back(static_cast<int>(e), t);
+    }
+  }
+  LacwmEvaluation ev;
+  ev.samples = static_cast<int64_t>(items.size());
+  if (items.empty()) return ev;
+  const int64_t chunk = 16, S = o.image_size, H = o.horizon, P = o.patches(), F = o.feature_dim;
+  double sums[5] = {0, 0, 0, 0, 0};
+  for (size_t begin = 0; begin < items.size(); begin += chunk) {
+    const int64_t n = std::min<int64_t>(chunk, static_cast<int64_t>(items.size() - begin));
+    lacwm::LacwmBatch b(o, n);
+    for (int64_t i = 0; i < n; ++i) {
+      const auto [e, t] = items[begin + static_cast<size_t>(i)];
+      gpm::FillLacwmSample(model, tok, episodes[static_cast<size_t>(e)], t,
+                           tensor::HashCounter(seed, begin + static_cast<size_t>(i)), &b, i);
+    }
+    tensor::Tensor y = tensor::Reshape(
+        model.VisualFeatures(tensor::Tensor::FromVector({n * H, 3, S, S}, b.future)),
+        {n, H * P, F});
+    sums[4] += tensor::SumAll(tensor::Square(y)).item();
+    const bool modes[4][2] = {{true, true}, {false, true}, {true, false}, {false, false}};
+    for (int m = 0; m < 4; ++m) {
+      std::fill(b.keep_language.begin(), b.keep_language.end(), modes[m][0] ? 1.0f : 0.0f);
+      std::fill(b.keep_latent.begin(), b.keep_latent.end(), modes[m][1] ? 1.0f : 0.0f);
+      tensor::Tensor x = tensor::Tensor::FromVector({n, H * P, F}, b.noise).Clone();
+      const float dt = 1.0f / static_cast<float>(flow_steps);
+      for (int s = 0; s < flow_steps; ++s) {
+        std::fill(b.tau.begin(), b.tau.end(), static_cast<float>(s) * dt);
+        x = tensor::Add(x, tensor::Scale(model.Velocity(b, x), dt));
+      }
+      sums[m] += tensor::SumAll(tensor::Square(tensor::Sub(x, y))).item();
+    }
+  }
+  const double count = static_cast<double>(items.size()) * H * P * F;
+  ev.mse_latent_and_language = sums[0] / count;
+  ev.mse_latent = sums[1] / count;
+  ev.mse_language = sums[2] / count;
+  ev.mse_observation = sums[3] / count;
+  ev.mse_zero = sums[4] / count;
+  return ev;
+}
+
+// ---- GPM ----------------------------------------------------------------------------
+
+GpmTrainModel::GpmTrainModel(const std::vector<gpm::PolicyEpisode>* episodes,
+                             const gpm::GpmModel* model, nn::ParameterArena* arena, uint64_t seed,
+                             int64_t global_batch)
+    : episodes_(episodes),
+      model_(model),
+      arena_(arena),
+      tokenizer_(gpm::Tokenizer::Parse(model->options().vocabulary).value()),
+      seed_(seed),
+      global_batch_(global_batch) {
+  for (size_t e = 0; e < episodes->size(); ++e) {
+    for (int t = 0; t < (*episodes)[e].steps; ++t) index_.emplace_back(static_cast<int>(e), t);
+  }
+}
+
+std::pair<int, int> GpmTrainModel::Candidate(int64_t step, int64_t k) const {
+  return index_[tensor::HashCounter(seed_, static_cast<uint64_t>(step * global_batch_ + k)) %
+                index_.size()];
+}
+
+void GpmTrainModel::Forward(int64_t step, int64_t begin, int64_t end, float* counts,
+                            float* numerators) {
+  for (int b = 0; b < gpm::kNumBranches; ++b) counts[b] = numerators[b] = 0.0f;
+  tape_.reset();
+  numerators_ = {};
+  const int64_t n = end - begin;
+  if (n <= 0 || index_.empty()) return;
+  gpm::GpmBatch batch(model_->options(), n);
+  for (int64_t i = 0; i < n; ++i) {
+    const int64_t k = begin + i;
+    const auto [e, t] = Candidate(step, k);
+    gpm::FillGpmSample(*model_, tokenizer_, (*episodes_)[static_cast<size_t>(e)], t,
+                       SampleSeed(seed_, step, k), &batch, i);
+  }
+  tape_ = std::make_unique<tensor::Tape>();
+  gpm::GpmLossSums l = gpm::GpmLosses(model_->options(), batch, model_->Forward(batch));
+  for (int b = 0; b < gpm::kNumBranches; ++b) {
+    if (!l.branch[b].numerator.defined()) continue;
+    numerators_[b] = l.branch[b].numerator;
+    counts[b] = static_cast<float>(l.branch[b].count);
+    numerators[b] = l.branch[b].numerator.item();
+  }
+}
+
+void GpmTrainModel::Backward(const float* weights) {
+  if (!tape_) return;
+  tensor::Tensor loss;
+  for (int b = 0; b < gpm::kNumBranches; ++b) {
+    if (!numerators_[b].defined() || weights[b] == 0.0f) continue;
+    tensor::Tensor term = tensor::Scale(numerators_[b], weights[b]);
+    loss = loss.defined() ? tensor::Add(loss, term) : term;
+  }
+  if (loss.defined() && loss.requires_grad()) tape_->Backward(loss);
+  tape_.reset();
+  numerators_ = {};
+}
+
+OpenLoopEvaluation EvaluateOpenLoop(const gpm::GpmModel& model,
+                                    const std::vector<gpm::PolicyEpisode>& episodes, int stride,
+                                    int flow_steps, uint64_t seed) {
+  tensor::NoGradGuard no_grad;
+  const gpm::GpmOptions& o = model.options();
+  const gpm::Tokenizer tok = gpm::Tokenizer::Parse(o.vocabulary).value();
+  std::vector<std::pair<int, int>> items;
+  for (size_t e = 0; e < episodes.size(); ++e) {
+    if (episodes[e].action_steps == 0) continue;
+    for (int t = 0; t < episodes[e].action_steps; t += std::max(stride, 1)) {
+      items.emplace_back(static_cast<int>(e), t);
+    }
+  }
+  OpenLoopEvaluation ev;
+  ev.chunks = static_cast<int64_t>(items.size());
+  if (items.empty()) return ev;
+  const int64_t chunk = 16, W = o.chunk_width(), off = o.HasLatentBranch() ? gpm::kLatentDim : 0;
+  double se = 0, se0 = 0, count = 0, se_first = 0, se0_first = 0, count_first = 0;
+  for (size_t begin = 0; begin < items.size(); begin += chunk) {
+    const int64_t n = std::min<int64_t>(chunk, static_cast<int64_t>(items.size() - begin));
+    gpm::GpmBatch b(o, n);
+    for (int64_t i = 0; i < n; ++i) {
+      const auto [e, t] = items[begin + static_cast<size_t>(i)];
+      gpm::FillGpmSample(model, tok, episodes[static_cast<size_t>(e)], t,
+                         tensor::HashCounter(seed, begin + static_cast<size_t>(i)), &b, i);
+    }
+    const std::vector<float> x = model.Sample(b, flow_steps).ToVector();
+    for (int64_t i = 0; i < n; ++i) {
+      for (int k = 0; k < gpm::kChunkSteps; ++k) {
+        for (int j = 0; j < gpm::kActionDim; ++j) {
+          const size_t a = static_cast<size_t>((i * gpm::kChunkSteps + k) * gpm::kActionDim + j);
+          if (b.action_mask[a] == 0.0f) continue;
+          const double pred = x[static_cast<size_t>((i * gpm::kChunkSteps + k) * W + off + j)];
+          const double target = b.actions[a];
+          se += (pred - target) * (pred - target);
+          se0 += target * target;
+          count += 1;
+          if (k == 0) {
+            se_first += (pred - target) * (pred - target);
+            se0_first += target * target;
+            count_first += 1;
+          }
+        }
+      }
+    }
+  }
+  ev.coordinates = count;
+  if (count > 0) {
+    ev.mse = se / count;
+    ev.mse_mean_action = se0 / count;
+  }
+  if (count_first > 0) {
+    ev.mse_first_step = se_first / count_first;
+    ev.mse_first_step_mean_action = se0_first / count_first;
+  }
+  return ev;
+}
+
+}  // namespace wla3::stages

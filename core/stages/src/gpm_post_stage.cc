@@ -1,0 +1,130 @@
+#include "wla3/stages/gpm_post_stage.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "wla3/common/hash.h"
+#include "wla3/nn/checkpoint.h"
+#include "wla3/stages/gpm_dataset.h"
+#include "wla3/stages/gpm_training.h"
+#include "wla3/stages/wlam_stage.h"
+
+namespace wla3::stages {
+namespace {
+
+std::vector<std::string> SplitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s + ",") {
+    if (c == ',') {
+      if (!cur.empty()) out.push_back(cur);
+      cur.clear();
+    } else if (c != ' ') {
+      cur.push_back(c);
+    }
+  }
+  return out;
+}
+
+class GpmPostStage final : public Stage {
+ public:
+  Expected<std::string> Run(StageContext& ctx) override {
+    const jobs::StageOptions& so = ctx.options;
+    const std::string dir = ctx.attempt.artifact_dir;
+    const std::string init = ResolvePath(dir, so.GetString("init"));
+    Expected<nn::CheckpointInfo> info = nn::InspectCheckpoint(init);
+    if (!info.ok()) return info.status().WithContext("gpm_post: init checkpoint");
+    Expected<gpm::GpmOptions> mid = gpm::GpmOptions::FromConfigString(info->model_config);
+    if (!mid.ok() || mid->phase != gpm::Phase::kMid) {
+      return Status::FailedPrecondition("gpm_post: " + init + " is not a gpm_mid checkpoint (" +
+                                        info->model_config.substr(0, info->model_config.find(' ')) +
+                                        ")");
+    }
+    nn::ParameterArena mid_arena(0);
+    gpm::GpmModel mid_model(mid_arena, *mid);
+    nn::TrainingState mid_state;
+    WLA3_RETURN_IF_ERROR(nn::LoadCheckpoint(init, info->model_config, mid_arena, &mid_state)
+                             .WithContext("gpm_post: init checkpoint"));
+    gpm::GpmOptions o = *mid;
+    o.phase = gpm::Phase::kPost;  // no q_sem, no SLA head, no L_sem
+    nn::ParameterArena arena(ctx.attempt.seed);
+    gpm::GpmModel model(arena, o);
+    // Everything but gpm.sem.* (and its standardisation tables) carries over.
+    WLA3_ASSIGN_OR_RETURN(int copied, arena.CopyMatchingFrom(mid_arena));
+    (void)copied;
+
+    PolicyDataOptions dopt;
+    dopt.image_size = static_cast<int>(o.image_size);
+    dopt.max_episodes = static_cast<int>(so.GetInt("max_episodes"));
+    dopt.test_seed_mod = static_cast<int>(so.GetInt("test_seed_mod"));
+    dopt.tasks = SplitList(so.GetString("tasks"));
+    const std::string data_dir = ResolvePath(dir, so.GetString("data"));
+    const std::string ann_dir = ResolvePath(dir, so.GetString("annotations"));
+    Expected<std::vector<gpm::PolicyEpisode>> train = LoadPolicyEpisodes(data_dir, ann_dir, dopt);
+    if (!train.ok()) return train.status().WithContext("gpm_post data");
+    const std::string config = o.ConfigString();
+    const int64_t global_batch = so.GetInt("global_batch");
+    GpmTrainModel trainer(&*train, &model, &arena, ctx.attempt.seed, global_batch);
+    StageTraining t;
+    t.name = "gpm_post";
+    t.branch_names = {"lat", "rob", "sem"};
+    t.branch_weights = {static_cast<float>(so.GetFloat("lambda_lat")),
+                        static_cast<float>(so.GetFloat("lambda_rob")), 0.0f};
+    t.normalise = true;
+    t.total_steps = so.GetInt("steps");
+    if (!ctx.attempt.resume_path.empty()) {
+      nn::TrainingState state;
+      Status s = nn::LoadCheckpoint(ctx.attempt.resume_path, config, arena, &state);
+      if (!s.ok()) return s.WithContext("gpm_post resume");
+      t.step_offset = state.step;
+    }
+    t.save = [&](int64_t step, const std::string& path) {
+      nn::TrainingState state;
+      state.step = step;
+      return nn::SaveCheckpoint(path, config, arena, state);
+    };
+    WLA3_ASSIGN_OR_RETURN(StageTrainingResult r, RunStageTraining(ctx, &trainer, t, global_batch));
+    std::ostringstream out;
+    out << "{\"rank\": " << ctx.attempt.rank << ", \"variant\": \"" << gpm::VariantName(o.variant)
+        << "\", \"steps\": " << t.total_steps << ", \"world\": " << r.result.world
+        << ", \"episodes\": " << train->size()
+        << ", \"loss_lat\": " << JsonValue(r.result.branch_loss[gpm::kBranchLatent])
+        << ", \"loss_rob\": " << JsonValue(r.result.branch_loss[gpm::kBranchRobot])
+        << ", \"param_hash\": \"" << Hex64(r.result.param_hash)
+        << "\", \"samples_per_s\": " << r.result.samples_per_s;
+    if (ctx.attempt.rank == 0 && dopt.test_seed_mod > 0) {
+      dopt.held_out = true;
+      Expected<std::vector<gpm::PolicyEpisode>> test = LoadPolicyEpisodes(data_dir, ann_dir, dopt);
+      if (test.ok()) {
+        const int flow_steps = static_cast<int>(so.GetInt("eval_flow_steps"));
+        const uint64_t eval_seed = static_cast<uint64_t>(so.GetInt("eval_seed"));
+        OpenLoopEvaluation ev = EvaluateOpenLoop(
+            model, *test, static_cast<int>(so.GetInt("eval_stride")), flow_steps, eval_seed);
+        std::ostringstream j;
+        j << "{\"variant\": \"" << gpm::VariantName(o.variant)
+          << "\", \"held_out_episodes\": " << test->size() << ", \"chunks\": " << ev.chunks
+          << ", \"coordinates\": " << ev.coordinates << ", \"flow_steps\": " << flow_steps
+          << ", \"eval_seed\": " << eval_seed << ", \"mse\": " << JsonValue(ev.mse)
+          << ", \"mse_mean_action\": " << JsonValue(ev.mse_mean_action)
+          << ", \"mse_first_step\": " << JsonValue(ev.mse_first_step)
+          << ", \"mse_first_step_mean_action\": " << JsonValue(ev.mse_first_step_mean_action)
+          << "}";
+        WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/eval.json", j.str()));
+        ctx.reporter->Log("gpm_post: open-loop evaluation " + j.str());
+        out << ", \"eval_mse\": " << JsonValue(ev.mse)
+            << ", \"eval_mse_mean_action\": " << JsonValue(ev.mse_mean_action);
+      } else {
+        ctx.reporter->Log("gpm_post: no held-out demos to evaluate (" + test.status().ToString() +
+                          ")");
+      }
+    }
+    out << ", \"checkpoint\": \"" << r.final_checkpoint << "\"}";
+    return out.str();
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<Stage> MakeGpmPostStage() { return std::make_unique<GpmPostStage>(); }
+
+}  // namespace wla3::stages
