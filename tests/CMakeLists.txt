@@ -7,6 +7,12 @@ set(WLA3_TEST_FOLDERS
   unit/core/jobs unit/services unit/clients/cli unit/clients/g1sim
   integration fault bench)
 foreach(folder IN LISTS WLA3_TEST_FOLDERS)
+  if(folder STREQUAL "bench" AND NOT WLA3_BUILD_BENCH)
+    continue()
+  endif()
+  if(NOT folder STREQUAL "bench" AND NOT WLA3_BUILD_TESTS)
+    continue()
+  endif()
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/CMakeLists.txt)
     add_subdirectory(${folder})
   endif()
