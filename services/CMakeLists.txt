@@ -6,9 +6,9 @@ find_package(CLI11 REQUIRED)
 
 set(wla3_policy_sources
   src/embodiment.cc src/checks.cc src/rtc.cc src/engine.cc src/zero_policy.cc src/server.cc)
-# The GPM policy needs the models library's inference implementation.
+# The GPM policy needs the models library (its GPM inference API).
 set(wla3_policy_have_gpm OFF)
-if(TARGET wla3_models AND EXISTS ${CMAKE_SOURCE_DIR}/core/models/src/gpm/inference.cc)
+if(TARGET wla3_models)
   list(APPEND wla3_policy_sources src/gpm_policy.cc)
   set(wla3_policy_have_gpm ON)
 endif()

@@ -24,29 +24,27 @@ std::optional<Problem> CheckObservation(const Observation& obs, const PolicyMeta
     return Problem{"unknown_embodiment", "embodiment '" + obs.embodiment.substr(0, 64) +
                                              "'; this policy serves '" + meta.embodiment + "'"};
   if (static_cast<int>(obs.state.size()) != meta.state_dim)
-    return Problem{"bad_state_size", "state has " + std::to_string(obs.state.size()) +
-                                         " values; " + meta.embodiment + " has " +
+    return Problem{"bad_state_size", "state has " + std::to_string(obs.state.size()) + " values; " +
+                                         meta.embodiment + " has " +
                                          std::to_string(meta.state_dim)};
   for (size_t i = 0; i < obs.state.size(); ++i)
     if (!std::isfinite(obs.state[i]))
-      return Problem{"non_finite_state", "state[" + std::to_string(i) + "] is " +
-                                             std::to_string(obs.state[i])};
+      return Problem{"non_finite_state",
+                     "state[" + std::to_string(i) + "] is " + std::to_string(obs.state[i])};
   for (const std::string& cam : meta.cameras) {
     const CameraImage* im = obs.FindRgb(cam);
-    if (im == nullptr)
-      return Problem{"missing_camera", "no rgb8 image from camera '" + cam + "'"};
+    if (im == nullptr) return Problem{"missing_camera", "no rgb8 image from camera '" + cam + "'"};
     if (im->height != meta.image_height || im->width != meta.image_width)
-      return Problem{"wrong_image_size",
-                     "camera '" + cam + "' is " + std::to_string(im->width) + "x" +
-                         std::to_string(im->height) + "; the policy takes " +
-                         std::to_string(meta.image_width) + "x" +
-                         std::to_string(meta.image_height)};
+      return Problem{"wrong_image_size", "camera '" + cam + "' is " + std::to_string(im->width) +
+                                             "x" + std::to_string(im->height) +
+                                             "; the policy takes " +
+                                             std::to_string(meta.image_width) + "x" +
+                                             std::to_string(meta.image_height)};
     const size_t want = static_cast<size_t>(im->height) * static_cast<size_t>(im->width) * 3;
     if (im->data.size() != want)
-      return Problem{"wrong_image_size", "camera '" + cam + "' carries " +
-                                             std::to_string(im->data.size()) +
-                                             " bytes; rgb8 at that size is " +
-                                             std::to_string(want)};
+      return Problem{"wrong_image_size",
+                     "camera '" + cam + "' carries " + std::to_string(im->data.size()) +
+                         " bytes; rgb8 at that size is " + std::to_string(want)};
   }
   return std::nullopt;
 }
@@ -62,8 +60,8 @@ std::optional<Problem> CheckChunk(const ChunkOut& c, const std::vector<float>& s
   for (int i = 0; i < kHorizonMax; ++i)
     for (int j = 0; j < kDimMax; ++j)
       if (c.valid[i][j] != (i < c.horizon && j < c.action_dim))
-        return Problem{"malformed", "valid mask wrong at row " + std::to_string(i) +
-                                        ", column " + std::to_string(j)};
+        return Problem{"malformed", "valid mask wrong at row " + std::to_string(i) + ", column " +
+                                        std::to_string(j)};
   for (int i = 0; i < c.horizon; ++i)
     for (int j = 0; j < c.action_dim; ++j)
       if (!std::isfinite(c.actions[i][j]))

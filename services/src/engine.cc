@@ -190,9 +190,8 @@ bool PolicyEngine::ProcessOne(Deadline deadline) {
   const int64_t t_checked = SteadyNanos();
   timing.check_ms = Ms(t_checked - t_inferred);
   if (reject) {
-    WLA3_LOG(kInfo, "policy") << "robot " << obs.robot_id << ": chunk for observation "
-                              << obs.seq << " rejected: " << reject->code << ": "
-                              << reject->detail;
+    WLA3_LOG(kInfo, "policy") << "robot " << obs.robot_id << ": chunk for observation " << obs.seq
+                              << " rejected: " << reject->code << ": " << reject->detail;
     {
       std::lock_guard<std::mutex> lock(mu_);
       RobotStatus& s = status_[obs.robot_id];
@@ -200,8 +199,7 @@ bool PolicyEngine::ProcessOne(Deadline deadline) {
       s.last_reject_reason = reject->code;
       ++totals_.chunks_rejected;
     }
-    SetError(obs.robot_id, Problem{"chunk_rejected", reject->code + ": " + reject->detail},
-             false);
+    SetError(obs.robot_id, Problem{"chunk_rejected", reject->code + ": " + reject->detail}, false);
     timing.rejected = true;
     timing.reject_reason = reject->code;
     timing.service_ms = Ms(t_checked - work.received_ns);

@@ -45,8 +45,8 @@ class GpmChunkPolicy final : public Policy {
     out->action_dim = c.action_dim;
     for (int i = 0; i < out->horizon; ++i)
       for (int j = 0; j < kDimMax; ++j)
-        out->actions[i][j] = j < c.action_dim ? c.actions[static_cast<size_t>(i) * gpm::kActionDim + j]
-                                              : 0.0f;
+        out->actions[i][j] =
+            j < c.action_dim ? c.actions[static_cast<size_t>(i) * gpm::kActionDim + j] : 0.0f;
     out->SetMask();
     out->latents_valid = c.latents.size() == static_cast<size_t>(c.steps) * gpm::kLatentDim;
     if (out->latents_valid)
@@ -66,7 +66,8 @@ class GpmChunkPolicy final : public Policy {
 }  // namespace
 
 Status GpmPolicyOptions::Validate() const {
-  if (checkpoint.empty()) return Status::InvalidArgument("GpmPolicyOptions: checkpoint is required");
+  if (checkpoint.empty())
+    return Status::InvalidArgument("GpmPolicyOptions: checkpoint is required");
   if (flow_steps < 1 || flow_steps > 1000)
     return Status::InvalidArgument("GpmPolicyOptions: flow_steps must be within 1..1000");
   if (image_size < 8 || image_size > 2048)

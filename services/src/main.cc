@@ -36,8 +36,8 @@ int Fail(const Status& s, int code) {
 int main(int argc, char** argv) {
   CLI::App app{"wla3-policy: serve a trained GPM to robots over DDS"};
   app.set_version_flag("--version", VersionString("wla3-policy"));
-  std::string log_level = "warning", profile, policy_kind = "gpm", rtc = "off", embodiment =
-                                                                              "agibot_g1";
+  std::string log_level = "warning", profile, policy_kind = "gpm", rtc = "off",
+              embodiment = "agibot_g1";
   std::string checkpoint;
   int domain = -1, flow_steps = 10, image_size = 64;
   policy::ServerOptions so;

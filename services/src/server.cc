@@ -194,17 +194,17 @@ Expected<ServerCounters> RunPolicyServer(dds::Participant& participant, Policy& 
   WLA3_RETURN_IF_ERROR(options.Validate());
   const PolicyMetadata& meta = policy.metadata();
   if (FindEmbodiment(meta.embodiment) == nullptr)
-    return Status::InvalidArgument("the policy serves embodiment '" + meta.embodiment +
-                                   "', which this service does not know (known: " +
-                                   KnownEmbodiments() + ")");
+    return Status::InvalidArgument(
+        "the policy serves embodiment '" + meta.embodiment +
+        "', which this service does not know (known: " + KnownEmbodiments() + ")");
   const std::string service_id =
       options.service_id.empty() ? DefaultServiceId() : options.service_id;
 
-  WLA3_ASSIGN_OR_RETURN(auto chunk_writer,
-                        dds::Writer<msg::ActionChunkPubSubType>::Create(
-                            participant, kActionChunkTopic,
-                            {.reliable = true, .transient_local = false,
-                             .history_depth = kChunkHistory}));
+  WLA3_ASSIGN_OR_RETURN(
+      auto chunk_writer,
+      dds::Writer<msg::ActionChunkPubSubType>::Create(
+          participant, kActionChunkTopic,
+          {.reliable = true, .transient_local = false, .history_depth = kChunkHistory}));
   WLA3_ASSIGN_OR_RETURN(auto timing_writer,
                         dds::Writer<msg::ChunkTimingPubSubType>::Create(
                             participant, kChunkTimingTopic,
@@ -217,14 +217,13 @@ Expected<ServerCounters> RunPolicyServer(dds::Participant& participant, Policy& 
   PolicyEngine engine(policy, options.engine, &sink);
   // Readers serving several robots keep the last 8 samples (docs/topics.md); the engine
   // then keeps only the newest per robot.
-  WLA3_ASSIGN_OR_RETURN(
-      auto obs_reader,
-      dds::Reader<msg::ObservationPubSubType>::Create(
-          participant, kObservationTopic,
-          {.reliable = false, .transient_local = false, .history_depth = 8},
-          [&engine](const msg::Observation& s, const dds::SampleMeta&) {
-            engine.Submit(FromSample(s), SteadyNanos());
-          }));
+  WLA3_ASSIGN_OR_RETURN(auto obs_reader,
+                        dds::Reader<msg::ObservationPubSubType>::Create(
+                            participant, kObservationTopic,
+                            {.reliable = false, .transient_local = false, .history_depth = 8},
+                            [&engine](const msg::Observation& s, const dds::SampleMeta&) {
+                              engine.Submit(FromSample(s), SteadyNanos());
+                            }));
 
   ServerCounters counters;
   msg::PolicyStatus status;
@@ -240,9 +239,9 @@ Expected<ServerCounters> RunPolicyServer(dds::Participant& participant, Policy& 
   publish_status(snap);
   uint64_t published_version = snap.version;
   std::cout << "wla3-policy ready: service " << service_id << " policy " << meta.kind
-            << " embodiment " << meta.embodiment << " horizon " << meta.horizon
-            << " flow_steps " << meta.flow_steps << " rtc " << (options.engine.rtc ? "on" : "off")
-            << " domain " << participant.options().domain << std::endl;
+            << " embodiment " << meta.embodiment << " horizon " << meta.horizon << " flow_steps "
+            << meta.flow_steps << " rtc " << (options.engine.rtc ? "on" : "off") << " domain "
+            << participant.options().domain << std::endl;
 
   auto next_status = SteadyClock::now() + std::chrono::milliseconds(options.status_period_ms);
   while (!stop.load()) {

@@ -46,8 +46,8 @@ Expected<std::unique_ptr<Policy>> MakeZeroComputePolicy(const ZeroComputeOptions
   WLA3_RETURN_IF_ERROR(o.Validate());
   const Embodiment* e = FindEmbodiment(o.embodiment);
   if (e == nullptr)
-    return Status::InvalidArgument("unknown embodiment '" + o.embodiment + "' (known: " +
-                                   KnownEmbodiments() + ")");
+    return Status::InvalidArgument("unknown embodiment '" + o.embodiment +
+                                   "' (known: " + KnownEmbodiments() + ")");
   PolicyMetadata m;
   m.kind = "zero-compute";
   m.embodiment = e->name;

@@ -11,10 +11,10 @@
 namespace wla3::policy {
 
 struct Embodiment {
-  std::string name;      // "agibot_g1"
-  int state_dim = 0;     // native state coordinates
-  int action_dim = 0;    // native action coordinates
-  int joint_dims = 0;    // leading action coordinates that are joint angles (rad)
+  std::string name;    // "agibot_g1"
+  int state_dim = 0;   // native state coordinates
+  int action_dim = 0;  // native action coordinates
+  int joint_dims = 0;  // leading action coordinates that are joint angles (rad)
   std::vector<std::string> cameras;
   std::vector<float> low, high;  // per action coordinate, size action_dim
 };

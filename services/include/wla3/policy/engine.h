@@ -144,8 +144,8 @@ class PolicyEngine {
   std::deque<std::string> order_;           // robots with a pending observation, FIFO
   std::map<std::string, RobotStatus> status_;
   std::map<std::string, int64_t> last_seen_ns_;  // by robot: received_ns of the newest
-  std::vector<std::string> forgotten_;  // robots whose inference state is to be dropped
-  EngineSnapshot totals_;  // robots left empty; filled by Snapshot()
+  std::vector<std::string> forgotten_;           // robots whose inference state is to be dropped
+  EngineSnapshot totals_;                        // robots left empty; filled by Snapshot()
 
   std::map<std::string, RobotState> robots_;  // ProcessOne() thread only
   ChunkOut out_;                              // reused

@@ -15,7 +15,7 @@ namespace wla3::policy {
 struct GpmPolicyOptions {
   std::string checkpoint;  // REQUIRED: a gpm_post or gpm_mid checkpoint
   std::string embodiment = "agibot_g1";
-  int flow_steps = 10;     // REQUIRES: 1..1000. Default: 10
+  int flow_steps = 10;  // REQUIRES: 1..1000. Default: 10
   // Camera width and height the robot must send (the recorded size; the model resizes to
   // its own input size inside). Default: 64, the G1 simulator's.
   int image_size = 64;

@@ -105,8 +105,8 @@ class Policy {
   // `seed` fixes every random draw (the same observation and seed give the same chunk);
   // `guide` is null unless real-time chunking is on and a previous chunk exists; a policy
   // that applies it sets `*guided` (may be null) to true. Errors: Internal with what failed.
-  virtual Status Infer(const Observation& obs, uint64_t seed, const RtcGuide* guide,
-                       ChunkOut* out, bool* guided) = 0;
+  virtual Status Infer(const Observation& obs, uint64_t seed, const RtcGuide* guide, ChunkOut* out,
+                       bool* guided) = 0;
 };
 
 }  // namespace wla3::policy

@@ -1,0 +1,16 @@
+# Policy service: wla3-policy and wla3-g1sim run in separate processes over DDS (two
+# robots served by key, chunks executed, episode results, status and timing), and a
+# ROS 2-style reader that registers only the ActionChunk_ type name.
+# tests/CMakeLists.txt does not list tests/support in this tree; add it once here so that
+# the test-support library exists whoever includes it first.
+if(NOT TARGET wla3_test_support)
+  add_subdirectory(${CMAKE_SOURCE_DIR}/tests/support ${CMAKE_BINARY_DIR}/tests/support)
+endif()
+if(TARGET wla3-policy AND TARGET wla3-g1sim)
+  wla3_unit_test(wla3_policy_integration_test
+    SOURCES ${CMAKE_CURRENT_LIST_DIR}/policy/policy_loop_test.cc
+    LIBS wla3_policy_service wla3_dds wla3_idl_robot wla3_idl_policy wla3_test_support
+    LABELS integration TIMEOUT 150)
+  target_include_directories(wla3_policy_integration_test PRIVATE ${CMAKE_CURRENT_LIST_DIR}/policy)
+  add_dependencies(wla3_policy_integration_test wla3-policy wla3-g1sim)
+endif()

@@ -1,0 +1,249 @@
+// The policy service and the G1 client in separate processes over DDS (private domain):
+// chunks arrive and are executed, episode results are published, status and timing are
+// on their topics; and a ROS 2-style reader that knows only the registered type name
+// receives the chunks.
+#include <gtest/gtest.h>
+
+#include <fastrtps/rtps/common/SerializedPayload.h>
+#include <cstring>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/topic/TopicDataType.hpp>
+#include <regex>
+#include <set>
+#include <thread>
+
+#include "dds_probe.h"
+#include "wla3/testing/support.h"
+
+namespace wla3::policy::test {
+namespace {
+
+using testing::BinPath;
+using testing::ChildProcess;
+using testing::Command;
+using testing::TempDir;
+
+int64_t Count(const std::string& text, const std::string& key) {
+  std::smatch m;
+  const std::regex re(key + "=([0-9]+)");
+  int64_t last = -1;
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), re); it != std::sregex_iterator();
+       ++it)
+    last = std::stoll((*it)[1]);
+  return last;
+}
+
+std::unique_ptr<ChildProcess> StartPolicy(const TempDir& dir, int domain,
+                                          std::vector<std::string> args) {
+  args.insert(args.end(), {"--domain", std::to_string(domain), "--status-period-ms", "200"});
+  auto p = Command(BinPath("wla3-policy"), args);
+  p.output_path = dir.File("policy.log");
+  auto child = ChildProcess::Spawn(p);
+  EXPECT_TRUE(child.ok()) << child.status().ToString();
+  if (!child.ok()) return nullptr;
+  EXPECT_TRUE((*child)->WaitForOutput("wla3-policy ready", Deadline::InMillis(20000)))
+      << (*child)->Output();
+  return std::move(*child);
+}
+
+// Two simulated G1 robots (separate processes, their own robot ids) driven by one policy
+// service: every episode runs to its end on the service's chunks, each robot's result is
+// published, and the service reports both robots and per-chunk timing.
+void TwoRobotsClosedLoop(const std::vector<std::string>& policy_args, const std::string& kind) {
+  TempDir dir("policy-loop");
+  const int domain = testing::UniqueDomain();
+  auto participant = dds::Participant::Create(ProbeOptions(domain));
+  ASSERT_TRUE(participant.ok()) << participant.status().ToString();
+  Collector seen;
+  ASSERT_TRUE(seen.Open(**participant).ok());
+  auto policy = StartPolicy(dir, domain, policy_args);
+  ASSERT_NE(policy, nullptr);
+
+  std::vector<std::unique_ptr<ChildProcess>> robots;
+  for (const std::string id : {"g1-left", "g1-right"}) {
+    auto p = Command(BinPath("wla3-g1sim"),
+                     {"--domain", std::to_string(domain), "run", "--robot-id", id, "--task",
+                      id == "g1-left" ? "eraser" : "trash", "--episodes", "1", "--max-steps", "45",
+                      "--rate-hz", "0", "--policy-timeout-ms", "20000"});
+    p.output_path = dir.File(id + ".log");
+    auto c = ChildProcess::Spawn(p);
+    ASSERT_TRUE(c.ok()) << c.status().ToString();
+    robots.push_back(std::move(*c));
+  }
+  for (auto& r : robots) {
+    const std::optional<int> rc = r->Wait(Deadline::InMillis(90000));
+    ASSERT_TRUE(rc.has_value()) << "robot still running:\n" << r->Output();
+    EXPECT_EQ(*rc, 0) << r->Output() << "\n--- policy:\n" << policy->Output();
+    const std::string out = r->Output();
+    // The episode ran its 45 steps on accepted chunks from the service, none rejected.
+    EXPECT_NE(out.find("steps 45 reason step_limit"), std::string::npos) << out;
+    EXPECT_GE(Count(out, "chunks_accepted"), 2) << out;
+    EXPECT_EQ(Count(out, "rejected"), 0) << out;
+    EXPECT_EQ(Count(out, "unknown_observation"), 0) << out;
+  }
+  ASSERT_TRUE(
+      WaitUntil([&] { return seen.Locked([&] { return seen.results.size() >= 2; }); }, 10000));
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        return seen.Locked([&] {
+          const auto* l = seen.RobotLocked("g1-left");
+          const auto* r = seen.RobotLocked("g1-right");
+          return l && r && l->chunks_published() >= 2 && r->chunks_published() >= 2;
+        });
+      },
+      5000));
+  seen.Locked([&] {
+    std::set<std::string> result_robots;
+    for (const auto& r : seen.results) result_robots.insert(r.robot_id());
+    EXPECT_EQ(result_robots, (std::set<std::string>{"g1-left", "g1-right"}));
+    const auto& s = seen.last_status;
+    EXPECT_EQ(s.policy_kind(), kind);
+    EXPECT_EQ(s.embodiment(), "agibot_g1");
+    EXPECT_EQ(s.action_dim(), 16);
+    EXPECT_EQ(s.horizon(), 30);
+    EXPECT_EQ(s.action_low().size(), 16u);
+    EXPECT_EQ(s.chunks_rejected(), 0u);
+    for (const char* id : {"g1-left", "g1-right"}) EXPECT_EQ(seen.RobotLocked(id)->state(), "ok");
+    EXPECT_FALSE(seen.timings.empty());
+    for (const auto& t : seen.timings) {
+      EXPECT_GE(t.service_ms(), t.infer_ms());
+      EXPECT_GE(t.infer_ms(), 0.0);
+    }
+    std::set<std::string> chunk_robots(seen.chunk_robots.begin(), seen.chunk_robots.end());
+    EXPECT_EQ(chunk_robots, (std::set<std::string>{"g1-left", "g1-right"}));
+  });
+  policy->Terminate();
+  const std::optional<int> rc = policy->Wait(Deadline::InMillis(10000));
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_EQ(*rc, 0) << policy->Output();
+  EXPECT_NE(policy->Output().find("wla3-policy stopped"), std::string::npos);
+}
+
+TEST(PolicyLoop, ZeroComputeServiceDrivesTwoG1RobotsOverDds) {
+  TwoRobotsClosedLoop({"--policy", "zero"}, "zero-compute");
+}
+
+#ifdef WLA3_POLICY_HAVE_GPM
+TEST(PolicyLoop, TinyGpmCheckpointDrivesTwoG1RobotsOverDds) {
+  const char* ckpt = std::getenv("WLA3_TINY_GPM_CHECKPOINT");
+  ASSERT_NE(ckpt, nullptr)
+      << "ctest sets WLA3_TINY_GPM_CHECKPOINT (tests/integration/policy.cmake)";
+  TwoRobotsClosedLoop({"--checkpoint", ckpt, "--flow-steps", "4", "--rtc", "on"}, "gpm");
+}
+#endif
+
+// A reader that knows nothing of wla3's generated classes: it registers the ROS 2 type
+// name as a string and keeps each sample's serialized bytes, as a ROS 2 node with the
+// matching message definition (or another vendor's DDS) would see them.
+class RawType final : public eprosima::fastdds::dds::TopicDataType {
+ public:
+  explicit RawType(const char* name) {
+    setName(name);
+    m_typeSize = 1 << 16;
+    m_isGetKeyDefined = false;
+  }
+  bool serialize(void*, eprosima::fastrtps::rtps::SerializedPayload_t*) override { return false; }
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    auto* bytes = static_cast<std::vector<uint8_t>*>(data);
+    bytes->assign(payload->data, payload->data + payload->length);
+    return true;
+  }
+  std::function<uint32_t()> getSerializedSizeProvider(void*) override {
+    return [] { return 1u << 16; };
+  }
+  void* createData() override { return new std::vector<uint8_t>(); }
+  void deleteData(void* data) override { delete static_cast<std::vector<uint8_t>*>(data); }
+  bool getKey(void*, eprosima::fastrtps::rtps::InstanceHandle_t*, bool) override { return false; }
+};
+
+struct RawPubSub {
+  using type = std::vector<uint8_t>;
+};
+
+// Reads the leading fields of an ActionChunk_ from plain little-endian CDR (XCDR1):
+// 4-byte encapsulation header, then version (uint32), robot_id (uint32 length with the
+// NUL, bytes), padding to 8, episode_id, seq, obs_seq (uint64).
+struct ChunkHead {
+  uint32_t version = 0;
+  std::string robot_id;
+  uint64_t episode_id = 0, seq = 0, obs_seq = 0;
+};
+bool ParseChunkHead(const std::vector<uint8_t>& b, ChunkHead* h) {
+  if (b.size() < 32 || b[0] != 0x00 || b[1] != 0x01) return false;  // CDR_LE
+  const uint8_t* p = b.data() + 4;
+  const size_t n = b.size() - 4;
+  auto u32 = [&](size_t off) {
+    uint32_t v;
+    std::memcpy(&v, p + off, 4);
+    return v;
+  };
+  h->version = u32(0);
+  const uint32_t len = u32(4);
+  if (len == 0 || 8 + len > n) return false;
+  h->robot_id.assign(reinterpret_cast<const char*>(p + 8), len - 1);
+  size_t off = (8 + len + 7) / 8 * 8;
+  if (off + 24 > n) return false;
+  std::memcpy(&h->episode_id, p + off, 8);
+  std::memcpy(&h->seq, p + off + 8, 8);
+  std::memcpy(&h->obs_seq, p + off + 16, 8);
+  return true;
+}
+
+TEST(Ros2StyleReader, ReceivesActionChunksUnderTheRos2TypeName) {
+  namespace fdds = eprosima::fastdds::dds;
+  TempDir dir("policy-ros2");
+  const int domain = testing::UniqueDomain();
+  auto policy = StartPolicy(dir, domain, {"--policy", "zero"});
+  ASSERT_NE(policy, nullptr);
+
+  // The ROS 2-style side: its own participant with only the raw type registered.
+  auto reader_p = dds::Participant::Create(ProbeOptions(domain));
+  ASSERT_TRUE(reader_p.ok()) << reader_p.status().ToString();
+  auto topic = (*reader_p)->GetTopic("rt/wla3/action_chunks",
+                                     new RawType("wla3_msgs::msg::dds_::ActionChunk_"));
+  ASSERT_TRUE(topic.ok()) << topic.status().ToString();
+  fdds::DataReaderQos rq = (*reader_p)->subscriber()->get_default_datareader_qos();
+  rq.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  rq.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  rq.history().depth = 8;
+  fdds::DataReader* reader = (*reader_p)->subscriber()->create_datareader(*topic, rq);
+  ASSERT_NE(reader, nullptr);
+
+  // The robot side publishes observations with the generated type.
+  auto robot_p = dds::Participant::Create(ProbeOptions(domain));
+  ASSERT_TRUE(robot_p.ok());
+  auto obs_writer = dds::Writer<msg::ObservationPubSubType>::Create(
+      **robot_p, "rt/wla3/observations", {.reliable = false, .history_depth = 1});
+  ASSERT_TRUE(obs_writer.ok());
+  ASSERT_TRUE((*obs_writer)->WaitForReaders(1, Deadline::InMillis(10000)));
+
+  std::vector<ChunkHead> got;
+  const Deadline deadline = Deadline::InMillis(15000);
+  uint64_t seq = 0;
+  while (got.size() < 3 && !deadline.Expired()) {
+    ASSERT_TRUE((*obs_writer)->Write(MakeObservation("ros2-robot", ++seq)).ok());
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    std::vector<uint8_t> bytes;
+    fdds::SampleInfo info;
+    while (reader->take_next_sample(&bytes, &info) ==
+           eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      ChunkHead h;
+      ASSERT_TRUE(ParseChunkHead(bytes, &h)) << bytes.size() << " bytes";
+      got.push_back(h);
+    }
+  }
+  ASSERT_GE(got.size(), 3u) << policy->Output();
+  for (const ChunkHead& h : got) {
+    EXPECT_EQ(h.version, 1u);
+    EXPECT_EQ(h.robot_id, "ros2-robot");
+    EXPECT_EQ(h.episode_id, 1u);
+    EXPECT_GE(h.obs_seq, 1u);
+    EXPECT_LE(h.obs_seq, seq);
+  }
+  EXPECT_EQ(got.back().seq, got.size()) << "chunk seq counts the robot's chunks from 1";
+  (*reader_p)->subscriber()->delete_datareader(reader);
+}
+
+}  // namespace
+}  // namespace wla3::policy::test

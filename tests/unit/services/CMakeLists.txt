@@ -1,0 +1,7 @@
+# Unit tests of the policy service library (services/): engine queueing and multi-robot
+# serving, input and output checks, real-time chunking, the zero-compute policy.
+if(TARGET wla3_policy_service)
+  wla3_unit_test(wla3_policy_unit_test
+    SOURCES engine_test.cc checks_test.cc rtc_test.cc
+    LIBS wla3_policy_service)
+endif()

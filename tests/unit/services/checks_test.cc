@@ -1,0 +1,95 @@
+// Input and output checks of the policy service.
+#include "wla3/policy/checks.h"
+
+#include <gtest/gtest.h>
+
+#include <limits>
+
+#include "test_util.h"
+
+namespace wla3::policy {
+namespace {
+
+PolicyMetadata G1Meta() {
+  PolicyMetadata m;
+  m.kind = "test";
+  return m;
+}
+
+OutputLimits G1Limits() {
+  OutputLimits l;
+  const Embodiment* e = FindEmbodiment("agibot_g1");
+  l.low = e->low;
+  l.high = e->high;
+  l.joint_dims = e->joint_dims;
+  return l;
+}
+
+ChunkOut Hold(const Observation& o) {
+  ChunkOut c;
+  c.horizon = 30;
+  c.action_dim = 16;
+  for (int i = 0; i < 30; ++i)
+    for (int j = 0; j < 16; ++j) c.actions[i][j] = o.state[j];
+  c.SetMask();
+  return c;
+}
+
+TEST(CheckObservation, AcceptsAGoodObservationAndNamesEachProblem) {
+  const PolicyMetadata m = G1Meta();
+  EXPECT_FALSE(CheckObservation(test::GoodObservation("a", 1), m).has_value());
+  Observation o = test::GoodObservation("a", 1);
+  o.images[2].data.pop_back();  // hand_left rgb8 one byte short
+  auto p = CheckObservation(o, m);
+  ASSERT_TRUE(p.has_value());
+  EXPECT_EQ(p->code, "wrong_image_size");
+  o = test::GoodObservation("a", 1);
+  o.images[0].encoding = "bgr8";  // head has no rgb8 image any more
+  p = CheckObservation(o, m);
+  ASSERT_TRUE(p.has_value());
+  EXPECT_EQ(p->code, "missing_camera");
+  EXPECT_NE(p->detail.find("head"), std::string::npos);
+  o = test::GoodObservation("a", 1);
+  o.state.pop_back();
+  EXPECT_EQ(CheckObservation(o, m)->code, "bad_state_size");
+  o = test::GoodObservation("a", 1);
+  o.state[0] = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(CheckObservation(o, m)->code, "non_finite_state");
+  o = test::GoodObservation("a", 1);
+  o.version = 2;
+  EXPECT_EQ(CheckObservation(o, m)->code, "bad_version");
+}
+
+TEST(CheckChunk, AcceptsAHoldAndRefusesEachKindOfBadChunk) {
+  const Observation o = test::GoodObservation("a", 1);
+  const OutputLimits l = G1Limits();
+  EXPECT_FALSE(CheckChunk(Hold(o), o.state, l, 16).has_value());
+  ChunkOut c = Hold(o);
+  c.valid[3][20] = true;
+  EXPECT_EQ(CheckChunk(c, o.state, l, 16)->code, "malformed");
+  c = Hold(o);
+  c.action_dim = 14;
+  c.SetMask();
+  EXPECT_EQ(CheckChunk(c, o.state, l, 16)->code, "malformed");
+  c = Hold(o);
+  c.actions[29][13] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(CheckChunk(c, o.state, l, 16)->code, "non_finite");
+  c = Hold(o);
+  c.actions[7][3] = 0.2f;  // j4 of the left arm: limit 0.05 rad
+  for (int i = 8; i < 30; ++i) c.actions[i][3] = 0.2f;
+  EXPECT_EQ(CheckChunk(c, o.state, l, 16)->code, "out_of_limits");
+  c = Hold(o);
+  c.actions[0][8] += 0.7f;
+  EXPECT_EQ(CheckChunk(c, o.state, l, 16)->code, "jump");
+  // Grippers are bounded by their limits only (they may open or close within one row).
+  c = Hold(o);
+  for (int i = 0; i < 30; ++i) c.actions[i][14] = i % 2 ? 0.0f : 0.08f;
+  EXPECT_FALSE(CheckChunk(c, o.state, l, 16).has_value());
+  // Padding beyond the valid coordinates is not read.
+  c = Hold(o);
+  c.actions[0][31] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_FALSE(CheckChunk(c, o.state, l, 16).has_value());
+}
+
+}  // namespace
+}  // namespace wla3::policy
