@@ -32,7 +32,10 @@
 //
 // Determinism: the output is a pure function of (checkpoint, observation, options):
 // the initial noise is tensor::NormalNoise seeded by options.seed, nothing else is
-// random, and no dropout runs at inference.
+// random, and no dropout runs at inference. Predict runs its tensor ops on the calling
+// thread alone (omp_set_num_threads(1) for the call, restored afterwards), because the
+// multi-threaded kernels may round differently from call to call; results are then
+// bitwise reproducible.
 //
 // Errors (Status): Load refuses a missing, truncated or corrupt file and a checkpoint
 // of another kind (wlam, lacwm, regress, ...) with a message naming the kind it found;

@@ -1,0 +1,451 @@
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <thread>
+
+#include "wla3/collective/transport/inproc.h"
+#include "wla3/data/episode.h"
+#include "wla3/models/gpm/data.h"
+#include "wla3/models/gpm/gpm.h"
+#include "wla3/models/gpm/inference.h"
+#include "wla3/models/gpm/tokenizer.h"
+#include "wla3/nn/checkpoint.h"
+#include "wla3/stages/annotate_stage.h"
+#include "wla3/stages/gpm_dataset.h"
+#include "wla3/stages/training_loop.h"
+#include "wla3/tensor/rng.h"
+
+namespace wla3::models::gpm {
+namespace {
+
+using tensor::Tensor;
+
+const std::vector<std::string> kInstructions = {"place the eraser on the shelf",
+                                                "move the book to the bookshelf"};
+
+GpmOptions Tiny(Variant v, Phase p) {
+  GpmOptions o = GpmOptions::Preset("tiny").value();
+  o.variant = v;
+  o.phase = p;
+  o.image_size = 16;
+  o.dim = 32;
+  o.expert_dim = 32;
+  o.vlm_layers = 1;
+  o.expert_layers = 1;
+  o.max_words = 8;
+  o.sla_dim = 8;
+  o.vocabulary = Tokenizer::Build(kInstructions).Serialize();
+  o.world_model.image_size = 16;
+  o.world_model.dim = 32;
+  o.world_model.layers = 1;
+  o.world_model.feature_dim = 8;
+  o.world_model.horizon = 2;
+  o.world_model.max_words = 8;
+  o.world_model.vocabulary = o.vocabulary;
+  return o;
+}
+
+// An in-memory episode; `with_everything` fills state and actions even for human (to
+// show the mixture ignores them).
+PolicyEpisode MakeEpisode(const std::string& embodiment, int steps, uint64_t seed, int sla_dim) {
+  PolicyEpisode ep;
+  ep.embodiment = embodiment;
+  ep.instruction = kInstructions[seed % 2];
+  ep.steps = steps;
+  ep.image_size = 16;
+  ep.seed = static_cast<int64_t>(seed);
+  tensor::Rng rng(seed);
+  const int cams = embodiment == "agibot_g1" ? 3 : 1;
+  for (int s = 0; s < cams; ++s) {
+    ep.images[static_cast<size_t>(embodiment == "umi_gripper" ? 1 : s)].resize(
+        static_cast<size_t>(steps) * 16 * 16 * 3);
+    for (uint8_t& v : ep.images[static_cast<size_t>(embodiment == "umi_gripper" ? 1 : s)]) {
+      v = static_cast<uint8_t>(rng.NextU64() & 0xff);
+    }
+  }
+  const int d = embodiment == "umi_gripper" ? 8 : 16;
+  ep.state.resize(static_cast<size_t>(steps * d));
+  for (float& v : ep.state) v = rng.Normal();
+  ep.actions.resize(static_cast<size_t>(steps * d));
+  for (float& v : ep.actions) v = rng.Normal();
+  ep.action_steps = steps;
+  ep.transitions = steps - 1;
+  ep.sla_dim = sla_dim;
+  ep.latents.resize(static_cast<size_t>(ep.transitions * kLatentDim));
+  for (float& v : ep.latents) v = rng.Normal();
+  ep.c_seg.resize(static_cast<size_t>(ep.transitions * sla_dim));
+  for (float& v : ep.c_seg) v = rng.Normal();
+  return ep;
+}
+
+TEST(GpmOptions, ConfigRoundTripsAndNamesTheKind) {
+  for (Variant v : {Variant::kBaseline, Variant::kLacwm, Variant::kLara, Variant::kFull}) {
+    for (Phase p : {Phase::kMid, Phase::kPost}) {
+      GpmOptions o = Tiny(v, p);
+      ASSERT_TRUE(o.Validate().ok()) << o.Validate().ToString();
+      Expected<GpmOptions> back = GpmOptions::FromConfigString(o.ConfigString());
+      ASSERT_TRUE(back.ok()) << back.status().ToString();
+      EXPECT_EQ(o.ConfigString(), back->ConfigString());
+      EXPECT_EQ(PhaseName(p), o.ConfigString().substr(0, PhaseName(p).size()));
+    }
+  }
+  EXPECT_EQ(32, Tiny(Variant::kLacwm, Phase::kMid).chunk_width());
+  EXPECT_EQ(64, Tiny(Variant::kLara, Phase::kMid).chunk_width());
+  EXPECT_TRUE(Tiny(Variant::kFull, Phase::kMid).HasSemantic());
+  EXPECT_FALSE(Tiny(Variant::kFull, Phase::kPost).HasSemantic());
+  EXPECT_FALSE(Tiny(Variant::kLara, Phase::kMid).HasSemantic());
+}
+
+TEST(Tokenizer, MapsUnknownWordsToTheUnknownTokenAndPads) {
+  Tokenizer t = Tokenizer::Build(kInstructions);
+  std::vector<int64_t> ids = t.Encode("Place the STAPLER on the shelf.", 8);
+  ASSERT_EQ(8u, ids.size());
+  EXPECT_NE(Tokenizer::kUnknownId, ids[0]);
+  EXPECT_EQ(Tokenizer::kUnknownId, ids[2]);
+  EXPECT_EQ(ids[1], ids[4]);  // "the"
+  EXPECT_EQ(Tokenizer::kPadId, ids[6]);
+  EXPECT_EQ(Tokenizer::Parse(t.Serialize()).value().Serialize(), t.Serialize());
+}
+
+// Masked branch sums against a plain loop, including a batch where the robot branch has
+// no targets at all (two human samples).
+TEST(GpmLosses, MaskedBranchSumsMatchHandComputedValues) {
+  GpmOptions o = Tiny(Variant::kFull, Phase::kMid);
+  nn::ParameterArena arena(1);
+  GpmModel model(arena, o);
+  Tokenizer tok = Tokenizer::Parse(o.vocabulary).value();
+  for (bool human_only : {false, true}) {
+    std::vector<PolicyEpisode> eps = {
+        MakeEpisode(human_only ? "human_hand" : "agibot_g1", 20, 1, 8),
+        MakeEpisode("human_hand", 12, 2, 8)};
+    const int64_t n = 2;
+    GpmBatch b(o, n);
+    FillGpmSample(model, tok, eps[0], 5, 11, &b, 0);
+    FillGpmSample(model, tok, eps[1], 0, 12, &b, 1);
+    std::vector<float> hat(static_cast<size_t>(n * kChunkSteps * 64)), star(hat.size());
+    for (size_t i = 0; i < hat.size(); ++i) {
+      hat[i] = std::sin(0.3f * float(i));
+      star[i] = 0.5f * std::cos(0.7f * float(i));
+    }
+    std::vector<float> c_hat(static_cast<size_t>(n * o.sla_dim));
+    for (size_t i = 0; i < c_hat.size(); ++i) c_hat[i] = 0.1f * float(i);
+    GpmForward f{Tensor::FromVector({n, kChunkSteps, 64}, hat),
+                 Tensor::FromVector({n, kChunkSteps, 64}, star),
+                 Tensor::FromVector({n, o.sla_dim}, c_hat)};
+    GpmLossSums l = GpmLosses(o, b, f);
+    double lat = 0, lat_count = 0, rob = 0, rob_count = 0, sem = 0, sem_count = 0;
+    for (int64_t i = 0; i < n; ++i) {
+      for (int k = 0; k < kChunkSteps; ++k) {
+        for (int j = 0; j < 64; ++j) {
+          const size_t x = static_cast<size_t>((i * kChunkSteps + k) * 64 + j);
+          const double d2 = double(hat[x] - star[x]) * (hat[x] - star[x]);
+          const float m =
+              j < 32 ? b.latent_mask[static_cast<size_t>(i * kChunkSteps + k)]
+                     : b.action_mask[static_cast<size_t>((i * kChunkSteps + k) * 32 + j - 32)];
+          (j < 32 ? lat : rob) += m * d2;
+          (j < 32 ? lat_count : rob_count) += m;
+        }
+      }
+      if (b.sla_mask[static_cast<size_t>(i)] > 0) {
+        sem_count += 1;
+        for (int64_t j = 0; j < o.sla_dim; ++j) {
+          const double d = c_hat[static_cast<size_t>(i * o.sla_dim + j)] -
+                           b.c_seg[static_cast<size_t>(i * o.sla_dim + j)];
+          sem += d * d;
+        }
+      }
+    }
+    // Latent targets: sample 0 has 19 - 5 = 14 transitions left in the chunk, sample 1 has 11.
+    EXPECT_EQ(32.0 * (14 + 11), lat_count);
+    EXPECT_EQ(human_only ? 0.0 : 16.0 * 15, rob_count);  // steps 5..19 of 20, 16 coordinates
+    EXPECT_EQ(lat_count, l.branch[kBranchLatent].count);
+    EXPECT_EQ(rob_count, l.branch[kBranchRobot].count);
+    EXPECT_EQ(2.0, sem_count);
+    EXPECT_EQ(sem_count, l.branch[kBranchSemantic].count);
+    EXPECT_NEAR(lat, l.branch[kBranchLatent].numerator.item(), 1e-4 * lat);
+    EXPECT_NEAR(rob, l.branch[kBranchRobot].numerator.item(), 1e-4 * rob + 1e-9);
+    EXPECT_NEAR(sem, l.branch[kBranchSemantic].numerator.item(), 1e-4 * sem);
+    if (human_only) {
+      EXPECT_EQ(0.0f, l.branch[kBranchRobot].numerator.item());
+    }
+  }
+}
+
+TEST(GpmData, HumanSamplesNeverFeedTheRobotBranchAndHaveZeroState) {
+  GpmOptions o = Tiny(Variant::kFull, Phase::kMid);
+  nn::ParameterArena arena(2);
+  GpmModel model(arena, o);
+  Tokenizer tok = Tokenizer::Parse(o.vocabulary).value();
+  // A human episode whose arrays (wrongly) hold state and actions: the mixture ignores them.
+  PolicyEpisode human = MakeEpisode("human_hand", 40, 3, 8);
+  PolicyEpisode robot = MakeEpisode("agibot_g1", 40, 4, 8);
+  GpmBatch b(o, 2);
+  FillGpmSample(model, tok, robot, 3, 1, &b, 0);
+  FillGpmSample(model, tok, human, 3, 2, &b, 1);
+  for (int j = 0; j < kPolicyStateDim; ++j) EXPECT_EQ(0.0f, b.state[static_cast<size_t>(32 + j)]);
+  double human_rob = 0, human_lat = 0;
+  for (int k = 0; k < kChunkSteps; ++k) {
+    human_lat += b.latent_mask[static_cast<size_t>(kChunkSteps + k)];
+    for (int j = 0; j < kActionDim; ++j)
+      human_rob += b.action_mask[static_cast<size_t>((kChunkSteps + k) * 32 + j)];
+  }
+  EXPECT_EQ(0.0, human_rob);
+  EXPECT_EQ(30.0, human_lat);
+  // The robot branch of [robot, human] equals that of [robot] alone, whatever the human
+  // sample's velocities are; the latent branch sees both.
+  tensor::NoGradGuard no_grad;
+  GpmForward f = model.Forward(b);
+  GpmLossSums both = GpmLosses(o, b, f);
+  GpmBatch one(o, 1);
+  FillGpmSample(model, tok, robot, 3, 1, &one, 0);
+  GpmLossSums alone = GpmLosses(o, one, model.Forward(one));
+  EXPECT_EQ(alone.branch[kBranchRobot].count, both.branch[kBranchRobot].count);
+  EXPECT_NEAR(alone.branch[kBranchRobot].numerator.item(),
+              both.branch[kBranchRobot].numerator.item(),
+              1e-4 * alone.branch[kBranchRobot].numerator.item());
+  EXPECT_GT(both.branch[kBranchLatent].count, alone.branch[kBranchLatent].count);
+  // Valid coordinates: 16 for g1, 8 for UMI.
+  PolicyEpisode umi = MakeEpisode("umi_gripper", 40, 5, 8);
+  FillGpmSample(model, tok, umi, 0, 3, &one, 0);
+  for (int j = 0; j < kActionDim; ++j)
+    EXPECT_EQ(j < 8 ? 1.0f : 0.0f, one.action_mask[static_cast<size_t>(j)]);
+  EXPECT_EQ(8, NativeActionDim("umi_gripper"));
+  EXPECT_EQ(16, NativeActionDim("agibot_g1"));
+  EXPECT_EQ(0, NativeActionDim("human_hand"));
+}
+
+TEST(GpmModel, SlaTargetsAndPredictionsHaveTheSegmentFeatureShape) {
+  GpmOptions o = Tiny(Variant::kFull, Phase::kMid);
+  nn::ParameterArena arena(3);
+  GpmModel model(arena, o);
+  Tokenizer tok = Tokenizer::Parse(o.vocabulary).value();
+  PolicyEpisode ep = MakeEpisode("agibot_g1", 10, 6, 8);
+  GpmBatch b(o, 3);
+  FillGpmSample(model, tok, ep, 2, 1, &b, 0);
+  FillGpmSample(model, tok, ep, 8, 1, &b, 1);
+  FillGpmSample(model, tok, ep, 9, 1, &b, 2);  // past the last transition: no target
+  EXPECT_EQ(size_t(3 * 8), b.c_seg.size());
+  for (int j = 0; j < 8; ++j)
+    EXPECT_EQ(ep.c_seg[static_cast<size_t>(2 * 8 + j)], b.c_seg[static_cast<size_t>(j)]);
+  EXPECT_EQ(1.0f, b.sla_mask[0]);
+  EXPECT_EQ(1.0f, b.sla_mask[1]);
+  EXPECT_EQ(0.0f, b.sla_mask[2]);
+  tensor::NoGradGuard no_grad;
+  GpmForward f = model.Forward(b);
+  ASSERT_TRUE(f.c_hat.defined());
+  EXPECT_EQ(3, f.c_hat.dim(0));
+  EXPECT_EQ(8, f.c_hat.dim(1));
+  EXPECT_EQ(30, f.v_hat.dim(1));
+  EXPECT_EQ(64, f.v_hat.dim(2));
+  // Post-training has no semantic query, head or loss.
+  nn::ParameterArena post_arena(3);
+  GpmModel post(post_arena, Tiny(Variant::kFull, Phase::kPost));
+  EXPECT_EQ(-1, post_arena.Find("gpm.sem.query"));
+  EXPECT_EQ(-1, post_arena.Find("gpm.sem.head.weight"));
+  EXPECT_FALSE(post.Forward(b).c_hat.defined());
+  EXPECT_FALSE(
+      GpmLosses(post.options(), b, post.Forward(b)).branch[kBranchSemantic].numerator.defined());
+  // LAC-WM is frozen inside the policy.
+  EXPECT_TRUE(arena.info(arena.Find("lacwm.head.weight")).frozen);
+  EXPECT_FALSE(arena.info(arena.Find("gpm.wm.proj.weight")).frozen);
+}
+
+// The loop reduces the model's counts and numerators; its branch losses and EMA must
+// follow the appendix equations from those global values, the same on 1 and 2 workers.
+TEST(GpmTraining, EmaFollowsGlobalBranchLossesAndIsIdenticalAcrossRanks) {
+  GpmOptions o = Tiny(Variant::kFull, Phase::kMid);
+  // Human-only data: the robot branch never has a target.
+  std::vector<PolicyEpisode> eps = {MakeEpisode("human_hand", 20, 7, 8),
+                                    MakeEpisode("human_hand", 24, 8, 8)};
+  const float rho = 0.6f;
+  auto run = [&](int world) {
+    collective::InprocHub hub;
+    std::vector<std::vector<stages::StepReport>> reports(static_cast<size_t>(world));
+    std::vector<float> first_counts(3), first_numerators(3);
+    std::vector<std::thread> threads;
+    for (int r = 0; r < world; ++r) {
+      threads.emplace_back([&, r] {
+        auto transport = hub.Join(77, static_cast<uint16_t>(r));
+        nn::ParameterArena arena(42);
+        GpmModel model(arena, o);
+        SetStatistics(eps, &model);
+        stages::GpmTrainModel trainer(&eps, &model, &arena, 9, 4);
+        if (world == 1 && r == 0) {
+          trainer.Forward(0, 0, 4, first_counts.data(), first_numerators.data());
+          trainer.Backward(std::vector<float>(3, 0.0f).data());
+        }
+        stages::TrainingLoopOptions lo;
+        lo.steps = 3;
+        lo.global_batch = 4;
+        lo.ema_rho = rho;
+        lo.branch_weights = {1.0f, 1.0f, 0.1f};
+        lo.timeout_ms = 20000;
+        lo.membership.initial_world = world;
+        lo.membership.max_world = world;
+        lo.membership.lease_ms = 2000;
+        lo.form_timeout_ms = 20000;
+        stages::TrainingLoop loop(&trainer, transport.get(), lo);
+        auto result = loop.Run(nullptr, [&](const stages::StepReport& s) {
+          reports[static_cast<size_t>(r)].push_back(s);
+        });
+        ASSERT_TRUE(result.ok()) << result.status().ToString();
+      });
+    }
+    for (auto& t : threads) t.join();
+    if (world == 1) {
+      // Step 0: L_b = N_b / D_b of the model's own sums; the robot branch has no target.
+      EXPECT_EQ(0.0f, first_counts[kBranchRobot]);
+      EXPECT_FLOAT_EQ(first_numerators[0] / first_counts[0], reports[0][0].branch_loss[0]);
+      EXPECT_FLOAT_EQ(first_numerators[2] / first_counts[2], reports[0][0].branch_loss[2]);
+    }
+    return reports;
+  };
+  auto one = run(1);
+  ASSERT_EQ(3u, one[0].size());
+  for (int b : {kBranchLatent, kBranchSemantic}) {
+    float m = one[0][0].branch_loss[static_cast<size_t>(b)];  // first value m = L
+    EXPECT_FLOAT_EQ(m, one[0][0].ema[static_cast<size_t>(b)]);
+    for (size_t s = 1; s < 3; ++s) {
+      m = rho * m + (1 - rho) * one[0][s].branch_loss[static_cast<size_t>(b)];
+      EXPECT_NEAR(m, one[0][s].ema[static_cast<size_t>(b)], 1e-5f * m);
+    }
+  }
+  for (size_t s = 0; s < 3; ++s) {
+    EXPECT_TRUE(std::isnan(one[0][s].branch_loss[kBranchRobot]));
+    EXPECT_EQ(0.0f, one[0][s].ema[kBranchRobot]);  // never updated
+  }
+  auto two = run(2);
+  for (size_t s = 0; s < 3; ++s) {
+    for (int b = 0; b < kNumBranches; ++b) {
+      EXPECT_EQ(two[0][s].ema[static_cast<size_t>(b)], two[1][s].ema[static_cast<size_t>(b)])
+          << "step " << s;
+      if (b != kBranchRobot) {
+        EXPECT_NEAR(one[0][s].ema[static_cast<size_t>(b)], two[0][s].ema[static_cast<size_t>(b)],
+                    2e-3f * one[0][s].ema[static_cast<size_t>(b)]);
+      }
+    }
+  }
+}
+
+std::string TempDir(const std::string& name) {
+  const std::string d = (std::filesystem::temp_directory_path() /
+                         ("gpm_test_" + name + "_" + std::to_string(::getpid())))
+                            .string();
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+TEST(GpmPolicy, InferenceIsDeterministicAndRefusesOtherCheckpointKinds) {
+  const std::string dir = TempDir("policy");
+  GpmOptions o = Tiny(Variant::kFull, Phase::kPost);
+  nn::ParameterArena arena(4);
+  GpmModel model(arena, o);
+  std::vector<PolicyEpisode> eps = {MakeEpisode("agibot_g1", 20, 9, 8)};
+  SetStatistics(eps, &model);
+  ASSERT_TRUE(nn::SaveCheckpoint(dir + "/gpm_post.ckpt", o.ConfigString(), arena, {}).ok());
+  Expected<std::unique_ptr<GpmPolicy>> policy = GpmPolicy::Load(dir + "/gpm_post.ckpt");
+  ASSERT_TRUE(policy.ok()) << policy.status().ToString();
+  EXPECT_EQ("gpm_post", (*policy)->info().kind);
+  EXPECT_EQ("full", (*policy)->info().variant);
+  PolicyObservation obs;
+  obs.embodiment = "agibot_g1";
+  obs.instruction = "place the eraser on the shelf";
+  obs.state.assign(16, 0.1f);
+  PolicyImage im{"head", 24, 20, std::vector<uint8_t>(24 * 20 * 3)};
+  for (size_t i = 0; i < im.rgb.size(); ++i) im.rgb[i] = static_cast<uint8_t>(i * 7);
+  obs.images.push_back(im);
+  Expected<PolicyChunk> a = (*policy)->Predict(obs, {.flow_steps = 4, .seed = 5});
+  Expected<PolicyChunk> b = (*policy)->Predict(obs, {.flow_steps = 4, .seed = 5});
+  Expected<PolicyChunk> c = (*policy)->Predict(obs, {.flow_steps = 4, .seed = 6});
+  ASSERT_TRUE(a.ok()) << a.status().ToString();
+  EXPECT_EQ(a->native, b->native);
+  EXPECT_EQ(a->latents, b->latents);
+  EXPECT_NE(a->native, c->native);
+  EXPECT_EQ(size_t(30 * 16), a->native.size());
+  EXPECT_EQ(size_t(30 * 32), a->actions.size());
+  EXPECT_EQ(size_t(30 * 32), a->latents.size());
+  EXPECT_EQ(16, a->action_dim);
+  for (int j = 0; j < 32; ++j) {
+    EXPECT_EQ(j < 16 ? 1 : 0, a->valid[static_cast<size_t>(j)]);
+    EXPECT_EQ(0.0f, a->actions[static_cast<size_t>(5 * 32 + j)] * (j >= 16));
+  }
+  for (float v : a->native) EXPECT_TRUE(std::isfinite(v));
+  // Bad input is refused.
+  obs.state.resize(15);
+  EXPECT_FALSE((*policy)->Predict(obs, {}).ok());
+  obs.state.resize(16);
+  obs.embodiment = "quadruped";
+  EXPECT_FALSE((*policy)->Predict(obs, {}).ok());
+  obs.embodiment = "agibot_g1";
+  EXPECT_FALSE((*policy)->Predict(obs, {.flow_steps = 0}).ok());
+  // A LAC-WM checkpoint is not a policy.
+  nn::ParameterArena wm_arena(1);
+  lacwm::LacwmModel wm(wm_arena, o.world_model);
+  ASSERT_TRUE(
+      nn::SaveCheckpoint(dir + "/lacwm.ckpt", o.world_model.ConfigString(), wm_arena, {}).ok());
+  Expected<std::unique_ptr<GpmPolicy>> wrong = GpmPolicy::Load(dir + "/lacwm.ckpt");
+  ASSERT_FALSE(wrong.ok());
+  EXPECT_NE(std::string::npos, wrong.status().ToString().find("'lacwm' checkpoint"));
+  EXPECT_FALSE(GpmPolicy::Load(dir + "/missing.ckpt").ok());
+  std::filesystem::remove_all(dir);
+}
+
+// Episode and annotation files on disk to PolicyEpisode: interfaces and SLA target shapes.
+TEST(GpmDataset, LoadsEpisodesWithAnnotationsIntoTheInterfaces) {
+  const std::string dir = TempDir("data");
+  const int T = 6;
+  auto write = [&](const std::string& family, const std::string& embodiment,
+                   const std::string& name) {
+    data::Episode ep;
+    ep.attrs.embodiment = embodiment;
+    ep.attrs.family = family;
+    ep.attrs.instruction = "place the eraser on the shelf";
+    ep.attrs.task = "eraser";
+    ep.num_steps = T;
+    ep.images["head"] = {{size_t(T), 32, 32, 3}, std::vector<uint8_t>(T * 32 * 32 * 3, 100)};
+    ep.arrays[data::kTimestamp] = {{size_t(T)}, std::vector<float>(T, 0.0f)};
+    if (family == "g1") {
+      ep.arrays[data::kStateJointPosition] = {{size_t(T), 14}, std::vector<float>(T * 14, 0.5f)};
+      ep.arrays[data::kStateEffectorPosition] = {{size_t(T), 2}, std::vector<float>(T * 2, 0.04f)};
+      ep.arrays[data::kActionJointPosition] = {{size_t(T), 14}, std::vector<float>(T * 14, 0.6f)};
+      ep.arrays[data::kActionEffectorPosition] = {{size_t(T), 2}, std::vector<float>(T * 2, 0.02f)};
+    }
+    ASSERT_TRUE(data::WriteEpisode(dir + "/" + name + ".h5", ep).ok());
+    stages::EpisodeAnnotation a;
+    a.episode = name;
+    a.transitions = T - 1;
+    a.feature_dim = 12;
+    a.z_bar.assign((T - 1) * 32, 0.25f);
+    a.g.assign((T - 1) * 12, 1.0f);
+    a.c_seg.assign((T - 1) * 12, 2.0f);
+    ASSERT_TRUE(stages::WriteAnnotation(dir + "/" + name + ".wlam", a).ok());
+  };
+  write("g1", "agibot_g1", "a");
+  write("human", "human_hand", "b");
+  stages::PolicyDataOptions opt;
+  opt.image_size = 16;
+  Expected<std::vector<PolicyEpisode>> eps = stages::LoadPolicyEpisodes(dir, dir, opt);
+  ASSERT_TRUE(eps.ok()) << eps.status().ToString();
+  ASSERT_EQ(2u, eps->size());
+  const PolicyEpisode& g1 = (*eps)[0];
+  EXPECT_EQ(size_t(T * 16), g1.state.size());
+  EXPECT_EQ(0.04f, g1.state[14]);
+  EXPECT_EQ(0.6f, g1.actions[0]);
+  EXPECT_EQ(T, g1.action_steps);
+  EXPECT_EQ(T - 1, g1.transitions);
+  EXPECT_EQ(12, g1.sla_dim);
+  EXPECT_EQ(size_t((T - 1) * 12), g1.c_seg.size());
+  EXPECT_EQ(size_t(T * 16 * 16 * 3), g1.images[0].size());
+  EXPECT_EQ(100, g1.images[0][0]);
+  const PolicyEpisode& human = (*eps)[1];
+  EXPECT_TRUE(human.state.empty());
+  EXPECT_EQ(0, human.action_steps);
+  EXPECT_EQ(size_t((T - 1) * 32), human.latents.size());
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace wla3::models::gpm
