@@ -1,4 +1,5 @@
 # WLAM on the tiny preset: pre-training -> annotation (z_bar, g, c_seg) -> probe table.
+# requires: /tmp/wla3-episodes
 # Record the episodes first (3 per task and family, 32 px frames):
 #   tests/bench/wlam/run.sh record /tmp/wla3-episodes
 #   wla3 submit deploy/jobs/wlam-tiny.yaml && wla3 watch job-1

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -90,13 +91,34 @@ TEST(SpineCli, DoctorJobRunsOnBothWorkersAndReportsATable) {
   EXPECT_EQ(workers["workers"].size(), 2u);
 }
 
-// Every example under deploy/jobs/ completes on a local cluster.
+// The paths an example names in "# requires: PATH" lines (inputs another step makes,
+// such as recorded episodes) that do not exist here.
+std::vector<std::string> MissingRequirements(const std::string& spec_path) {
+  std::ifstream in(spec_path);
+  std::vector<std::string> missing;
+  const std::string kTag = "# requires: ";
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind(kTag, 0) != 0) continue;
+    std::string path = line.substr(kTag.size());
+    if (!std::filesystem::exists(path)) missing.push_back(path);
+  }
+  return missing;
+}
+
+// Every example under deploy/jobs/ completes on a local cluster, once what it
+// declares with "# requires:" exists (the owner's test makes it and runs it then).
 TEST(SpineCli, EveryExampleSpecSucceeds) {
   ProcessCluster c(2);
   ASSERT_TRUE(c.Start().ok()) << c.Logs();
   int n = 0;
   for (const auto& e : std::filesystem::directory_iterator(RepoDir() + "/deploy/jobs")) {
     if (e.path().extension() != ".yaml") continue;
+    auto missing = MissingRequirements(e.path().string());
+    if (!missing.empty()) {
+      std::cout << "not run here: " << e.path().filename().string() << " requires "
+                << missing.front() << "\n";
+      continue;
+    }
     ++n;
     auto sub = c.Cli({"submit", e.path().string()});
     ASSERT_EQ(sub.exit_code, 0) << e.path() << ": " << sub.output;

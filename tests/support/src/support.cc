@@ -26,7 +26,15 @@ namespace wla3::testing {
 
 std::string BinDir() {
   const char* d = std::getenv("WLA3_BIN_DIR");
-  return d && *d ? d : "./bin";
+  if (d && *d) return d;
+  // Test binaries live in <build>/tests, the programs in <build>/bin.
+  std::error_code ec;
+  std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    std::filesystem::path bin = self.parent_path().parent_path() / "bin";
+    if (std::filesystem::is_directory(bin, ec)) return bin.string();
+  }
+  return "./bin";
 }
 
 std::string BinPath(const std::string& name) { return BinDir() + "/" + name; }
@@ -113,13 +121,27 @@ Expected<std::unique_ptr<ChildProcess>> ChildProcess::Spawn(const ProcessOptions
   if (pid == 0) {
     ::setpgid(0, 0);
     ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-    if (::getppid() != parent) ::_exit(127);  // the parent died before prctl
     ::dup2(out_fd, STDOUT_FILENO);
     ::dup2(out_fd, STDERR_FILENO);
+    // Only write(2) from here on: it is async-signal-safe.
+    auto say = [](const char* a, const char* b) {
+      (void)!::write(STDERR_FILENO, a, std::strlen(a));
+      (void)!::write(STDERR_FILENO, b, std::strlen(b));
+      (void)!::write(STDERR_FILENO, "\n", 1);
+    };
+    if (::getppid() != parent) {
+      say("ChildProcess: parent died before the child started: ", argv[0]);
+      ::_exit(125);
+    }
     int devnull = ::open("/dev/null", O_RDONLY);
     if (devnull >= 0) ::dup2(devnull, STDIN_FILENO);
-    if (!options.cwd.empty() && ::chdir(options.cwd.c_str()) != 0) ::_exit(126);
+    if (!options.cwd.empty() && ::chdir(options.cwd.c_str()) != 0) {
+      say("ChildProcess: cannot chdir to ", options.cwd.c_str());
+      ::_exit(126);
+    }
     ::execve(argv[0], argv.data(), envp.data());
+    say("ChildProcess: execve failed: ", argv[0]);
+    say("  errno: ", std::strerror(errno));
     ::_exit(127);
   }
   ::close(out_fd);

@@ -30,7 +30,8 @@
 
 namespace wla3::testing {
 
-// Env WLA3_BIN_DIR (set by ctest for every wla3 test), else "./bin".
+// Env WLA3_BIN_DIR (set by ctest for every wla3 test), else <build>/bin found from
+// this test binary's own path (<build>/tests/<test>), else "./bin".
 std::string BinDir();
 // BinDir() + "/" + name.
 std::string BinPath(const std::string& name);
