@@ -110,24 +110,21 @@ Status ReleaseHeld(Transport* t, std::vector<Received>& held, int world, int ski
 
 }  // namespace
 
-Status Allreduce::PublishAll(uint32_t op, uint32_t bucket, float* data, size_t n,
-                             uint64_t step) {
+Status Allreduce::PublishAll(uint32_t op, uint32_t bucket, float* data, size_t n, uint64_t step) {
   Transport* t = comm_->transport();
   const int world = comm_->world();
   const int me = comm_->rank();
   const size_t chunk = t->max_chunk_floats();
   const size_t chunks = ChunksOf(n, chunk);
   const size_t window = static_cast<size_t>(comm_->window());
-  const Channel ch = comm_->transport()->shared_memory() ? Channel::kBroadcast
-                                                         : Channel::kDirect;
+  const Channel ch = comm_->transport()->shared_memory() ? Channel::kBroadcast : Channel::kDirect;
   for (int r = 0; r < world; ++r) held_[r].slot = -1;
 
   auto header = [&](size_t c, uint16_t dst) {
     const size_t off = c * chunk;
-    return MakeHeader(*comm_, ChunkKind::kPublish, step, op, bucket,
-                      static_cast<uint32_t>(off),
-                      static_cast<uint32_t>(std::min(chunk, n - off)),
-                      static_cast<uint32_t>(n), dst);
+    return MakeHeader(*comm_, ChunkKind::kPublish, step, op, bucket, static_cast<uint32_t>(off),
+                      static_cast<uint32_t>(std::min(chunk, n - off)), static_cast<uint32_t>(n),
+                      dst);
   };
   // Across hosts a broadcast stream costs one send per peer anyway, and direct
   // streams keep the two-rank case on the same links as the ring.
@@ -166,8 +163,8 @@ Status Allreduce::PublishAll(uint32_t op, uint32_t bucket, float* data, size_t n
         report.offset = want.offset;
         for (int q = r; q < world; ++q) {
           if (q == me) continue;
-          if (q > r && t->Receive(comm_->member(q), ch, comm_->generation(),
-                                  Deadline::InMillis(0), &held_[q])
+          if (q > r && t->Receive(comm_->member(q), ch, comm_->generation(), Deadline::InMillis(0),
+                                  &held_[q])
                            .ok()) {
             continue;
           }

@@ -19,14 +19,12 @@ Status Broadcast::Run(int root, float* data, size_t n, uint64_t step) {
   const size_t chunk = t->max_chunk_floats();
   const uint16_t root_member = comm_->member(root);
   for (size_t off = 0; off < n; off += chunk) {
-    ChunkHeader h = MakeHeader(*comm_, ChunkKind::kBroadcast, step, op, 0,
-                               static_cast<uint32_t>(off),
-                               static_cast<uint32_t>(std::min(chunk, n - off)),
-                               static_cast<uint32_t>(n), kAllMembers);
+    ChunkHeader h = MakeHeader(
+        *comm_, ChunkKind::kBroadcast, step, op, 0, static_cast<uint32_t>(off),
+        static_cast<uint32_t>(std::min(chunk, n - off)), static_cast<uint32_t>(n), kAllMembers);
     if (comm_->rank() == root) {
       // A full stream blocks until every peer has read; the bound still applies.
-      WLA3_RETURN_IF_ERROR(
-          comm_->SendBounded(Channel::kBroadcast, h, data + off));
+      WLA3_RETURN_IF_ERROR(comm_->SendBounded(Channel::kBroadcast, h, data + off));
       continue;
     }
     Received got;

@@ -90,10 +90,10 @@ Status Communicator::ReceiveBounded(uint16_t src, Channel channel, Received* out
   const int64_t t0 = MonotonicNanos();
   const Deadline end = Deadline::InMillis(options_.timeout_ms);
   while (true) {
-    const Deadline slice =
-        options_.abort_check ? Deadline::InMillis(std::min<int64_t>(
-                                   options_.poll_ms, end.Remaining().count() / 1000000 + 1))
-                             : end;
+    const Deadline slice = options_.abort_check
+                               ? Deadline::InMillis(std::min<int64_t>(
+                                     options_.poll_ms, end.Remaining().count() / 1000000 + 1))
+                               : end;
     Status s = transport_->Receive(src, channel, generation_, slice, out);
     *waited_ms = (MonotonicNanos() - t0) / 1000000;
     if (s.code() != Code::kTimeout) return s;
@@ -102,14 +102,13 @@ Status Communicator::ReceiveBounded(uint16_t src, Channel channel, Received* out
   }
 }
 
-Status Communicator::SendBounded(Channel channel, const ChunkHeader& header,
-                                 const float* data) {
+Status Communicator::SendBounded(Channel channel, const ChunkHeader& header, const float* data) {
   const Deadline end = Deadline::InMillis(options_.timeout_ms);
   while (true) {
-    const Deadline slice =
-        options_.abort_check ? Deadline::InMillis(std::min<int64_t>(
-                                   options_.poll_ms, end.Remaining().count() / 1000000 + 1))
-                             : end;
+    const Deadline slice = options_.abort_check
+                               ? Deadline::InMillis(std::min<int64_t>(
+                                     options_.poll_ms, end.Remaining().count() / 1000000 + 1))
+                               : end;
     Status s = transport_->Send(channel, header, data, slice);
     if (s.code() != Code::kTimeout) return s;
     if (end.Expired()) {

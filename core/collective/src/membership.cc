@@ -34,7 +34,8 @@ Status MembershipOptions::Validate() const {
         "MembershipOptions::initial_world must be in [min_world, max_world], got " +
         std::to_string(initial_world));
   }
-  if (heartbeat_ms <= 0) return Status::InvalidArgument("MembershipOptions::heartbeat_ms must be > 0");
+  if (heartbeat_ms <= 0)
+    return Status::InvalidArgument("MembershipOptions::heartbeat_ms must be > 0");
   if (lease_ms <= 2 * heartbeat_ms) {
     return Status::InvalidArgument("MembershipOptions::lease_ms must be > 2 * heartbeat_ms");
   }
@@ -70,8 +71,8 @@ void Membership::HeartbeatLoop() {
     // Sleep in short slices so that destruction is prompt.
     const Deadline next = Deadline::InMillis(options_.heartbeat_ms);
     while (!stop_ && !next.Expired()) {
-      std::this_thread::sleep_for(std::min<std::chrono::nanoseconds>(
-          next.Remaining(), std::chrono::milliseconds(20)));
+      std::this_thread::sleep_for(
+          std::min<std::chrono::nanoseconds>(next.Remaining(), std::chrono::milliseconds(20)));
     }
     if (!stop_) Publish();
   }
@@ -120,9 +121,9 @@ Status Membership::CheckView(uint64_t view) {
     if (!Alive(p, options_.lease_ms)) {
       lost |= uint64_t{1} << p.member;
       detail << " member " << p.member
-             << (p.state == PresenceState::kLeaving ? " left"
-                                                     : " silent for " + std::to_string(p.age_ms) +
-                                                           " ms");
+             << (p.state == PresenceState::kLeaving
+                     ? " left"
+                     : " silent for " + std::to_string(p.age_ms) + " ms");
     }
   }
   lost |= view & ~seen & ~(uint64_t{1} << me_.member);
@@ -242,8 +243,8 @@ Expected<Generation> Membership::Form(uint32_t last_generation, Deadline deadlin
       bool changed = false;
       {
         std::lock_guard<std::mutex> lock(mu_);
-        changed = me_.state != PresenceState::kProposing || me_.generation != target ||
-                  me_.view != view;
+        changed =
+            me_.state != PresenceState::kProposing || me_.generation != target || me_.view != view;
         me_.state = PresenceState::kProposing;
         me_.generation = target;
         me_.view = view;
@@ -291,9 +292,9 @@ Expected<Generation> Membership::Form(uint32_t last_generation, Deadline deadlin
     }
     if (deadline.Expired()) {
       std::ostringstream out;
-      out << "generation " << target << " not formed after "
-          << (MonotonicNanos() - t0) / 1000000 << " ms: members alive " << FormatMembers(alive)
-          << " (" << std::popcount(alive) << "), need at least " << need
+      out << "generation " << target << " not formed after " << (MonotonicNanos() - t0) / 1000000
+          << " ms: members alive " << FormatMembers(alive) << " (" << std::popcount(alive)
+          << "), need at least " << need
           << (last_generation == 0 ? " (initial world size)" : " (min world size)");
       if (wait_for_invitation) out << "; not invited by the running generation";
       return Status::FailedPrecondition(out.str());

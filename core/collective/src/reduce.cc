@@ -21,8 +21,7 @@ Status Reduce::Run(int root, float* data, size_t n, uint64_t step) {
   const int me = comm_->rank();
   const size_t chunk = t->max_chunk_floats();
   for (size_t off = 0; off < n; off += chunk) {
-    ChunkHeader h = MakeHeader(*comm_, ChunkKind::kReduce, step, op, 0,
-                               static_cast<uint32_t>(off),
+    ChunkHeader h = MakeHeader(*comm_, ChunkKind::kReduce, step, op, 0, static_cast<uint32_t>(off),
                                static_cast<uint32_t>(std::min(chunk, n - off)),
                                static_cast<uint32_t>(n), comm_->member(root));
     if (me != root) {

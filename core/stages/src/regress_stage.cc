@@ -10,6 +10,7 @@
 #include "wla3/dds/participant.h"
 #include "wla3/tensor/ops.h"
 #include "wla3/tensor/rng.h"
+#include "wla3/tensor/threading.h"
 
 namespace wla3::stages {
 
@@ -45,7 +46,9 @@ void RegressModel::Sample(int64_t index, float* x, float* y, float* mask) const 
   y[0] = smooth / kFeatures;
   y[1] = x[0] * x[1] + 0.5f * x[2];
   mask[0] = 1.0f;
-  mask[1] = tensor::HashCounter(options_.seed ^ 0x6d61, static_cast<uint64_t>(index)) % 4 != 0 ? 1.0f : 0.0f;
+  mask[1] = tensor::HashCounter(options_.seed ^ 0x6d61, static_cast<uint64_t>(index)) % 4 != 0
+                ? 1.0f
+                : 0.0f;
   if (mask[1] == 0.0f) y[1] = 0.0f;  // absent, not a value
 }
 
@@ -100,6 +103,7 @@ class RegressStage final : public Stage {
     auto get_float = [&](const char* name, double def) {
       return ctx.options.Has(name) ? ctx.options.GetFloat(name) : def;
     };
+    if (get_int("threads", 0) > 0) tensor::SetNumThreads(static_cast<int>(get_int("threads", 0)));
     RegressOptions ro;
     ro.seed = ctx.attempt.seed;
     ro.hidden = get_int("hidden", 32);
@@ -139,19 +143,19 @@ class RegressStage final : public Stage {
     to.membership.min_world = static_cast<int>(get_int("min_world", ctx.attempt.world));
     to.membership.lease_ms = dto.lease_ms;
     TrainingLoop loop(&model, transport->get(), to);
-    Expected<TrainingResult> r = loop.Run(
-        [&] { return ctx.cancel->cancelled(); },
-        [&](const StepReport& s) {
-          ctx.reporter->Progress(s.step + 1, to.steps,
-                                 {{"loss_smooth", s.branch_loss[0]},
-                                  {"loss_product", s.branch_loss[1]},
-                                  {"ema_smooth", s.ema[0]},
-                                  {"ema_product", s.ema[1]},
-                                  {"world", s.world},
-                                  {"compute_ms", s.compute_ms},
-                                  {"comm_ms", s.comm_ms},
-                                  {"wait_ms", s.wait_ms}});
-        });
+    Expected<TrainingResult> r =
+        loop.Run([&] { return ctx.cancel->cancelled(); },
+                 [&](const StepReport& s) {
+                   ctx.reporter->Progress(s.step + 1, to.steps,
+                                          {{"loss_smooth", s.branch_loss[0]},
+                                           {"loss_product", s.branch_loss[1]},
+                                           {"ema_smooth", s.ema[0]},
+                                           {"ema_product", s.ema[1]},
+                                           {"world", s.world},
+                                           {"compute_ms", s.compute_ms},
+                                           {"comm_ms", s.comm_ms},
+                                           {"wait_ms", s.wait_ms}});
+                 });
     if (!r.ok()) return r.status().WithContext("regress rank " + std::to_string(ctx.attempt.rank));
     std::ostringstream out;
     out << "{\"rank\": " << ctx.attempt.rank << ", \"steps\": " << r->steps

@@ -48,17 +48,28 @@ int main(int argc, char** argv) {
   std::vector<std::string> interfaces;
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string k = argv[i], v = argv[i + 1];
-    if (k == "--rank") rank = std::stoi(v);
-    else if (k == "--world") world = std::stoi(v);
-    else if (k == "--domain") domain = std::stoi(v);
-    else if (k == "--mode") mode = v;
-    else if (k == "--sizes") sizes_arg = v;
-    else if (k == "--seconds") seconds = std::stod(v);
-    else if (k == "--algorithm") algo = v;
-    else if (k == "--interfaces") interfaces.push_back(v);
-    else if (k == "--chunk-floats") chunk_floats = std::stoull(v);
-    else if (k == "--depth") depth = std::stoi(v);
-    else if (k == "--window") window = std::stoi(v);
+    if (k == "--rank")
+      rank = std::stoi(v);
+    else if (k == "--world")
+      world = std::stoi(v);
+    else if (k == "--domain")
+      domain = std::stoi(v);
+    else if (k == "--mode")
+      mode = v;
+    else if (k == "--sizes")
+      sizes_arg = v;
+    else if (k == "--seconds")
+      seconds = std::stod(v);
+    else if (k == "--algorithm")
+      algo = v;
+    else if (k == "--interfaces")
+      interfaces.push_back(v);
+    else if (k == "--chunk-floats")
+      chunk_floats = std::stoull(v);
+    else if (k == "--depth")
+      depth = std::stoi(v);
+    else if (k == "--window")
+      window = std::stoi(v);
     else {
       std::fprintf(stderr, "unknown flag %s\n", k.c_str());
       return 2;
@@ -93,7 +104,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   AllreduceOptions ao;
-  ao.algorithm = algo == "ring" ? AllreduceAlgorithm::kRing
+  ao.algorithm = algo == "ring"      ? AllreduceAlgorithm::kRing
                  : algo == "publish" ? AllreduceAlgorithm::kPublishAll
                                      : AllreduceAlgorithm::kAuto;
   Allreduce allreduce(&comm, ao);
@@ -107,13 +118,13 @@ int main(int argc, char** argv) {
     const size_t n = bytes / sizeof(float);
     // Warm-up, then time for about `seconds`; the iteration count is rank 0's choice,
     // agreed on by an allreduce so that every rank runs the same schedule.
-    for (int i = 0; i < 5; ++i) {
+    for (int i = 0; i < 2; ++i) {
       if (!(s = allreduce.Run(buf.data(), n, step++)).ok()) break;
     }
     const int64_t t0 = MonotonicNanos();
-    for (int i = 0; i < 5 && s.ok(); ++i) s = allreduce.Run(buf.data(), n, step++);
-    const double per = (MonotonicNanos() - t0) / 5e9;
-    float iters_f = rank == 0 ? static_cast<float>(std::clamp(seconds / per, 10.0, 20000.0)) : 0.0f;
+    for (int i = 0; i < 3 && s.ok(); ++i) s = allreduce.Run(buf.data(), n, step++);
+    const double per = (MonotonicNanos() - t0) / 3e9;
+    float iters_f = rank == 0 ? static_cast<float>(std::clamp(seconds / per, 3.0, 20000.0)) : 0.0f;
     if (s.ok()) s = allreduce.Run(&iters_f, 1, step++);
     if (!s.ok()) {
       std::fprintf(stderr, "rank %d: size %zu: %s\n", rank, bytes, s.ToString().c_str());

@@ -29,11 +29,13 @@ int main(int argc, char** argv) {
   std::vector<double> times;
   for (size_t bytes : sizes) {
     const int n = static_cast<int>(bytes / sizeof(float));
-    for (int i = 0; i < 5; ++i) MPI_Allreduce(MPI_IN_PLACE, buf.data(), n, MPI_FLOAT, MPI_SUM, MPI_COMM_WORLD);
+    for (int i = 0; i < 2; ++i)
+      MPI_Allreduce(MPI_IN_PLACE, buf.data(), n, MPI_FLOAT, MPI_SUM, MPI_COMM_WORLD);
     double t0 = MPI_Wtime();
-    for (int i = 0; i < 5; ++i) MPI_Allreduce(MPI_IN_PLACE, buf.data(), n, MPI_FLOAT, MPI_SUM, MPI_COMM_WORLD);
-    const double per = (MPI_Wtime() - t0) / 5;
-    int iters = static_cast<int>(std::clamp(seconds / per, 10.0, 20000.0));
+    for (int i = 0; i < 3; ++i)
+      MPI_Allreduce(MPI_IN_PLACE, buf.data(), n, MPI_FLOAT, MPI_SUM, MPI_COMM_WORLD);
+    const double per = (MPI_Wtime() - t0) / 3;
+    int iters = static_cast<int>(std::clamp(seconds / per, 3.0, 20000.0));
     MPI_Bcast(&iters, 1, MPI_INT, 0, MPI_COMM_WORLD);
     times.clear();
     for (int i = 0; i < iters; ++i) {

@@ -39,12 +39,13 @@ ours() {
   local mode="$1" world="$2" out="$3"; shift 3
   domain=$((domain + 1))
   local ps=()
+  # One core per rank, as mpirun binds its ranks (--bind-to core for np <= 2).
   for ((r = 1; r < world; r++)); do
-    "$bin/wla3_bench_allreduce" --rank "$r" --world "$world" --domain "$domain" --mode "$mode" \
+    taskset -c $((r % $(nproc))) "$bin/wla3_bench_allreduce" --rank "$r" --world "$world" --domain "$domain" --mode "$mode" \
       --sizes "$sizes" --seconds "$seconds" "$@" >/dev/null 2>"$work/err.$r" &
     ps+=($!); pids+=($!)
   done
-  "$bin/wla3_bench_allreduce" --rank 0 --world "$world" --domain "$domain" --mode "$mode" \
+  taskset -c 0 "$bin/wla3_bench_allreduce" --rank 0 --world "$world" --domain "$domain" --mode "$mode" \
     --sizes "$sizes" --seconds "$seconds" "$@" >"$out" 2>"$work/err.0"
   for p in "${ps[@]}"; do wait "$p"; done
 }
@@ -127,17 +128,20 @@ fi
 
 # regress throughput: 1 worker against 2 (shared memory), and how a step splits.
 echo
-echo "# regress training (hidden 256, global batch 512, 200 steps): samples/s and per-rank totals"
+echo "# regress training (hidden 256, global batch 512, 200 steps, cores split between workers):"
+echo "# samples/s, and rank 0's totals: compute (forward, backward, AdamW), comm (gradient"
+echo "# allreduce), wait (small allreduce: mostly waiting for the slower rank)"
 [[ "$parts" == *" regress "* ]] && for world in 1 2; do
   domain=$((domain + 1))
   ps=()
+  threads=$(( $(nproc) / world )); (( threads < 1 )) && threads=1
   for ((m = 1; m < world; m++)); do
     "$bin/wla3_train_node" --member "$m" --world "$world" --domain "$domain" --steps 200 --batch 512 \
-      --hidden 256 --job bench >"$work/train.$world.$m" 2>&1 &
+      --hidden 256 --threads "$threads" --job bench >"$work/train.$world.$m" 2>&1 &
     ps+=($!); pids+=($!)
   done
   "$bin/wla3_train_node" --member 0 --world "$world" --domain "$domain" --steps 200 --batch 512 \
-    --hidden 256 --job bench >"$work/train.$world.0" 2>&1
+    --hidden 256 --threads "$threads" --job bench >"$work/train.$world.0" 2>&1
   for p in "${ps[@]:-}"; do [[ -n "$p" ]] && wait "$p"; done
   line=$(grep '^done' "$work/train.$world.0" || echo "done failed: $(tail -2 "$work/train.$world.0")")
   echo "workers=$world $(echo "$line" | tr ' ' '\n' | grep -E '^(samples_per_s|compute_ms|comm_ms|wait_ms)=' | tr '\n' ' ')"

@@ -35,11 +35,16 @@ int main(int argc, char** argv) {
   std::vector<std::string> interfaces;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
-    if (k == "--rank") rank = std::stoi(v);
-    else if (k == "--world") world = std::stoi(v);
-    else if (k == "--domain") domain = std::stoi(v);
-    else if (k == "--mode") mode = v;
-    else if (k == "--interface") interfaces.push_back(v);
+    if (k == "--rank")
+      rank = std::stoi(v);
+    else if (k == "--world")
+      world = std::stoi(v);
+    else if (k == "--domain")
+      domain = std::stoi(v);
+    else if (k == "--mode")
+      mode = v;
+    else if (k == "--interface")
+      interfaces.push_back(v);
   }
   DdsTransportOptions to;
   to.domain = domain;

@@ -20,12 +20,14 @@ class NetNamespaces {
     subnet_ = 1 + pid % 250;
     bridge_ns_ = tag_ + "b";
     if (!Run("ip netns add " + bridge_ns_)) {
-      error_ = "cannot create network namespaces (ip netns add failed: not root, or no CAP_SYS_ADMIN)";
+      error_ =
+          "cannot create network namespaces (ip netns add failed: not root, or no CAP_SYS_ADMIN)";
       return;
     }
     created_.push_back(bridge_ns_);
     bool ok = Run(In(bridge_ns_) + "ip link add br0 type bridge") &&
-              Run(In(bridge_ns_) + "ip link set br0 up") && Run(In(bridge_ns_) + "ip link set lo up");
+              Run(In(bridge_ns_) + "ip link set br0 up") &&
+              Run(In(bridge_ns_) + "ip link set lo up");
     for (int i = 0; i < n && ok; ++i) {
       const std::string ns = tag_ + std::to_string(i);
       const std::string v = "v" + tag_ + std::to_string(i), p = "p" + tag_ + std::to_string(i);
@@ -33,7 +35,8 @@ class NetNamespaces {
       if (!ok) break;
       created_.push_back(ns);
       ok = Run("ip link add " + v + " type veth peer name " + p) &&
-           Run("ip link set " + v + " netns " + ns) && Run("ip link set " + p + " netns " + bridge_ns_) &&
+           Run("ip link set " + v + " netns " + ns) &&
+           Run("ip link set " + p + " netns " + bridge_ns_) &&
            Run(In(bridge_ns_) + "ip link set " + p + " master br0") &&
            Run(In(bridge_ns_) + "ip link set " + p + " up") &&
            Run(In(ns) + "ip addr add " + Address(i) + "/24 dev " + v) &&
@@ -62,7 +65,9 @@ class NetNamespaces {
   std::vector<std::string> Prefix(int i) const { return {"ip", "netns", "exec", names_[i]}; }
 
  private:
-  static bool Run(const std::string& cmd) { return std::system((cmd + " >/dev/null 2>&1").c_str()) == 0; }
+  static bool Run(const std::string& cmd) {
+    return std::system((cmd + " >/dev/null 2>&1").c_str()) == 0;
+  }
   static std::string In(const std::string& ns) { return "ip netns exec " + ns + " "; }
 
   std::string tag_, bridge_ns_, error_;

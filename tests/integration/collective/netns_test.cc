@@ -25,7 +25,8 @@ TEST(RegressAcrossHosts, ThreeWorkersInSeparateNetworkNamespacesMatchOneWorker) 
     ASSERT_EQ(static_cast<size_t>(steps), run.steps[m].size());
     EXPECT_EQ(0, std::memcmp(run.params[0].data(), run.params[m].data(),
                              run.params[0].size() * sizeof(float)));
-    for (int s = 0; s < steps; ++s) EXPECT_EQ(run.steps[0][s].at("ema0"), run.steps[m][s].at("ema0"));
+    for (int s = 0; s < steps; ++s)
+      EXPECT_EQ(run.steps[0][s].at("ema0"), run.steps[m][s].at("ema0"));
   }
   const double rel = RelativeDifference(one.params[0], run.params[0]);
   std::printf("3 namespaces vs 1 worker: relative L2 difference %.3g\n", rel);

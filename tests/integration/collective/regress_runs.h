@@ -13,9 +13,9 @@
 namespace wla3::testing {
 
 struct RegressRun {
-  std::vector<std::string> logs;                // per member
-  std::vector<int> exit_codes;                  // per member
-  std::vector<std::vector<float>> params;       // per member (when it finished)
+  std::vector<std::string> logs;           // per member
+  std::vector<int> exit_codes;             // per member
+  std::vector<std::vector<float>> params;  // per member (when it finished)
   std::vector<std::vector<std::map<std::string, std::string>>> steps;  // per member
 };
 
@@ -43,7 +43,9 @@ inline std::vector<std::string> RegressArgs(const RegressConfig& c, int member, 
         std::string("--world"), std::to_string(c.world), std::string("--domain"),
         std::to_string(domain), std::string("--mode"), c.mode, std::string("--steps"),
         std::to_string(c.steps), std::string("--batch"), std::to_string(c.batch),
-        std::string("--job"), c.name, std::string("--out"), dir + "/m" + std::to_string(member)}) {
+        std::string("--job"), c.name, std::string("--out"), dir + "/m" + std::to_string(member),
+        // Workers share the host's cores (and ctest runs two tests at once).
+        std::string("--threads"), std::string("1")}) {
     a.push_back(s);
   }
   if (member < static_cast<int>(c.interface.size())) {
@@ -60,7 +62,8 @@ inline RegressRun RunRegress(const RegressConfig& c) {
   Processes procs;
   std::vector<pid_t> pids;
   for (int m = 0; m < c.world; ++m) {
-    pids.push_back(procs.Start(RegressArgs(c, m, domain, dir), dir + "/m" + std::to_string(m) + ".log"));
+    pids.push_back(
+        procs.Start(RegressArgs(c, m, domain, dir), dir + "/m" + std::to_string(m) + ".log"));
   }
   RegressRun run;
   for (int m = 0; m < c.world; ++m) {

@@ -21,6 +21,7 @@
 #include "wla3/common/log.h"
 #include "wla3/stages/regress_stage.h"
 #include "wla3/stages/training_loop.h"
+#include "wla3/tensor/threading.h"
 
 using namespace wla3;
 
@@ -28,35 +29,55 @@ int main(int argc, char** argv) {
   int member = 0, world = 1, domain = 0, min_world = 0, max_world = 0;
   int64_t steps = 50, batch = 48, lease_ms = 1000, timeout_ms = 10000, step_sleep_ms = 0;
   int64_t nan_step = -1, hidden = 32;
-  int nan_member = -1;
+  int nan_member = -1, threads = 0;
   uint64_t seed = 7;
   std::string mode = "shm", out, job = "regress-test";
   std::vector<std::string> interfaces;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
-    if (k == "--member") member = std::stoi(v);
-    else if (k == "--world") world = std::stoi(v);
-    else if (k == "--domain") domain = std::stoi(v);
-    else if (k == "--mode") mode = v;
-    else if (k == "--steps") steps = std::stoll(v);
-    else if (k == "--batch") batch = std::stoll(v);
-    else if (k == "--hidden") hidden = std::stoll(v);
-    else if (k == "--seed") seed = std::stoull(v);
-    else if (k == "--min-world") min_world = std::stoi(v);
-    else if (k == "--max-world") max_world = std::stoi(v);
-    else if (k == "--lease-ms") lease_ms = std::stoll(v);
-    else if (k == "--timeout-ms") timeout_ms = std::stoll(v);
-    else if (k == "--step-sleep-ms") step_sleep_ms = std::stoll(v);
-    else if (k == "--inject-nan-step") nan_step = std::stoll(v);
-    else if (k == "--inject-nan-member") nan_member = std::stoi(v);
-    else if (k == "--interface") interfaces.push_back(v);
-    else if (k == "--job") job = v;
-    else if (k == "--out") out = v;
+    if (k == "--member")
+      member = std::stoi(v);
+    else if (k == "--world")
+      world = std::stoi(v);
+    else if (k == "--domain")
+      domain = std::stoi(v);
+    else if (k == "--mode")
+      mode = v;
+    else if (k == "--steps")
+      steps = std::stoll(v);
+    else if (k == "--batch")
+      batch = std::stoll(v);
+    else if (k == "--hidden")
+      hidden = std::stoll(v);
+    else if (k == "--seed")
+      seed = std::stoull(v);
+    else if (k == "--min-world")
+      min_world = std::stoi(v);
+    else if (k == "--max-world")
+      max_world = std::stoi(v);
+    else if (k == "--lease-ms")
+      lease_ms = std::stoll(v);
+    else if (k == "--timeout-ms")
+      timeout_ms = std::stoll(v);
+    else if (k == "--step-sleep-ms")
+      step_sleep_ms = std::stoll(v);
+    else if (k == "--inject-nan-step")
+      nan_step = std::stoll(v);
+    else if (k == "--inject-nan-member")
+      nan_member = std::stoi(v);
+    else if (k == "--interface")
+      interfaces.push_back(v);
+    else if (k == "--job")
+      job = v;
+    else if (k == "--out")
+      out = v;
     else {
       std::fprintf(stderr, "unknown flag %s\n", k.c_str());
       return 2;
     }
   }
+  // Several workers on one host share its cores: each uses `threads` for its ops.
+  if (threads > 0) tensor::SetNumThreads(threads);
   stages::RegressOptions ro;
   ro.seed = seed;
   ro.global_batch = batch;
@@ -121,10 +142,11 @@ int main(int argc, char** argv) {
     f.write(reinterpret_cast<const char*>(model.arena().data()),
             static_cast<std::streamsize>(model.arena().size() * sizeof(float)));
   }
-  std::printf("done steps=%lld skipped=%lld gen=%u world=%d reforms=%d hash=%s ema0=%a ema1=%a "
-              "samples_per_s=%.1f compute_ms=%.1f comm_ms=%.1f wait_ms=%.1f\n",
-              static_cast<long long>(r->steps), static_cast<long long>(r->skipped_steps),
-              r->generation, r->world, r->reforms, Hex64(r->param_hash).c_str(), r->ema[0], r->ema[1],
-              r->samples_per_s, r->compute_ms, r->comm_ms, r->wait_ms);
+  std::printf(
+      "done steps=%lld skipped=%lld gen=%u world=%d reforms=%d hash=%s ema0=%a ema1=%a "
+      "samples_per_s=%.1f compute_ms=%.1f comm_ms=%.1f wait_ms=%.1f\n",
+      static_cast<long long>(r->steps), static_cast<long long>(r->skipped_steps), r->generation,
+      r->world, r->reforms, Hex64(r->param_hash).c_str(), r->ema[0], r->ema[1], r->samples_per_s,
+      r->compute_ms, r->comm_ms, r->wait_ms);
   return 0;
 }

@@ -21,10 +21,10 @@ TEST_P(CollectiveProcesses, EveryCollectiveIsRightOnEveryRank) {
   Processes procs;
   std::vector<pid_t> pids;
   for (int r = 0; r < c.world; ++r) {
-    pids.push_back(procs.Start({BinDir() + "/wla3_collective_node", "--rank", std::to_string(r),
-                                "--world", std::to_string(c.world), "--domain",
-                                std::to_string(domain), "--mode", c.mode},
-                               dir + "/rank" + std::to_string(r) + ".log"));
+    pids.push_back(
+        procs.Start({BinDir() + "/wla3_collective_node", "--rank", std::to_string(r), "--world",
+                     std::to_string(c.world), "--domain", std::to_string(domain), "--mode", c.mode},
+                    dir + "/rank" + std::to_string(r) + ".log"));
     ASSERT_GT(pids.back(), 0);
   }
   std::vector<std::string> hashes;

@@ -1,4 +1,7 @@
 // Fast DDS implementation of Transport (see include/wla3/collective/transport/dds.h).
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <unistd.h>
 #include <fastdds/dds/core/LoanableSequence.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -11,9 +14,6 @@
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
-#include <unistd.h>
 
 #include <cstring>
 #include <map>
@@ -40,9 +40,12 @@ FASTDDS_SEQUENCE(NetChunkSeq, msg::NetChunk);
 FASTDDS_SEQUENCE(PresenceSeq, msg::Presence);
 
 Status DdsTransportOptions::Validate() const {
-  if (domain < 0 || domain > 232) return Status::InvalidArgument("DdsTransportOptions::domain must be in [0, 232]");
-  if (member >= kMaxMembers) return Status::InvalidArgument("DdsTransportOptions::member must be < 64");
-  if (depth < 2 || depth > 64) return Status::InvalidArgument("DdsTransportOptions::depth must be in [2, 64]");
+  if (domain < 0 || domain > 232)
+    return Status::InvalidArgument("DdsTransportOptions::domain must be in [0, 232]");
+  if (member >= kMaxMembers)
+    return Status::InvalidArgument("DdsTransportOptions::member must be < 64");
+  if (depth < 2 || depth > 64)
+    return Status::InvalidArgument("DdsTransportOptions::depth must be in [2, 64]");
   if (chunk_floats < 1 || chunk_floats > kMaxChunkFloats) {
     return Status::InvalidArgument("DdsTransportOptions::chunk_floats must be in [1, 262144]");
   }
@@ -155,7 +158,8 @@ class DdsTransport final : public Transport {
       pq.transport().listen_socket_buffer_size = 8 << 20;
       auto& disc = pq.wire_protocol().builtin.discovery_config;
       disc.leaseDuration = Millis(o_.participant_lease_ms);
-      disc.leaseDuration_announcementperiod = Millis(std::max<int64_t>(50, o_.participant_lease_ms / 4));
+      disc.leaseDuration_announcementperiod =
+          Millis(std::max<int64_t>(50, o_.participant_lease_ms / 4));
       participant_ =
           fdds::DomainParticipantFactory::get_instance()->create_participant(o_.domain, pq);
       if (participant_ == nullptr) {
@@ -261,7 +265,8 @@ class DdsTransport final : public Transport {
     fdds::DataWriter* w = out_all_;
     if (ch == Channel::kDirect) {
       auto it = out_direct_.find(header.dst);
-      WLA3_CHECK(it != out_direct_.end()) << "no stream to member " << header.dst << " (Connect first)";
+      WLA3_CHECK(it != out_direct_.end())
+          << "no stream to member " << header.dst << " (Connect first)";
       w = it->second;
     }
     ChunkHeader h = header;
@@ -281,7 +286,8 @@ class DdsTransport final : public Transport {
         if (rc != ReturnCode_t::RETCODE_TIMEOUT || deadline.Expired()) {
           w->discard_loan(sample);
           return rc == ReturnCode_t::RETCODE_TIMEOUT
-                     ? Status::Timeout("collective stream from member " + std::to_string(o_.member) +
+                     ? Status::Timeout("collective stream from member " +
+                                       std::to_string(o_.member) +
                                        " is full (a peer stopped reading)")
                      : Status::Internal("collective: write failed (" + std::to_string(rc()) + ")");
         }
@@ -294,7 +300,8 @@ class DdsTransport final : public Transport {
         if (rc == ReturnCode_t::RETCODE_OK) break;
         if (rc != ReturnCode_t::RETCODE_TIMEOUT || deadline.Expired()) {
           return rc == ReturnCode_t::RETCODE_TIMEOUT
-                     ? Status::Timeout("collective stream from member " + std::to_string(o_.member) +
+                     ? Status::Timeout("collective stream from member " +
+                                       std::to_string(o_.member) +
                                        " is full (a peer stopped reading)")
                      : Status::Internal("collective: write failed (" + std::to_string(rc()) + ")");
         }
@@ -350,12 +357,12 @@ class DdsTransport final : public Transport {
         return Status::Ok();
       }
       if (rc != ReturnCode_t::RETCODE_NO_DATA) {
-        return Status::Internal("collective: take from member " + std::to_string(src) +
-                                " failed (" + std::to_string(rc()) + "; data " +
-                                std::to_string(shm_ ? s->shm_data.length() : s->net_data.length()) + "/" +
-                                std::to_string(shm_ ? s->shm_data.maximum() : s->net_data.maximum()) +
-                                ", infos " + std::to_string(s->infos.length()) + "/" +
-                                std::to_string(s->infos.maximum()) + ")");
+        return Status::Internal(
+            "collective: take from member " + std::to_string(src) + " failed (" +
+            std::to_string(rc()) + "; data " +
+            std::to_string(shm_ ? s->shm_data.length() : s->net_data.length()) + "/" +
+            std::to_string(shm_ ? s->shm_data.maximum() : s->net_data.maximum()) + ", infos " +
+            std::to_string(s->infos.length()) + "/" + std::to_string(s->infos.maximum()) + ")");
       }
       if (deadline.Expired()) {
         return Status::Timeout("nothing from member " + std::to_string(src));
@@ -459,7 +466,7 @@ class DdsTransport final : public Transport {
   // One incoming stream: a reader of one source's topic and the sample it holds.
   struct Stream {
     fdds::DataReader* reader = nullptr;
-    ChunkSeq shm_data;    // loaned from the writer's shared-memory pool
+    ChunkSeq shm_data;     // loaned from the writer's shared-memory pool
     NetChunkSeq net_data;  // one owned sample, deserialised into
     fdds::SampleInfoSeq infos;
     bool held = false;
@@ -488,7 +495,8 @@ class DdsTransport final : public Transport {
   Expected<fdds::Topic*> GetTopic(const std::string& name, fdds::TypeSupport& type) {
     auto it = topics_.find(name);
     if (it != topics_.end()) return it->second;
-    fdds::Topic* t = participant_->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+    fdds::Topic* t =
+        participant_->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
     if (t == nullptr) return Status::Unavailable("collective: Fast DDS refused topic " + name);
     topics_[name] = t;
     return t;
@@ -523,9 +531,11 @@ class DdsTransport final : public Transport {
       q.data_sharing().off();
     }
     // Samples are sent whole; a retransmission of one lost fragment is cheap.
-    q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+    q.endpoint().history_memory_policy =
+        eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
     fdds::DataWriter* w = publisher_->create_datawriter(topic, q);
-    if (w == nullptr) return Status::Unavailable("collective: Fast DDS refused a writer on " + name);
+    if (w == nullptr)
+      return Status::Unavailable("collective: Fast DDS refused a writer on " + name);
     return w;
   }
 
@@ -546,11 +556,13 @@ class DdsTransport final : public Transport {
     } else {
       q.data_sharing().off();
     }
-    q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+    q.endpoint().history_memory_policy =
+        eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
     q.reliable_reader_qos().times.heartbeatResponseDelay = Millis(0);
     auto s = std::make_unique<Stream>();
     s->reader = subscriber_->create_datareader(topic, q);
-    if (s->reader == nullptr) return Status::Unavailable("collective: Fast DDS refused a reader on " + name);
+    if (s->reader == nullptr)
+      return Status::Unavailable("collective: Fast DDS refused a reader on " + name);
     if (!shm_) {
       // One owned sample with full capacity: take() deserialises into it, no allocation.
       s->net_data.length(1);

@@ -78,7 +78,8 @@ class InprocTransport final : public Transport {
       direct = hub_->Get(job_, member_, header.dst, ch);
     }
     auto push = [&](Stream* s) -> Status {
-      if (!s->cv.wait_until(lock, deadline.at(), [&] { return s->count < static_cast<int>(s->slots.size()); })) {
+      if (!s->cv.wait_until(lock, deadline.at(),
+                            [&] { return s->count < static_cast<int>(s->slots.size()); })) {
         return Status::Timeout("inproc stream from member " + std::to_string(member_) +
                                " is full (a peer stopped reading)");
       }
@@ -104,7 +105,8 @@ class InprocTransport final : public Transport {
     WLA3_CHECK(!s->held) << "a chunk from member " << src << " is still held";
     while (true) {
       if (hub_->Killed(member_)) return Status::Cancelled("member killed");
-      if (!s->cv.wait_until(lock, deadline.at(), [&] { return s->count > 0 || hub_->Killed(member_); })) {
+      if (!s->cv.wait_until(lock, deadline.at(),
+                            [&] { return s->count > 0 || hub_->Killed(member_); })) {
         return Status::Timeout("nothing from member " + std::to_string(src));
       }
       if (s->count == 0) continue;

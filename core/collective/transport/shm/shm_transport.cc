@@ -19,7 +19,8 @@ namespace wla3::collective {
 
 Status ShmTransportOptions::Validate() const {
   WLA3_RETURN_IF_ERROR(dds.Validate());
-  if (depth < 2 || depth > 1024) return Status::InvalidArgument("ShmTransportOptions::depth must be in [2, 1024]");
+  if (depth < 2 || depth > 1024)
+    return Status::InvalidArgument("ShmTransportOptions::depth must be in [2, 1024]");
   if (chunk_floats < 1 || chunk_floats > kMaxChunkFloats) {
     return Status::InvalidArgument("ShmTransportOptions::chunk_floats must be in [1, 262144]");
   }
@@ -131,7 +132,7 @@ class Ring {
   bool owner_ = false;
 };
 
-// Spins, then yields, then sleeps, until `ready()` or the deadline.
+// Spins for spin_ns, then yields up to 10 ms, then sleeps, until `ready()` or the deadline.
 template <typename F>
 bool WaitFor(F ready, int64_t spin_ns, const Deadline& deadline) {
   const int64_t t0 = MonotonicNanos();
@@ -140,7 +141,9 @@ bool WaitFor(F ready, int64_t spin_ns, const Deadline& deadline) {
     if ((i & 63) == 0) {
       const int64_t waited = MonotonicNanos() - t0;
       if (deadline.Expired()) return ready();
-      if (waited > spin_ns * 20) {
+      // Yielding keeps this process runnable (a sleeper loses its slot to whatever else
+      // runs on a busy host and wakes late); sleep only once a wait is clearly long.
+      if (waited > 10'000'000) {
         std::this_thread::sleep_for(std::chrono::microseconds(50));
       } else if (waited > spin_ns) {
         std::this_thread::yield();
@@ -176,9 +179,9 @@ class ShmTransport final : public Transport {
     const uint16_t me = member();
     for (uint16_t p : peers) {
       if (!out_direct_.count(p)) {
-        WLA3_ASSIGN_OR_RETURN(out_direct_[p],
-                              Ring::Create(prefix_ + std::to_string(me) + ".to.m" + std::to_string(p),
-                                           o_.depth, o_.chunk_floats));
+        WLA3_ASSIGN_OR_RETURN(
+            out_direct_[p], Ring::Create(prefix_ + std::to_string(me) + ".to.m" + std::to_string(p),
+                                         o_.depth, o_.chunk_floats));
       }
     }
     // Attach as a reader to every peer's rings (they may not exist yet).
@@ -186,8 +189,9 @@ class ShmTransport final : public Transport {
       for (Channel ch : {Channel::kBroadcast, Channel::kDirect}) {
         auto& in = ch == Channel::kBroadcast ? in_all_ : in_direct_;
         if (in.count(p)) continue;
-        const std::string name = prefix_ + std::to_string(p) +
-                                 (ch == Channel::kBroadcast ? ".all" : ".to.m" + std::to_string(me));
+        const std::string name =
+            prefix_ + std::to_string(p) +
+            (ch == Channel::kBroadcast ? ".all" : ".to.m" + std::to_string(me));
         while (true) {
           auto ring = Ring::Open(name);
           if (ring.ok()) {
@@ -208,8 +212,8 @@ class ShmTransport final : public Transport {
                                          std::to_string(o_.chunk_floats));
         }
         uint64_t expected = kDetached;
-        h->cursor[me].value.compare_exchange_strong(expected, h->write_seq.load(std::memory_order_acquire),
-                                                    std::memory_order_acq_rel);
+        h->cursor[me].value.compare_exchange_strong(
+            expected, h->write_seq.load(std::memory_order_acquire), std::memory_order_acq_rel);
       }
     }
     // Writes start only once every peer reads this member's rings.
@@ -218,7 +222,8 @@ class ShmTransport final : public Transport {
       std::vector<uint16_t> missing;
       for (uint16_t p : peers) {
         if (out_all_->header()->cursor[p].value.load(std::memory_order_acquire) == kDetached ||
-            out_direct_[p]->header()->cursor[p].value.load(std::memory_order_acquire) == kDetached) {
+            out_direct_[p]->header()->cursor[p].value.load(std::memory_order_acquire) ==
+                kDetached) {
           missing.push_back(p);
         }
       }

@@ -2,3 +2,8 @@
 wla3_unit_test(wlam_stage_test
   SOURCES wlam_test.cc
   LIBS wla3_stages)
+# The shared data-parallel training loop and the regress stage.
+wla3_unit_test(stages_training_test
+  SOURCES training_loop_test.cc regress_test.cc
+  LIBS wla3_stages wla3_collective
+  TIMEOUT 120)

@@ -106,8 +106,8 @@ class Communicator {
 };
 
 // A header for a chunk of the current generation (src filled in by the transport).
-ChunkHeader MakeHeader(const Communicator& comm, ChunkKind kind, uint64_t step,
-                       uint32_t op, uint32_t bucket, uint32_t offset, uint32_t count,
-                       uint32_t bucket_floats, uint16_t dst);
+ChunkHeader MakeHeader(const Communicator& comm, ChunkKind kind, uint64_t step, uint32_t op,
+                       uint32_t bucket, uint32_t offset, uint32_t count, uint32_t bucket_floats,
+                       uint16_t dst);
 
 }  // namespace wla3::collective

@@ -47,12 +47,12 @@ enum class ChunkKind : uint32_t {
 
 // Every chunk carries job, generation, step, operation and bucket (DESIGN.md §3).
 struct ChunkHeader {
-  uint64_t job = 0;          // Hash64 of the job id
-  uint32_t generation = 0;   // membership epoch
-  uint64_t step = 0;         // training step (caller's sequence)
-  uint32_t op = 0;           // collective sequence number within the generation
-  uint32_t bucket = 0;       // bucket index within the operation
-  uint16_t src = 0;          // sending member
+  uint64_t job = 0;         // Hash64 of the job id
+  uint32_t generation = 0;  // membership epoch
+  uint64_t step = 0;        // training step (caller's sequence)
+  uint32_t op = 0;          // collective sequence number within the generation
+  uint32_t bucket = 0;      // bucket index within the operation
+  uint16_t src = 0;         // sending member
   uint16_t dst = kAllMembers;
   ChunkKind kind = ChunkKind::kPublish;
   uint32_t offset = 0;         // first float of this slice within the bucket
@@ -131,8 +131,8 @@ class Transport {
   // >= min_generation; older ones are dropped and counted in stats().stale_dropped.
   // At most one chunk per (src, channel) may be held; Release it before the next.
   // Errors: Timeout when nothing arrived by `deadline`.
-  virtual Status Receive(uint16_t src, Channel channel, uint32_t min_generation,
-                         Deadline deadline, Received* out) = 0;
+  virtual Status Receive(uint16_t src, Channel channel, uint32_t min_generation, Deadline deadline,
+                         Received* out) = 0;
   // Returns the chunk's storage. Error Internal if the sender overwrote the data while
   // it was held (the caller's result is then wrong and must be discarded).
   virtual Status Release(Received* received) = 0;

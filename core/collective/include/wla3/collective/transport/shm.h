@@ -5,7 +5,7 @@
 // with one copy, but every sample costs a wake-up of the reader's delivery thread
 // (~100 us here), which caps small allreduces at ~10 k/s and large ones at ~2.5 GB/s
 // (docs/collective.md, docs/benchmarks.md). These rings are read by polling, so a
-// chunk is visible to its reader within a microsecond.
+// chunk is visible to its reader within a microsecond (spin, then yield, then sleep).
 //
 // Layout: one segment per stream, /dev/shm/wla3c.<domain>.<job>.m<src>.all (read by every
 // peer) and ....m<src>.to.m<dst>; each holds `depth` slots of (ChunkHeader, floats), a
@@ -34,8 +34,10 @@ struct ShmTransportOptions {
   // Floats per slot. Default: 65536 (256 KiB). REQUIRES: 1 <= chunk_floats <=
   // kMaxChunkFloats.
   size_t chunk_floats = 65536;
-  // How long a wait spins before it yields and then sleeps. Unit: us. Default: 100.
-  int64_t spin_us = 100;
+  // How long a wait spins before it yields (and, after 10 ms, sleeps). Spinning covers
+  // a peer on another core; yielding lets a peer that shares this core run. Bind ranks
+  // to distinct cores (as mpirun does) for the best latency. Unit: us. Default: 50.
+  int64_t spin_us = 50;
 
   Status Validate() const;
 };
