@@ -151,6 +151,133 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
   all->push_back(std::move(p));
 }
 
+// LAC-WM pre-training and GPM mid- and post-training (docs/gpm.md, docs/job-spec.md).
+void AddGpmSchemas(std::vector<StageSchema>* all) {
+  auto text = [](std::string name, std::string def, std::string description) {
+    OptionSchema o;
+    o.name = std::move(name);
+    o.type = OptionType::kString;
+    o.default_value = std::move(def);
+    o.description = std::move(description);
+    return o;
+  };
+  auto choice = [](std::string name, std::string def, std::vector<std::string> choices,
+                   std::string description, std::map<std::string, OptionValue> presets = {}) {
+    OptionSchema o;
+    o.name = std::move(name);
+    o.type = OptionType::kEnum;
+    o.default_value = std::move(def);
+    o.choices = std::move(choices);
+    o.preset_defaults = std::move(presets);
+    o.description = std::move(description);
+    return o;
+  };
+  const std::string paths = " Relative paths are relative to the stage's artifact folder.";
+  // Options every training stage of this family reads (gpm_training.cc).
+  auto training = [&](int64_t steps, int64_t small_steps, int64_t batch, int64_t small_batch,
+                      double lr) {
+    return std::vector<OptionSchema>{
+        Int("steps", steps, 1, 10000000, "steps", "Optimiser steps.", {{"small", small_steps}}),
+        Int("global_batch", batch, 1, 65536, "samples", "Samples per global batch.",
+            {{"small", small_batch}}),
+        Float("learning_rate", lr, 1e-7, 1.0, "", "AdamW learning rate (constant)."),
+        Float("weight_decay", 0.01, 0.0, 1.0, "", "AdamW decoupled weight decay."),
+        Int("max_episodes", 0, 0, 100000000, "episodes", "Use at most this many episodes; 0: all."),
+        Int("test_seed_mod", 5, 0, 1000, "",
+            "An episode is held out when seed % m == m - 1 (never trained on); 0: none."),
+        Int("hash_every", 10, 1, 1000000, "steps", "Steps between parameter-hash comparisons."),
+        Int("timeout_ms", 60000, 100, 3600000, "ms", "Bound of every collective wait."),
+        Int("lease_ms", 3000, 100, 600000, "ms", "Liveliness lease of a training peer."),
+        Int("min_world", 0, 0, 1024, "workers", "Fewest members to go on with; 0: the assigned world."),
+    };
+  };
+  auto append = [](StageSchema* s, std::vector<OptionSchema> more) {
+    for (OptionSchema& o : more) s->options.push_back(std::move(o));
+  };
+  const std::vector<std::string> models = {"tiny", "small"};
+  const std::map<std::string, OptionValue> small_model = {{"small", std::string("small")}};
+
+  StageSchema l;
+  l.kind = "lacwm";
+  l.description =
+      "LAC-WM pre-training (paper 3.2, Appendix B): conditional flow matching of future "
+      "frozen visual features over H_v steps given the current frame, the instruction and "
+      "the WLAM latent chunk, the two conditions dropped independently (four modes); "
+      "velocity MSE + lambda_temporal temporal difference. Writes lacwm.ckpt and "
+      "lacwm_eval.json (held-out future-feature error per conditioning mode).";
+  l.step_unit = "step";
+  l.default_world_min = 1;
+  l.default_world_max = 8;
+  l.options = {
+      text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+      text("annotations", "../1-annotate", "The annotate stage's folder (<episode>.wlam)." + paths),
+      choice("model", "tiny", models, "Widths: tiny dim 64, 2 layers; small dim 128, 4 layers.",
+             small_model),
+      Int("horizon", 4, 2, 64, "steps", "H_v: future frames predicted."),
+      Float("p_drop_language", 0.3, 0.0, 1.0, "", "Probability of dropping the instruction."),
+      Float("p_drop_latent", 0.3, 0.0, 1.0, "", "Probability of dropping the latent chunk."),
+      Float("lambda_temporal", 0.5, 0.0, 1e6, "", "Weight of the temporal-difference term."),
+      Int("eval_stride", 4, 1, 100000, "steps", "Held-out evaluation: every k-th step."),
+      Int("eval_flow_steps", 10, 1, 1000, "steps", "Euler steps of held-out sampling."),
+  };
+  append(&l, training(300, 2000, 16, 32, 1e-3));
+  all->push_back(std::move(l));
+
+  auto policy = [&](StageSchema* s) {
+    append(s, {
+                  text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+                  text("annotations", "../1-annotate",
+                       "The annotate stage's folder (<episode>.wlam)." + paths),
+                  Float("ema_rho", 0.99, 0.0, 0.999999, "", "EMA factor rho of the branch-loss normalisers."),
+                  Float("lambda_lat", 1.0, 0.0, 1e6, "", "Weight of the normalised latent branch."),
+                  Float("lambda_rob", 1.0, 0.0, 1e6, "", "Weight of the normalised robot branch."),
+              });
+  };
+  StageSchema m;
+  m.kind = "gpm_mid";
+  m.description =
+      "Generalist policy mid-training (paper 3.2, Appendix B): VLM over cameras, instruction "
+      "and semantic query, SLA head, LARA Perceiver flow-matching expert over 30x64 chunks "
+      "[z_bar ; a_rob] with the frozen LAC-WM context; masked branch losses with per-branch "
+      "EMA normalisation from global sums. Variants: baseline, lacwm, lara, full. Writes "
+      "gpm_mid.ckpt.";
+  m.step_unit = "step";
+  m.default_world_min = 1;
+  m.default_world_max = 8;
+  m.options = {
+      choice("variant", "full", {"baseline", "lacwm", "lara", "full"},
+             "Cumulative ablation: baseline (VLM + flow expert, robot actions only), + LAC-WM, "
+             "+ LARA latent branch, + SLA (full)."),
+      choice("model", "tiny", models, "Widths: tiny dims 64; small dims 128.", small_model),
+      text("lacwm", "../2-lacwm/lacwm.ckpt", "The lacwm stage's checkpoint (unused by baseline)." + paths),
+      Float("lambda_sem", 0.1, 0.0, 1e6, "", "Weight of the SLA loss L_sem."),
+  };
+  policy(&m);
+  append(&m, training(300, 2000, 16, 32, 1e-3));
+  all->push_back(std::move(m));
+
+  StageSchema p;
+  p.kind = "gpm_post";
+  p.description =
+      "Generalist policy post-training: the gpm_mid model without semantic query, SLA head "
+      "and L_sem, on task demos (human demos latent-only). Writes gpm_post.ckpt (the "
+      "policy service's checkpoint) and eval.json (open-loop robot-action MSE on held-out "
+      "demos vs the mean action).";
+  p.step_unit = "step";
+  p.default_world_min = 1;
+  p.default_world_max = 8;
+  p.options = {
+      text("init", "../3-gpm_mid/gpm_mid.ckpt", "The gpm_mid checkpoint to start from." + paths),
+      text("tasks", "", "Comma-separated task names to train on; empty: every task."),
+      Int("eval_stride", 10, 1, 100000, "steps", "Open-loop evaluation: every k-th step."),
+      Int("eval_flow_steps", 10, 1, 1000, "steps", "Euler steps of evaluation chunks."),
+      Int("eval_seed", 7, 0, 1000000000, "", "Seed of the evaluation noise."),
+  };
+  policy(&p);
+  append(&p, training(200, 1000, 16, 32, 5e-4));
+  all->push_back(std::move(p));
+}
+
 std::vector<StageSchema> MakeSchemas() {
   std::vector<StageSchema> all;
 
@@ -192,6 +319,7 @@ std::vector<StageSchema> MakeSchemas() {
   };
   all.push_back(std::move(doctor));
   AddWlamSchemas(&all);
+  AddGpmSchemas(&all);
   return all;
 }
 

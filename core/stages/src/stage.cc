@@ -10,6 +10,9 @@
 #include <sstream>
 
 #include "wla3/stages/doctor.h"
+#include "wla3/stages/gpm_mid_stage.h"
+#include "wla3/stages/gpm_post_stage.h"
+#include "wla3/stages/lacwm_stage.h"
 
 namespace wla3::stages {
 
@@ -70,6 +73,9 @@ std::vector<std::string> StageRegistry::Kinds() const {
 void RegisterBuiltinStages(StageRegistry& registry) {
   // One line per stage kind; keep in step with core/jobs/src/stage_schema.cc.
   (void)registry.Register("doctor", [] { return MakeDoctorStage(); });
+  (void)registry.Register("lacwm", [] { return MakeLacwmStage(); });
+  (void)registry.Register("gpm_mid", [] { return MakeGpmMidStage(); });
+  (void)registry.Register("gpm_post", [] { return MakeGpmPostStage(); });
 }
 
 Status WriteFileAtomic(const std::string& path, const std::string& data) {
