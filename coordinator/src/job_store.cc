@@ -146,9 +146,9 @@ bool IsTerminalJobState(const std::string& state) {
 
 Expected<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
   sqlite3* db = nullptr;
-  int rc = sqlite3_open_v2(path.c_str(), &db,
-                           SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
-                           nullptr);
+  int rc =
+      sqlite3_open_v2(path.c_str(), &db,
+                      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX, nullptr);
   if (rc != SQLITE_OK) {
     std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
     sqlite3_close(db);
@@ -160,13 +160,13 @@ Expected<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
   // transaction (the WAL is written before COMMIT returns), readers never block the
   // writer, and commits do not wait for an fsync each (a power cut may lose the last
   // few; FULL would avoid that at one fsync per commit).
-  Status s = store->Exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; "
-                         "PRAGMA foreign_keys=ON;");
+  Status s = store->Exec(
+      "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; "
+      "PRAGMA foreign_keys=ON;");
   if (!s.ok()) return s.WithContext("job store " + path);
   s = store->Exec(kSchema);
   if (!s.ok()) {
-    return Status::Corruption("job store " + path + ": not a wla3 job store (" + s.message() +
-                              ")");
+    return Status::Corruption("job store " + path + ": not a wla3 job store (" + s.message() + ")");
   }
   {
     Stmt q(db, "SELECT value FROM meta WHERE key='schema_version'");
@@ -175,9 +175,9 @@ Expected<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path) {
     if (row) {
       int v = std::stoi(q.Text(0));
       if (v > kSchemaVersion)
-        return Status::Corruption("job store " + path + ": schema version " +
-                                  std::to_string(v) + " is newer than this build's " +
-                                  std::to_string(kSchemaVersion) + "; use a newer wla3");
+        return Status::Corruption("job store " + path + ": schema version " + std::to_string(v) +
+                                  " is newer than this build's " + std::to_string(kSchemaVersion) +
+                                  "; use a newer wla3");
     } else {
       Stmt ins(db, "INSERT INTO meta(key, value) VALUES('schema_version', ?)");
       WLA3_RETURN_IF_ERROR(ins.Prepared());
@@ -231,8 +231,9 @@ Expected<JobRecord> JobStore::CreateJob(const jobs::JobSpec& spec, const std::st
   JobRecord out;
   Status s = Transaction([&]() -> Status {
     if (!client_request.empty()) {
-      Stmt q(db_, (std::string("SELECT ") + kJobColumns +
-                   " FROM jobs WHERE client_request = ?").c_str());
+      Stmt q(
+          db_,
+          (std::string("SELECT ") + kJobColumns + " FROM jobs WHERE client_request = ?").c_str());
       WLA3_RETURN_IF_ERROR(q.Prepared());
       q.Bind(client_request);
       WLA3_ASSIGN_OR_RETURN(bool row, q.Step());
@@ -247,8 +248,13 @@ Expected<JobRecord> JobStore::CreateJob(const jobs::JobSpec& spec, const std::st
              "INSERT INTO jobs(id, name, spec_name, spec_yaml, client_request, state, "
              "created_ms, updated_ms) VALUES('', ?, ?, ?, ?, ?, ?, ?)");
     WLA3_RETURN_IF_ERROR(ins.Prepared());
-    ins.Bind(spec.name).Bind(spec_name).Bind(spec_yaml).BindNullIfEmpty(client_request)
-        .Bind(std::string(kJobQueued)).Bind(now_ms).Bind(now_ms);
+    ins.Bind(spec.name)
+        .Bind(spec_name)
+        .Bind(spec_yaml)
+        .BindNullIfEmpty(client_request)
+        .Bind(std::string(kJobQueued))
+        .Bind(now_ms)
+        .Bind(now_ms);
     WLA3_RETURN_IF_ERROR(ins.Run());
     int64_t seq = sqlite3_last_insert_rowid(db_);
     std::string id = "job-" + std::to_string(seq);
@@ -276,9 +282,17 @@ Expected<JobRecord> JobStore::CreateJob(const jobs::JobSpec& spec, const std::st
               "checkpoint_path, checkpoint_step, started_ms, ended_ms) "
               "VALUES(?,?,?,?,?,?,?,?,0,0,?,?,0,0,?,'{}','','','',0,0,0)");
       WLA3_RETURN_IF_ERROR(si.Prepared());
-      si.Bind(r.job_id).Bind(r.index).Bind(r.name).Bind(r.kind).Bind(r.state)
-          .Bind(r.world_min).Bind(r.world_max).Bind(r.max_attempts).Bind(r.options_json)
-          .Bind(r.checkpoint_interval).Bind(r.unit);
+      si.Bind(r.job_id)
+          .Bind(r.index)
+          .Bind(r.name)
+          .Bind(r.kind)
+          .Bind(r.state)
+          .Bind(r.world_min)
+          .Bind(r.world_max)
+          .Bind(r.max_attempts)
+          .Bind(r.options_json)
+          .Bind(r.checkpoint_interval)
+          .Bind(r.unit);
       WLA3_RETURN_IF_ERROR(si.Run());
     }
     WLA3_RETURN_IF_ERROR(AddEvent(id, "submitted",
@@ -325,7 +339,11 @@ Status JobStore::UpdateJob(const JobRecord& j) {
          "UPDATE jobs SET state=?, message=?, result_json=?, updated_ms=?, ended_ms=? "
          "WHERE id=?");
   WLA3_RETURN_IF_ERROR(q.Prepared());
-  q.Bind(j.state).Bind(j.message).Bind(j.result_json).Bind(j.updated_ms).Bind(j.ended_ms)
+  q.Bind(j.state)
+      .Bind(j.message)
+      .Bind(j.result_json)
+      .Bind(j.updated_ms)
+      .Bind(j.ended_ms)
       .Bind(j.id);
   WLA3_RETURN_IF_ERROR(q.Run());
   if (sqlite3_changes(db_) != 1) return Status::NotFound("no job " + j.id);
@@ -380,10 +398,21 @@ Status JobStore::UpdateStage(const StageRecord& r) {
          "unit=?, metrics_json=?, result_json=?, message=?, checkpoint_path=?, "
          "checkpoint_step=?, started_ms=?, ended_ms=? WHERE job_id=? AND idx=?");
   WLA3_RETURN_IF_ERROR(q.Prepared());
-  q.Bind(r.state).Bind(r.attempts_used).Bind(r.attempts_started).Bind(r.step).Bind(r.total)
-      .Bind(r.unit).Bind(r.metrics_json).Bind(r.result_json).Bind(r.message)
-      .Bind(r.checkpoint_path).Bind(r.checkpoint_step).Bind(r.started_ms).Bind(r.ended_ms)
-      .Bind(r.job_id).Bind(r.index);
+  q.Bind(r.state)
+      .Bind(r.attempts_used)
+      .Bind(r.attempts_started)
+      .Bind(r.step)
+      .Bind(r.total)
+      .Bind(r.unit)
+      .Bind(r.metrics_json)
+      .Bind(r.result_json)
+      .Bind(r.message)
+      .Bind(r.checkpoint_path)
+      .Bind(r.checkpoint_step)
+      .Bind(r.started_ms)
+      .Bind(r.ended_ms)
+      .Bind(r.job_id)
+      .Bind(r.index);
   WLA3_RETURN_IF_ERROR(q.Run());
   if (sqlite3_changes(db_) != 1)
     return Status::NotFound("no stage " + std::to_string(r.index) + " of job " + r.job_id);
@@ -392,19 +421,34 @@ Status JobStore::UpdateStage(const StageRecord& r) {
 
 Status JobStore::InsertAttempt(const AttemptRecord& a) {
   return Transaction([&]() -> Status {
-    Stmt q(db_, (std::string("INSERT INTO attempts(") + kAttemptColumns +
-                 ") VALUES(?,?,?,?,?,?,?,?,?)").c_str());
+    Stmt q(db_,
+           (std::string("INSERT INTO attempts(") + kAttemptColumns + ") VALUES(?,?,?,?,?,?,?,?,?)")
+               .c_str());
     WLA3_RETURN_IF_ERROR(q.Prepared());
-    q.Bind(a.id).Bind(a.job_id).Bind(a.stage_index).Bind(a.number).Bind(a.generation)
-        .Bind(a.state).Bind(a.message).Bind(a.started_ms).Bind(a.ended_ms);
+    q.Bind(a.id)
+        .Bind(a.job_id)
+        .Bind(a.stage_index)
+        .Bind(a.number)
+        .Bind(a.generation)
+        .Bind(a.state)
+        .Bind(a.message)
+        .Bind(a.started_ms)
+        .Bind(a.ended_ms);
     WLA3_RETURN_IF_ERROR(q.Run());
     for (const RankRecord& r : a.ranks) {
       Stmt ri(db_,
               "INSERT INTO attempt_ranks(attempt_id, rank, worker_id, state, step, total, "
               "metrics_json, result_json, message) VALUES(?,?,?,?,?,?,?,?,?)");
       WLA3_RETURN_IF_ERROR(ri.Prepared());
-      ri.Bind(a.id).Bind(r.rank).Bind(r.worker_id).Bind(r.state).Bind(r.step).Bind(r.total)
-          .Bind(r.metrics_json).Bind(r.result_json).Bind(r.message);
+      ri.Bind(a.id)
+          .Bind(r.rank)
+          .Bind(r.worker_id)
+          .Bind(r.state)
+          .Bind(r.step)
+          .Bind(r.total)
+          .Bind(r.metrics_json)
+          .Bind(r.result_json)
+          .Bind(r.message);
       WLA3_RETURN_IF_ERROR(ri.Run());
     }
     return Status::Ok();
@@ -423,8 +467,14 @@ Status JobStore::UpdateAttempt(const AttemptRecord& a) {
               "UPDATE attempt_ranks SET state=?, step=?, total=?, metrics_json=?, "
               "result_json=?, message=? WHERE attempt_id=? AND rank=?");
       WLA3_RETURN_IF_ERROR(ru.Prepared());
-      ru.Bind(r.state).Bind(r.step).Bind(r.total).Bind(r.metrics_json).Bind(r.result_json)
-          .Bind(r.message).Bind(a.id).Bind(r.rank);
+      ru.Bind(r.state)
+          .Bind(r.step)
+          .Bind(r.total)
+          .Bind(r.metrics_json)
+          .Bind(r.result_json)
+          .Bind(r.message)
+          .Bind(a.id)
+          .Bind(r.rank);
       WLA3_RETURN_IF_ERROR(ru.Run());
     }
     return Status::Ok();
@@ -459,7 +509,8 @@ Status LoadRanks(sqlite3* db, AttemptRecord& a) {
 Expected<std::vector<AttemptRecord>> QueryAttempts(sqlite3* db, const std::string& where,
                                                    const std::string* bind) {
   Stmt q(db, (std::string("SELECT ") + kAttemptColumns + " FROM attempts WHERE " + where +
-              " ORDER BY started_ms, id").c_str());
+              " ORDER BY started_ms, id")
+                 .c_str());
   WLA3_RETURN_IF_ERROR(q.Prepared());
   if (bind) q.Bind(*bind);
   std::vector<AttemptRecord> out;
@@ -499,8 +550,15 @@ Status JobStore::AddArtifact(const ArtifactRecord& a) {
          "INSERT OR REPLACE INTO artifacts(job_id, stage_idx, attempt_id, kind, path, sha256, "
          "size, producer, created_ms) VALUES(?,?,?,?,?,?,?,?,?)");
   WLA3_RETURN_IF_ERROR(q.Prepared());
-  q.Bind(a.job_id).Bind(a.stage_index).Bind(a.attempt_id).Bind(a.kind).Bind(a.path)
-      .Bind(a.sha256).Bind(a.size).Bind(a.producer).Bind(a.created_ms);
+  q.Bind(a.job_id)
+      .Bind(a.stage_index)
+      .Bind(a.attempt_id)
+      .Bind(a.kind)
+      .Bind(a.path)
+      .Bind(a.sha256)
+      .Bind(a.size)
+      .Bind(a.producer)
+      .Bind(a.created_ms);
   return q.Run();
 }
 
@@ -539,8 +597,8 @@ Status JobStore::AddEvent(const std::string& job_id, const std::string& kind,
   return q.Run();
 }
 
-Expected<std::vector<EventRecord>> JobStore::EventsOf(const std::string& job_id,
-                                                      int64_t after_seq, int limit) {
+Expected<std::vector<EventRecord>> JobStore::EventsOf(const std::string& job_id, int64_t after_seq,
+                                                      int limit) {
   std::lock_guard<std::recursive_mutex> lock(mu_);
   std::string sql =
       "SELECT seq, job_id, time_ms, kind, message FROM events WHERE job_id = ? AND seq > ? "

@@ -4,10 +4,10 @@
 //
 // SIGINT/SIGTERM stop it cleanly; kill -9 loses nothing acknowledged (the store is
 // SQLite in WAL mode), and a restart on the same --db carries on where it stopped.
+#include <condition_variable>
 #include <csignal>
 #include <iostream>
 #include <mutex>
-#include <condition_variable>
 
 #include <CLI/CLI.hpp>
 

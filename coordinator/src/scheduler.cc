@@ -106,9 +106,11 @@ Status SchedulerOptions::Validate() const {
   if (tick_ms < 10 || tick_ms > 10000)
     return Status::InvalidArgument("Violated constraint: SchedulerOptions::tick_ms in [10, 10000]");
   if (progress_persist_ms < 0)
-    return Status::InvalidArgument("Violated constraint: SchedulerOptions::progress_persist_ms >= 0");
+    return Status::InvalidArgument(
+        "Violated constraint: SchedulerOptions::progress_persist_ms >= 0");
   if (max_request_bytes < 1024)
-    return Status::InvalidArgument("Violated constraint: SchedulerOptions::max_request_bytes >= 1024");
+    return Status::InvalidArgument(
+        "Violated constraint: SchedulerOptions::max_request_bytes >= 1024");
   return Status::Ok();
 }
 
@@ -127,8 +129,7 @@ Status Scheduler::Start() {
   WLA3_RETURN_IF_ERROR(options_.Validate());
   std::error_code ec;
   std::filesystem::create_directories(options_.artifact_dir, ec);
-  if (ec)
-    return Status::IoError("artifact dir " + options_.artifact_dir + ": " + ec.message());
+  if (ec) return Status::IoError("artifact dir " + options_.artifact_dir + ": " + ec.message());
   {
     std::lock_guard<std::mutex> lock(mu_);
     WLA3_ASSIGN_OR_RETURN(auto running, store_->RunningAttempts());
@@ -295,20 +296,20 @@ Status Scheduler::TrySchedule(const JobRecord& job, std::set<std::string>& free,
   j.updated_ms = now;
   std::string placement;
   for (const auto& rk : a.ranks)
-    placement += (placement.empty() ? "" : ", ") + rk.worker_id + " (rank " +
-                 std::to_string(rk.rank) + ")";
+    placement +=
+        (placement.empty() ? "" : ", ") + rk.worker_id + " (rank " + std::to_string(rk.rank) + ")";
   WLA3_RETURN_IF_ERROR(store_->Transaction([&]() -> Status {
     WLA3_RETURN_IF_ERROR(store_->InsertAttempt(a));
     WLA3_RETURN_IF_ERROR(store_->UpdateStage(*next));
     WLA3_RETURN_IF_ERROR(store_->UpdateJob(j));
-    return store_->AddEvent(job.id, "attempt_started",
-                            "stage " + next->name + " attempt " + std::to_string(a.number) +
-                                " (" + a.id + ") on " + placement +
-                                (next->checkpoint_path.empty()
-                                     ? ""
-                                     : ", resuming from step " +
-                                           std::to_string(next->checkpoint_step)),
-                            now);
+    return store_->AddEvent(
+        job.id, "attempt_started",
+        "stage " + next->name + " attempt " + std::to_string(a.number) + " (" + a.id + ") on " +
+            placement +
+            (next->checkpoint_path.empty()
+                 ? ""
+                 : ", resuming from step " + std::to_string(next->checkpoint_step)),
+        now);
   }));
   WLA3_LOG(kInfo, kLog) << "attempt " << a.id << " started on " << placement;
 
@@ -483,7 +484,8 @@ void Scheduler::HandleWorkerStatus(const jobs::WorkerStatusMsg& s) {
   std::lock_guard<std::mutex> lock(mu_);
   int64_t now = WallMillis();
   if (members_.Update(s, now)) {
-    WLA3_LOG(kInfo, kLog) << "worker " << s.worker_id << " joined (" << s.host << ", " << s.cores << " cores)";
+    WLA3_LOG(kInfo, kLog) << "worker " << s.worker_id << " joined (" << s.host << ", " << s.cores
+                          << " cores)";
   }
   std::vector<std::pair<std::string, std::string>> lost;
   for (auto& [id, r] : running_) {
@@ -530,7 +532,8 @@ void Scheduler::HandleWorkerLost(const std::string& worker_id) {
     for (const auto& rk : r.rec.ranks)
       if (rk.worker_id == worker_id && rk.state == jobs::kReportRunning) hit.push_back(id);
   for (const auto& id : hit) {
-    Status s = EndAttempt(id, kAttemptLost, "worker " + worker_id + " lost (liveliness)", true, now);
+    Status s =
+        EndAttempt(id, kAttemptLost, "worker " + worker_id + " lost (liveliness)", true, now);
     if (!s.ok()) {
       WLA3_LOG(kError, kLog) << s.ToString();
     }
@@ -572,10 +575,10 @@ void Scheduler::HandleReport(const jobs::AttemptReportMsg& r) {
   if (rk.state != jobs::kReportRunning) return;  // already final
   if (r.state == jobs::kReportRunning && !r.message.empty() && r.message != rk.message) {
     // A stage's log line becomes an event, so `wla3 logs` shows it.
-    Status s = store_->AddEvent(r.job_id, "log",
-                                "rank " + std::to_string(r.rank) + " (" + r.worker_id + "): " +
-                                    r.message.substr(0, 4096),
-                                now);
+    Status s = store_->AddEvent(
+        r.job_id, "log",
+        "rank " + std::to_string(r.rank) + " (" + r.worker_id + "): " + r.message.substr(0, 4096),
+        now);
     if (!s.ok()) {
       WLA3_LOG(kError, kLog) << s.ToString();
     }
@@ -726,16 +729,17 @@ void Scheduler::PublishJob(const std::string& job_id) {
 
 jobs::ControlReplyMsg Scheduler::HandleRequest(const jobs::ControlRequestMsg& r) {
   if (r.version != jobs::kControlVersion)
-    return Reply(r, Status::FailedPrecondition(
-                        "request version " + std::to_string(r.version) +
-                        " is not the coordinator's " + std::to_string(jobs::kControlVersion) +
-                        "; use a matching wla3 CLI"));
+    return Reply(r, Status::FailedPrecondition("request version " + std::to_string(r.version) +
+                                               " is not the coordinator's " +
+                                               std::to_string(jobs::kControlVersion) +
+                                               "; use a matching wla3 CLI"));
   if (r.request_id.size() > 256 || r.client_id.size() > 256 || r.op.size() > 64 ||
       r.job_id.size() > 256 || r.spec_name.size() > 4096 || r.args_json.size() > 65536 ||
       r.spec_text.size() > options_.max_request_bytes)
-    return Reply(r, Status::InvalidArgument("request field too long (limits: ids 256 bytes, "
-                                            "spec " + std::to_string(options_.max_request_bytes) +
-                                            " bytes)"));
+    return Reply(r,
+                 Status::InvalidArgument("request field too long (limits: ids 256 bytes, "
+                                         "spec " +
+                                         std::to_string(options_.max_request_bytes) + " bytes)"));
   try {
     if (r.op == jobs::kOpSubmit) return Submit(r);
     if (r.op == jobs::kOpCancel) return Cancel(r);
@@ -785,8 +789,8 @@ jobs::ControlReplyMsg Scheduler::Cancel(const jobs::ControlRequestMsg& r) {
   if (IsTerminalJobState(job->state))
     return Reply(r, Status::FailedPrecondition("job " + job->id + " has already " +
                                                (job->state == kJobSucceeded ? "succeeded"
-                                                : job->state == kJobFailed ? "failed"
-                                                                          : "been cancelled")));
+                                                : job->state == kJobFailed  ? "failed"
+                                                                            : "been cancelled")));
   int64_t now = WallMillis();
   JobRecord j = *job;
   j.state = kJobCancelled;
@@ -853,9 +857,13 @@ jobs::ControlReplyMsg Scheduler::StatusOf(const jobs::ControlRequestMsg& r) {
   }
   body["artifacts"] = json::array();
   for (auto& a : *artifacts)
-    body["artifacts"].push_back({{"stage_index", a.stage_index}, {"attempt", a.attempt_id},
-                                 {"kind", a.kind}, {"path", a.path}, {"sha256", a.sha256},
-                                 {"size", a.size}, {"producer", a.producer}});
+    body["artifacts"].push_back({{"stage_index", a.stage_index},
+                                 {"attempt", a.attempt_id},
+                                 {"kind", a.kind},
+                                 {"path", a.path},
+                                 {"sha256", a.sha256},
+                                 {"size", a.size},
+                                 {"producer", a.producer}});
   return Reply(r, Status::Ok(), body);
 }
 
@@ -907,7 +915,8 @@ jobs::ControlReplyMsg Scheduler::Logs(const jobs::ControlRequestMsg& r) {
   if (!events.ok()) return Reply(r, events.status());
   json body = json::array();
   for (const auto& e : *events)
-    body.push_back({{"seq", e.seq}, {"time_ms", e.time_ms}, {"kind", e.kind}, {"message", e.message}});
+    body.push_back(
+        {{"seq", e.seq}, {"time_ms", e.time_ms}, {"kind", e.kind}, {"message", e.message}});
   return Reply(r, Status::Ok(), {{"job_id", r.job_id}, {"events", body}});
 }
 

@@ -168,9 +168,9 @@ void Worker::OnAssignment(const jobs::AssignmentMsg& a) {
     // Transient-local replays deliver the latest assignment again: never run twice.
     if (finished_set_.count(a.attempt_id) || a.attempt_id == current_attempt_) return;
     if (draining_ || !current_attempt_.empty()) {
-      std::string why = draining_ ? "worker " + options_.worker_id + " is draining"
-                                  : "worker " + options_.worker_id + " is busy with " +
-                                        current_attempt_;
+      std::string why = draining_
+                            ? "worker " + options_.worker_id + " is draining"
+                            : "worker " + options_.worker_id + " is busy with " + current_attempt_;
       finished_.push_back(a.attempt_id);
       finished_set_.insert(a.attempt_id);
       ReportFinal(a, draining_ ? jobs::kReportHandedBack : jobs::kReportFailed, why, "");
@@ -189,8 +189,8 @@ void Worker::OnAssignment(const jobs::AssignmentMsg& a) {
 }
 
 void Worker::RunAttempt(jobs::AssignmentMsg a, std::shared_ptr<stages::CancellationToken> cancel) {
-  WLA3_LOG(kInfo, kLog) << "running " << a.attempt_id << " (" << a.stage_kind << ", rank "
-                        << a.rank << " of " << a.world << ")";
+  WLA3_LOG(kInfo, kLog) << "running " << a.attempt_id << " (" << a.stage_kind << ", rank " << a.rank
+                        << " of " << a.world << ")";
   const jobs::StageSchema* schema = jobs::FindStageSchema(a.stage_kind);
   AttemptReporter reporter(this, a, schema ? schema->step_unit : "step");
   reporter.Start();
@@ -233,7 +233,9 @@ void Worker::RunAttempt(jobs::AssignmentMsg a, std::shared_ptr<stages::Cancellat
       ctx.options = std::move(*options);
       ctx.reporter = &reporter;
       ctx.cancel = cancel.get();
-      ctx.echo = [this](const jobs::EchoRequestMsg& r, Deadline d) { return transport_->Echo(r, d); };
+      ctx.echo = [this](const jobs::EchoRequestMsg& r, Deadline d) {
+        return transport_->Echo(r, d);
+      };
       ctx.dds = options_.dds;
       ctx.host = options_.host;
       ctx.cores = options_.cores;
@@ -276,7 +278,8 @@ bool Worker::Drain(Deadline deadline) {
   draining_ = true;
   state_ = current_attempt_.empty() ? jobs::kWorkerDraining : state_;
   PublishStatusLocked();
-  WLA3_LOG(kInfo, kLog) << "draining" << (current_attempt_.empty() ? "" : ": waiting for " + current_attempt_);
+  WLA3_LOG(kInfo, kLog) << "draining"
+                        << (current_attempt_.empty() ? "" : ": waiting for " + current_attempt_);
   if (idle_cv_.wait_until(lock, deadline.at(), [&] { return current_attempt_.empty(); }))
     return true;
   WLA3_LOG(kWarning, kLog) << "drain deadline passed: handing " << current_attempt_ << " back";

@@ -58,9 +58,12 @@ std::string Duration(double secs) {
   if (!std::isfinite(secs) || secs < 0) return "?";
   int64_t s = int64_t(secs + 0.5);
   std::ostringstream o;
-  if (s >= 3600) o << s / 3600 << "h" << (s % 3600) / 60 << "m";
-  else if (s >= 60) o << s / 60 << "m" << s % 60 << "s";
-  else o << s << "s";
+  if (s >= 3600)
+    o << s / 3600 << "h" << (s % 3600) / 60 << "m";
+  else if (s >= 60)
+    o << s / 60 << "m" << s % 60 << "s";
+  else
+    o << s << "s";
   return o.str();
 }
 
@@ -106,11 +109,15 @@ int ExitForJobState(const std::string& state) {
 
 int ExitCodeFor(const Status& s) {
   switch (s.code()) {
-    case Code::kOk: return kExitOk;
+    case Code::kOk:
+      return kExitOk;
     case Code::kUnavailable:
-    case Code::kTimeout: return kExitUnavailable;
-    case Code::kInternal: return kExitInternal;
-    default: return kExitRefused;
+    case Code::kTimeout:
+      return kExitUnavailable;
+    case Code::kInternal:
+      return kExitInternal;
+    default:
+      return kExitRefused;
   }
 }
 
@@ -146,8 +153,7 @@ std::string ProgressBar(int64_t done, int64_t total, int width) {
   return "[" + std::string(size_t(filled), '#') + std::string(size_t(width - filled), '-') + "]";
 }
 
-Cli::Cli(jobs::ClientTransport* transport, CliOptions options, std::ostream& out,
-         std::ostream& err)
+Cli::Cli(jobs::ClientTransport* transport, CliOptions options, std::ostream& out, std::ostream& err)
     : transport_(transport), options_(options), out_(out), err_(err) {
   client_id_ = "wla3-cli-" + std::to_string(::getpid()) + "-" +
                Hex64(Hash64(std::to_string(MonotonicNanos())));
@@ -216,8 +222,7 @@ int Cli::Submit(const std::string& path) {
   req.spec_name = path;
   req.spec_text = text.str();
   // Unique per submit, the same for its retry (see below).
-  req.args_json =
-      json{{"submit_key", client_id_ + "-" + std::to_string(++submits_)}}.dump();
+  req.args_json = json{{"submit_key", client_id_ + "-" + std::to_string(++submits_)}}.dump();
   req.client_id = client_id_;
   auto r = transport_->Call(req, Deadline::InMillis(options_.request_timeout_ms));
   if (!r.ok() && r.status().code() == Code::kTimeout) {
@@ -258,11 +263,11 @@ int Cli::Status(const std::string& job_id) {
   if (job_id.empty()) {
     std::vector<std::vector<std::string>> rows;
     for (const auto& j : body.value("jobs", json::array())) {
-      rows.push_back({Str(j, "id"), Str(j, "name"), Str(j, "state"),
-                      std::to_string(Int(j, "stages_done")) + "/" +
-                          std::to_string(Int(j, "stage_count")),
-                      Str(j, "current_stage", "-").empty() ? "-" : Str(j, "current_stage"),
-                      FormatUtc(Int(j, "updated_ms"))});
+      rows.push_back(
+          {Str(j, "id"), Str(j, "name"), Str(j, "state"),
+           std::to_string(Int(j, "stages_done")) + "/" + std::to_string(Int(j, "stage_count")),
+           Str(j, "current_stage", "-").empty() ? "-" : Str(j, "current_stage"),
+           FormatUtc(Int(j, "updated_ms"))});
     }
     if (rows.empty()) {
       out_ << "no jobs\n";
@@ -277,20 +282,20 @@ int Cli::Status(const std::string& job_id) {
        << Str(body, "spec_name") << "\n";
   std::vector<std::vector<std::string>> rows;
   for (const auto& s : body.value("stages", json::array())) {
-    rows.push_back({std::to_string(Int(s, "index")), Str(s, "name"), Str(s, "kind"),
-                    Str(s, "state"),
-                    std::to_string(Int(s, "step")) + "/" + std::to_string(Int(s, "total")) + " " +
-                        Str(s, "unit"),
-                    std::to_string(Int(s, "attempts_used")) + "/" +
-                        std::to_string(Int(s, "max_attempts")),
-                    Str(s, "message")});
+    rows.push_back(
+        {std::to_string(Int(s, "index")), Str(s, "name"), Str(s, "kind"), Str(s, "state"),
+         std::to_string(Int(s, "step")) + "/" + std::to_string(Int(s, "total")) + " " +
+             Str(s, "unit"),
+         std::to_string(Int(s, "attempts_used")) + "/" + std::to_string(Int(s, "max_attempts")),
+         Str(s, "message")});
   }
   out_ << RenderTable({"#", "stage", "kind", "state", "progress", "attempts", "message"}, rows);
   rows.clear();
   for (const auto& a : body.value("attempts", json::array())) {
     std::string placement;
     for (const auto& r : a.value("ranks", json::array()))
-      placement += (placement.empty() ? "" : ", ") + Str(r, "worker") + ":" + std::to_string(Int(r, "rank"));
+      placement +=
+          (placement.empty() ? "" : ", ") + Str(r, "worker") + ":" + std::to_string(Int(r, "rank"));
     rows.push_back({Str(a, "id"), Str(a, "state"), placement, Str(a, "message")});
   }
   if (!rows.empty()) out_ << RenderTable({"attempt", "state", "workers", "message"}, rows);
@@ -388,7 +393,8 @@ int Cli::Watch(const std::string& job_id) {
   jobs::JobStateMsg cur;
   int code = 0;
   if (!poll(&cur, &code)) {
-    if (code == kExitUnavailable) err_ << "wla3: cannot watch " << job_id << ": no coordinator reachable\n";
+    if (code == kExitUnavailable)
+      err_ << "wla3: cannot watch " << job_id << ": no coordinator reachable\n";
     return code;
   }
   Deadline overall = options_.watch_timeout_ms > 0 ? Deadline::InMillis(options_.watch_timeout_ms)
@@ -399,10 +405,17 @@ int Cli::Watch(const std::string& job_id) {
   bool drew_in_place = false;
   auto draw = [&](const jobs::JobStateMsg& s) {
     if (options_.json) {
-      json j = {{"job_id", s.job_id}, {"state", s.state}, {"stage", s.stage_name},
-                {"stage_index", s.stage_index}, {"stage_count", s.stage_count},
-                {"step", s.step}, {"total", s.total}, {"unit", s.unit}, {"rate", s.rate},
-                {"metrics", Parse(s.metrics_json)}, {"message", s.message}};
+      json j = {{"job_id", s.job_id},
+                {"state", s.state},
+                {"stage", s.stage_name},
+                {"stage_index", s.stage_index},
+                {"stage_count", s.stage_count},
+                {"step", s.step},
+                {"total", s.total},
+                {"unit", s.unit},
+                {"rate", s.rate},
+                {"metrics", Parse(s.metrics_json)},
+                {"message", s.message}};
       std::string line = j.dump();
       if (line != last_line) out_ << line << "\n" << std::flush;
       last_line = line;
@@ -437,7 +450,8 @@ int Cli::Watch(const std::string& job_id) {
   while (!(cur.state == "succeeded" || cur.state == "failed" || cur.state == "cancelled")) {
     if (overall.Expired()) {
       if (drew_in_place) out_ << "\n";
-      err_ << "wla3: watch " << job_id << ": gave up after --timeout (job still " << cur.state << ")\n";
+      err_ << "wla3: watch " << job_id << ": gave up after --timeout (job still " << cur.state
+           << ")\n";
       return kExitUnavailable;
     }
     std::optional<jobs::JobStateMsg> next;
@@ -480,7 +494,9 @@ int Cli::Watch(const std::string& job_id) {
   int pc = 0;
   if (poll(&final_state, &pc)) cur = final_state;
   if (options_.json) {
-    json j = {{"job_id", cur.job_id}, {"state", cur.state}, {"message", cur.message},
+    json j = {{"job_id", cur.job_id},
+              {"state", cur.state},
+              {"message", cur.message},
               {"result", cur.result_json.empty() ? json() : Parse(cur.result_json)}};
     out_ << j.dump() << "\n";
   } else {

@@ -300,8 +300,8 @@ using EchoServer = dds::RpcServer<ctl::EchoRequestPubSubType, ctl::EchoReplyPubS
 using EchoClient = dds::RpcClient<ctl::EchoRequestPubSubType, ctl::EchoReplyPubSubType>;
 
 std::string Where(const DdsTransportOptions& o) {
-  std::string s = "DDS domain " + std::to_string(o.participant.domain) + ", profile " +
-                  o.participant.profile;
+  std::string s =
+      "DDS domain " + std::to_string(o.participant.domain) + ", profile " + o.participant.profile;
   if (!o.participant.discovery_server.empty())
     s += ", discovery server " + o.participant.discovery_server;
   return s;
@@ -396,33 +396,32 @@ class DdsCoordinator final : public CoordinatorTransport {
       }
       if (last) dispatcher_->Post([this, s = *last] { handlers_.on_worker_status(s); });
     };
+    WLA3_ASSIGN_OR_RETURN(status_r_,
+                          StatusR::Create(
+                              p, kWorkerStatusTopic, LatestPerKey(options_.liveliness_lease_ms),
+                              [this](const ctl::WorkerStatus& s, const dds::SampleMeta& meta) {
+                                if (s.version() != kControlVersion) return;
+                                WorkerStatusMsg m = FromIdl(s);
+                                {
+                                  std::lock_guard<std::mutex> lock(mu_);
+                                  guid_to_worker_[meta.writer_guid] = s.worker_id();
+                                  worker_guid_[s.worker_id()] = meta.writer_guid;
+                                  last_status_[meta.writer_guid] = m;
+                                }
+                                dispatcher_->Post([this, m] { handlers_.on_worker_status(m); });
+                              },
+                              ev));
     WLA3_ASSIGN_OR_RETURN(
-        status_r_,
-        StatusR::Create(
-            p, kWorkerStatusTopic, LatestPerKey(options_.liveliness_lease_ms),
-            [this](const ctl::WorkerStatus& s, const dds::SampleMeta& meta) {
-              if (s.version() != kControlVersion) return;
-              WorkerStatusMsg m = FromIdl(s);
-              {
-                std::lock_guard<std::mutex> lock(mu_);
-                guid_to_worker_[meta.writer_guid] = s.worker_id();
-                worker_guid_[s.worker_id()] = meta.writer_guid;
-                last_status_[meta.writer_guid] = m;
-              }
-              dispatcher_->Post([this, m] { handlers_.on_worker_status(m); });
-            },
-            ev));
-    WLA3_ASSIGN_OR_RETURN(
-        report_r_, ReportR::Create(p, kReportTopic, LatestPerKey(),
-                                   [this](const ctl::AttemptReport& r, const dds::SampleMeta&) {
-                                     if (r.version() != kControlVersion) return;
-                                     dispatcher_->Post(
-                                         [this, m = FromIdl(r)] { handlers_.on_report(m); });
-                                   }));
-    WLA3_ASSIGN_OR_RETURN(
-        jobs_s_, JobsServer::Create(p, kJobsService, [this](const ctl::ControlRequest& r) {
-          return ToIdl(handlers_.on_request(FromIdl(r)));
-        }));
+        report_r_,
+        ReportR::Create(p, kReportTopic, LatestPerKey(),
+                        [this](const ctl::AttemptReport& r, const dds::SampleMeta&) {
+                          if (r.version() != kControlVersion) return;
+                          dispatcher_->Post([this, m = FromIdl(r)] { handlers_.on_report(m); });
+                        }));
+    WLA3_ASSIGN_OR_RETURN(jobs_s_,
+                          JobsServer::Create(p, kJobsService, [this](const ctl::ControlRequest& r) {
+                            return ToIdl(handlers_.on_request(FromIdl(r)));
+                          }));
     WLA3_ASSIGN_OR_RETURN(echo_s_,
                           EchoServer::Create(p, kEchoService, [this](const ctl::EchoRequest& r) {
                             return ToIdl(handlers_.on_echo(FromIdl(r)));
@@ -487,13 +486,13 @@ class DdsWorker final : public WorkerTransport {
   Status Start(const std::string& worker_id, Handlers h) override {
     worker_id_ = worker_id;
     handlers_ = std::move(h);
-    WLA3_ASSIGN_OR_RETURN(
-        assign_r_, AssignR::Create(*participant_, kAssignmentTopic, LatestPerKey(),
-                                   [this](const ctl::Assignment& a, const dds::SampleMeta&) {
-                                     if (a.version() != kControlVersion) return;
-                                     if (a.worker_id() != worker_id_) return;
-                                     handlers_.on_assignment(FromIdl(a));
-                                   }));
+    WLA3_ASSIGN_OR_RETURN(assign_r_,
+                          AssignR::Create(*participant_, kAssignmentTopic, LatestPerKey(),
+                                          [this](const ctl::Assignment& a, const dds::SampleMeta&) {
+                                            if (a.version() != kControlVersion) return;
+                                            if (a.worker_id() != worker_id_) return;
+                                            handlers_.on_assignment(FromIdl(a));
+                                          }));
     return Status::Ok();
   }
 
@@ -584,13 +583,12 @@ class DdsClient final : public ClientTransport {
 
   Status SubscribeWorkerStatus(std::function<void(const WorkerStatusMsg&)> on_status) override {
     WLA3_ASSIGN_OR_RETURN(
-        status_r_,
-        StatusR::Create(*participant_, kWorkerStatusTopic,
-                        LatestPerKey(options_.liveliness_lease_ms),
-                        [on_status](const ctl::WorkerStatus& s, const dds::SampleMeta&) {
-                          if (s.version() != kControlVersion) return;
-                          on_status(FromIdl(s));
-                        }));
+        status_r_, StatusR::Create(*participant_, kWorkerStatusTopic,
+                                   LatestPerKey(options_.liveliness_lease_ms),
+                                   [on_status](const ctl::WorkerStatus& s, const dds::SampleMeta&) {
+                                     if (s.version() != kControlVersion) return;
+                                     on_status(FromIdl(s));
+                                   }));
     return Status::Ok();
   }
 

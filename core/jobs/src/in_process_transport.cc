@@ -3,8 +3,8 @@
 #include <condition_variable>
 #include <deque>
 #include <map>
-#include <optional>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -119,7 +119,8 @@ class InProcessCoordinator final : public CoordinatorTransport {
     auto& b = *bus_;
     {
       std::lock_guard<std::mutex> lock(b.mu);
-      if (token_ == 0 || b.coordinator_token != token_) return Status::FailedPrecondition("stopped");
+      if (token_ == 0 || b.coordinator_token != token_)
+        return Status::FailedPrecondition("stopped");
       b.job_states[state.job_id] = state;
     }
     b.Enqueue("job_state", [bp = &b, state] {
@@ -138,7 +139,8 @@ class InProcessCoordinator final : public CoordinatorTransport {
     auto& b = *bus_;
     {
       std::lock_guard<std::mutex> lock(b.mu);
-      if (token_ == 0 || b.coordinator_token != token_) return Status::FailedPrecondition("stopped");
+      if (token_ == 0 || b.coordinator_token != token_)
+        return Status::FailedPrecondition("stopped");
       b.assignments[a.worker_id] = a;
     }
     b.Enqueue("assignment", [bp = &b, a] {

@@ -69,8 +69,8 @@ class Parser {
       return Error(Code::kInvalidArgument, n, path, "'" + s + "' is not an integer");
     if (v < min || v > max) {
       return Error(Code::kOutOfRange, n, path,
-                   s + " is out of range (rule: " + std::to_string(min) + " <= " +
-                       LastKey(path) + " <= " + std::to_string(max) + ")");
+                   s + " is out of range (rule: " + std::to_string(min) + " <= " + LastKey(path) +
+                       " <= " + std::to_string(max) + ")");
     }
     return v;
   }
@@ -130,7 +130,9 @@ class Parser {
         }
         break;
       case OptionType::kString:
-      case OptionType::kEnum: v = s; break;
+      case OptionType::kEnum:
+        v = s;
+        break;
     }
     Status st = o.Check(v);
     if (!st.ok()) return Error(st.code(), n, path, st.message());
@@ -138,9 +140,9 @@ class Parser {
   }
 
   Expected<StageSpec> Stage(const YAML::Node& n, const std::string& path, const JobSpec& job) {
-    WLA3_RETURN_IF_ERROR(
-        CheckKeys(n, path, {"stage", "name", "world_size", "max_attempts",
-                            "checkpoint_interval", "options"}));
+    WLA3_RETURN_IF_ERROR(CheckKeys(
+        n, path,
+        {"stage", "name", "world_size", "max_attempts", "checkpoint_interval", "options"}));
     StageSpec st;
     if (!n["stage"]) return Error(Code::kInvalidArgument, n, path, "missing required key 'stage'");
     WLA3_ASSIGN_OR_RETURN(st.kind, String(n["stage"], Join(path, "stage")));
@@ -188,9 +190,9 @@ class Parser {
     }
     st.checkpoint_interval = job.checkpoint_interval;
     if (n["checkpoint_interval"]) {
-      WLA3_ASSIGN_OR_RETURN(st.checkpoint_interval,
-                            Int(n["checkpoint_interval"], Join(path, "checkpoint_interval"), 0,
-                                int64_t{1} << 40));
+      WLA3_ASSIGN_OR_RETURN(
+          st.checkpoint_interval,
+          Int(n["checkpoint_interval"], Join(path, "checkpoint_interval"), 0, int64_t{1} << 40));
     }
     // Options: every key must be in the schema; absent ones take the preset's default.
     const YAML::Node opts = n["options"];
@@ -214,16 +216,17 @@ class Parser {
   Expected<JobSpec> Job(const YAML::Node& root) {
     if (!root.IsDefined() || root.IsNull())
       return Error(Code::kInvalidArgument, YAML::Mark::null_mark(), "", "the spec is empty");
-    WLA3_RETURN_IF_ERROR(CheckKeys(root, "", {"version", "name", "preset", "seed",
-                                              "max_attempts", "checkpoint_interval",
-                                              "datasets", "pipeline"}));
+    WLA3_RETURN_IF_ERROR(CheckKeys(root, "",
+                                   {"version", "name", "preset", "seed", "max_attempts",
+                                    "checkpoint_interval", "datasets", "pipeline"}));
     JobSpec job;
     if (!root["version"])
       return Error(Code::kInvalidArgument, root, "", "missing required key 'version' (use 1)");
-    WLA3_ASSIGN_OR_RETURN(int64_t version, Int(root["version"], "version", kJobSpecVersion,
-                                               kJobSpecVersion));
+    WLA3_ASSIGN_OR_RETURN(int64_t version,
+                          Int(root["version"], "version", kJobSpecVersion, kJobSpecVersion));
     job.version = int(version);
-    if (!root["name"]) return Error(Code::kInvalidArgument, root, "", "missing required key 'name'");
+    if (!root["name"])
+      return Error(Code::kInvalidArgument, root, "", "missing required key 'name'");
     WLA3_ASSIGN_OR_RETURN(job.name, String(root["name"], "name"));
     if (!std::regex_match(job.name, std::regex("[a-z0-9_.-]{1,64}")))
       return Error(Code::kInvalidArgument, root["name"], "name",
@@ -245,9 +248,9 @@ class Parser {
       job.max_attempts = int(v);
     }
     if (root["checkpoint_interval"]) {
-      WLA3_ASSIGN_OR_RETURN(job.checkpoint_interval,
-                            Int(root["checkpoint_interval"], "checkpoint_interval", 0,
-                                int64_t{1} << 40));
+      WLA3_ASSIGN_OR_RETURN(
+          job.checkpoint_interval,
+          Int(root["checkpoint_interval"], "checkpoint_interval", 0, int64_t{1} << 40));
     }
     if (const YAML::Node d = root["datasets"]) {
       if (!d.IsNull()) {
@@ -272,8 +275,8 @@ class Parser {
       return Error(Code::kInvalidArgument, p, "pipeline", "must be a list of stages");
     if (p.size() < 1 || p.size() > size_t(kMaxPipelineStages))
       return Error(Code::kOutOfRange, p, "pipeline",
-                   std::to_string(p.size()) + " stages (rule: 1 <= stages <= " +
-                       std::to_string(kMaxPipelineStages) + ")");
+                   std::to_string(p.size()) +
+                       " stages (rule: 1 <= stages <= " + std::to_string(kMaxPipelineStages) + ")");
     std::set<std::string> names;
     for (size_t i = 0; i < p.size(); ++i) {
       std::string path = "pipeline[" + std::to_string(i) + "]";
@@ -296,8 +299,8 @@ Expected<JobSpec> ParseJobSpec(std::string_view yaml, std::string_view source_na
   Parser parser(source_name);
   if (yaml.size() > kMaxJobSpecBytes)
     return parser.Error(Code::kOutOfRange, YAML::Mark::null_mark(), "",
-                        "spec is " + std::to_string(yaml.size()) + " bytes (rule: <= " +
-                            std::to_string(kMaxJobSpecBytes) + ")");
+                        "spec is " + std::to_string(yaml.size()) +
+                            " bytes (rule: <= " + std::to_string(kMaxJobSpecBytes) + ")");
   YAML::Node root;
   try {
     root = YAML::Load(std::string(yaml));

@@ -86,7 +86,8 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
              "Streams used (ablations): primary view only, every camera without state, or "
              "every camera and the state."),
       flag("dropout", true, "Cross-modal transition dropout."),
-      Float("dropout_p", 0.5, 0.0, 1.0, "", "Per-stream drop probability (one stream is always kept)."),
+      Float("dropout_p", 0.5, 0.0, 1.0, "",
+            "Per-stream drop probability (one stream is always kept)."),
       flag("overlap", true, "Overlap consistency between windows delta apart (when h > 1)."),
       Int("h", 2, 1, 16, "steps", "Endpoint offset of training transitions."),
       Int("steps", 200, 1, 10000000, "steps", "Optimiser steps.",
@@ -105,7 +106,8 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
       Int("hash_every", 10, 1, 1000000, "steps", "Steps between parameter-hash comparisons."),
       Int("timeout_ms", 60000, 100, 3600000, "ms", "Bound of every collective wait."),
       Int("lease_ms", 3000, 100, 600000, "ms", "Liveliness lease of a training peer."),
-      Int("min_world", 0, 0, 1024, "workers", "Fewest members to go on with; 0: the assigned world."),
+      Int("min_world", 0, 0, 1024, "workers",
+          "Fewest members to go on with; 0: the assigned world."),
   };
   all->push_back(std::move(w));
 
@@ -120,10 +122,12 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
   a.default_world_max = 8;
   a.options = {
       text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
-      text("checkpoint", "../0-wlam/wlam.ckpt", "WLAM checkpoint (the wlam stage's wlam.ckpt)." + paths),
+      text("checkpoint", "../0-wlam/wlam.ckpt",
+           "WLAM checkpoint (the wlam stage's wlam.ckpt)." + paths),
       Int("segment", 30, 1, 100000, "steps", "Segment length T of c_seg."),
       Int("batch", 64, 1, 65536, "transitions", "Transitions per encoder batch."),
-      Int("max_episodes", 0, 0, 100000000, "episodes", "Annotate at most this many episodes; 0: all."),
+      Int("max_episodes", 0, 0, 100000000, "episodes",
+          "Annotate at most this many episodes; 0: all."),
   };
   all->push_back(std::move(a));
 
@@ -140,10 +144,12 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
   p.options = {
       text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
       text("annotations", "../1-annotate", "The annotate stage's folder." + paths),
-      text("checkpoint", "../0-wlam/wlam.ckpt", "The WLAM checkpoint (architecture and state statistics)." + paths),
+      text("checkpoint", "../0-wlam/wlam.ckpt",
+           "The WLAM checkpoint (architecture and state statistics)." + paths),
       Int("test_seed_mod", 3, 2, 1000, "", "An episode is a test episode when seed % m == m - 1."),
       Int("random_seed", 12345, 0, 1000000000, "", "Seed of the random-init WLAM baseline."),
-      Int("iterations", 300, 1, 100000, "iterations", "Full-batch Adam iterations of each classifier."),
+      Int("iterations", 300, 1, 100000, "iterations",
+          "Full-batch Adam iterations of each classifier."),
       Float("probe_learning_rate", 0.05, 1e-6, 10.0, "", "Classifier learning rate."),
       Float("ridge", 1e-3, 0.0, 1e6, "", "Ridge penalty per training sample of the regression."),
       Int("max_episodes", 0, 0, 100000000, "episodes", "Use at most this many episodes; 0: all."),
@@ -188,7 +194,8 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
         Int("hash_every", 10, 1, 1000000, "steps", "Steps between parameter-hash comparisons."),
         Int("timeout_ms", 60000, 100, 3600000, "ms", "Bound of every collective wait."),
         Int("lease_ms", 3000, 100, 600000, "ms", "Liveliness lease of a training peer."),
-        Int("min_world", 0, 0, 1024, "workers", "Fewest members to go on with; 0: the assigned world."),
+        Int("min_world", 0, 0, 1024, "workers",
+            "Fewest members to go on with; 0: the assigned world."),
     };
   };
   auto append = [](StageSchema* s, std::vector<OptionSchema> more) {
@@ -228,7 +235,8 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
                   text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
                   text("annotations", "../1-annotate",
                        "The annotate stage's folder (<episode>.wlam)." + paths),
-                  Float("ema_rho", 0.99, 0.0, 0.999999, "", "EMA factor rho of the branch-loss normalisers."),
+                  Float("ema_rho", 0.99, 0.0, 0.999999, "",
+                        "EMA factor rho of the branch-loss normalisers."),
                   Float("lambda_lat", 1.0, 0.0, 1e6, "", "Weight of the normalised latent branch."),
                   Float("lambda_rob", 1.0, 0.0, 1e6, "", "Weight of the normalised robot branch."),
               });
@@ -249,7 +257,8 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
              "Cumulative ablation: baseline (VLM + flow expert, robot actions only), + LAC-WM, "
              "+ LARA latent branch, + SLA (full)."),
       choice("model", "tiny", models, "Widths: tiny dims 64; small dims 128.", small_model),
-      text("lacwm", "../2-lacwm/lacwm.ckpt", "The lacwm stage's checkpoint (unused by baseline)." + paths),
+      text("lacwm", "../2-lacwm/lacwm.ckpt",
+           "The lacwm stage's checkpoint (unused by baseline)." + paths),
       Float("lambda_sem", 0.1, 0.0, 1e6, "", "Weight of the SLA loss L_sem."),
   };
   policy(&m);
@@ -302,15 +311,12 @@ std::vector<StageSchema> MakeSchemas() {
           "Threads for the GEMM; 0 uses every core of the worker."),
       Int("ping_count", 20, 1, 100000, "messages",
           "Small echo requests per round for the round-trip latency."),
-      Int("payload_bytes", 262144, 1024, 67108864, "bytes",
-          "Size of each bandwidth probe message.",
+      Int("payload_bytes", 262144, 1024, 67108864, "bytes", "Size of each bandwidth probe message.",
           {{"small", int64_t{1048576}}, {"paper", int64_t{1048576}}}),
-      Int("bandwidth_messages", 8, 1, 10000, "messages",
-          "Bandwidth probe messages per round."),
+      Int("bandwidth_messages", 8, 1, 10000, "messages", "Bandwidth probe messages per round."),
       Int("round_interval_ms", 0, 0, 3600000, "ms",
           "Pause after each round (turns the doctor into a soak test)."),
-      Int("timeout_ms", 5000, 100, 600000, "ms",
-          "Bound on each echo round trip."),
+      Int("timeout_ms", 5000, 100, 600000, "ms", "Bound on each echo round trip."),
       Int("outage_tolerance_ms", 30000, 0, 3600000, "ms",
           "How long a probe that got no reply is retried (a coordinator restarting) "
           "before the stage fails; retried probes are not measured."),
@@ -327,11 +333,16 @@ std::vector<StageSchema> MakeSchemas() {
 
 std::string_view OptionTypeName(OptionType type) {
   switch (type) {
-    case OptionType::kInt: return "int";
-    case OptionType::kFloat: return "float";
-    case OptionType::kBool: return "bool";
-    case OptionType::kString: return "string";
-    case OptionType::kEnum: return "enum";
+    case OptionType::kInt:
+      return "int";
+    case OptionType::kFloat:
+      return "float";
+    case OptionType::kBool:
+      return "bool";
+    case OptionType::kString:
+      return "string";
+    case OptionType::kEnum:
+      return "enum";
   }
   return "?";
 }
@@ -373,8 +384,12 @@ std::string OptionSchema::Rule() const {
       s << "one of:";
       for (size_t i = 0; i < choices.size(); ++i) s << (i ? ", " : " ") << choices[i];
       break;
-    case OptionType::kBool: s << "true or false"; break;
-    case OptionType::kString: s << "any string"; break;
+    case OptionType::kBool:
+      s << "true or false";
+      break;
+    case OptionType::kString:
+      s << "any string";
+      break;
   }
   return s.str();
 }

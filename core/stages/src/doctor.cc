@@ -19,7 +19,8 @@ using nlohmann::json;
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
-  size_t i = size_t(std::min<double>(double(v.size() - 1), std::floor(q * double(v.size() - 1) + 0.5)));
+  size_t i =
+      size_t(std::min<double>(double(v.size() - 1), std::floor(q * double(v.size() - 1) + 0.5)));
   return v[i];
 }
 
@@ -34,7 +35,8 @@ Status AwaitCoordinator(StageContext& ctx, jobs::EchoRequestMsg req, int64_t tim
   while (!give_up.Expired()) {
     if (ctx.cancel->cancelled()) return Status::Cancelled("doctor cancelled while waiting");
     int64_t bound = std::min<int64_t>(
-        timeout_ms, std::chrono::duration_cast<std::chrono::milliseconds>(give_up.Remaining()).count() + 1);
+        timeout_ms,
+        std::chrono::duration_cast<std::chrono::milliseconds>(give_up.Remaining()).count() + 1);
     req.request_id += "r";
     auto rep = ctx.echo(req, Deadline::InMillis(bound));
     if (rep.ok()) return Status::Ok();
@@ -64,7 +66,8 @@ class DoctorStage final : public Stage {
 
     int64_t first = 0;
     if (!ctx.attempt.resume_path.empty()) {
-      auto text = ReadFile((std::filesystem::path(ctx.attempt.resume_path) / "doctor.json").string());
+      auto text =
+          ReadFile((std::filesystem::path(ctx.attempt.resume_path) / "doctor.json").string());
       if (text.ok()) {
         json j = json::parse(*text, nullptr, false);
         if (j.is_object() && j.contains("round") && j["round"].is_number_integer())
@@ -85,13 +88,17 @@ class DoctorStage final : public Stage {
 
     ctx.reporter->Progress(first, rounds, {});
     for (int64_t round = first; round < rounds; ++round) {
-      if (ctx.cancel->cancelled()) return Status::Cancelled("doctor cancelled in round " + std::to_string(round + 1));
-      double gflops = MeasureGemmGflops(n, repeats, threads, ctx.attempt.seed + uint64_t(ctx.attempt.rank) * 7919 + uint64_t(round));
+      if (ctx.cancel->cancelled())
+        return Status::Cancelled("doctor cancelled in round " + std::to_string(round + 1));
+      double gflops =
+          MeasureGemmGflops(n, repeats, threads,
+                            ctx.attempt.seed + uint64_t(ctx.attempt.rank) * 7919 + uint64_t(round));
       best_gflops = std::max(best_gflops, gflops);
 
       std::vector<double> round_rtts;
       for (int64_t i = 0; i < pings; ++i) {
-        if (ctx.cancel->cancelled()) return Status::Cancelled("doctor cancelled while probing latency");
+        if (ctx.cancel->cancelled())
+          return Status::Cancelled("doctor cancelled while probing latency");
         jobs::EchoRequestMsg req;
         req.request_id = me + "-" + std::to_string(++request_no);
         req.client_id = me;
@@ -116,7 +123,8 @@ class DoctorStage final : public Stage {
 
       int64_t t0 = MonotonicNanos();
       for (int64_t i = 0; i < bw_msgs; ++i) {
-        if (ctx.cancel->cancelled()) return Status::Cancelled("doctor cancelled while probing bandwidth");
+        if (ctx.cancel->cancelled())
+          return Status::Cancelled("doctor cancelled while probing bandwidth");
         jobs::EchoRequestMsg req;
         req.request_id = me + "-" + std::to_string(++request_no);
         req.client_id = me;
@@ -144,7 +152,8 @@ class DoctorStage final : public Stage {
         auto dir = ctx.CheckpointPath(round + 1);
         if (!dir.ok()) return dir.status();
         json ck = {{"round", round + 1}, {"attempt", ctx.attempt.attempt_id}};
-        Status s = WriteFileAtomic((std::filesystem::path(*dir) / "doctor.json").string(), ck.dump());
+        Status s =
+            WriteFileAtomic((std::filesystem::path(*dir) / "doctor.json").string(), ck.dump());
         if (!s.ok()) return s;
         ctx.reporter->Checkpoint(round + 1, *dir);
       }
@@ -157,16 +166,18 @@ class DoctorStage final : public Stage {
         return Status::Cancelled("doctor cancelled between rounds");
     }
     if (min_gflops > 0 && best_gflops < min_gflops)
-      return Status::FailedPrecondition("worker " + me + " measured " + std::to_string(best_gflops) +
+      return Status::FailedPrecondition("worker " + me + " measured " +
+                                        std::to_string(best_gflops) +
                                         " GFLOP/s, below min_gflops " + std::to_string(min_gflops));
     auto round1 = [](double v, double scale) { return std::round(v * scale) / scale; };
-    nlohmann::ordered_json row = {{"host", ctx.host},
-                {"cores", ctx.cores},
-                {"gflops", round1(best_gflops, 10)},
-                {"rtt_us_p50", round1(Percentile(rtts_us, 0.5), 100)},
-                {"rtt_us_p99", round1(Percentile(rtts_us, 0.99), 100)},
-                {"bandwidth_MBps", round1(measured ? bw_sum / double(measured) : 0, 10)},
-                {"rounds", measured}};
+    nlohmann::ordered_json row = {
+        {"host", ctx.host},
+        {"cores", ctx.cores},
+        {"gflops", round1(best_gflops, 10)},
+        {"rtt_us_p50", round1(Percentile(rtts_us, 0.5), 100)},
+        {"rtt_us_p99", round1(Percentile(rtts_us, 0.99), 100)},
+        {"bandwidth_MBps", round1(measured ? bw_sum / double(measured) : 0, 10)},
+        {"rounds", measured}};
     return row.dump();
   }
 };

@@ -28,9 +28,10 @@ std::string WriteFile(const std::string& dir, const std::string& name, const std
 
 // A doctor that takes rounds * interval ms and checkpoints every round.
 std::string SlowDoctor(const std::string& name, int world, int rounds, int interval_ms) {
-  return "version: 1\nname: " + name + "\npipeline:\n  - stage: doctor\n    world_size: " +
-         std::to_string(world) + "\n    max_attempts: 3\n    options:\n      rounds: " +
-         std::to_string(rounds) + "\n      gemm_n: 32\n      ping_count: 2\n"
+  return "version: 1\nname: " + name +
+         "\npipeline:\n  - stage: doctor\n    world_size: " + std::to_string(world) +
+         "\n    max_attempts: 3\n    options:\n      rounds: " + std::to_string(rounds) +
+         "\n      gemm_n: 32\n      ping_count: 2\n"
          "      payload_bytes: 1024\n      bandwidth_messages: 1\n      round_interval_ms: " +
          std::to_string(interval_ms) + "\n";
 }
@@ -139,8 +140,9 @@ TEST(SpineFault, DoctorAcrossNetworkNamespacesWithADiscoveryServer) {
   int domain = testing::UniqueDomain();
   int subnet = domain;  // 100..229: unique while this test holds the domain
   std::string prefix = "w3n" + std::to_string(domain);
-  auto up = testing::RunProcess(testing::Command(netns, {"up", prefix, std::to_string(subnet), "4"}),
-                                Deadline::InMillis(20000));
+  auto up =
+      testing::RunProcess(testing::Command(netns, {"up", prefix, std::to_string(subnet), "4"}),
+                          Deadline::InMillis(20000));
   ASSERT_TRUE(up.ok() && up->exit_code == 0) << (up.ok() ? up->output : up.status().ToString());
   struct Down {
     std::string netns, prefix;
@@ -149,7 +151,9 @@ TEST(SpineFault, DoctorAcrossNetworkNamespacesWithADiscoveryServer) {
                                 Deadline::InMillis(20000));
     }
   } down{netns, prefix};
-  auto addr = [&](int i) { return "10.231." + std::to_string(subnet) + "." + std::to_string(i + 1); };
+  auto addr = [&](int i) {
+    return "10.231." + std::to_string(subnet) + "." + std::to_string(i + 1);
+  };
   auto host = [&](int i) { return prefix + "-h" + std::to_string(i); };
   std::string server = addr(0) + ":11811";
   auto env = [&](int i) {
@@ -175,9 +179,9 @@ TEST(SpineFault, DoctorAcrossNetworkNamespacesWithADiscoveryServer) {
   auto* ds = spawn(0, "/usr/bin/fastdds", {"discovery", "-i", "0", "-l", addr(0), "-p", "11811"},
                    "discovery.log");
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  auto* coord = spawn(1, testing::BinPath("wla3-coordinator"),
-                      {"--db", dir.File("jobs.db"), "--artifacts", dir.File("art")},
-                      "coordinator.log");
+  auto* coord =
+      spawn(1, testing::BinPath("wla3-coordinator"),
+            {"--db", dir.File("jobs.db"), "--artifacts", dir.File("art")}, "coordinator.log");
   ASSERT_TRUE(coord->WaitForOutput("ready:", Deadline::InMillis(20000))) << coord->Output();
   spawn(2, testing::BinPath("wla3-worker"), {"--name", "w1"}, "w1.log");
   spawn(3, testing::BinPath("wla3-worker"), {"--name", "w2"}, "w2.log");
@@ -201,7 +205,8 @@ TEST(SpineFault, DoctorAcrossNetworkNamespacesWithADiscoveryServer) {
     auto r = cli({"--json", "workers"}, 15000);
     json w = J(r.output);
     alive = 0;
-    for (const auto& x : w.value("workers", json::array())) alive += x.value("alive", false) ? 1 : 0;
+    for (const auto& x : w.value("workers", json::array()))
+      alive += x.value("alive", false) ? 1 : 0;
     if (alive == 2) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
   }

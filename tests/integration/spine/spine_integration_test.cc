@@ -59,8 +59,7 @@ TEST(SpineCli, DoctorJobRunsOnBothWorkersAndReportsATable) {
       << watch.output;
   EXPECT_NE(watch.output.find("job-1 succeeded"), std::string::npos) << watch.output;
   EXPECT_NE(watch.output.find("RANK  WORKER  HOST"), std::string::npos) << watch.output;
-  EXPECT_NE(watch.output.find("GFLOPS  RTT_US_P50  RTT_US_P99  BANDWIDTH_MBPS"),
-            std::string::npos);
+  EXPECT_NE(watch.output.find("GFLOPS  RTT_US_P50  RTT_US_P99  BANDWIDTH_MBPS"), std::string::npos);
 
   int rc = 0;
   json st = J(c.CliJson({"status", id}, &rc));

@@ -36,8 +36,7 @@ void InProcessCluster::StopCoordinator() {
   store_.reset();
 }
 
-Status InProcessCluster::AddWorker(const std::string& name,
-                                   const stages::StageRegistry* registry) {
+Status InProcessCluster::AddWorker(const std::string& name, const stages::StageRegistry* registry) {
   if (workers_.count(name)) return Status::AlreadyExists("worker " + name);
   WorkerSlot slot;
   slot.transport = bus_.MakeWorkerTransport();
@@ -101,6 +100,22 @@ bool InProcessCluster::WaitForJobState(const std::string& job_id, const std::str
     if (JobState(job_id) == state) return true;
     if (deadline.Expired()) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+bool InProcessCluster::WaitForIdleWorkers(int n, Deadline deadline) {
+  for (;;) {
+    auto reply = Call(jobs::kOpWorkers);
+    if (reply.ok() && reply->code == "ok") {
+      auto body = nlohmann::json::parse(reply->body_json, nullptr, false);
+      int idle = 0;
+      if (body.is_object() && body.contains("workers"))
+        for (const auto& w : body["workers"])
+          idle += w.value("alive", false) && w.value("state", "") == "idle" ? 1 : 0;
+      if (idle >= n) return true;
+    }
+    if (deadline.Expired()) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
 }
 

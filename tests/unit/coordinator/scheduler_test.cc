@@ -23,8 +23,8 @@ constexpr const char* kQuickDoctor =
 
 std::string GateSpec(int min, int max, int attempts = 3) {
   return "version: 1\nname: gate\npipeline:\n  - stage: doctor\n    world_size: {min: " +
-         std::to_string(min) + ", max: " + std::to_string(max) + "}\n    max_attempts: " +
-         std::to_string(attempts) + "\n";
+         std::to_string(min) + ", max: " + std::to_string(max) +
+         "}\n    max_attempts: " + std::to_string(attempts) + "\n";
 }
 
 json StatusBody(InProcessCluster& c, const std::string& job) {
@@ -56,6 +56,7 @@ TEST_F(SchedulerTest, DoctorJobRunsOnEveryFreeWorkerUpToMaxWorld) {
   InProcessCluster c(Opts(&stages::StageRegistry::Builtin()));
   ASSERT_TRUE(c.StartCoordinator().ok());
   for (auto w : {"w1", "w2", "w3"}) ASSERT_TRUE(c.AddWorker(w).ok());
+  ASSERT_TRUE(c.WaitForIdleWorkers(3, Deadline::InMillis(5000)));
   auto job = c.Submit(kQuickDoctor);
   ASSERT_TRUE(job.ok()) << job.status().ToString();
   ASSERT_TRUE(c.WaitForJobState(*job, "succeeded", Deadline::InMillis(20000)));
@@ -197,8 +198,9 @@ TEST_F(SchedulerTest, RestartReschedulesAnAttemptNobodyClaims) {
   json body = StatusBody(c, *job);
   ASSERT_EQ(body["attempts"].size(), 2u);
   EXPECT_EQ(body["attempts"][0]["state"], "lost");
-  EXPECT_NE(body["attempts"][0]["message"].get<std::string>().find("after the coordinator restarted"),
-            std::string::npos);
+  EXPECT_NE(
+      body["attempts"][0]["message"].get<std::string>().find("after the coordinator restarted"),
+      std::string::npos);
   EXPECT_EQ(c.Call("list")->body_json.find("job-2"), std::string::npos);  // nothing duplicated
 }
 

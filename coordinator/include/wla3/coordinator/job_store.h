@@ -93,7 +93,7 @@ struct AttemptRecord {
   std::string id;
   std::string job_id;
   int stage_index = 0;
-  int number = 0;       // 1-based within its stage
+  int number = 0;  // 1-based within its stage
   uint32_t generation = 0;
   std::string state = kAttemptRunning;
   std::string message;
@@ -139,8 +139,8 @@ class JobStore {
   // returns it with its new id ("job-<seq>"). If `client_request` is not empty and a
   // job with it exists, returns that job instead (a retried submit is not duplicated).
   Expected<JobRecord> CreateJob(const jobs::JobSpec& spec, const std::string& spec_name,
-                                const std::string& spec_yaml,
-                                const std::string& client_request, int64_t now_ms);
+                                const std::string& spec_yaml, const std::string& client_request,
+                                int64_t now_ms);
   Expected<JobRecord> GetJob(const std::string& id);  // NotFound if absent
   // Most recent first; `limit` 0 means all. `active_only`: queued or running.
   Expected<std::vector<JobRecord>> ListJobs(int limit, bool active_only);
@@ -157,8 +157,8 @@ class JobStore {
   Status AddArtifact(const ArtifactRecord& artifact);  // same (job, path): replaced
   Expected<std::vector<ArtifactRecord>> ArtifactsOf(const std::string& job_id);
 
-  Status AddEvent(const std::string& job_id, const std::string& kind,
-                  const std::string& message, int64_t now_ms);
+  Status AddEvent(const std::string& job_id, const std::string& kind, const std::string& message,
+                  int64_t now_ms);
   // Events with seq > after_seq in order; `limit` 0 means all.
   Expected<std::vector<EventRecord>> EventsOf(const std::string& job_id, int64_t after_seq,
                                               int limit);

@@ -104,8 +104,9 @@ TEST_F(CliTest, WatchExitCodeSaysFailedOrCancelled) {
 
 TEST_F(CliTest, BadSpecIsRefusedLocallyWithItsLocation) {
   Cli cli(cluster_->client(), {}, out_, err_);
-  std::string path = WriteSpec("version: 1\nname: t\npipeline:\n  - stage: doctor\n    options:\n"
-                               "      gemm_n: 1\n");
+  std::string path = WriteSpec(
+      "version: 1\nname: t\npipeline:\n  - stage: doctor\n    options:\n"
+      "      gemm_n: 1\n");
   EXPECT_EQ(cli.Submit(path), kExitRefused);
   EXPECT_NE(err_.str().find(path + ":6:15: pipeline[0].options.gemm_n: 1 is out of range"),
             std::string::npos)
@@ -125,8 +126,10 @@ TEST_F(CliTest, JsonOutputsParse) {
   ASSERT_TRUE(cluster_->WaitForJobState("job-1", "succeeded", Deadline::InMillis(5000)));
   for (int which = 0; which < 4; ++which) {
     out_.str("");
-    int rc = which == 0 ? cli.Status("job-1") : which == 1 ? cli.Status("")
-           : which == 2 ? cli.Workers() : cli.Logs("job-1");
+    int rc = which == 0   ? cli.Status("job-1")
+             : which == 1 ? cli.Status("")
+             : which == 2 ? cli.Workers()
+                          : cli.Logs("job-1");
     ASSERT_EQ(rc, kExitOk) << err_.str();
     auto j = nlohmann::json::parse(out_.str(), nullptr, false);
     ASSERT_FALSE(j.is_discarded()) << out_.str();

@@ -27,8 +27,8 @@ namespace wla3::worker {
 struct WorkerOptions {
   // Unique in the cluster: [A-Za-z0-9_.-]{1,128}. REQUIRED.
   std::string worker_id;
-  std::string host;        // Default: gethostname()
-  uint32_t cores = 0;      // Default: std::thread::hardware_concurrency()
+  std::string host;    // Default: gethostname()
+  uint32_t cores = 0;  // Default: std::thread::hardware_concurrency()
   // Least time between two progress reports of a running attempt. Unit: ms.
   // Default: 200. REQUIRES: >= 0.
   int64_t progress_interval_ms = 200;

@@ -31,7 +31,7 @@ inline constexpr int kExitInternal = 5;
 int ExitCodeFor(const Status& status);
 
 struct CliOptions {
-  bool json = false;                 // machine-readable output (--json)
+  bool json = false;                  // machine-readable output (--json)
   int64_t request_timeout_ms = 4000;  // bound on each request, discovery included
   // watch: give up when the coordinator has not answered for this long. Unit: ms.
   int64_t watch_stale_ms = 30000;
@@ -44,8 +44,7 @@ struct CliOptions {
 class Cli {
  public:
   // `transport`, `out` and `err` must outlive the Cli.
-  Cli(jobs::ClientTransport* transport, CliOptions options, std::ostream& out,
-      std::ostream& err);
+  Cli(jobs::ClientTransport* transport, CliOptions options, std::ostream& out, std::ostream& err);
 
   int Workers();
   // Validates the file locally (file:line:column errors without a round trip), then

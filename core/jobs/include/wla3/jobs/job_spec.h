@@ -43,13 +43,13 @@ struct StageSpec {
 
 struct JobSpec {
   int version = kJobSpecVersion;
-  std::string name;                           // REQUIRED: [a-z0-9_.-]{1,64}
-  std::string preset = "tiny";                // tiny | small | paper
-  uint64_t seed = 0;                          // base seed of every random draw
-  int max_attempts = 3;                       // default of each stage's max_attempts
-  int64_t checkpoint_interval = 0;            // default of each stage's interval
+  std::string name;                             // REQUIRED: [a-z0-9_.-]{1,64}
+  std::string preset = "tiny";                  // tiny | small | paper
+  uint64_t seed = 0;                            // base seed of every random draw
+  int max_attempts = 3;                         // default of each stage's max_attempts
+  int64_t checkpoint_interval = 0;              // default of each stage's interval
   std::map<std::string, std::string> datasets;  // name -> path or URI
-  std::vector<StageSpec> pipeline;            // REQUIRED: 1..kMaxPipelineStages
+  std::vector<StageSpec> pipeline;              // REQUIRED: 1..kMaxPipelineStages
 };
 
 // Parses and validates `yaml`. `source_name` (a file name) prefixes every error.

@@ -66,8 +66,7 @@ class ClientTransport {
  public:
   virtual ~ClientTransport() = default;
   // Errors: Unavailable ("no coordinator reachable ..."), Timeout.
-  virtual Expected<ControlReplyMsg> Call(const ControlRequestMsg& request,
-                                         Deadline deadline) = 0;
+  virtual Expected<ControlReplyMsg> Call(const ControlRequestMsg& request, Deadline deadline) = 0;
   // Every job state (the current one of every job first, then updates). Called once.
   virtual Status SubscribeJobStates(std::function<void(const JobStateMsg&)> on_state) = 0;
   // Worker statuses as they change (current ones first). Called at most once.

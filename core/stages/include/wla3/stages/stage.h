@@ -109,13 +109,12 @@ class CancellationToken {
 };
 
 // A round trip to the coordinator (DDS request/reply, or the in-process bus).
-using EchoFn =
-    std::function<Expected<jobs::EchoReplyMsg>(const jobs::EchoRequestMsg&, Deadline)>;
+using EchoFn = std::function<Expected<jobs::EchoReplyMsg>(const jobs::EchoRequestMsg&, Deadline)>;
 
 struct StageContext {
   StageAttempt attempt;
-  jobs::StageOptions options;  // validated against the stage's schema, all present
-  Reporter* reporter = nullptr;        // never null while Run() runs
+  jobs::StageOptions options;           // validated against the stage's schema, all present
+  Reporter* reporter = nullptr;         // never null while Run() runs
   CancellationToken* cancel = nullptr;  // never null while Run() runs
   EchoFn echo;                          // set by the worker
   // The worker's DDS settings; nullptr when running without DDS (in-process tests).

@@ -22,11 +22,11 @@ namespace wla3::testing {
 
 struct GateState {
   std::atomic<bool> released{false};
-  std::atomic<bool> fail{false};        // finish with an error instead of a result
-  std::atomic<int> started{0};          // attempts that began Run()
-  std::atomic<int> cancelled{0};        // attempts that saw their token
+  std::atomic<bool> fail{false};  // finish with an error instead of a result
+  std::atomic<int> started{0};    // attempts that began Run()
+  std::atomic<int> cancelled{0};  // attempts that saw their token
   int64_t total = 10;
-  int64_t checkpoint_at = 3;            // rank 0 checkpoints after this step
+  int64_t checkpoint_at = 3;  // rank 0 checkpoints after this step
   std::mutex mu;
   std::vector<stages::StageAttempt> attempts;  // as each Run() saw it
 

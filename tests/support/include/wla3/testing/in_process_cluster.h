@@ -58,6 +58,8 @@ class InProcessCluster {
   // The job's state from a status request ("" when the request failed).
   std::string JobState(const std::string& job_id);
   bool WaitForJobState(const std::string& job_id, const std::string& state, Deadline deadline);
+  // Until the coordinator lists `n` alive idle workers (statuses arrive asynchronously).
+  bool WaitForIdleWorkers(int n, Deadline deadline);
 
   jobs::InProcessBus& bus() { return bus_; }
   jobs::ClientTransport* client() { return client_.get(); }

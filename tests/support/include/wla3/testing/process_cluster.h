@@ -22,7 +22,7 @@ namespace wla3::testing {
 class ProcessCluster {
  public:
   struct Options {
-    int workers = 2;         // started by Start(): w1, w2, ...
+    int workers = 2;  // started by Start(): w1, w2, ...
     // Worker liveliness lease for every process (env WLA3_LEASE_MS). Unit: ms. The
     // default, as in production: shorter leases expire spuriously on a loaded machine.
     int64_t lease_ms = 3000;

@@ -60,13 +60,13 @@ class TempDir {
 };
 
 struct ProcessOptions {
-  std::string program;               // a path; REQUIRED
-  std::vector<std::string> args;     // without argv[0]
+  std::string program;            // a path; REQUIRED
+  std::vector<std::string> args;  // without argv[0]
   // Added to (or replacing in) the parent's environment.
   std::map<std::string, std::string> env;
   // stdout and stderr go (appended) to this file; empty: /dev/null.
   std::string output_path;
-  std::string cwd;                   // empty: the parent's
+  std::string cwd;  // empty: the parent's
   // Run the program under `ip netns exec <netns>` (multi-host tests).
   std::string netns;
 };
