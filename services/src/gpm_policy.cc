@@ -4,7 +4,9 @@
 #include <fstream>
 
 #include "wla3/common/hash.h"
+#include "wla3/models/gpm/gpm.h"
 #include "wla3/models/gpm/inference.h"
+#include "wla3/nn/checkpoint.h"
 #include "wla3/policy/embodiment.h"
 
 namespace wla3::policy {
@@ -63,6 +65,32 @@ class GpmChunkPolicy final : public Policy {
   gpm::PolicyObservation in_;  // reused
 };
 
+// The checkpoint's normalisation statistics for one embodiment (the frozen gpm.norm.*
+// parameters, rows by embodiment index), read by loading the checkpoint into a model of
+// its own configuration: the inference API does not expose them, and the status topic
+// publishes them. Errors: as LoadCheckpoint.
+Status ReadNormStats(const std::string& path, const std::string& embodiment, PolicyMetadata* m) {
+  WLA3_ASSIGN_OR_RETURN(nn::CheckpointInfo info, nn::InspectCheckpoint(path));
+  WLA3_ASSIGN_OR_RETURN(gpm::GpmOptions o, gpm::GpmOptions::FromConfigString(info.model_config));
+  nn::ParameterArena arena(0);
+  gpm::GpmModel model(arena, o);
+  nn::TrainingState state;
+  WLA3_RETURN_IF_ERROR(nn::LoadCheckpoint(path, info.model_config, arena, &state));
+  const int row = gpm::EmbodimentIndex(embodiment);
+  if (row < 0) return Status::InvalidArgument("unknown embodiment " + embodiment);
+  auto read = [&](const char* name, int cols, int n, std::vector<float>* out) {
+    const nn::ParamId id = arena.Find(name);
+    if (id < 0) return;
+    const float* p = arena.data() + arena.info(id).offset + static_cast<size_t>(row) * cols;
+    out->assign(p, p + n);
+  };
+  read("gpm.norm.state_mean", gpm::kPolicyStateDim, m->state_dim, &m->state_mean);
+  read("gpm.norm.state_std", gpm::kPolicyStateDim, m->state_dim, &m->state_std);
+  read("gpm.norm.action_mean", gpm::kActionDim, m->action_dim, &m->action_mean);
+  read("gpm.norm.action_std", gpm::kActionDim, m->action_dim, &m->action_std);
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status GpmPolicyOptions::Validate() const {
@@ -111,6 +139,8 @@ Expected<std::unique_ptr<Policy>> LoadGpmPolicy(const GpmPolicyOptions& o) {
   m.image_height = m.image_width = o.image_size;
   m.checkpoint_path = o.checkpoint;
   WLA3_ASSIGN_OR_RETURN(m.checkpoint_hash, FileSha256(o.checkpoint));
+  WLA3_RETURN_IF_ERROR(ReadNormStats(o.checkpoint, m.embodiment, &m)
+                           .WithContext("normalisation statistics of " + o.checkpoint));
   return std::unique_ptr<Policy>(new GpmChunkPolicy(std::move(*model), std::move(m)));
 }
 

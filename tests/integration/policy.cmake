@@ -14,3 +14,22 @@ if(TARGET wla3-policy AND TARGET wla3-g1sim)
   target_include_directories(wla3_policy_integration_test PRIVATE ${CMAKE_CURRENT_LIST_DIR}/policy)
   add_dependencies(wla3_policy_integration_test wla3-policy wla3-g1sim)
 endif()
+# An untrained gpm_post checkpoint of a chosen preset (make_gpm_checkpoint.cc), for the
+# GPM closed-loop test and the latency benchmark.
+if(TARGET wla3_models)
+  wla3_executable(wla3_make_gpm_checkpoint
+    SOURCES ${CMAKE_CURRENT_LIST_DIR}/policy/make_gpm_checkpoint.cc
+    LIBS wla3_models wla3_nn CLI11::CLI11)
+  if(TARGET wla3_policy_integration_test)
+    add_dependencies(wla3_policy_integration_test wla3_make_gpm_checkpoint)
+  endif()
+endif()
+# The eval stage in-process: aggregation, report files, and one rank's real run of
+# wla3-policy (zero-compute) and wla3-g1sim over a private domain.
+if(TARGET wla3_stages AND TARGET wla3-policy AND TARGET wla3-g1sim)
+  wla3_unit_test(wla3_eval_stage_test
+    SOURCES ${CMAKE_CURRENT_LIST_DIR}/policy/eval_stage_test.cc
+    LIBS wla3_stages wla3_test_support nlohmann_json::nlohmann_json
+    LABELS integration TIMEOUT 150)
+  add_dependencies(wla3_eval_stage_test wla3-policy wla3-g1sim)
+endif()

@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
   std::mutex mu;
   std::condition_variable cv;
   uint64_t answered = 0;
+  int rejected = 0;
   std::vector<double> infer_ms;
   auto chunks = wla3::dds::Reader<msg::ActionChunkPubSubType>::Create(
       **participant, "rt/wla3/action_chunks", {.reliable = true, .history_depth = 8},
@@ -66,8 +67,17 @@ int main(int argc, char** argv) {
   auto timing = wla3::dds::Reader<msg::ChunkTimingPubSubType>::Create(
       **participant, "rt/wla3/chunk_timing", {.reliable = false, .history_depth = 8},
       [&](const msg::ChunkTiming& t, const wla3::dds::SampleMeta&) {
-        std::lock_guard<std::mutex> l(mu);
-        if (!t.rejected()) infer_ms.push_back(t.infer_ms());
+        {
+          std::lock_guard<std::mutex> l(mu);
+          if (!t.rejected()) {
+            infer_ms.push_back(t.infer_ms());
+          } else {
+            // A rejected chunk is an answer too (never published): stop waiting for it.
+            ++rejected;
+            answered = std::max(answered, t.obs_seq());
+          }
+        }
+        cv.notify_all();
       });
   auto writer = wla3::dds::Writer<msg::ObservationPubSubType>::Create(
       **participant, "rt/wla3/observations", {.reliable = false, .history_depth = 1});
@@ -102,8 +112,8 @@ int main(int argc, char** argv) {
     im.data(std::vector<uint8_t>(static_cast<size_t>(size) * size * 2, 7));
     obs.images().push_back(im);
   }
-  obs.state({-0.9f, 0.0f, 0.0f, -1.3f, 0.0f, 0.0f, 0.0f, -0.9f, 0.0f, 0.0f, -1.3f, 0.0f, 0.0f, 0.0f,
-             0.04f, 0.04f});
+  obs.state({-0.45f, 0.12f, 0.0f, -1.9f, 0.0f, 2.35f, 0.0f, -0.45f, -0.12f, -0.0f, -1.9f, -0.0f,
+             2.35f, -0.0f, 0.08f, 0.08f});
 
   std::vector<double> rtt;
   int lost = 0;
@@ -111,6 +121,11 @@ int main(int argc, char** argv) {
     const uint64_t seq = static_cast<uint64_t>(i) + 1;
     obs.seq(seq);
     obs.step(static_cast<uint32_t>(i % 400));
+    int rejected_before;
+    {
+      std::lock_guard<std::mutex> l(mu);
+      rejected_before = rejected;
+    }
     const auto t0 = std::chrono::steady_clock::now();
     if (!(*writer)->Write(obs).ok()) return 4;
     std::unique_lock<std::mutex> l(mu);
@@ -121,7 +136,7 @@ int main(int argc, char** argv) {
     }
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    if (i >= warmup) rtt.push_back(ms);
+    if (i >= warmup && rejected == rejected_before) rtt.push_back(ms);
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   std::vector<double> inf;
@@ -129,8 +144,8 @@ int main(int argc, char** argv) {
     std::lock_guard<std::mutex> l(mu);
     inf.assign(infer_ms.begin() + std::min<size_t>(infer_ms.size(), warmup), infer_ms.end());
   }
-  std::printf("%s: %zu round trips (after %d warm-up), %d unanswered\n", label.c_str(), rtt.size(),
-              warmup, lost);
+  std::printf("%s: %zu round trips (after %d warm-up), %d unanswered, %d chunks rejected\n",
+              label.c_str(), rtt.size(), warmup, lost, rejected);
   std::printf("%s: round trip p50 %.3f ms  p99 %.3f ms  max %.3f ms\n", label.c_str(),
               Percentile(rtt, 0.5), Percentile(rtt, 0.99), Percentile(rtt, 1.0));
   std::printf("%s: service inference p50 %.3f ms  p99 %.3f ms\n", label.c_str(),

@@ -45,8 +45,8 @@ inline msg::Observation MakeObservation(const std::string& robot, uint64_t seq, 
     images.push_back(std::move(im));
   }
   o.images(std::move(images));
-  o.state({-0.9f, 0.0f, 0.0f, -1.3f, 0.0f, 0.0f, 0.0f, -0.9f, 0.0f, 0.0f, -1.3f, 0.0f, 0.0f, 0.0f,
-           0.04f, 0.04f});
+  o.state({-0.45f, 0.12f, 0.0f, -1.9f, 0.0f, 2.35f, 0.0f, -0.45f, -0.12f, -0.0f, -1.9f, -0.0f,
+           2.35f, -0.0f, 0.08f, 0.08f});
   return o;
 }
 

@@ -102,6 +102,15 @@ void TwoRobotsClosedLoop(const std::vector<std::string>& policy_args, const std:
     EXPECT_EQ(s.action_dim(), 16);
     EXPECT_EQ(s.horizon(), 30);
     EXPECT_EQ(s.action_low().size(), 16u);
+    if (kind == "gpm") {
+      // The checkpoint's statistics (make_gpm_checkpoint.cc: G1 home pose, std 0.02 rad).
+      ASSERT_EQ(s.action_mean().size(), 16u);
+      EXPECT_NEAR(s.action_mean()[3], -1.9f, 1e-6);
+      EXPECT_NEAR(s.action_std()[0], 0.02f, 1e-6);
+      EXPECT_EQ(s.checkpoint_hash().size(), 64u);
+      EXPECT_EQ(s.flow_steps(), 4);
+      EXPECT_TRUE(s.rtc());
+    }
     EXPECT_EQ(s.chunks_rejected(), 0u);
     for (const char* id : {"g1-left", "g1-right"}) EXPECT_EQ(seen.RobotLocked(id)->state(), "ok");
     EXPECT_FALSE(seen.timings.empty());

@@ -1,0 +1,148 @@
+// The eval stage: the Figure-6 aggregation (per task, per setting, macro over tasks), the
+// report files, and a real run of the stage in-process: its rank starts wla3-policy
+// (zero-compute) and wla3-g1sim run as child processes over a private DDS domain.
+#include "wla3/stages/eval_stage.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "wla3/jobs/stage_schema.h"
+#include "wla3/testing/support.h"
+
+namespace wla3::stages {
+namespace {
+
+TEST(EvalSummary, RatesPerTaskPerSettingAndTheMacroAverageOverTasks) {
+  std::vector<EvalEpisode> e;
+  auto add = [&](const char* t, const char* s, bool ok) { e.push_back({t, s, 0, ok, 10, ""}); };
+  // book: 3 of 4; eraser: 1 of 2 (only standard) -> macro (0.75 + 0.5) / 2, not 4/6.
+  add("book", "standard", true);
+  add("book", "standard", true);
+  add("book", "spatial", true);
+  add("book", "spatial", false);
+  add("eraser", "standard", true);
+  add("eraser", "standard", false);
+  const EvalSummary s = SummariseEval(e);
+  ASSERT_EQ(s.tasks, (std::vector<std::string>{"eraser", "book"}));  // the paper's order
+  ASSERT_EQ(s.settings, (std::vector<std::string>{"standard", "spatial"}));
+  EXPECT_DOUBLE_EQ(s.task_rate[0], 0.5);
+  EXPECT_DOUBLE_EQ(s.task_rate[1], 0.75);
+  EXPECT_DOUBLE_EQ(s.setting_rate[0], 0.75);
+  EXPECT_DOUBLE_EQ(s.setting_rate[1], 0.5);
+  EXPECT_DOUBLE_EQ(s.macro, 0.625);
+  EXPECT_LT(s.cell_rate[0][1], 0);  // eraser/spatial: no episodes
+  EXPECT_EQ(s.episodes, 6);
+  EXPECT_EQ(s.successes, 4);
+  const std::string md = EvalMarkdown(s);
+  EXPECT_NE(md.find("| eraser | 50.0 | – | 50.0 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| book | 100.0 | 50.0 | 75.0 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("**62.5** (macro)"), std::string::npos) << md;
+}
+
+TEST(EvalSummary, ParsesTheSimulatorsEpisodeLines) {
+  EvalEpisode e;
+  ASSERT_TRUE(ParseEpisodeLine(
+      "episode robot r1 task pencil_case setting background seed 1003 success 1 steps 212 "
+      "reason success",
+      &e));
+  EXPECT_EQ(e.task, "pencil_case");
+  EXPECT_EQ(e.setting, "background");
+  EXPECT_EQ(e.seed, 1003u);
+  EXPECT_TRUE(e.success);
+  EXPECT_EQ(e.steps, 212);
+  EXPECT_FALSE(ParseEpisodeLine("episode robot r1 task eraser", &e));
+  EXPECT_FALSE(
+      ParseEpisodeLine("result robot r1 task eraser setting a seed 1 success 1 steps 2 "
+                       "reason x",
+                       &e));
+}
+
+TEST(EvalSummary, WritesAPngBarChart) {
+  testing::TempDir dir("eval-png");
+  const EvalSummary s =
+      SummariseEval({{"book", "standard", 0, true, 1, ""}, {"trash", "standard", 0, false, 1, ""}});
+  ASSERT_TRUE(WriteEvalChart(s, dir.File("c.png")).ok());
+  std::ifstream f(dir.File("c.png"), std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  ASSERT_GT(bytes.size(), 100u);
+  EXPECT_EQ(bytes.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  EXPECT_NE(bytes.find("IHDR"), std::string::npos);
+  EXPECT_EQ(bytes.substr(bytes.size() - 8, 4), "IEND");
+}
+
+class LogReporter final : public Reporter {
+ public:
+  void Progress(int64_t step, int64_t total, const Metrics&) override {
+    std::lock_guard<std::mutex> l(mu);
+    last_step = step;
+    last_total = total;
+  }
+  void Log(const std::string& line) override {
+    std::lock_guard<std::mutex> l(mu);
+    lines.push_back(line);
+  }
+  void Checkpoint(int64_t, const std::string&) override {}
+  std::mutex mu;
+  std::vector<std::string> lines;
+  int64_t last_step = 0, last_total = 0;
+};
+
+TEST(EvalStage, RunsSeededEpisodesThroughTheDdsLoopAndWritesTheReport) {
+  testing::TempDir dir("eval-stage");
+  const jobs::StageSchema* schema = jobs::FindStageSchema("eval");
+  ASSERT_NE(schema, nullptr);
+  jobs::StageOptions o;
+  for (const jobs::OptionSchema& opt : schema->options) o.Set(opt.name, opt.DefaultFor("tiny"));
+  o.Set("policy", std::string("zero"));
+  o.Set("tasks", std::string("eraser,trash"));
+  o.Set("settings", std::string("standard"));
+  o.Set("episodes", int64_t{2});
+  o.Set("max_steps", int64_t{20});
+  o.Set("bin_dir", testing::BinDir());
+  auto stage = StageRegistry::Builtin().Create("eval");
+  ASSERT_TRUE(stage.ok()) << stage.status().ToString();
+  LogReporter reporter;
+  CancellationToken cancel;
+  StageContext ctx;
+  ctx.attempt.job_id = "job-eval";
+  ctx.attempt.attempt_id = "job-eval.s0.a0";
+  ctx.attempt.stage_kind = "eval";
+  ctx.attempt.artifact_dir = dir.path();
+  ctx.options = o;
+  ctx.reporter = &reporter;
+  ctx.cancel = &cancel;
+  Expected<std::string> row = (*stage)->Run(ctx);
+  ASSERT_TRUE(row.ok()) << row.status().ToString();
+  const nlohmann::json r = nlohmann::json::parse(*row);
+  EXPECT_EQ(r["episodes"], 4);
+  // The zero-compute policy holds the robot still: no task can succeed.
+  EXPECT_EQ(r["successes"], 0);
+  EXPECT_EQ(r["macro_pct"], 0.0);
+  EXPECT_TRUE(r.contains("eraser_pct") && r.contains("trash_pct") && r.contains("standard_pct"));
+  for (const char* f : {"report.json", "report.md", "report.png", "rank-0/episodes.json"})
+    EXPECT_TRUE(std::filesystem::exists(dir.File(f))) << f;
+  std::ifstream jf(dir.File("report.json"));
+  const nlohmann::json report = nlohmann::json::parse(jf);
+  EXPECT_EQ(report["episode_list"].size(), 4u);
+  std::set<uint64_t> seeds;
+  for (const auto& e : report["episode_list"]) {
+    seeds.insert(e["seed"].get<uint64_t>());
+    EXPECT_EQ(e["steps"], 20);
+    EXPECT_EQ(e["reason"], "step_limit");
+  }
+  EXPECT_EQ(seeds, (std::set<uint64_t>{1000, 1001}));
+  EXPECT_EQ(reporter.last_step, 4);
+  EXPECT_EQ(reporter.last_total, 4);
+  bool table_logged = false;
+  for (const auto& l : reporter.lines)
+    table_logged |= l.find("**0.0** (macro)") != std::string::npos;
+  EXPECT_TRUE(table_logged);
+}
+
+}  // namespace
+}  // namespace wla3::stages
