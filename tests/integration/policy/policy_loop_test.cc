@@ -134,9 +134,14 @@ TEST(PolicyLoop, ZeroComputeServiceDrivesTwoG1RobotsOverDds) {
 
 #ifdef WLA3_POLICY_HAVE_GPM
 TEST(PolicyLoop, TinyGpmCheckpointDrivesTwoG1RobotsOverDds) {
-  const char* ckpt = std::getenv("WLA3_TINY_GPM_CHECKPOINT");
-  ASSERT_NE(ckpt, nullptr)
-      << "ctest sets WLA3_TINY_GPM_CHECKPOINT (tests/integration/policy.cmake)";
+  // A real gpm_post checkpoint of an untrained tiny GPM (make_gpm_checkpoint.cc).
+  TempDir dir("policy-gpm");
+  const std::string ckpt = dir.File("tiny.ckpt");
+  auto made = testing::RunProcess(
+      Command(BinPath("wla3_make_gpm_checkpoint"), {"--preset", "tiny", "--out", ckpt}),
+      Deadline::InMillis(60000));
+  ASSERT_TRUE(made.ok());
+  ASSERT_EQ(made->exit_code, 0) << made->output;
   TwoRobotsClosedLoop({"--checkpoint", ckpt, "--flow-steps", "4", "--rtc", "on"}, "gpm");
 }
 #endif
