@@ -47,7 +47,7 @@ ours() {
   done
   taskset -c 0 "$bin/wla3_bench_allreduce" --rank 0 --world "$world" --domain "$domain" --mode "$mode" \
     --sizes "$sizes" --seconds "$seconds" "$@" >"$out" 2>"$work/err.0"
-  for p in "${ps[@]}"; do wait "$p"; done
+  for p in "${ps[@]:-}"; do if [[ -n "$p" ]]; then wait "$p"; fi; done
 }
 mpi() {
   local world="$1" out="$2"
@@ -61,17 +61,19 @@ median() { sort -g | awk '{v[NR]=$1} END {if (NR==0) print "nan"; else print v[i
 echo "# collective allreduce benchmark, $(date -u +%FT%TZ), $(nproc) cores, repeats=$repeats"
 echo "# ours: POSIX shared-memory rings (shm) and Fast DDS data-sharing (dds); MPI: OpenMPI $(mpirun --version 2>/dev/null | head -1 | awk '{print $NF}')"
 ratio_2_1048576=nan; ratio_2_16777216=nan; lat_2_4096=nan
-[[ "$parts" == *" local "* ]] && for world in 2 3; do
+for world in 2 3; do
+  [[ "$parts" == *" local "* ]] || continue
   for ((i = 0; i < repeats; i++)); do
     ours shm "$world" "$work/shm.$world.$i"
     ours dds "$world" "$work/dds.$world.$i"
-    [[ $have_mpi == 1 ]] && mpi "$world" "$work/mpi.$world.$i"
+    if [[ $have_mpi == 1 ]]; then mpi "$world" "$work/mpi.$world.$i"; fi
   done
 done
 
-[[ "$parts" == *" local "* ]] && printf '\n%-6s %-10s %12s %12s %12s %10s %12s %12s %10s\n' ranks size shm_busbw dds_busbw mpi_busbw shm/mpi \
-  shm_us mpi_us us_ratio
-[[ "$parts" == *" local "* ]] && for world in 2 3; do
+if [[ "$parts" == *" local "* ]]; then printf '\n%-6s %-10s %12s %12s %12s %10s %12s %12s %10s\n' ranks size shm_busbw dds_busbw mpi_busbw shm/mpi \
+  shm_us mpi_us us_ratio; fi
+for world in 2 3; do
+  [[ "$parts" == *" local "* ]] || continue
   for size in ${sizes//,/ }; do
     med() { for f in "$work/$1.$world".*; do field "$f" "$size" "$2"; done | median; }
     sb=$(med shm busbw_GBps); db=$(med dds busbw_GBps); st=$(med shm time_us)
@@ -82,7 +84,7 @@ done
     eval "ratio_${world}_${size}=$rb; lat_${world}_${size}=$rt"
   done
 done
-[[ "$parts" == *" local "* ]] && echo "# busbw in GB/s (median over repeats of rank 0's median iteration); *_us: median time per allreduce"
+[[ "$parts" != *" local "* ]] || echo "# busbw in GB/s (median over repeats of rank 0's median iteration); *_us: median time per allreduce"
 
 # Across hosts: two network namespaces on a bridge, every link shaped to 1 Gbit/s.
 echo
@@ -131,7 +133,8 @@ echo
 echo "# regress training (hidden 256, global batch 512, 200 steps, cores split between workers):"
 echo "# samples/s, and rank 0's totals: compute (forward, backward, AdamW), comm (gradient"
 echo "# allreduce), wait (small allreduce: mostly waiting for the slower rank)"
-[[ "$parts" == *" regress "* ]] && for world in 1 2; do
+for world in 1 2; do
+  [[ "$parts" == *" regress "* ]] || continue
   domain=$((domain + 1))
   ps=()
   threads=$(( $(nproc) / world )); (( threads < 1 )) && threads=1
@@ -142,7 +145,7 @@ echo "# allreduce), wait (small allreduce: mostly waiting for the slower rank)"
   done
   "$bin/wla3_train_node" --member 0 --world "$world" --domain "$domain" --steps 200 --batch 512 \
     --hidden 256 --threads "$threads" --job bench >"$work/train.$world.0" 2>&1
-  for p in "${ps[@]:-}"; do [[ -n "$p" ]] && wait "$p"; done
+  for p in "${ps[@]:-}"; do if [[ -n "$p" ]]; then wait "$p"; fi; done
   line=$(grep '^done' "$work/train.$world.0" || echo "done failed: $(tail -2 "$work/train.$world.0")")
   echo "workers=$world $(echo "$line" | tr ' ' '\n' | grep -E '^(samples_per_s|compute_ms|comm_ms|wait_ms)=' | tr '\n' ' ')"
 done

@@ -67,6 +67,8 @@ int main(int argc, char** argv) {
       nan_member = std::stoi(v);
     else if (k == "--interface")
       interfaces.push_back(v);
+    else if (k == "--threads")
+      threads = std::stoi(v);
     else if (k == "--job")
       job = v;
     else if (k == "--out")
