@@ -287,6 +287,70 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
   all->push_back(std::move(p));
 }
 
+// Closed-loop evaluation in the G1 simulator over DDS (docs/job-spec.md "eval",
+// core/stages/include/wla3/stages/eval_stage.h).
+void AddEvalSchema(std::vector<StageSchema>* all) {
+  auto text = [](std::string name, std::string def, std::string description) {
+    OptionSchema o;
+    o.name = std::move(name);
+    o.type = OptionType::kString;
+    o.default_value = std::move(def);
+    o.description = std::move(description);
+    return o;
+  };
+  OptionSchema policy;
+  policy.name = "policy";
+  policy.type = OptionType::kEnum;
+  policy.default_value = std::string("gpm");
+  policy.choices = {"gpm", "zero", "expert"};
+  policy.description =
+      "What answers the robots: gpm (wla3-policy --checkpoint), zero (the zero-compute "
+      "transport yardstick, no model) or expert (the scripted expert, an oracle).";
+  OptionSchema rtc;
+  rtc.name = "rtc";
+  rtc.type = OptionType::kBool;
+  rtc.default_value = false;
+  rtc.description = "Real-time chunking in the policy service (wla3-policy --rtc on).";
+  StageSchema e;
+  e.kind = "eval";
+  e.description =
+      "Closed-loop evaluation: N seeded episodes per task x setting through the DDS loop "
+      "(wla3-policy and wla3-g1sim run per rank, cells shared round-robin). Writes "
+      "report.json, report.md and report.png (success per task, per setting, macro-average).";
+  e.step_unit = "episode";
+  e.default_world_min = 1;
+  e.default_world_max = 24;
+  e.options = {
+      policy,
+      text("checkpoint", "../4-gpm_post/gpm_post.ckpt",
+           "The gpm_post (or gpm_mid) checkpoint served with policy gpm. Relative paths are "
+           "relative to the stage's artifact folder."),
+      text("tasks", "all", "Comma-separated tasks (eraser, charger, pencil_case, stapler, "
+                           "book, trash) or all."),
+      text("settings", "all", "Comma-separated settings (standard, spatial, illumination, "
+                              "background) or all."),
+      Int("episodes", 2, 1, 10000, "episodes", "Seeded episodes per task and setting.",
+          {{"small", int64_t{5}}, {"paper", int64_t{50}}}),
+      Int("seed", 1000, 0, 1000000000, "", "First scene seed; episode i uses seed + i."),
+      Int("flow_steps", 10, 1, 1000, "steps", "Euler steps per chunk."),
+      rtc,
+      Int("max_steps", 450, 1, 100000, "steps", "Control-step bound per episode."),
+      Float("episode_timeout_s", 120, 1, 36000, "s", "Wall-clock bound per episode."),
+      Float("rate_hz", 0, 0, 1000, "Hz",
+            "Pace of the simulated robot; 0 runs as fast as chunks arrive."),
+      Int("image_size", 64, 8, 2048, "px", "Camera width and height of the observations."),
+      Int("policy_timeout_ms", 30000, 1000, 3600000, "ms",
+          "A robot that gets no usable chunk for this long ends its cell (the rest fail)."),
+      Int("start_timeout_ms", 120000, 1000, 3600000, "ms",
+          "Bound on the policy service's start (checkpoint load, DDS)."),
+      Int("gather_timeout_ms", 3600000, 1000, 86400000, "ms",
+          "How long rank 0 waits for the other ranks' episodes."),
+      text("bin_dir", "", "Folder of wla3-policy and wla3-g1sim; empty: env WLA3_BIN_DIR, else "
+                          "the worker's own folder."),
+  };
+  all->push_back(std::move(e));
+}
+
 std::vector<StageSchema> MakeSchemas() {
   std::vector<StageSchema> all;
 
@@ -326,6 +390,7 @@ std::vector<StageSchema> MakeSchemas() {
   all.push_back(std::move(doctor));
   AddWlamSchemas(&all);
   AddGpmSchemas(&all);
+  AddEvalSchema(&all);
   return all;
 }
 

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "wla3/stages/doctor.h"
+#include "wla3/stages/eval_stage.h"
 #include "wla3/stages/gpm_mid_stage.h"
 #include "wla3/stages/gpm_post_stage.h"
 #include "wla3/stages/lacwm_stage.h"
@@ -76,6 +77,7 @@ void RegisterBuiltinStages(StageRegistry& registry) {
   (void)registry.Register("lacwm", [] { return MakeLacwmStage(); });
   (void)registry.Register("gpm_mid", [] { return MakeGpmMidStage(); });
   (void)registry.Register("gpm_post", [] { return MakeGpmPostStage(); });
+  (void)registry.Register("eval", [] { return MakeEvalStage(); });
 }
 
 Status WriteFileAtomic(const std::string& path, const std::string& data) {

@@ -1,0 +1,58 @@
+// The `eval` stage: closed-loop evaluation of a policy in the G1 simulator over DDS
+// (paper Figure 6; DESIGN.md §6, §8, §9).
+//
+// The cells (task × setting) are shared round-robin among the ranks: cell i belongs to
+// rank i % world. Each rank takes a private DDS domain (the machine-wide lock files that
+// tests use, /tmp/wla3-test-domains, so two ranks or jobs on a host never share one),
+// starts a policy service for its share as a child process (`wla3-policy --checkpoint`,
+// or `--policy zero`, or the scripted expert `wla3-g1sim expert-serve` as an oracle),
+// and runs `wla3-g1sim run` once per cell: `episodes` seeded episodes (seeds seed ..
+// seed + episodes - 1). Every child has a bounded wait and is killed and reaped on
+// timeout, cancellation or error. Each rank writes rank-<r>/episodes.json; rank 0 waits
+// (bounded) for every rank's file and aggregates success per task, per setting and the
+// macro-average over tasks, and writes the report artifact:
+//   <artifact_dir>/report.json   every episode, per-cell, per-task, per-setting, macro
+//   <artifact_dir>/report.md     the Markdown table (rows: tasks, columns: settings)
+//   <artifact_dir>/report.png    a bar chart: success per task and the macro-average,
+//                                one bar per setting (colours in report.md)
+// Rank 0's result row holds the per-task, per-setting and macro rates (%), which
+// `wla3 watch` prints as the stage's result table; the table is also logged.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "wla3/common/status.h"
+#include "wla3/stages/stage.h"
+
+namespace wla3::stages {
+
+struct EvalEpisode {
+  std::string task, setting;
+  uint64_t seed = 0;
+  bool success = false;
+  int steps = 0;
+  std::string reason;
+};
+
+// Per-task, per-setting and macro success rates in [0, 1] from episodes of any ranks.
+struct EvalSummary {
+  std::vector<std::string> tasks, settings;    // in first-seen order
+  std::vector<std::vector<double>> cell_rate;  // [task][setting], -1 if none
+  std::vector<double> task_rate, setting_rate;
+  double macro = 0;  // mean of the task rates (each task weighs the same)
+  int episodes = 0, successes = 0;
+};
+EvalSummary SummariseEval(const std::vector<EvalEpisode>& episodes);
+std::string EvalMarkdown(const EvalSummary& s);
+// A PNG bar chart (self-contained encoder). Errors: IoError.
+Status WriteEvalChart(const EvalSummary& s, const std::string& path);
+// Parses one "episode robot .. task T setting S seed K success B steps N reason R" line
+// printed by wla3-g1sim run. False when the line is not one.
+bool ParseEpisodeLine(const std::string& line, EvalEpisode* e);
+
+std::unique_ptr<Stage> MakeEvalStage();
+
+}  // namespace wla3::stages
