@@ -45,9 +45,14 @@ ours() {
       --sizes "$sizes" --seconds "$seconds" "$@" >/dev/null 2>"$work/err.$r" &
     ps+=($!); pids+=($!)
   done
+  local rc=0
   taskset -c 0 "$bin/wla3_bench_allreduce" --rank 0 --world "$world" --domain "$domain" --mode "$mode" \
-    --sizes "$sizes" --seconds "$seconds" "$@" >"$out" 2>"$work/err.0"
-  for p in "${ps[@]:-}"; do if [[ -n "$p" ]]; then wait "$p"; fi; done
+    --sizes "$sizes" --seconds "$seconds" "$@" >"$out" 2>"$work/err.0" || rc=$?
+  for p in "${ps[@]:-}"; do if [[ -n "$p" ]]; then wait "$p" || rc=$?; fi; done
+  if ((rc != 0)); then
+    echo "collective bench: $mode with $world ranks failed (exit $rc): $(cat "$work"/err.* 2>/dev/null | head -5)" >&2
+    return 1
+  fi
 }
 mpi() {
   local world="$1" out="$2"
@@ -64,8 +69,9 @@ ratio_2_1048576=nan; ratio_2_16777216=nan; lat_2_4096=nan
 for world in 2 3; do
   [[ "$parts" == *" local "* ]] || continue
   for ((i = 0; i < repeats; i++)); do
-    ours shm "$world" "$work/shm.$world.$i"
-    ours dds "$world" "$work/dds.$world.$i"
+    # A failed run (reported above) is retried once on a fresh domain.
+    ours shm "$world" "$work/shm.$world.$i" || ours shm "$world" "$work/shm.$world.$i"
+    ours dds "$world" "$work/dds.$world.$i" || ours dds "$world" "$work/dds.$world.$i"
     if [[ $have_mpi == 1 ]]; then mpi "$world" "$work/mpi.$world.$i"; fi
   done
 done
@@ -130,14 +136,16 @@ fi
 
 # regress throughput: 1 worker against 2 (shared memory), and how a step splits.
 echo
-echo "# regress training (hidden 256, global batch 512, 200 steps, cores split between workers):"
+echo "# regress training (hidden 256, global batch 512, 200 steps, one op thread per worker):"
 echo "# samples/s, and rank 0's totals: compute (forward, backward, AdamW), comm (gradient"
 echo "# allreduce), wait (small allreduce: mostly waiting for the slower rank)"
 for world in 1 2; do
   [[ "$parts" == *" regress "* ]] || continue
   domain=$((domain + 1))
   ps=()
-  threads=$(( $(nproc) / world )); (( threads < 1 )) && threads=1
+  # One op thread per worker: workers=2 then uses both cores; an OpenMP team of two
+  # threads in one process measured 10-20x slower than one thread on this busy VM.
+  threads=1
   for ((m = 1; m < world; m++)); do
     "$bin/wla3_train_node" --member "$m" --world "$world" --domain "$domain" --steps 200 --batch 512 \
       --hidden 256 --threads "$threads" --job bench >"$work/train.$world.$m" 2>&1 &
