@@ -9,17 +9,20 @@
 #include <fstream>
 #include <sstream>
 
+#include "wla3/stages/annotate_stage.h"
 #include "wla3/stages/doctor.h"
 #include "wla3/stages/eval_stage.h"
 #include "wla3/stages/gpm_mid_stage.h"
 #include "wla3/stages/gpm_post_stage.h"
 #include "wla3/stages/lacwm_stage.h"
+#include "wla3/stages/probe_stage.h"
+#include "wla3/stages/wlam_stage.h"
 
 namespace wla3::stages {
 
 Expected<std::string> StageContext::CheckpointPath(int64_t step) const {
-  std::filesystem::path p =
-      std::filesystem::path(attempt.artifact_dir) / "checkpoints" / ("step-" + std::to_string(step));
+  std::filesystem::path p = std::filesystem::path(attempt.artifact_dir) / "checkpoints" /
+                            ("step-" + std::to_string(step));
   std::error_code ec;
   std::filesystem::create_directories(p, ec);
   if (ec) return Status::IoError("checkpoint folder " + p.string() + ": " + ec.message());
@@ -51,7 +54,8 @@ const StageRegistry& StageRegistry::Builtin() {
 
 Status StageRegistry::Register(const std::string& kind, StageFactory factory) {
   std::lock_guard<std::mutex> lock(mu_);
-  if (factories_.count(kind)) return Status::AlreadyExists("stage kind " + kind + " registered twice");
+  if (factories_.count(kind))
+    return Status::AlreadyExists("stage kind " + kind + " registered twice");
   factories_[kind] = std::move(factory);
   return Status::Ok();
 }
@@ -74,6 +78,9 @@ std::vector<std::string> StageRegistry::Kinds() const {
 void RegisterBuiltinStages(StageRegistry& registry) {
   // One line per stage kind; keep in step with core/jobs/src/stage_schema.cc.
   (void)registry.Register("doctor", [] { return MakeDoctorStage(); });
+  (void)registry.Register("wlam", [] { return MakeWlamStage(); });
+  (void)registry.Register("annotate", [] { return MakeAnnotateStage(); });
+  (void)registry.Register("probe", [] { return MakeProbeStage(); });
   (void)registry.Register("lacwm", [] { return MakeLacwmStage(); });
   (void)registry.Register("gpm_mid", [] { return MakeGpmMidStage(); });
   (void)registry.Register("gpm_post", [] { return MakeGpmPostStage(); });
