@@ -26,14 +26,18 @@ uint64_t SampleSeed(uint64_t seed, int64_t step, int64_t index) {
 
 Status TrainingLoopOptions::Validate() const {
   if (steps < 1) return Status::InvalidArgument("TrainingLoopOptions::steps must be >= 1");
-  if (global_batch < 1) return Status::InvalidArgument("TrainingLoopOptions::global_batch must be >= 1");
+  if (global_batch < 1)
+    return Status::InvalidArgument("TrainingLoopOptions::global_batch must be >= 1");
   if (!(ema_rho >= 0.0f && ema_rho < 1.0f)) {
     return Status::InvalidArgument("TrainingLoopOptions::ema_rho must be in [0, 1)");
   }
-  if (hash_every < 1) return Status::InvalidArgument("TrainingLoopOptions::hash_every must be >= 1");
-  if (bucket_floats < 1) return Status::InvalidArgument("TrainingLoopOptions::bucket_floats must be >= 1");
+  if (hash_every < 1)
+    return Status::InvalidArgument("TrainingLoopOptions::hash_every must be >= 1");
+  if (bucket_floats < 1)
+    return Status::InvalidArgument("TrainingLoopOptions::bucket_floats must be >= 1");
   if (timeout_ms <= 0 || form_timeout_ms <= 0) {
-    return Status::InvalidArgument("TrainingLoopOptions::timeout_ms and form_timeout_ms must be > 0");
+    return Status::InvalidArgument(
+        "TrainingLoopOptions::timeout_ms and form_timeout_ms must be > 0");
   }
   std::string error;
   if (!adamw.IsValid(&error)) return Status::InvalidArgument(error);
@@ -153,7 +157,8 @@ struct TrainingLoop::Impl {
       *final_error = true;
       return g.status();
     }
-    WLA3_RETURN_IF_ERROR(comm.SetGeneration(g->id, g->members, Deadline::InMillis(o.form_timeout_ms)));
+    WLA3_RETURN_IF_ERROR(
+        comm.SetGeneration(g->id, g->members, Deadline::InMillis(o.form_timeout_ms)));
     membership.SetActive(*g);
     int root = 0;
     for (int r = 0; r < comm.world(); ++r) {
@@ -180,9 +185,9 @@ struct TrainingLoop::Impl {
       const uint64_t theirs = GetU64(hashes.data() + 4 * r);
       if (theirs != mine) {
         return Status::Corruption("parameter hashes differ after step " + std::to_string(step) +
-                                  " of generation " + std::to_string(comm.generation()) + ": rank " +
-                                  std::to_string(comm.rank()) + " has " + Hex64(mine) + ", rank " +
-                                  std::to_string(r) + " has " + Hex64(theirs));
+                                  " of generation " + std::to_string(comm.generation()) +
+                                  ": rank " + std::to_string(comm.rank()) + " has " + Hex64(mine) +
+                                  ", rank " + std::to_string(r) + " has " + Hex64(theirs));
       }
     }
     report.param_hash = mine;
@@ -198,9 +203,8 @@ struct TrainingLoop::Impl {
     arena.ZeroGrad();
     model->Forward(step, begin, end, small.data(), small.data() + nb);
     // Rank 0 decides for everyone whether waiting joiners are admitted after this step.
-    small[2 * nb] = (rank == 0 && world < o.membership.max_world && membership.Joining() != 0)
-                        ? 1.0f
-                        : 0.0f;
+    small[2 * nb] =
+        (rank == 0 && world < o.membership.max_world && membership.Joining() != 0) ? 1.0f : 0.0f;
     const int64_t t1 = MonotonicNanos();
     WLA3_RETURN_IF_ERROR(small_ar.Run(small.data(), small.size(), static_cast<uint64_t>(step)));
     const int64_t t2 = MonotonicNanos();
@@ -209,7 +213,8 @@ struct TrainingLoop::Impl {
       const float d = small[b], n = small[nb + b];
       if (d > 0.0f) {
         loss[b] = n / d;
-        new_ema[b] = ema_valid[b] > 0.0f ? o.ema_rho * ema[b] + (1.0f - o.ema_rho) * loss[b] : loss[b];
+        new_ema[b] =
+            ema_valid[b] > 0.0f ? o.ema_rho * ema[b] + (1.0f - o.ema_rho) * loss[b] : loss[b];
         const float norm = o.normalise ? std::max(new_ema[b], 1e-12f) : 1.0f;
         weights[b] = o.branch_weights[b] / (d * norm);
       } else {
@@ -237,7 +242,8 @@ struct TrainingLoop::Impl {
       }
     } else {
       ++skipped;
-      WLA3_LOG(kWarning, "train") << "step " << step << ": non-finite gradient, skipped on every rank";
+      WLA3_LOG(kWarning, "train") << "step " << step
+                                  << ": non-finite gradient, skipped on every rank";
     }
     const int64_t t5 = MonotonicNanos();
     report.step = step;
@@ -269,9 +275,9 @@ struct TrainingLoop::Impl {
           return cause.WithContext("giving up after " + std::to_string(o.max_reforms) +
                                    " membership changes");
         }
-        WLA3_LOG(kWarning, "train") << "member " << transport->member() << " at step " << step
-                                    << ": " << cause.ToString() << "; rolling back to step " << c_step
-                                    << " and re-forming";
+        WLA3_LOG(kWarning, "train")
+            << "member " << transport->member() << " at step " << step << ": " << cause.ToString()
+            << "; rolling back to step " << c_step << " and re-forming";
         Rollback();
         Status r = Reform(comm.generation(), &final_error);
         if (r.ok()) return r;
@@ -306,7 +312,8 @@ struct TrainingLoop::Impl {
         continue;
       }
       const Code c = s.code();
-      if (c != Code::kUnavailable && c != Code::kTimeout && c != Code::kFailedPrecondition) return s;
+      if (c != Code::kUnavailable && c != Code::kTimeout && c != Code::kFailedPrecondition)
+        return s;
       WLA3_RETURN_IF_ERROR(recover(s));
     }
     const double seconds = (MonotonicNanos() - t_start) / 1e9;

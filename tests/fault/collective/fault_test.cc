@@ -45,12 +45,14 @@ struct Cluster {
     pids[member] = procs.Start(RegressArgs(config, member, domain, dir), Log(member));
     ASSERT_GT(pids[member], 0);
   }
-  int Wait(int member, int seconds) { return procs.Wait(pids[member], std::chrono::seconds(seconds)); }
+  int Wait(int member, int seconds) {
+    return procs.Wait(pids[member], std::chrono::seconds(seconds));
+  }
 };
 
 std::vector<std::string> SlowSteps(std::vector<std::string> extra = {}) {
-  std::vector<std::string> f = {"--lease-ms", std::to_string(kLeaseMs), "--step-sleep-ms", "25",
-                                "--timeout-ms", "4000"};
+  std::vector<std::string> f = {"--lease-ms", std::to_string(kLeaseMs), "--step-sleep-ms",
+                                "25",         "--timeout-ms",           "4000"};
   f.insert(f.end(), extra.begin(), extra.end());
   return f;
 }
@@ -60,7 +62,9 @@ TEST(CollectiveFaults, KillNineOfOneWorkerOfThreeTrainingContinuesOnTwo) {
   RegressRun reference = RunRegress({.name = "killref", .world = 1, .steps = steps});
   ASSERT_EQ(0, reference.exit_codes[0]) << reference.logs[0];
 
-  Cluster c({.name = "kill9", .world = 3, .steps = steps,
+  Cluster c({.name = "kill9",
+             .world = 3,
+             .steps = steps,
              .flags = SlowSteps({"--min-world", "2", "--max-world", "3"})});
   for (int m = 0; m < 3; ++m) c.Start(m);
   ASSERT_TRUE(WaitForStep(c.Log(2), 15, std::chrono::seconds(30))) << ReadAll(c.Log(2));
@@ -101,7 +105,9 @@ TEST(CollectiveFaults, WorkerJoiningMidRunReceivesTheStateAndTakesPart) {
   const int steps = 150;
   RegressRun reference = RunRegress({.name = "joinref", .world = 1, .steps = steps});
   ASSERT_EQ(0, reference.exit_codes[0]) << reference.logs[0];
-  Cluster c({.name = "join", .world = 2, .steps = steps,
+  Cluster c({.name = "join",
+             .world = 2,
+             .steps = steps,
              .flags = SlowSteps({"--min-world", "2", "--max-world", "3"})});
   c.Start(0);
   c.Start(1);
@@ -123,7 +129,9 @@ TEST(CollectiveFaults, WorkerJoiningMidRunReceivesTheStateAndTakesPart) {
 }
 
 TEST(CollectiveFaults, BelowMinWorldTheAttemptFailsWithAClearReason) {
-  Cluster c({.name = "minworld", .world = 3, .steps = 400,
+  Cluster c({.name = "minworld",
+             .world = 3,
+             .steps = 400,
              .flags = SlowSteps({"--min-world", "3", "--max-world", "3"})});
   for (int m = 0; m < 3; ++m) c.Start(m);
   ASSERT_TRUE(WaitForStep(c.Log(0), 5, std::chrono::seconds(30))) << ReadAll(c.Log(0));
@@ -143,13 +151,16 @@ TEST(CollectiveFaults, BelowMinWorldTheAttemptFailsWithAClearReason) {
 
 TEST(CollectiveFaults, NanInOneRanksGradientIsSkippedIdenticallyEverywhere) {
   const int steps = 20;
-  RegressRun run = RunRegress({.name = "nan", .world = 3, .steps = steps,
+  RegressRun run = RunRegress({.name = "nan",
+                               .world = 3,
+                               .steps = steps,
                                .flags = {"--inject-nan-step", "7", "--inject-nan-member", "1"}});
   for (int m = 0; m < 3; ++m) {
     ASSERT_EQ(0, run.exit_codes[m]) << run.logs[m];
     ASSERT_EQ(static_cast<size_t>(steps), run.steps[m].size());
     for (int s = 0; s < steps; ++s) {
-      EXPECT_EQ(s == 7 ? "1" : "0", run.steps[m][s].at("skipped")) << "member " << m << " step " << s;
+      EXPECT_EQ(s == 7 ? "1" : "0", run.steps[m][s].at("skipped"))
+          << "member " << m << " step " << s;
       EXPECT_EQ(run.steps[0][s].at("ema0"), run.steps[m][s].at("ema0"));
     }
     // The EMA did not move on the skipped step.

@@ -74,18 +74,17 @@ TEST_P(AllreduceCases, EveryRankGetsBitwiseIdenticalSum) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Sizes, AllreduceCases,
-    ::testing::Values(Case{AllreduceAlgorithm::kPublishAll, 2, 12345},
-                      Case{AllreduceAlgorithm::kPublishAll, 3, 12345},
-                      Case{AllreduceAlgorithm::kPublishAll, 5, 777},
-                      Case{AllreduceAlgorithm::kPublishAll, 3, 1},
-                      Case{AllreduceAlgorithm::kPublishAll, 1, 100},
-                      Case{AllreduceAlgorithm::kRing, 3, 12345},
-                      Case{AllreduceAlgorithm::kRing, 4, 10001},
-                      Case{AllreduceAlgorithm::kRing, 3, 2},
-                      Case{AllreduceAlgorithm::kRing, 5, 4999},
-                      Case{AllreduceAlgorithm::kRing, 2, 3000}));
+INSTANTIATE_TEST_SUITE_P(Sizes, AllreduceCases,
+                         ::testing::Values(Case{AllreduceAlgorithm::kPublishAll, 2, 12345},
+                                           Case{AllreduceAlgorithm::kPublishAll, 3, 12345},
+                                           Case{AllreduceAlgorithm::kPublishAll, 5, 777},
+                                           Case{AllreduceAlgorithm::kPublishAll, 3, 1},
+                                           Case{AllreduceAlgorithm::kPublishAll, 1, 100},
+                                           Case{AllreduceAlgorithm::kRing, 3, 12345},
+                                           Case{AllreduceAlgorithm::kRing, 4, 10001},
+                                           Case{AllreduceAlgorithm::kRing, 3, 2},
+                                           Case{AllreduceAlgorithm::kRing, 5, 4999},
+                                           Case{AllreduceAlgorithm::kRing, 2, 3000}));
 
 TEST(Allreduce, RingIsDeterministicAcrossRuns) {
   std::vector<float> first;
@@ -156,7 +155,8 @@ TEST(Allreduce, StallReportNamesMissingRanksAndBucket) {
   });
   for (int r = 0; r < 2; ++r) {
     EXPECT_EQ(Code::kTimeout, statuses[r].code());
-    EXPECT_NE(std::string::npos, statuses[r].message().find("ranks [2,3]")) << statuses[r].message();
+    EXPECT_NE(std::string::npos, statuses[r].message().find("ranks [2,3]"))
+        << statuses[r].message();
     EXPECT_NE(std::string::npos, statuses[r].message().find("bucket 1")) << statuses[r].message();
     EXPECT_EQ((std::vector<int>{2, 3}), reports[r].missing_ranks);
     EXPECT_EQ(1u, reports[r].bucket);
@@ -171,11 +171,12 @@ TEST(Allreduce, AbortCheckEndsTheWaitEarly) {
   int64_t waited = 0;
   const int64_t start = MonotonicNanos();
   CommunicatorOptions options{.timeout_ms = 20000,
-                              .abort_check = [start] {
-                                return MonotonicNanos() - start > 100'000'000
-                                           ? Status::Unavailable("member 1 lost")
-                                           : Status::Ok();
-                              },
+                              .abort_check =
+                                  [start] {
+                                    return MonotonicNanos() - start > 100'000'000
+                                               ? Status::Unavailable("member 1 lost")
+                                               : Status::Ok();
+                                  },
                               .poll_ms = 10};
   RunRanks(hub, 2, options, [&](int rank, Communicator& comm) {
     if (rank == 1) return;

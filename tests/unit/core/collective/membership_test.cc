@@ -9,8 +9,8 @@
 namespace wla3::collective {
 namespace {
 
-constexpr MembershipOptions kFast{.min_world = 1, .initial_world = 3, .lease_ms = 300,
-                                  .heartbeat_ms = 30};
+constexpr MembershipOptions kFast{
+    .min_world = 1, .initial_world = 3, .lease_ms = 300, .heartbeat_ms = 30};
 
 struct Member {
   std::unique_ptr<Transport> transport;
@@ -115,7 +115,8 @@ TEST(Membership, JoinerIsAdmittedWhenTheGroupReforms) {
   Member joiner;
   joiner.transport = hub.Join(testing::kJob, 7);
   joiner.membership = std::make_unique<Membership>(joiner.transport.get(), options);
-  std::thread join_thread([&] { joiner.generation = joiner.membership->Form(0, Deadline::InMillis(5000)); });
+  std::thread join_thread(
+      [&] { joiner.generation = joiner.membership->Form(0, Deadline::InMillis(5000)); });
   while (members[0].membership->Joining() == 0) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }

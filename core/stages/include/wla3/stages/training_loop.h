@@ -104,7 +104,7 @@ struct StepReport {
   uint32_t generation = 0;
   int world = 0;
   int rank = 0;
-  bool skipped = false;  // non-finite gradient: no update
+  bool skipped = false;            // non-finite gradient: no update
   std::vector<float> branch_loss;  // global L_b (NaN where D_b == 0)
   std::vector<float> ema;          // m_b after the step
   double compute_ms = 0;           // forward + backward + optimizer
@@ -121,8 +121,8 @@ struct TrainingResult {
   int reforms = 0;
   uint64_t param_hash = 0;
   std::vector<float> ema;
-  std::vector<float> branch_loss;  // of the last step
-  double samples_per_s = 0;        // global samples per second of this run
+  std::vector<float> branch_loss;                   // of the last step
+  double samples_per_s = 0;                         // global samples per second of this run
   double compute_ms = 0, comm_ms = 0, wait_ms = 0;  // totals
 };
 
