@@ -530,7 +530,9 @@ class EvalStage final : public Stage {
                       {"success", e.success},
                       {"steps", e.steps},
                       {"reason", e.reason}});
-    WLA3_RETURN_IF_ERROR(WriteFileAtomic(rank_dir + "/episodes.json", rows.dump(1)));
+    // The attempt id guards rank 0 against a file left by an earlier attempt.
+    const json mine_j = {{"attempt", ctx.attempt.attempt_id}, {"episodes", rows}};
+    WLA3_RETURN_IF_ERROR(WriteFileAtomic(rank_dir + "/episodes.json", mine_j.dump(1)));
     const int my_ok = static_cast<int>(
         std::count_if(mine.begin(), mine.end(), [](const EvalEpisode& e) { return e.success; }));
     if (ctx.attempt.rank != 0) {
@@ -543,16 +545,22 @@ class EvalStage final : public Stage {
     const Deadline wait_all = Deadline::InMillis(so.GetInt("gather_timeout_ms"));
     for (int r = 0; r < ctx.attempt.world; ++r) {
       const std::string f = dir + "/rank-" + std::to_string(r) + "/episodes.json";
-      while (!std::filesystem::exists(f)) {
+      json j;
+      for (;;) {
+        if (std::filesystem::exists(f)) {
+          WLA3_ASSIGN_OR_RETURN(std::string text, ReadFile(f));
+          j = json::parse(text, nullptr, false);
+          if (!j.is_object() || !j.contains("episodes") || !j["episodes"].is_array())
+            return Status::Corruption("eval: " + f + " is not an episodes file");
+          if (j.value("attempt", "") == ctx.attempt.attempt_id) break;
+        }
         if (wait_all.Expired())
-          return Status::Timeout("eval: rank " + std::to_string(r) + " wrote no " + f);
+          return Status::Timeout("eval: rank " + std::to_string(r) + " wrote no " + f +
+                                 " for attempt " + ctx.attempt.attempt_id);
         if (!ctx.cancel->SleepFor(std::chrono::milliseconds(200)))
           return Status::Cancelled("eval: cancelled while gathering the ranks' episodes");
       }
-      WLA3_ASSIGN_OR_RETURN(std::string text, ReadFile(f));
-      json j = json::parse(text, nullptr, false);
-      if (!j.is_array()) return Status::Corruption("eval: " + f + " is not a JSON array");
-      for (const auto& e : j)
+      for (const auto& e : j["episodes"])
         all.push_back({e.value("task", ""), e.value("setting", ""), e.value("seed", uint64_t{0}),
                        e.value("success", false), e.value("steps", 0), e.value("reason", "")});
     }
