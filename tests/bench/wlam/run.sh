@@ -4,7 +4,8 @@
 #   tests/bench/wlam/run.sh record  DATA           # 3 episodes per task per family, 32 px
 #   tests/bench/wlam/run.sh pipeline DATA OUT PRESET SEED [key=value ...]
 #                                                   # wlam -> annotate -> probe, prints the table
-#   tests/bench/wlam/run.sh speed DATA OUT PRESET STEPS   # samples/s with 1 and 2 workers
+#   tests/bench/wlam/run.sh speed DATA OUT PRESET STEPS [key=value ...]
+#                                                   # samples/s with 1 and 2 workers
 #
 # BUILD (default build-wlam) names the build folder. Options after SEED go to the wlam
 # stage (e.g. inputs=primary dropout=false overlap=false steps=400).
@@ -39,6 +40,9 @@ case "$mode" in
     ;;
   speed)
     data="${1:?DATA}" out="${2:?OUT}" preset="${3:?PRESET}" steps="${4:-20}"
+    shift 4
+    sets=(--set "data=$data" --set "steps=$steps")
+    for kv in "$@"; do sets+=(--set "$kv"); done
     mkdir -p "$out"
     for world in 1 2; do
       attempt="wlam-speed-$world-$$"
@@ -49,7 +53,7 @@ case "$mode" in
         OMP_NUM_THREADS=$(( $(nproc) / world > 0 ? $(nproc) / world : 1 )) \
           "$run" --stage wlam --preset "$preset" --seed 1 --rank "$rank" --world "$world" \
           --attempt "$attempt" --artifacts "$out/speed-$world" --every 1000000 \
-          --set "data=$data" --set "steps=$steps" > "$out/speed-$world.rank$rank.log" 2>&1 &
+          "${sets[@]}" > "$out/speed-$world.rank$rank.log" 2>&1 &
         pids+=($!)
       done
       for pid in "${pids[@]}"; do wait "$pid"; done
