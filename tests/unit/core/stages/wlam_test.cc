@@ -147,7 +147,9 @@ TEST(WlamDataset, ReadsARecordedEpisodeFile) {
   ep.primitive = {{T}, {0, 0, 1, 1, 2, 2}};
   ep.primitive_names = {"reach", "grasp", "lift", "transport", "place", "release", "retreat"};
   ASSERT_TRUE(data::WriteEpisode(dir.File("ep.h5"), ep).ok());
-  Expected<WlamDataset> ds = WlamDataset::Load(dir.path(), {.flow_h = 1});
+  WlamDatasetOptions dso;
+  dso.flow_h = 1;
+  Expected<WlamDataset> ds = WlamDataset::Load(dir.path(), dso);
   ASSERT_TRUE(ds.ok()) << ds.status().ToString();
   ASSERT_EQ(ds->episodes().size(), 1u);
   const WlamEpisode& w = ds->episodes()[0];
