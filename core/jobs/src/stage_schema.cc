@@ -80,7 +80,7 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
   w.options = {
       text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
       choice("model", "tiny", {"tiny", "small", "paper"},
-             "Model widths (g): tiny 64, small 128, paper 1024.",
+             "Model widths (g): tiny 64, small 256, paper 1024.",
              {{"small", std::string("small")}, {"paper", std::string("paper")}}),
       choice("inputs", "full", {"primary", "cameras", "full"},
              "Streams used (ablations): primary view only, every camera without state, or "

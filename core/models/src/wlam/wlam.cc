@@ -45,8 +45,7 @@ Expected<WlamOptions> WlamOptions::Preset(const std::string& name) {
   if (name == "tiny") {
     o.dim = 64, o.num_heads = 4, o.encoder_layers = 2, o.decoder_layers = 2;
   } else if (name == "small") {
-    // Sized for a CPU hour on a 2-core machine (DESIGN.md §4), not for quality.
-    o.dim = 128, o.num_heads = 4, o.encoder_layers = 3, o.decoder_layers = 2;
+    o.dim = 256, o.num_heads = 8, o.encoder_layers = 3, o.decoder_layers = 2;
   } else if (name == "paper") {
     o.image_size = 64, o.dim = 1024, o.num_heads = 16, o.encoder_layers = 12, o.decoder_layers = 4;
   } else {

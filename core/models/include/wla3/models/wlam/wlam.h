@@ -80,7 +80,7 @@ struct WlamOptions {
   int64_t mlp_ratio = 4;
   InputVariant inputs = InputVariant::kFull;
 
-  // tiny (dim 64, 2+2 layers), small (dim 128, 3+2 layers), paper (dim 1024, 12+4).
+  // tiny (dim 64, 2+2 layers), small (dim 256, 3+2 layers), paper (dim 1024, 12+4).
   static Expected<WlamOptions> Preset(const std::string& name);
   Status Validate() const;
   // Identifies the architecture in checkpoints (nn::SaveCheckpoint's model_config).
