@@ -60,7 +60,7 @@ case "$mode" in
       for world in 1 2; do
         pids=()
         for ((r = 0; r < world; ++r)); do
-          extra=("data=$data" "steps=$steps" test_seed_mod=3 "annotations=$out/1-annotate")
+          extra=("data=$data" "steps=$steps" test_seed_mod=0 "annotations=$out/1-annotate")
           [[ $kind == gpm_mid ]] && extra+=("lacwm=$out/2-lacwm/lacwm.ckpt")
           [[ $kind == gpm_post ]] && extra+=("init=$out/3-gpm_mid-full/gpm_mid.ckpt" eval_stride=1000)
           sets=()
