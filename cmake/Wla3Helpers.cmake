@@ -58,5 +58,8 @@ function(wla3_unit_test name)
   gtest_discover_tests(${name}
     DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
-               ENVIRONMENT "WLA3_REPO_DIR=${WLA3_REPO_DIR};WLA3_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
+               ENVIRONMENT "WLA3_REPO_DIR=${WLA3_REPO_DIR}")
+  # One variable only: gtest_discover_tests passes PROPERTIES through as separate
+  # arguments, so a ';'-list would be read as a property name. Tests find the build's
+  # bin/ beside their own binary (tests/support).
 endfunction()

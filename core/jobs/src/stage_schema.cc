@@ -351,6 +351,37 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
   all->push_back(std::move(e));
 }
 
+// The synthetic regression through the shared data-parallel training loop
+// (docs/collective.md: dataset, losses, elastic policy).
+void AddRegressSchema(std::vector<StageSchema>* all) {
+  StageSchema r;
+  r.kind = "regress";
+  r.description =
+      "Fits a small MLP to the documented synthetic dataset generated from the job's seed, "
+      "data parallel through the same training loop as the paper's stages (gradient "
+      "allreduce, global masked losses, EMA normalisers, parameter-hash checks, elastic "
+      "membership).";
+  r.step_unit = "step";
+  r.default_world_min = 1;
+  r.default_world_max = 8;
+  r.options = {
+      Int("steps", 50, 1, 10000000, "steps", "Global batches to train."),
+      Int("global_batch", 64, 1, 1048576, "samples",
+          "Samples per global batch, split over the ranks; independent of the world size."),
+      Int("hidden", 32, 1, 4096, "units", "Width of the MLP's two hidden layers."),
+      Int("dataset_size", 4096, 1, 100000000, "samples", "Size of the synthetic dataset."),
+      Float("learning_rate", 3e-3, 1e-8, 10.0, "", "AdamW learning rate."),
+      Float("ema_rho", 0.9, 0.0, 0.999999, "", "EMA factor of the per-branch loss normalisers."),
+      Int("hash_every", 10, 1, 1000000, "steps", "Steps between parameter-hash comparisons."),
+      Int("min_world", 1, 1, 1024, "workers",
+          "Fewest members training may continue with after a loss."),
+      Int("lease_ms", 1500, 200, 600000, "ms", "Liveliness lease of a training member."),
+      Int("timeout_ms", 10000, 100, 3600000, "ms", "Bound of every collective wait."),
+      Int("threads", 0, 0, 256, "threads", "Intra-op threads; 0 keeps the default."),
+  };
+  all->push_back(std::move(r));
+}
+
 std::vector<StageSchema> MakeSchemas() {
   std::vector<StageSchema> all;
 
@@ -391,6 +422,7 @@ std::vector<StageSchema> MakeSchemas() {
   AddWlamSchemas(&all);
   AddGpmSchemas(&all);
   AddEvalSchema(&all);
+  AddRegressSchema(&all);
   return all;
 }
 

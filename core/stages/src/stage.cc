@@ -16,6 +16,7 @@
 #include "wla3/stages/gpm_post_stage.h"
 #include "wla3/stages/lacwm_stage.h"
 #include "wla3/stages/probe_stage.h"
+#include "wla3/stages/regress_stage.h"
 #include "wla3/stages/wlam_stage.h"
 
 namespace wla3::stages {
@@ -85,6 +86,7 @@ void RegisterBuiltinStages(StageRegistry& registry) {
   (void)registry.Register("gpm_mid", [] { return MakeGpmMidStage(); });
   (void)registry.Register("gpm_post", [] { return MakeGpmPostStage(); });
   (void)registry.Register("eval", [] { return MakeEvalStage(); });
+  (void)registry.Register("regress", [] { return MakeRegressStage(); });
 }
 
 Status WriteFileAtomic(const std::string& path, const std::string& data) {

@@ -35,7 +35,17 @@ class LogLine {
 
 }  // namespace wla3
 
-#define WLA3_LOG(level, component)                       \
-  if (::wla3::LogLevel::level < ::wla3::GetLogLevel()) { \
-  } else                                                 \
-    ::wla3::internal::LogLine(::wla3::LogLevel::level, component).stream()
+namespace wla3::internal {
+// Gives both arms of WLA3_LOG's conditional the type void (after glog's LogMessageVoidify).
+struct LogVoidify {
+  void operator&(std::ostream&) {}
+};
+}  // namespace wla3::internal
+
+// An expression rather than an if-statement, so that `if (x) WLA3_LOG(...) << y; else`
+// binds as written. Nothing after << is evaluated below the level.
+#define WLA3_LOG(level, component)                        \
+  (::wla3::LogLevel::level < ::wla3::GetLogLevel())       \
+      ? (void)0                                           \
+      : ::wla3::internal::LogVoidify() &                  \
+            ::wla3::internal::LogLine(::wla3::LogLevel::level, component).stream()
