@@ -8,9 +8,9 @@
 // or `--policy zero`, or the scripted expert `wla3-g1sim expert-serve` as an oracle),
 // and runs `wla3-g1sim run` once per cell: `episodes` seeded episodes (seeds seed ..
 // seed + episodes - 1). Every child has a bounded wait and is killed and reaped on
-// timeout, cancellation or error. Each rank writes rank-<r>/episodes.json (tagged with the attempt id); rank 0 waits
-// (bounded) for every rank's file and aggregates success per task, per setting and the
-// macro-average over tasks, and writes the report artifact:
+// timeout, cancellation or error. Each rank writes rank-<r>/episodes.json (tagged with the attempt
+// id); rank 0 waits (bounded) for every rank's file and aggregates success per task, per setting
+// and the macro-average over tasks, and writes the report artifact:
 //   <artifact_dir>/report.json   every episode, per-cell, per-task, per-setting, macro
 //   <artifact_dir>/report.md     the Markdown table (rows: tasks, columns: settings)
 //   <artifact_dir>/report.png    a bar chart: success per task and the macro-average,
