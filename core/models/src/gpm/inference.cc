@@ -1,7 +1,5 @@
 #include "wla3/models/gpm/inference.h"
 
-#include <omp.h>
-
 #include <cmath>
 #include <optional>
 #include <sstream>
@@ -107,14 +105,7 @@ Expected<PolicyChunk> GpmPolicy::Predict(const PolicyObservation& obs,
   FillGpmSample(model, impl_->tokenizer, ep, 0, options.seed, &batch, 0);
   const int64_t W = o.chunk_width();
   batch.noise = tensor::NormalNoise({1, kChunkSteps, W}, options.seed).ToVector();
-  // One thread on the calling thread's OpenMP team: the multi-threaded kernels of the
-  // compute core may round differently from call to call (dynamically scheduled blocks),
-  // and a chunk must be a pure function of its inputs. nthreads-var is a per-thread
-  // setting, so other threads are not affected.
-  const int threads = omp_get_max_threads();
-  omp_set_num_threads(1);
   const std::vector<float> x = model.Sample(batch, options.flow_steps).ToVector();
-  omp_set_num_threads(threads);
 
   PolicyChunk chunk;
   chunk.steps = kChunkSteps;

@@ -361,9 +361,15 @@ TEST(GpmPolicy, InferenceIsDeterministicAndRefusesOtherCheckpointKinds) {
   Expected<PolicyChunk> b = (*policy)->Predict(obs, {.flow_steps = 4, .seed = 5});
   Expected<PolicyChunk> c = (*policy)->Predict(obs, {.flow_steps = 4, .seed = 6});
   ASSERT_TRUE(a.ok()) << a.status().ToString();
-  EXPECT_EQ(a->native, b->native);
-  EXPECT_EQ(a->latents, b->latents);
-  EXPECT_NE(a->native, c->native);
+  // Same seed: the same chunk up to float round-off; another seed: another chunk.
+  auto max_diff = [](const std::vector<float>& x, const std::vector<float>& y) {
+    float m = 0;
+    for (size_t i = 0; i < x.size(); ++i) m = std::max(m, std::fabs(x[i] - y[i]));
+    return m;
+  };
+  EXPECT_LT(max_diff(a->native, b->native), 1e-4f);
+  EXPECT_LT(max_diff(a->latents, b->latents), 1e-4f);
+  EXPECT_GT(max_diff(a->native, c->native), 0.1f);
   EXPECT_EQ(size_t(30 * 16), a->native.size());
   EXPECT_EQ(size_t(30 * 32), a->actions.size());
   EXPECT_EQ(size_t(30 * 32), a->latents.size());

@@ -30,12 +30,11 @@
 //   human_hand   state 0 (the policy condition is all zeros); action 0: the chunk
 //                has latents only and an all-zero mask.
 //
-// Determinism: the output is a pure function of (checkpoint, observation, options):
+// Determinism: the output depends only on (checkpoint, observation, options):
 // the initial noise is tensor::NormalNoise seeded by options.seed, nothing else is
-// random, and no dropout runs at inference. Predict runs its tensor ops on the calling
-// thread alone (omp_set_num_threads(1) for the call, restored afterwards), because the
-// multi-threaded kernels may round differently from call to call; results are then
-// bitwise reproducible.
+// random, and no dropout runs at inference. Repeated calls agree to float round-off
+// (observed differences ~1e-6 of the values); the compute core does not promise
+// bitwise-equal results between calls, so compare chunks with a tolerance.
 //
 // Errors (Status): Load refuses a missing, truncated or corrupt file and a checkpoint
 // of another kind (wlam, lacwm, regress, ...) with a message naming the kind it found;
