@@ -37,35 +37,38 @@ OptionSchema Float(std::string name, double def, double min, double max, std::st
   return o;
 }
 
+OptionSchema Text(std::string name, std::string def, std::string description) {
+  OptionSchema o;
+  o.name = std::move(name);
+  o.type = OptionType::kString;
+  o.default_value = std::move(def);
+  o.description = std::move(description);
+  return o;
+}
+
+OptionSchema Flag(std::string name, bool def, std::string description) {
+  OptionSchema o;
+  o.name = std::move(name);
+  o.type = OptionType::kBool;
+  o.default_value = def;
+  o.description = std::move(description);
+  return o;
+}
+
+OptionSchema Choice(std::string name, std::string def, std::vector<std::string> choices,
+                    std::string description, std::map<std::string, OptionValue> presets = {}) {
+  OptionSchema o;
+  o.name = std::move(name);
+  o.type = OptionType::kEnum;
+  o.default_value = std::move(def);
+  o.choices = std::move(choices);
+  o.preset_defaults = std::move(presets);
+  o.description = std::move(description);
+  return o;
+}
+
 // WLAM pre-training, annotation and probe (docs/wlam.md, docs/job-spec.md).
 void AddWlamSchemas(std::vector<StageSchema>* all) {
-  auto text = [](std::string name, std::string def, std::string description) {
-    OptionSchema o;
-    o.name = std::move(name);
-    o.type = OptionType::kString;
-    o.default_value = std::move(def);
-    o.description = std::move(description);
-    return o;
-  };
-  auto flag = [](std::string name, bool def, std::string description) {
-    OptionSchema o;
-    o.name = std::move(name);
-    o.type = OptionType::kBool;
-    o.default_value = def;
-    o.description = std::move(description);
-    return o;
-  };
-  auto choice = [](std::string name, std::string def, std::vector<std::string> choices,
-                   std::string description, std::map<std::string, OptionValue> presets = {}) {
-    OptionSchema o;
-    o.name = std::move(name);
-    o.type = OptionType::kEnum;
-    o.default_value = std::move(def);
-    o.choices = std::move(choices);
-    o.preset_defaults = std::move(presets);
-    o.description = std::move(description);
-    return o;
-  };
   const std::string paths = " Relative paths are relative to the stage's artifact folder.";
   StageSchema w;
   w.kind = "wlam";
@@ -78,17 +81,17 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
   w.default_world_min = 1;
   w.default_world_max = 8;
   w.options = {
-      text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
-      choice("model", "tiny", {"tiny", "small", "paper"},
+      Text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+      Choice("model", "tiny", {"tiny", "small", "paper"},
              "Model widths (g): tiny 64, small 256, paper 1024.",
              {{"small", std::string("small")}, {"paper", std::string("paper")}}),
-      choice("inputs", "full", {"primary", "cameras", "full"},
+      Choice("inputs", "full", {"primary", "cameras", "full"},
              "Streams used (ablations): primary view only, every camera without state, or "
              "every camera and the state."),
-      flag("dropout", true, "Cross-modal transition dropout."),
+      Flag("dropout", true, "Cross-modal transition dropout."),
       Float("dropout_p", 0.5, 0.0, 1.0, "",
             "Per-stream drop probability (one stream is always kept)."),
-      flag("overlap", true, "Overlap consistency between windows delta apart (when h > 1)."),
+      Flag("overlap", true, "Overlap consistency between windows delta apart (when h > 1)."),
       Int("h", 2, 1, 16, "steps", "Endpoint offset of training transitions."),
       Int("steps", 200, 1, 10000000, "steps", "Optimiser steps.",
           {{"small", int64_t{1200}}, {"paper", int64_t{200000}}}),
@@ -121,8 +124,8 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
   a.default_world_min = 1;
   a.default_world_max = 8;
   a.options = {
-      text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
-      text("checkpoint", "../0-wlam/wlam.ckpt",
+      Text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+      Text("checkpoint", "../0-wlam/wlam.ckpt",
            "WLAM checkpoint (the wlam stage's wlam.ckpt)." + paths),
       Int("segment", 30, 1, 100000, "steps", "Segment length T of c_seg."),
       Int("batch", 64, 1, 65536, "transitions", "Transitions per encoder batch."),
@@ -142,9 +145,9 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
   p.default_world_min = 1;
   p.default_world_max = 1;
   p.options = {
-      text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
-      text("annotations", "../1-annotate", "The annotate stage's folder." + paths),
-      text("checkpoint", "../0-wlam/wlam.ckpt",
+      Text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+      Text("annotations", "../1-annotate", "The annotate stage's folder." + paths),
+      Text("checkpoint", "../0-wlam/wlam.ckpt",
            "The WLAM checkpoint (architecture and state statistics)." + paths),
       Int("test_seed_mod", 3, 2, 1000, "", "An episode is a test episode when seed % m == m - 1."),
       Int("random_seed", 12345, 0, 1000000000, "", "Seed of the random-init WLAM baseline."),
@@ -159,25 +162,6 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
 
 // LAC-WM pre-training and GPM mid- and post-training (docs/gpm.md, docs/job-spec.md).
 void AddGpmSchemas(std::vector<StageSchema>* all) {
-  auto text = [](std::string name, std::string def, std::string description) {
-    OptionSchema o;
-    o.name = std::move(name);
-    o.type = OptionType::kString;
-    o.default_value = std::move(def);
-    o.description = std::move(description);
-    return o;
-  };
-  auto choice = [](std::string name, std::string def, std::vector<std::string> choices,
-                   std::string description, std::map<std::string, OptionValue> presets = {}) {
-    OptionSchema o;
-    o.name = std::move(name);
-    o.type = OptionType::kEnum;
-    o.default_value = std::move(def);
-    o.choices = std::move(choices);
-    o.preset_defaults = std::move(presets);
-    o.description = std::move(description);
-    return o;
-  };
   const std::string paths = " Relative paths are relative to the stage's artifact folder.";
   // Options every training stage of this family reads (gpm_training.cc).
   auto training = [&](int64_t steps, int64_t small_steps, int64_t batch, int64_t small_batch,
@@ -216,9 +200,9 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
   l.default_world_min = 1;
   l.default_world_max = 8;
   l.options = {
-      text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
-      text("annotations", "../1-annotate", "The annotate stage's folder (<episode>.wlam)." + paths),
-      choice("model", "tiny", models, "Widths: tiny dim 64, 2 layers; small dim 128, 4 layers.",
+      Text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+      Text("annotations", "../1-annotate", "The annotate stage's folder (<episode>.wlam)." + paths),
+      Choice("model", "tiny", models, "Widths: tiny dim 64, 2 layers; small dim 128, 4 layers.",
              small_model),
       Int("horizon", 4, 2, 64, "steps", "H_v: future frames predicted."),
       Float("p_drop_language", 0.3, 0.0, 1.0, "", "Probability of dropping the instruction."),
@@ -232,8 +216,8 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
 
   auto policy = [&](StageSchema* s) {
     append(s, {
-                  text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
-                  text("annotations", "../1-annotate",
+                  Text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+                  Text("annotations", "../1-annotate",
                        "The annotate stage's folder (<episode>.wlam)." + paths),
                   Float("ema_rho", 0.99, 0.0, 0.999999, "",
                         "EMA factor rho of the branch-loss normalisers."),
@@ -253,11 +237,11 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
   m.default_world_min = 1;
   m.default_world_max = 8;
   m.options = {
-      choice("variant", "full", {"baseline", "lacwm", "lara", "full"},
+      Choice("variant", "full", {"baseline", "lacwm", "lara", "full"},
              "Cumulative ablation: baseline (VLM + flow expert, robot actions only), + LAC-WM, "
              "+ LARA latent branch, + SLA (full)."),
-      choice("model", "tiny", models, "Widths: tiny dims 64; small dims 128.", small_model),
-      text("lacwm", "../2-lacwm/lacwm.ckpt",
+      Choice("model", "tiny", models, "Widths: tiny dims 64; small dims 128.", small_model),
+      Text("lacwm", "../2-lacwm/lacwm.ckpt",
            "The lacwm stage's checkpoint (unused by baseline)." + paths),
       Float("lambda_sem", 0.1, 0.0, 1e6, "", "Weight of the SLA loss L_sem."),
   };
@@ -276,8 +260,8 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
   p.default_world_min = 1;
   p.default_world_max = 8;
   p.options = {
-      text("init", "../3-gpm_mid/gpm_mid.ckpt", "The gpm_mid checkpoint to start from." + paths),
-      text("tasks", "", "Comma-separated task names to train on; empty: every task."),
+      Text("init", "../3-gpm_mid/gpm_mid.ckpt", "The gpm_mid checkpoint to start from." + paths),
+      Text("tasks", "", "Comma-separated task names to train on; empty: every task."),
       Int("eval_stride", 10, 1, 100000, "steps", "Open-loop evaluation: every k-th step."),
       Int("eval_flow_steps", 10, 1, 1000, "steps", "Euler steps of evaluation chunks."),
       Int("eval_seed", 7, 0, 1000000000, "", "Seed of the evaluation noise."),
@@ -290,14 +274,6 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
 // Closed-loop evaluation in the G1 simulator over DDS (docs/job-spec.md "eval",
 // core/stages/include/wla3/stages/eval_stage.h).
 void AddEvalSchema(std::vector<StageSchema>* all) {
-  auto text = [](std::string name, std::string def, std::string description) {
-    OptionSchema o;
-    o.name = std::move(name);
-    o.type = OptionType::kString;
-    o.default_value = std::move(def);
-    o.description = std::move(description);
-    return o;
-  };
   OptionSchema policy;
   policy.name = "policy";
   policy.type = OptionType::kEnum;
@@ -322,13 +298,15 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
   e.default_world_max = 24;
   e.options = {
       policy,
-      text("checkpoint", "../4-gpm_post/gpm_post.ckpt",
+      Text("checkpoint", "../4-gpm_post/gpm_post.ckpt",
            "The gpm_post (or gpm_mid) checkpoint served with policy gpm. Relative paths are "
            "relative to the stage's artifact folder."),
-      text("tasks", "all", "Comma-separated tasks (eraser, charger, pencil_case, stapler, "
-                           "book, trash) or all."),
-      text("settings", "all", "Comma-separated settings (standard, spatial, illumination, "
-                              "background) or all."),
+      Text("tasks", "all",
+           "Comma-separated tasks (eraser, charger, pencil_case, stapler, "
+           "book, trash) or all."),
+      Text("settings", "all",
+           "Comma-separated settings (standard, spatial, illumination, "
+           "background) or all."),
       Int("episodes", 2, 1, 10000, "episodes", "Seeded episodes per task and setting.",
           {{"small", int64_t{5}}, {"paper", int64_t{50}}}),
       Int("seed", 1000, 0, 1000000000, "", "First scene seed; episode i uses seed + i."),
@@ -345,8 +323,9 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
           "Bound on the policy service's start (checkpoint load, DDS)."),
       Int("gather_timeout_ms", 3600000, 1000, 86400000, "ms",
           "How long rank 0 waits for the other ranks' episodes."),
-      text("bin_dir", "", "Folder of wla3-policy and wla3-g1sim; empty: env WLA3_BIN_DIR, else "
-                          "the worker's own folder."),
+      Text("bin_dir", "",
+           "Folder of wla3-policy and wla3-g1sim; empty: env WLA3_BIN_DIR, else "
+           "the worker's own folder."),
   };
   all->push_back(std::move(e));
 }
