@@ -19,6 +19,7 @@
 #include "wla3/dds/participant.h"
 #include "wla3/g1sim/recorder.h"
 #include "wla3/g1sim/robot_loop.h"
+#include "wla3/g1sim/video.h"
 
 using namespace wla3;
 using namespace wla3::g1sim;
@@ -38,6 +39,7 @@ struct RecordArgs {
   int episodes = 1, jobs = 1, size = 64, max_steps = 450;
   uint64_t seed = 0;
   bool no_depth = false;
+  bool mp4 = false;
 };
 
 int Record(const RecordArgs& a) {
@@ -80,6 +82,14 @@ int Record(const RecordArgs& a) {
         std::cout << "episode " << path << " error " << st.ToString() << std::endl;
         ++failures;
         continue;
+      }
+      if (a.mp4) {
+        auto videos = WriteCameraVideos(ep, path.substr(0, path.size() - 3));  // drop ".h5"
+        if (!videos.ok()) {
+          std::cout << "episode " << path << " error " << videos.status().ToString() << std::endl;
+          ++failures;
+          continue;
+        }
       }
       std::cout << "episode " << path << " task " << TaskName(all[i].task) << " setting "
                 << SettingName(all[i].setting) << " seed " << all[i].seed << " success "
@@ -253,6 +263,7 @@ int main(int argc, char** argv) {
   rec->add_option("--size", ra.size, "camera width and height, px")->capture_default_str();
   rec->add_option("--max-steps", ra.max_steps, "episode timeout, steps")->capture_default_str();
   rec->add_flag("--no-depth", ra.no_depth, "do not record depth");
+  rec->add_flag("--mp4", ra.mp4, "also write <episode>_<camera>.mp4 per camera (for viewing)");
 
   std::string rtask = "eraser", rsetting = "standard", rout = "sheet.png";
   uint64_t rseed = 0;

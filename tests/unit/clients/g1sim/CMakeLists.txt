@@ -8,3 +8,8 @@ wla3_unit_test(g1sim_action_queue_test
 wla3_unit_test(g1sim_robot_loop_test
   SOURCES robot_loop_test.cc
   LIBS wla3_g1sim_robot)
+find_package(OpenCV 4 REQUIRED COMPONENTS core videoio)
+wla3_unit_test(g1sim_video_test
+  SOURCES video_test.cc
+  LIBS wla3_g1sim ${OpenCV_LIBS})
+target_include_directories(g1sim_video_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
