@@ -104,6 +104,8 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
       Float("weight_decay", 0.01, 0.0, 1.0, "", "AdamW decoupled weight decay."),
       Float("lambda_pixel", 1.0, 0.0, 1e6, "", "Weight of the pixel term."),
       Float("lambda_flow", 0.1, 0.0, 1e6, "", "Weight of the optical-flow term."),
+      Float("lambda_flow_patch", 1.0, 0.0, 1e6, "",
+            "Weight of the patch-mean optical-flow term (in units of its spread)."),
       Float("lambda_depth", 1.0, 0.0, 1e6, "", "Weight of the depth term."),
       Float("lambda_state", 1.0, 0.0, 1e6, "", "Weight of the state term."),
       Float("lambda_overlap", 0.1, 0.0, 1e6, "", "Weight of overlap consistency."),

@@ -218,6 +218,49 @@ void WlamDataset::StateChangeStatistics(int h, const float* state_std, float* ch
                                                                 std::sqrt(sq[j] / count[j])));
 }
 
+namespace {
+
+// The flow of one pair (HW2, 1/256 px) averaged over each patch x patch patch, in px:
+// out[(py * grid + px) * 2 + c].
+void PatchMeanFlow(const int16_t* q, int size, int patch, float* out) {
+  const int grid = size / patch;
+  std::fill(out, out + grid * grid * 2, 0.0f);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      const int cell = (y / patch) * grid + x / patch;
+      out[cell * 2] += q[(y * size + x) * 2];
+      out[cell * 2 + 1] += q[(y * size + x) * 2 + 1];
+    }
+  const float scale = kFlowQuantum / static_cast<float>(patch * patch);
+  for (int k = 0; k < grid * grid * 2; ++k) out[k] *= scale;
+}
+
+}  // namespace
+
+void WlamDataset::FlowPatchStatistics(int patch, float* rms) const {
+  WLA3_CHECK(options_.flow_h > 0 && patch > 0 && image_size_ % patch == 0)
+      << "FlowPatchStatistics: flow_h " << options_.flow_h << ", patch " << patch;
+  constexpr int kCells = wlam::kNumProfiles * wlam::kNumCameraSlots;
+  std::array<double, kCells> sq{}, count{};
+  const int grid = image_size_ / patch;
+  const size_t frame = static_cast<size_t>(image_size_) * image_size_;
+  std::vector<float> mean(static_cast<size_t>(grid * grid * 2));
+  for (const WlamEpisode& ep : episodes_) {
+    for (int s = 0; s < wlam::kNumCameraSlots; ++s) {
+      if (ep.flow[s].empty()) continue;
+      const size_t pairs = ep.flow[s].size() / (frame * 2);
+      const int c = ep.profile * wlam::kNumCameraSlots + s;
+      for (size_t t = 0; t < pairs; ++t) {
+        PatchMeanFlow(ep.flow[s].data() + t * frame * 2, image_size_, patch, mean.data());
+        for (float v : mean) sq[c] += double(v) * v;
+        count[c] += static_cast<double>(mean.size());
+      }
+    }
+  }
+  for (int c = 0; c < kCells; ++c)
+    rms[c] = count[c] == 0 ? 1.0f : static_cast<float>(std::max(1e-3, std::sqrt(sq[c] / count[c])));
+}
+
 void WlamDataset::Fill(const WlamEpisode& ep, int t, int h, const wlam::WlamModel& model,
                        wlam::TransitionBatch* b, int64_t i) const {
   WLA3_CHECK(t >= 0 && t + h < ep.steps && h >= 0)
@@ -230,6 +273,8 @@ void WlamDataset::Fill(const WlamEpisode& ep, int t, int h, const wlam::WlamMode
     float* x1 = b->image1[s].data() + i * 3 * frame;
     float* d1 = b->depth1[s].data() + i * frame;
     float* f = b->flow[s].data() + i * 2 * frame;
+    const size_t cells = static_cast<size_t>(model.options().patches_per_camera()) * 2;
+    float* fp = b->flow_patch[s].data() + i * cells;
     const bool has = ep.HasCamera(s);
     b->camera_recorded[s][i] = has ? 1.0f : 0.0f;
     b->depth_recorded[s][i] = has && !ep.depth[s].empty() ? 1.0f : 0.0f;
@@ -237,6 +282,7 @@ void WlamDataset::Fill(const WlamEpisode& ep, int t, int h, const wlam::WlamMode
     if (!has) {
       std::fill(x0, x0 + 3 * frame, 0.0f), std::fill(x1, x1 + 3 * frame, 0.0f);
       std::fill(d1, d1 + frame, 0.0f), std::fill(f, f + 2 * frame, 0.0f);
+      std::fill(fp, fp + cells, 0.0f);
       continue;
     }
     // HWC uint8 -> CHW in [0, 1].
@@ -261,8 +307,11 @@ void WlamDataset::Fill(const WlamEpisode& ep, int t, int h, const wlam::WlamMode
         f[p] = q[p * 2] * scale;
         f[frame + p] = q[p * 2 + 1] * scale;
       }
+      PatchMeanFlow(q, image_size_, static_cast<int>(model.options().patch), fp);
+      const float rms = model.flow_patch_rms()[ep.profile * wlam::kNumCameraSlots + s];
+      for (size_t k = 0; k < cells; ++k) fp[k] /= rms;
     } else {
-      std::fill(f, f + 2 * frame, 0.0f);
+      std::fill(f, f + 2 * frame, 0.0f), std::fill(fp, fp + cells, 0.0f);
     }
   }
   float* s0 = b->state0.data() + i * wlam::kStateDim;

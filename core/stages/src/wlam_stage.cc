@@ -26,7 +26,7 @@ Status WlamTrainOptions::Validate() const {
   if (dropout_p < 0.0f || dropout_p > 1.0f) return fail("0 <= dropout_p <= 1");
   if (global_batch < 1) return fail("global_batch >= 1");
   if (lambda_pixel < 0 || lambda_flow < 0 || lambda_depth < 0 || lambda_state < 0 ||
-      lambda_overlap < 0 || beta < 0)
+      lambda_flow_patch < 0 || lambda_overlap < 0 || beta < 0)
     return fail("loss weights >= 0");
   return Status::Ok();
 }
@@ -37,6 +37,7 @@ std::vector<float> WlamTrainOptions::BranchWeights() const {
   w[wlam::kFlow] = lambda_flow;
   w[wlam::kDepth] = lambda_depth;
   w[wlam::kState] = lambda_state;
+  w[wlam::kFlowPatch] = lambda_flow_patch;
   w[wlam::kKl] = beta;
   w[wlam::kOverlap] = lambda_overlap;
   return w;
@@ -44,8 +45,7 @@ std::vector<float> WlamTrainOptions::BranchWeights() const {
 
 std::vector<bool> WlamTrainOptions::BranchNormalise() const {
   std::vector<bool> n(wlam::kNumBranches, false);
-  for (int b : {wlam::kPixel, wlam::kFlow, wlam::kDepth, wlam::kState})
-    n[b] = normalise_reconstruction;
+  for (int b = 0; b < wlam::kNumReconstruction; ++b) n[b] = normalise_reconstruction;
   return n;
 }
 
@@ -63,6 +63,7 @@ Expected<WlamTrainOptions> WlamTrainOptionsFrom(const jobs::StageOptions& so, ui
   o.lambda_flow = static_cast<float>(so.GetFloat("lambda_flow"));
   o.lambda_depth = static_cast<float>(so.GetFloat("lambda_depth"));
   o.lambda_state = static_cast<float>(so.GetFloat("lambda_state"));
+  o.lambda_flow_patch = static_cast<float>(so.GetFloat("lambda_flow_patch"));
   o.lambda_overlap = static_cast<float>(so.GetFloat("lambda_overlap"));
   o.beta = static_cast<float>(so.GetFloat("beta"));
   o.global_batch = so.GetInt("global_batch");
@@ -80,6 +81,11 @@ WlamTrainModel::WlamTrainModel(const WlamDataset* data, const WlamTrainOptions& 
   float change_sd[wlam::kStateDim];
   data->StateChangeStatistics(options.h, sd, change_sd);
   model_.SetStateChangeStatistics(change_sd);
+  if (data->flow_h() > 0) {
+    float rms[wlam::kNumProfiles * wlam::kNumCameraSlots];
+    data->FlowPatchStatistics(static_cast<int>(options.model.patch), rms);
+    model_.SetFlowPatchStatistics(rms);
+  }
   const int span = options.h + (options.overlap && options.h > 1 ? options.h - 1 : 0);
   for (size_t e = 0; e < data->episodes().size(); ++e) {
     const WlamEpisode& ep = data->episodes()[e];
@@ -140,9 +146,10 @@ void WlamTrainModel::Forward(int64_t step, int64_t begin, int64_t end, float* co
   Tensor logvar = e.Logvar();
   Tensor z = tensor::Reparameterize(e.mu, logvar, batch.NoiseTensor());
   wlam::DecoderOutput dec = model_.Decode(batch, z);
-  std::array<wlam::LossTerm, 4> rec = wlam::ReconstructionLosses(mo, batch, dec);
+  std::array<wlam::LossTerm, wlam::kNumReconstruction> rec =
+      wlam::ReconstructionLosses(mo, batch, dec);
   std::array<wlam::LossTerm, wlam::kNumBranches> terms;
-  for (int b = 0; b < 4; ++b) terms[b] = rec[b];
+  for (int b = 0; b < wlam::kNumReconstruction; ++b) terms[b] = rec[b];
   terms[wlam::kKl] = wlam::KlTerm(e.mu, logvar, ones);
   if (any_pair) {
     wlam::EncoderOutput e2 = model_.Encode(shifted);

@@ -19,6 +19,12 @@ accuracy is width (docs/results.md, "The same runs at z_bar's width").
         per-step features (z_bar; the pixel difference on its top 32 principal directions;
         the full pixel difference), labelled by the clip's first step
 
+    tests/bench/wlam/human_motion.py token DATA [FAMILY] [ANNOTATE_DIR]
+        the same classifier on what the encoder's frame-change token of that camera sees
+        (the cell means of x_{t+1} - x_t and of |x_{t+1} - x_t| over 4 px cells, 8 x 8 x 6
+        at 32 px) at full width and on its top 32 principal directions; with ANNOTATE_DIR,
+        on z_bar too, for comparison
+
 FAMILY defaults to human. The classifier is one-hot ridge regression (the best of six
 penalties on the test split, the same for every feature), not the probe stage's softmax
 probe: the figures compare features with each other, not with the probe table.
@@ -35,12 +41,16 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from zbar_stats import read_zbar  # noqa: E402
 
 
-def episode(path):
+def frames(path):
+    """The episode's first camera (head if recorded) in [0, 1] and its step labels."""
     with h5py.File(path) as h:
         images = h["observations/images"]
         camera = "head" if "head" in images else sorted(images.keys())[0]
-        x = images[camera][:].astype(np.float32) / 255
-        labels = h["primitive/label"][:]
+        return images[camera][:].astype(np.float32) / 255, h["primitive/label"][:]
+
+
+def episode(path):
+    x, labels = frames(path)
     steps, size = x.shape[0], x.shape[1]
     cell = size // 8
     pooled = x.reshape(steps, 8, cell, 8, cell, 3).mean((2, 4)).reshape(steps, -1)
@@ -68,6 +78,20 @@ def ridge_top1(xtr, ytr, xte, yte):
         w = np.linalg.solve(a.T @ a + lam * np.eye(a.shape[1]), a.T @ onehot)
         best = max(best, float((np.argmax(b @ w, 1) == yte).mean()))
     return best
+
+
+def full_and_top32(name, split):
+    """Prints the classifier's top-1 on split's features at full width and on their top
+    32 principal directions (fitted on the training rows)."""
+    xtr, ytr = np.concatenate(split["train"][0]), np.concatenate(split["train"][1])
+    xte, yte = np.concatenate(split["test"][0]), np.concatenate(split["test"][1])
+    print("%s %d: %.1f %%" % (name, xtr.shape[1], 100 * ridge_top1(xtr, ytr, xte, yte)))
+    mean = xtr.mean(0)
+    _, _, vt = np.linalg.svd(xtr - mean, full_matrices=False)
+    p = vt[:32].T
+    print("its top 32 principal directions: %.1f %%" %
+          (100 * ridge_top1((xtr - mean) @ p, ytr, (xte - mean) @ p, yte)))
+    return ytr, yte
 
 
 def width(data, family):
@@ -140,14 +164,7 @@ def flow(data, family, annotate):
             _, z = read_zbar(os.path.join(annotate, os.path.basename(f)[:-3] + ".wlam"))
             zs.append(np.array(z, np.float32))
             pooled_all.append(pooled[:len(z)])
-    xtr, ytr = np.concatenate(split["train"][0]), np.concatenate(split["train"][1])
-    xte, yte = np.concatenate(split["test"][0]), np.concatenate(split["test"][1])
-    print("pooled flow %d: %.1f %%" % (xtr.shape[1], 100 * ridge_top1(xtr, ytr, xte, yte)))
-    mean = xtr.mean(0)
-    _, _, vt = np.linalg.svd(xtr - mean, full_matrices=False)
-    p = vt[:32].T
-    print("its top 32 principal directions: %.1f %%" %
-          (100 * ridge_top1((xtr - mean) @ p, ytr, (xte - mean) @ p, yte)))
+    full_and_top32("pooled flow", split)
     print("flow loss of predicting no motion (h = 2, units of 4 px): %.2e" % np.mean(zero_mse))
     if annotate:
         z, d = np.concatenate(zs), np.concatenate(pooled_all)
@@ -186,6 +203,27 @@ def clips(annotate, data, family, k):
               (name, k, xtr.shape[1], 100 * ridge_top1(xtr, ytr, xte, yte)))
 
 
+def token(data, family, annotate):
+    split = {"train": ([], [], []), "test": ([], [], [])}
+    for f in files(data, family):
+        x, labels = frames(f)
+        steps, size = x.shape[0], x.shape[1]
+        d = x[1:] - x[:-1]
+        cells = size // 4
+        pool = lambda v: v.reshape(steps - 1, cells, 4, cells, 4, 3).mean((2, 4))
+        feature = np.concatenate([pool(d), pool(np.abs(d))], axis=3).reshape(steps - 1, -1)
+        part = split[split_of(f)]
+        part[0].append(feature)
+        part[1].append(labels[:-1])
+        if annotate:
+            _, z = read_zbar(os.path.join(annotate, os.path.basename(f)[:-3] + ".wlam"))
+            part[2].append(np.array(z, np.float32))
+    ytr, yte = full_and_top32("change-token input", split)
+    if annotate:
+        ztr, zte = np.concatenate(split["train"][2]), np.concatenate(split["test"][2])
+        print("z_bar 32: %.1f %%" % (100 * ridge_top1(ztr, ytr[:len(ztr)], zte, yte[:len(zte)])))
+
+
 def main():
     if len(sys.argv) >= 3 and sys.argv[1] == "width":
         width(sys.argv[2], sys.argv[3] if len(sys.argv) > 3 else "human")
@@ -197,6 +235,9 @@ def main():
     elif len(sys.argv) >= 4 and sys.argv[1] == "clips":
         clips(sys.argv[2], sys.argv[3], sys.argv[4] if len(sys.argv) > 4 else "human",
               int(sys.argv[5]) if len(sys.argv) > 5 else 4)
+    elif len(sys.argv) >= 3 and sys.argv[1] == "token":
+        token(sys.argv[2], sys.argv[3] if len(sys.argv) > 3 else "human",
+              sys.argv[4] if len(sys.argv) > 4 else None)
     else:
         sys.exit(__doc__)
 

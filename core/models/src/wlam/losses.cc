@@ -7,7 +7,8 @@ namespace wla3::models::wlam {
 using tensor::Shape;
 
 const char* BranchName(int branch) {
-  static const char* kNames[kNumBranches] = {"pixel", "flow", "depth", "state", "kl", "overlap"};
+  static const char* kNames[kNumBranches] = {"pixel",      "flow", "depth",  "state",
+                                             "flow_patch", "kl",   "overlap"};
   WLA3_CHECK(branch >= 0 && branch < kNumBranches) << "branch " << branch;
   return kNames[branch];
 }
@@ -36,9 +37,10 @@ LossTerm PatchTerm(const Tensor& pred, const Tensor& target_images, int patch,
   return t;
 }
 
-std::array<LossTerm, 4> ReconstructionLosses(const WlamOptions& options, const TransitionBatch& b,
-                                             const DecoderOutput& decoded) {
-  std::array<LossTerm, 4> terms;
+std::array<LossTerm, kNumReconstruction> ReconstructionLosses(const WlamOptions& options,
+                                                              const TransitionBatch& b,
+                                                              const DecoderOutput& decoded) {
+  std::array<LossTerm, kNumReconstruction> terms;
   const int64_t n = b.n, hw = options.image_size;
   const int p = static_cast<int>(options.patch);
   for (int s = 0; s < kNumCameraSlots; ++s) {
@@ -49,6 +51,16 @@ std::array<LossTerm, 4> ReconstructionLosses(const WlamOptions& options, const T
     Accumulate(&terms[kFlow],
                PatchTerm(decoded.flow[s], Tensor::FromVector({n, 2, hw, hw}, b.flow[s]), p,
                          b.flow_recorded[s]));
+    if (decoded.flow_patch[s].defined()) {
+      const Tensor& pred = decoded.flow_patch[s];
+      Tensor mask = Tensor::FromVector({n, 1, 1}, b.flow_recorded[s]);
+      LossTerm t;
+      t.count = tensor::MaskCount(mask, pred.shape());
+      if (t.count > 0)
+        t.numerator = tensor::MaskedSquaredErrorSum(
+            pred, Tensor::FromVector(pred.shape(), b.flow_patch[s]), mask);
+      Accumulate(&terms[kFlowPatch], t);
+    }
     Accumulate(&terms[kDepth],
                PatchTerm(decoded.depth[s], Tensor::FromVector({n, 1, hw, hw}, b.depth1[s]), p,
                          b.depth_recorded[s]));

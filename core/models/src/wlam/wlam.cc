@@ -1,5 +1,6 @@
 #include "wla3/models/wlam/wlam.h"
 
+#include <cmath>
 #include <sstream>
 
 #include "wla3/common/check.h"
@@ -60,6 +61,7 @@ Status WlamOptions::Validate() const {
   };
   if (patch < 1) return fail("patch >= 1");
   if (image_size < patch || image_size % patch != 0) return fail("image_size % patch == 0");
+  if (image_size % kFrameChangeCell != 0) return fail("image_size % kFrameChangeCell == 0");
   if (num_heads < 1 || dim < num_heads || dim % num_heads != 0) return fail("dim % num_heads == 0");
   if (encoder_layers < 1) return fail("encoder_layers >= 1");
   if (decoder_layers < 1) return fail("decoder_layers >= 1");
@@ -112,6 +114,29 @@ Expected<WlamOptions> WlamOptions::FromConfigString(const std::string& config) {
   return o;
 }
 
+std::vector<float> PooledFrameChange(const std::vector<float>& image0,
+                                     const std::vector<float>& image1, int64_t n,
+                                     int64_t image_size) {
+  const int64_t hw = image_size, cells = hw / kFrameChangeCell;
+  WLA3_CHECK(hw % kFrameChangeCell == 0) << "frames of " << hw << " px";
+  WLA3_CHECK(static_cast<int64_t>(image0.size()) == n * 3 * hw * hw &&
+             image1.size() == image0.size())
+      << "frames do not match [n, 3, H, W]";
+  const float scale = kFrameChangeGain / static_cast<float>(kFrameChangeCell * kFrameChangeCell);
+  std::vector<float> out(static_cast<size_t>(n * 6 * cells * cells), 0.0f);
+  for (int64_t i = 0; i < n; ++i)
+    for (int64_t c = 0; c < 3; ++c)
+      for (int64_t y = 0; y < hw; ++y)
+        for (int64_t x = 0; x < hw; ++x) {
+          const size_t src = static_cast<size_t>(((i * 3 + c) * hw + y) * hw + x);
+          const float d = (image1[src] - image0[src]) * scale;
+          const int64_t cell = (y / kFrameChangeCell) * cells + x / kFrameChangeCell;
+          out[static_cast<size_t>((i * 6 + c) * cells * cells + cell)] += d;
+          out[static_cast<size_t>((i * 6 + 3 + c) * cells * cells + cell)] += std::fabs(d);
+        }
+  return out;
+}
+
 TransitionBatch::TransitionBatch(const WlamOptions& options, int64_t batch_size)
     : n(batch_size), image_size(options.image_size) {
   const size_t hw = static_cast<size_t>(image_size * image_size);
@@ -121,6 +146,7 @@ TransitionBatch::TransitionBatch(const WlamOptions& options, int64_t batch_size)
     image1[s].assign(nn * 3 * hw, 0.0f);
     depth1[s].assign(nn * hw, 0.0f);
     flow[s].assign(nn * 2 * hw, 0.0f);
+    flow_patch[s].assign(nn * static_cast<size_t>(options.patches_per_camera()) * 2, 0.0f);
     camera_recorded[s].assign(nn, 0.0f);
     depth_recorded[s].assign(nn, 0.0f);
     flow_recorded[s].assign(nn, 0.0f);
@@ -151,8 +177,9 @@ WlamModel::WlamModel(nn::ParameterArena& arena, const WlamOptions& options)
   const int64_t d = options.dim;
   state_mean_ = arena.Add("wlam.norm.state_mean", {kStateDim}, nn::Init::Zeros(), false);
   state_std_ = arena.Add("wlam.norm.state_std", {kStateDim}, nn::Init::Ones(), false);
-  state_change_std_ =
-      arena.Add("wlam.norm.state_change_std", {kStateDim}, nn::Init::Ones(), false);
+  state_change_std_ = arena.Add("wlam.norm.state_change_std", {kStateDim}, nn::Init::Ones(), false);
+  flow_patch_rms_ = arena.Add("wlam.norm.flow_patch_rms", {kNumProfiles * kNumCameraSlots},
+                              nn::Init::Ones(), false);
   arena.SetFrozen("wlam.norm.");
   const nn::Init token_init = nn::Init::Normal(0.0f, 0.02f);
   cls_ = arena.Add("wlam.enc.cls", {1, d}, token_init, false);
@@ -166,6 +193,10 @@ WlamModel::WlamModel(nn::ParameterArena& arena, const WlamOptions& options)
         nn::PatchEmbed(arena, std::string("wlam.enc.patch_change.") + kCameraSlotNames[s], pe);
     dec_patch_[s] = nn::PatchEmbed(arena, std::string("wlam.dec.patch.") + kCameraSlotNames[s], pe);
   }
+  const int64_t cells = options.image_size / kFrameChangeCell;
+  for (int s = 0; s < kNumCameraSlots; ++s)
+    enc_change_token_[s] = nn::Linear(
+        arena, std::string("wlam.enc.change_token.") + kCameraSlotNames[s], 6 * cells * cells, d);
   enc_state_ = nn::Linear(arena, "wlam.enc.state", 2 * kStateDim, d);
   enc_state_change_ = nn::Linear(arena, "wlam.enc.state_change", 2 * kStateDim, d);
   nn::TransformerBlockOptions bo;
@@ -188,6 +219,7 @@ WlamModel::WlamModel(nn::ParameterArena& arena, const WlamOptions& options)
   flow_head_ = nn::Linear(arena, "wlam.dec.flow", d, 2 * pp);
   depth_head_ = nn::Linear(arena, "wlam.dec.depth", d, pp);
   state_head_ = nn::Linear(arena, "wlam.dec.state_out", d, kStateDim);
+  flow_patch_head_ = nn::Linear(arena, "wlam.dec.flow_patch", d, 2);
 }
 
 const float* WlamModel::state_mean() const {
@@ -204,6 +236,16 @@ void WlamModel::SetStateChangeStatistics(const float* change_std) {
   for (int i = 0; i < kStateDim; ++i) {
     WLA3_CHECK(change_std[i] > 0.0f) << "state change std of dim " << i << " is " << change_std[i];
     s[i] = change_std[i];
+  }
+}
+const float* WlamModel::flow_patch_rms() const {
+  return arena_->data() + arena_->info(flow_patch_rms_).offset;
+}
+void WlamModel::SetFlowPatchStatistics(const float* rms) {
+  float* r = arena_->data() + arena_->info(flow_patch_rms_).offset;
+  for (int i = 0; i < kNumProfiles * kNumCameraSlots; ++i) {
+    WLA3_CHECK(rms[i] > 0.0f) << "patch flow rms " << i << " is " << rms[i];
+    r[i] = rms[i];
   }
 }
 void WlamModel::SetStateStatistics(const float* mean, const float* std) {
@@ -307,8 +349,18 @@ EncoderOutput WlamModel::Encode(const TransitionBatch& b) const {
     // Likewise the frame difference: one-step changes are a few intensity levels in a
     // few patches, so it is amplified (kFrameChangeGain) into the range of a frame.
     const Tensor x0 = Images(b.image0[s], n), x1 = Images(b.image1[s], n);
-    Tensor change = enc_patch_change_[s].Forward(tensor::Scale(tensor::Sub(x1, x0), kFrameChangeGain));
+    Tensor change =
+        enc_patch_change_[s].Forward(tensor::Scale(tensor::Sub(x1, x0), kFrameChangeGain));
     seq.Push(tensor::Add(tensor::Add(enc_patch_[s].Forward(x1), change), e1), keep);
+    // The whole frame's coarse change as one token: a hand moves in one or two patches,
+    // and [CLS] would first have to learn where to attend before the latent could carry
+    // the motion (docs/wlam.md, "The frame-change token").
+    const int64_t cells = options_.image_size / kFrameChangeCell;
+    Tensor pooled =
+        Tensor::FromVector({n, 6 * cells * cells},
+                           PooledFrameChange(b.image0[s], b.image1[s], n, options_.image_size));
+    seq.Push(tensor::Add(tensor::Reshape(enc_change_token_[s].Forward(pooled), {n, 1, d}), e1),
+             keep);
   }
   Tensor x = tensor::Concat(seq.groups, 1);
   const tensor::AttentionMask mask{seq.KeepMask(n), false};
@@ -355,6 +407,7 @@ DecoderOutput WlamModel::Decode(const TransitionBatch& b, const Tensor& z) const
     out.pixels[s] = tensor::Add(pixel_head_.Forward(h),
                                 tensor::Patchify(Images(b.image0[s], n), static_cast<int>(p)));
     out.flow[s] = flow_head_.Forward(h);
+    out.flow_patch[s] = flow_patch_head_.Forward(h);
     out.depth[s] = depth_head_.Forward(h);
   }
   if (state_offset >= 0) {

@@ -1,4 +1,6 @@
 // WLAM data pipeline, training through the TrainingLoop, annotation and probes.
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -211,6 +213,64 @@ TEST(WlamDataset, TheStateTargetIsTheChangeInUnitsOfItsSpread) {
   for (float& v : still_sd) v = 1000.0f;
   ds.StateChangeStatistics(2, still_sd, change);
   EXPECT_FLOAT_EQ(change[0], 10.0f);
+}
+
+// The coarse flow target is the flow averaged over each patch, in units of the root
+// mean square of that average for the sample's embodiment and camera.
+TEST(WlamDataset, ThePatchFlowTargetIsThePatchMeanInUnitsOfItsSpread) {
+  WlamDataset ds = SyntheticDataset(2);
+  float rms[wlam::kNumProfiles * wlam::kNumCameraSlots];
+  ds.FlowPatchStatistics(8, rms);
+  // Recomputed here from the cached flow (1/256 px, HW2) of every episode.
+  const int grid = kSize / 8;
+  std::array<double, wlam::kNumProfiles * wlam::kNumCameraSlots> sq{}, count{};
+  for (const WlamEpisode& ep : ds.episodes())
+    for (int s = 0; s < wlam::kNumCameraSlots; ++s) {
+      const size_t pairs = ep.flow[s].size() / (kSize * kSize * 2);
+      for (size_t t = 0; t < pairs; ++t)
+        for (int cell = 0; cell < grid * grid; ++cell)
+          for (int c = 0; c < 2; ++c) {
+            double sum = 0;
+            for (int y = 0; y < 8; ++y)
+              for (int x = 0; x < 8; ++x) {
+                const int py = (cell / grid) * 8 + y, px = (cell % grid) * 8 + x;
+                sum += ep.flow[s][((t * kSize + py) * kSize + px) * 2 + c] / 256.0;
+              }
+            sq[ep.profile * 3 + s] += (sum / 64) * (sum / 64);
+            count[ep.profile * 3 + s] += 1;
+          }
+    }
+  for (int k = 0; k < wlam::kNumProfiles * wlam::kNumCameraSlots; ++k) {
+    if (count[k] == 0) {
+      EXPECT_EQ(rms[k], 1.0f) << k;  // nobody records this camera
+      continue;
+    }
+    EXPECT_NEAR(rms[k], std::max(1e-3, std::sqrt(sq[k] / count[k])), 1e-4) << k;
+    EXPECT_GT(rms[k], 0.01f) << k;  // the square moves
+  }
+  EXPECT_EQ(rms[1 * 3 + 1], 1.0f);  // human: no left wrist
+  nn::ParameterArena arena(1);
+  wlam::WlamOptions mo = TinyOptions().model;
+  wlam::WlamModel model(arena, mo);
+  model.SetFlowPatchStatistics(rms);
+  wlam::TransitionBatch b(mo, 2);
+  ds.Fill(ds.episodes()[1], 3, 2, model, &b, 0);  // human, head only
+  ds.Fill(ds.episodes()[1], 3, 1, model, &b, 1);  // h != flow_h: no flow target
+  const int hw = kSize * kSize, cells = grid * grid * 2;
+  double energy = 0;
+  for (int cell = 0; cell < grid * grid; ++cell)
+    for (int c = 0; c < 2; ++c) {
+      double sum = 0;  // b.flow is CHW in units of kFlowUnitPixels
+      for (int y = 0; y < 8; ++y)
+        for (int x = 0; x < 8; ++x)
+          sum += b.flow[0][c * hw + ((cell / grid) * 8 + y) * kSize + (cell % grid) * 8 + x];
+      const double expected = sum / 64 * wlam::kFlowUnitPixels / rms[1 * 3 + 0];
+      EXPECT_NEAR(b.flow_patch[0][cell * 2 + c], expected, 1e-4) << cell << " " << c;
+      energy += expected * expected;
+    }
+  EXPECT_GT(energy, 0.0);
+  for (int k = 0; k < cells; ++k) EXPECT_EQ(b.flow_patch[0][cells + k], 0.0f);
+  for (int k = 0; k < cells; ++k) EXPECT_EQ(b.flow_patch[2][k], 0.0f);  // not recorded
 }
 
 TEST(WlamTrainModel, SamplesAndDrawsArePureFunctionsOfSeedStepAndIndex) {

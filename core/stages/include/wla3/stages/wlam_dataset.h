@@ -84,9 +84,16 @@ class WlamDataset {
   // transition (1 on dims nobody records). At least 1e-2 x the state's std of that dim
   // (`state_std`), so a dim that barely moves is not amplified into noise.
   void StateChangeStatistics(int h, const float* state_std, float* change_std) const;
+  // Per embodiment profile and camera slot (profile-major, kNumProfiles x
+  // kNumCameraSlots): the root mean square in pixels of the cached flow averaged over
+  // each `patch` x `patch` patch. At least 1e-3 px, so a camera that never sees motion
+  // is not amplified into noise; 1 where no episode records that camera.
+  // REQUIRES: flow_h() > 0, image_size() % patch == 0.
+  void FlowPatchStatistics(int patch, float* rms) const;
 
   // Writes transition (t, t + h) of `ep` into row i of `batch`: frames, targets, the
-  // state standardised with the model's statistics, masks of what is recorded (inputs
+  // state standardised with the model's statistics, the patch-mean flow in units of the
+  // model's flow_patch_rms, masks of what is recorded (inputs
   // set to everything recorded that the model uses; callers apply dropout after). Flow
   // targets are filled only when h == flow_h(). REQUIRES: 0 <= t, t + h < ep.steps.
   void Fill(const WlamEpisode& ep, int t, int h, const wlam::WlamModel& model,

@@ -9,10 +9,10 @@
 // Rng(SampleSeed(seed, s, k)), so they do not depend on which rank computes them.
 //
 // Branches (the loop's masked-loss ratios of global sums): pixel, flow, depth, state,
-// kl, overlap, weighted by lambda_pixel, lambda_flow, lambda_depth, lambda_state, beta,
-// lambda_overlap. Unless `normalise` is set, the loop runs without EMA normalisation,
-// so the update follows L_WLAM = L_rec + lambda_overlap L_overlap + beta KL exactly.
-// overlap_exchange (auto | on | off) is the loop's TrainingLoopOptions::overlap.
+// flow_patch, kl, overlap, weighted by lambda_pixel, lambda_flow, lambda_depth,
+// lambda_state, lambda_flow_patch, beta, lambda_overlap. Unless `normalise` is set, the loop runs
+// without EMA normalisation, so the update follows L_WLAM = L_rec + lambda_overlap L_overlap + beta
+// KL exactly. overlap_exchange (auto | on | off) is the loop's TrainingLoopOptions::overlap.
 //
 // Checkpoints (rank 0, RunStageTraining in gpm_training.h): <artifact_dir>/checkpoints/
 // step-<s>/wlam.ckpt every checkpoint_interval steps (nn::SaveCheckpoint, model config =
@@ -41,9 +41,9 @@ namespace wla3::stages {
 struct WlamTrainOptions {
   wlam::WlamOptions model;
   uint64_t seed = 1;
-  int h = 2;               // endpoint offset. REQUIRES: 1 <= h < the shortest episode
-  bool overlap = true;     // overlap consistency (active when h > 1)
-  bool dropout = true;     // cross-modal transition dropout
+  int h = 2;            // endpoint offset. REQUIRES: 1 <= h < the shortest episode
+  bool overlap = true;  // overlap consistency (active when h > 1)
+  bool dropout = true;  // cross-modal transition dropout
   // Divide each reconstruction branch by the EMA of its global value (the paper's
   // per-branch normaliser, as in GPM); KL and overlap keep their raw weights.
   bool normalise_reconstruction = false;
@@ -51,6 +51,7 @@ struct WlamTrainOptions {
   std::vector<bool> BranchNormalise() const;
   float dropout_p = 0.5f;  // per-stream drop probability
   float lambda_pixel = 1.0f, lambda_flow = 0.1f, lambda_depth = 1.0f, lambda_state = 1.0f;
+  float lambda_flow_patch = 1.0f;
   float lambda_overlap = 0.1f, beta = 1e-4f;
   int64_t global_batch = 16;
   // Added to the loop's step to index the sample stream (a resumed attempt).
@@ -64,7 +65,8 @@ Expected<WlamTrainOptions> WlamTrainOptionsFrom(const jobs::StageOptions& option
 
 class WlamTrainModel final : public DataParallelModel {
  public:
-  // `data` must outlive the model. Sets the model's state statistics from `data`.
+  // `data` must outlive the model. Sets the model's state and patch-flow statistics
+  // from `data`.
   WlamTrainModel(const WlamDataset* data, const WlamTrainOptions& options);
   ~WlamTrainModel() override;
   nn::ParameterArena& arena() override { return arena_; }

@@ -49,6 +49,8 @@ TransitionBatch SyntheticBatch(const WlamOptions& o, uint64_t seed) {
             std::fmin(1.0f, std::fmax(0.0f, x + 0.2f * (rng.Uniform() - 0.5f)));
       }
       for (int64_t k = 0; k < 2 * hw; ++k) b.flow[s][i * 2 * hw + k] = rng.Normal();
+      const int64_t cells = o.patches_per_camera() * 2;
+      for (int64_t k = 0; k < cells; ++k) b.flow_patch[s][i * cells + k] = rng.Normal();
       for (int64_t k = 0; k < hw; ++k) b.depth1[s][i * hw + k] = 0.5f + rng.Uniform();
     }
   }
@@ -157,9 +159,10 @@ TEST(WlamModel, AbsentModalitiesAreNeverInTheLossAndPresentOnesAre) {
   // The decoding is computed once, so that only the targets differ between calls.
   const DecoderOutput d = m.Decode(b, m.Encode(b).mu);
   auto losses = [&](const TransitionBatch& x) {
-    std::array<LossTerm, 4> t = ReconstructionLosses(o, x, d);
-    std::array<double, 4> v{};
-    for (int k = 0; k < 4; ++k) v[k] = t[k].count > 0 ? t[k].numerator.item() : 0.0;
+    std::array<LossTerm, kNumReconstruction> t = ReconstructionLosses(o, x, d);
+    std::array<double, kNumReconstruction> v{};
+    for (int k = 0; k < kNumReconstruction; ++k)
+      v[k] = t[k].count > 0 ? t[k].numerator.item() : 0.0;
     return v;
   };
   const auto base = losses(b);
@@ -172,7 +175,17 @@ TEST(WlamModel, AbsentModalitiesAreNeverInTheLossAndPresentOnesAre) {
   for (int64_t k = 0; k < hw; ++k) garbage.depth1[0][1 * hw + k] = 9.0f;
   for (int j = 0; j < kStateDim; ++j) garbage.state1[1 * kStateDim + j] = 9.0f;
   for (int j = 0; j < kStateDim; ++j) garbage.state_change[1 * kStateDim + j] = 9.0f;
+  const int64_t cells = o.patches_per_camera() * 2;
+  for (int s : {1, 2})
+    for (int64_t k = 0; k < cells; ++k) garbage.flow_patch[s][1 * cells + k] = 9.0f;
   EXPECT_EQ(losses(garbage), base);
+  // A camera whose flow target is not recorded (flow_h != h) is not in either flow term.
+  TransitionBatch no_flow = b;
+  no_flow.flow_recorded[0][1] = 0.0f;
+  for (int64_t k = 0; k < cells; ++k) no_flow.flow_patch[0][1 * cells + k] = 9.0f;
+  for (int64_t k = 0; k < 2 * hw; ++k) no_flow.flow[0][1 * 2 * hw + k] = 9.0f;
+  EXPECT_LT(losses(no_flow)[kFlowPatch], base[kFlowPatch]);
+  EXPECT_LT(losses(no_flow)[kFlow], base[kFlow]);
   // Padding dims of a recorded state are not in the loss either.
   TransitionBatch padding = b;
   padding.state_change[0 * kStateDim + 25] = 9.0f;
@@ -181,14 +194,66 @@ TEST(WlamModel, AbsentModalitiesAreNeverInTheLossAndPresentOnesAre) {
   TransitionBatch present = b;
   present.image1[0][1 * 3 * hw] += 1.0f;
   present.state_change[2 * kStateDim + 23] += 1.0f;
+  present.flow_patch[0][1 * cells] += 1.0f;
   EXPECT_NE(losses(present)[kPixel], base[kPixel]);
   EXPECT_NE(losses(present)[kState], base[kState]);
-  std::array<LossTerm, 4> t = ReconstructionLosses(o, b, d);
+  EXPECT_NE(losses(present)[kFlowPatch], base[kFlowPatch]);
+  std::array<LossTerm, kNumReconstruction> t = ReconstructionLosses(o, b, d);
   const double patch_values = 4.0 * 3 * 64;  // patches x channels x pixels per camera
   // head: samples 0, 1, 3; hand_left: 0, 3; hand_right: 0, 2, 3.
   EXPECT_DOUBLE_EQ(t[kPixel].count, 8 * patch_values);
   EXPECT_DOUBLE_EQ(t[kDepth].count, 2.0 * 3 * 4 * 64);  // two g1 samples x 3 cameras
   EXPECT_DOUBLE_EQ(t[kState].count, 2.0 * 22 + 8);
+  EXPECT_DOUBLE_EQ(t[kFlowPatch].count, 8 * 4.0 * 2);  // recorded cameras x patches x 2
+}
+
+TEST(WlamModel, PatchFlowTermEqualsTheHandComputedSumOverRecordedCameras) {
+  WlamOptions o = TestOptions();
+  nn::ParameterArena arena(12);
+  WlamModel m(arena, o);
+  TransitionBatch b = SyntheticBatch(o, 4);
+  b.flow_recorded[2][3] = 0.0f;  // g1 sample 3: no flow target on its right wrist
+  tensor::NoGradGuard ng;
+  DecoderOutput d = m.Decode(b, m.Encode(b).mu);
+  const double value = ReconstructionLosses(o, b, d)[kFlowPatch].numerator.item();
+  const int64_t cells = o.patches_per_camera() * 2;
+  double sum = 0;
+  for (int s = 0; s < kNumCameraSlots; ++s) {
+    ASSERT_TRUE(d.flow_patch[s].defined());
+    EXPECT_EQ(d.flow_patch[s].shape(), (tensor::Shape{b.n, o.patches_per_camera(), 2}));
+    std::vector<float> pred = d.flow_patch[s].ToVector();
+    for (int64_t i = 0; i < b.n; ++i) {
+      if (b.flow_recorded[s][i] == 0) continue;
+      for (int64_t k = 0; k < cells; ++k) {
+        const double e = pred[i * cells + k] - b.flow_patch[s][i * cells + k];
+        sum += e * e;
+      }
+    }
+  }
+  EXPECT_NEAR(value, sum, 1e-4 * sum);
+}
+
+// The change token's input: the amplified frame change and its magnitude, averaged
+// over 4 px cells.
+TEST(WlamModel, PooledFrameChangeIsTheCellMeanOfTheAmplifiedChangeAndItsMagnitude) {
+  const int64_t n = 2, hw = 8;  // 2 x 2 cells per plane
+  std::vector<float> x0(static_cast<size_t>(n * 3 * hw * hw), 0.5f), x1 = x0;
+  x1[(1 * 3 + 2) * hw * hw + 5 * hw + 6] += 0.16f;  // sample 1, blue, pixel (y 5, x 6)
+  x1[0] -= 0.32f;                                   // sample 0, red, pixel (0, 0)
+  x1[1] += 0.32f;                                   // and its neighbour (0, 1)
+  const std::vector<float> p = PooledFrameChange(x0, x1, n, hw);
+  ASSERT_EQ(p.size(), static_cast<size_t>(n * 6 * 4));
+  const float g = kFrameChangeGain / 16;
+  for (size_t k = 0; k < p.size(); ++k) {
+    float expected = 0.0f;                           // [sample][6 channels][2 x 2]
+    if (k == 3 * 4) expected = 0.64f * g;            // sample 0 red |d|: the signed sum cancels
+    if (k == (6 + 2) * 4 + 3) expected = 0.16f * g;  // sample 1 blue d, cell (1, 1)
+    if (k == (6 + 5) * 4 + 3) expected = 0.16f * g;  // and its |d|
+    EXPECT_NEAR(p[k], expected, 1e-6f) << k;
+  }
+  WlamOptions bad = TestOptions();
+  bad.image_size = 18, bad.patch = 2;  // 18 % 4 != 0
+  EXPECT_FALSE(bad.Validate().ok());
 }
 
 TEST(WlamModel, PixelTermEqualsTheHandComputedSumOverRecordedCameras) {
@@ -198,7 +263,7 @@ TEST(WlamModel, PixelTermEqualsTheHandComputedSumOverRecordedCameras) {
   TransitionBatch b = SyntheticBatch(o, 4);
   tensor::NoGradGuard ng;
   DecoderOutput d = m.Decode(b, m.Encode(b).mu);
-  std::array<LossTerm, 4> t = ReconstructionLosses(o, b, d);
+  std::array<LossTerm, kNumReconstruction> t = ReconstructionLosses(o, b, d);
   const int64_t hw = o.image_size, p = o.patch, grid = hw / p;
   double sum = 0, count = 0;
   for (int s = 0; s < kNumCameraSlots; ++s) {
@@ -232,17 +297,18 @@ TEST(WlamModel, TrainingOnAFixedBatchLowersEveryTerm) {
   ao.weight_decay = 0.0f;
   nn::AdamW opt(arena, ao);
   std::array<float, kNumBranches> first{}, last{};
-  const float weights[kNumBranches] = {1, 1, 1, 1, 0.05f, 1};
+  const float weights[kNumBranches] = {1, 1, 1, 1, 1, 0.05f, 1};
   for (int step = 0; step < 30; ++step) {
     arena.ZeroGrad();
     tensor::Tape tape;
     EncoderOutput e = m.Encode(b), e2 = m.Encode(shifted);
     DecoderOutput d = m.Decode(b, tensor::Reparameterize(e.mu, e.Logvar(), b.NoiseTensor()));
-    std::array<LossTerm, 4> rec = ReconstructionLosses(o, b, d);
+    std::array<LossTerm, kNumReconstruction> rec = ReconstructionLosses(o, b, d);
     std::array<LossTerm, kNumBranches> terms = {rec[0],
                                                 rec[1],
                                                 rec[2],
                                                 rec[3],
+                                                rec[4],
                                                 KlTerm(e.mu, e.Logvar(), {1, 1, 1, 1}),
                                                 OverlapTerm(e.mu, e2.mu, {1, 1, 1, 1})};
     Tensor total;

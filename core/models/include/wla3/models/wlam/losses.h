@@ -7,6 +7,8 @@
 //   pixel  sum over recorded cameras and pixels of (x^_{t+h} - x_{t+h})^2;
 //          count = recorded camera pixels x 3 channels
 //   flow   the same over DIS optical flow t -> t+h (2 channels), recorded cameras
+//   flow_patch  the same over the flow averaged over each patch, in units of its spread
+//          (TransitionBatch::flow_patch); count = recorded camera patches x 2
 //   depth  the same over simulator depth at t+h (1 channel), cameras with depth
 //   state  sum over recorded state dims of (r^_{t+h} - r_{t+h})^2; count = those dims
 //   kl     sum over samples of KL(N(mu, sigma^2) || N(0, I)) (summed over the 32 dims);
@@ -32,13 +34,15 @@ struct LossTerm {
   float Value() const { return count > 0 ? numerator.item() / static_cast<float>(count) : 0.0f; }
 };
 
-enum Branch { kPixel = 0, kFlow, kDepth, kState, kKl, kOverlap, kNumBranches };
+// The reconstruction branches come first (kNumReconstruction of them).
+enum Branch { kPixel = 0, kFlow, kDepth, kState, kFlowPatch, kKl, kOverlap, kNumBranches };
+inline constexpr int kNumReconstruction = kFlowPatch + 1;
 const char* BranchName(int branch);
 
-// The four reconstruction terms of one decoded batch.
-std::array<LossTerm, 4> ReconstructionLosses(const WlamOptions& options,
-                                             const TransitionBatch& batch,
-                                             const DecoderOutput& decoded);
+// The reconstruction terms of one decoded batch, indexed by Branch.
+std::array<LossTerm, kNumReconstruction> ReconstructionLosses(const WlamOptions& options,
+                                                              const TransitionBatch& batch,
+                                                              const DecoderOutput& decoded);
 
 // Masked sum of squared errors between per-camera patch predictions [n, P, C p p] and
 // the target images [n, C, H, W] patchified; mask [n] per sample.

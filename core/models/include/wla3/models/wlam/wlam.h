@@ -10,18 +10,22 @@
 //   LossTerms l = ReconstructionLosses(o, b, d);  // losses.h
 //
 // Encoder tokens (one sequence per transition (t, t+h)):
-//   [CLS] | profile | state(t) | state(t+h) | camera s patches at t | at t+h  (s = 0..2)
+//   [CLS] | profile | state(t) | state(t+h) | per camera s = 0..2: patches at t,
+//   patches at t+h, change token
 // Every camera slot has its own patch embedding (modality-specific tokens); the two
 // endpoints add a learned endpoint embedding; the state token is a linear map of the
-// 32-D padded state and its validity mask. Tokens of a stream that is absent from the
-// source or dropped by cross-modal dropout are blocked in attention (keep mask), so the
-// [CLS] output g never depends on them. mu = W_mu g, log sigma = W_sigma g.
+// 32-D padded state and its validity mask. A camera's change token is a linear map of
+// its frame change t -> t+h and of its magnitude, averaged over kFrameChangeCell-pixel
+// cells (PooledFrameChange). Tokens of a stream that is absent from the source or dropped by
+// cross-modal dropout are blocked in attention (keep mask), so the [CLS] output g never
+// depends on them. mu = W_mu g, log sigma = W_sigma g.
 //
 // Decoder tokens: z | profile | state(t) | camera s patches at t, every token shifted by
 // a linear map of z. The decoder always receives every recorded initial-state modality
 // (no dropout on its side). Heads reconstruct the endpoint t+h: pixels (as a residual
-// on the patches at t), optical flow t -> t+h, depth at t+h, and the state at t+h (as
-// a residual on the state at t).
+// on the patches at t), optical flow t -> t+h, the same flow averaged over each patch
+// (in units of its spread), depth at t+h, and the state at t+h (as a residual on the
+// state at t).
 //
 // Camera slots are fixed: 0 = head (the primary view), 1 = hand_left, 2 = hand_right.
 // The state is the 32-D padded native state of docs/wlam.md (g1 in dims 0..21, UMI in
@@ -102,6 +106,13 @@ struct TransitionBatch {
   // Per slot: [n, 1, H, W] depth at t+h in metres; [n, 2, H, W] flow t -> t+h in units
   // of kFlowUnitPixels.
   std::array<std::vector<float>, kNumCameraSlots> depth1, flow;
+  // Per slot: [n, P, 2] the flow averaged over each patch (P patches in raster order,
+  // dx then dy), divided by WlamModel::flow_patch_rms of the sample's embodiment and
+  // camera: the coarse flow target. At 32 px a human hand moves the mean flow of a
+  // patch by ~0.05 px a step; in units of 4 px its squared error is ~1e-4, far below
+  // what the optimiser notices beside the state term, and the latent would not carry
+  // it. In units of its own spread it is O(1), as the state change is.
+  std::array<std::vector<float>, kNumCameraSlots> flow_patch;
   // Per slot: [n] 1 where the stream is recorded (camera / depth / flow target).
   std::array<std::vector<float>, kNumCameraSlots> camera_recorded, depth_recorded, flow_recorded;
   // Per slot: [n] 1 where the encoder sees the camera (recorded and not dropped).
@@ -130,6 +141,18 @@ struct TransitionBatch {
 // are non-zero, this brings them to the range of a frame.
 inline constexpr float kFrameChangeGain = 8.0f;
 
+// The frame-change token averages the amplified change over square cells of this many
+// pixels. REQUIRES (WlamOptions::Validate): image_size divisible by it.
+inline constexpr int kFrameChangeCell = 4;
+
+// The change token's input, per sample [6, H/c, W/c] flattened (c = kFrameChangeCell):
+// channels 0..2 the mean over each cell of d = kFrameChangeGain (x1 - x0), channels
+// 3..5 the mean of |d|, from frames [n, 3, H, W] (H = W = image_size). The signed mean
+// of a moving edge cancels within a cell; its magnitude says where something moves.
+std::vector<float> PooledFrameChange(const std::vector<float>& image0,
+                                     const std::vector<float>& image1, int64_t n,
+                                     int64_t image_size);
+
 // One flow unit is this many pixels (keeps flow targets O(1) at 32-64 px frames).
 inline constexpr float kFlowUnitPixels = 4.0f;
 
@@ -144,6 +167,8 @@ struct DecoderOutput {
   // Per slot: [n, P, 3 p p] pixels at t+h, [n, P, 2 p p] flow, [n, P, p p] depth, in
   // tensor::Patchify's layout.
   std::array<Tensor, kNumCameraSlots> pixels, flow, depth;
+  // Per slot: [n, P, 2] the patch-mean flow (TransitionBatch::flow_patch).
+  std::array<Tensor, kNumCameraSlots> flow_patch;
   Tensor state;  // [n, 32] the standardised change s_{t+h} - s_t (TransitionBatch::state_change)
 };
 
@@ -172,6 +197,12 @@ class WlamModel {
   const float* state_change_std() const;
   // REQUIRES: kStateDim floats, each > 0.
   void SetStateChangeStatistics(const float* change_std);
+  // The root mean square in pixels of the patch-mean training flow per embodiment and
+  // camera, "wlam.norm.flow_patch_rms" [kNumProfiles * kNumCameraSlots] (profile-major,
+  // frozen, in every checkpoint); TransitionBatch::flow_patch divides by it.
+  const float* flow_patch_rms() const;
+  // REQUIRES: kNumProfiles * kNumCameraSlots floats, each > 0.
+  void SetFlowPatchStatistics(const float* rms);
 
  private:
   Tensor Images(const std::vector<float>& data, int64_t n) const;  // [n, 3, H, W]
@@ -181,7 +212,7 @@ class WlamModel {
 
   WlamOptions options_;
   nn::ParameterArena* arena_;
-  nn::ParamId state_mean_ = -1, state_std_ = -1, state_change_std_ = -1;
+  nn::ParamId state_mean_ = -1, state_std_ = -1, state_change_std_ = -1, flow_patch_rms_ = -1;
   // Encoder.
   nn::ParamId cls_ = -1, enc_profile_ = -1, endpoint_ = -1;
   std::array<nn::PatchEmbed, kNumCameraSlots> enc_patch_;
@@ -190,6 +221,8 @@ class WlamModel {
   // (see Encode).
   std::array<nn::PatchEmbed, kNumCameraSlots> enc_patch_change_;
   nn::Linear enc_state_change_;
+  // Per camera: the frame-change token, a linear map of PooledFrameChange.
+  std::array<nn::Linear, kNumCameraSlots> enc_change_token_;
   std::vector<nn::TransformerBlock> enc_blocks_;
   nn::LayerNorm enc_norm_;
   nn::Linear mu_head_, log_sigma_head_;
@@ -199,7 +232,7 @@ class WlamModel {
   nn::Linear dec_state_, z_token_, z_shift_;
   std::vector<nn::TransformerBlock> dec_blocks_;
   nn::LayerNorm dec_norm_;
-  nn::Linear pixel_head_, flow_head_, depth_head_, state_head_;
+  nn::Linear pixel_head_, flow_head_, flow_patch_head_, depth_head_, state_head_;
 };
 
 }  // namespace wla3::models::wlam
