@@ -517,6 +517,12 @@ class DdsWorker final : public WorkerTransport {
   }
 
   void Stop() override {
+    // The last report (a finished or handed-back attempt) must reach the coordinator
+    // before the participant leaves: an unacknowledged sample goes with its writer, and
+    // the coordinator, seeing the worker vanish first, would count a drained attempt as
+    // lost. Bounded, so a coordinator that is gone costs at most these waits.
+    if (report_w_) report_w_->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
+    if (status_w_) status_w_->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(1, 0));
     assign_r_.reset();
     echo_c_.reset();
     report_w_.reset();
