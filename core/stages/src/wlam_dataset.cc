@@ -208,7 +208,8 @@ void WlamDataset::StateChangeStatistics(int h, const float* state_std, float* ch
     for (int t = 0; t + h < ep.steps; ++t)
       for (int j = 0; j < wlam::kStateDim; ++j) {
         if (ep.state_dims[j] == 0) continue;
-        const double d = ep.state[(t + h) * wlam::kStateDim + j] - ep.state[t * wlam::kStateDim + j];
+        const double d =
+            ep.state[(t + h) * wlam::kStateDim + j] - ep.state[t * wlam::kStateDim + j];
         sq[j] += d * d, count[j] += 1;
       }
   }
@@ -240,8 +241,7 @@ void PatchMeanFlow(const int16_t* q, int size, int patch, float* out) {
 void WlamDataset::FlowPatchStatistics(int patch, float* rms) const {
   WLA3_CHECK(options_.flow_h > 0 && patch > 0 && image_size_ % patch == 0)
       << "FlowPatchStatistics: flow_h " << options_.flow_h << ", patch " << patch;
-  constexpr int kCells = wlam::kNumProfiles * wlam::kNumCameraSlots;
-  std::array<double, kCells> sq{}, count{};
+  std::array<double, wlam::kNumFlowPatchStats> sq{}, count{};
   const int grid = image_size_ / patch;
   const size_t frame = static_cast<size_t>(image_size_) * image_size_;
   std::vector<float> mean(static_cast<size_t>(grid * grid * 2));
@@ -249,7 +249,7 @@ void WlamDataset::FlowPatchStatistics(int patch, float* rms) const {
     for (int s = 0; s < wlam::kNumCameraSlots; ++s) {
       if (ep.flow[s].empty()) continue;
       const size_t pairs = ep.flow[s].size() / (frame * 2);
-      const int c = ep.profile * wlam::kNumCameraSlots + s;
+      const int c = wlam::FlowPatchStatIndex(ep.profile, s);
       for (size_t t = 0; t < pairs; ++t) {
         PatchMeanFlow(ep.flow[s].data() + t * frame * 2, image_size_, patch, mean.data());
         for (float v : mean) sq[c] += double(v) * v;
@@ -257,7 +257,7 @@ void WlamDataset::FlowPatchStatistics(int patch, float* rms) const {
       }
     }
   }
-  for (int c = 0; c < kCells; ++c)
+  for (int c = 0; c < wlam::kNumFlowPatchStats; ++c)
     rms[c] = count[c] == 0 ? 1.0f : static_cast<float>(std::max(1e-3, std::sqrt(sq[c] / count[c])));
 }
 
@@ -308,7 +308,7 @@ void WlamDataset::Fill(const WlamEpisode& ep, int t, int h, const wlam::WlamMode
         f[frame + p] = q[p * 2 + 1] * scale;
       }
       PatchMeanFlow(q, image_size_, static_cast<int>(model.options().patch), fp);
-      const float rms = model.flow_patch_rms()[ep.profile * wlam::kNumCameraSlots + s];
+      const float rms = model.flow_patch_rms()[wlam::FlowPatchStatIndex(ep.profile, s)];
       for (size_t k = 0; k < cells; ++k) fp[k] /= rms;
     } else {
       std::fill(f, f + 2 * frame, 0.0f), std::fill(fp, fp + cells, 0.0f);

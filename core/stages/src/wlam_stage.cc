@@ -82,7 +82,7 @@ WlamTrainModel::WlamTrainModel(const WlamDataset* data, const WlamTrainOptions& 
   data->StateChangeStatistics(options.h, sd, change_sd);
   model_.SetStateChangeStatistics(change_sd);
   if (data->flow_h() > 0) {
-    float rms[wlam::kNumProfiles * wlam::kNumCameraSlots];
+    float rms[wlam::kNumFlowPatchStats];
     data->FlowPatchStatistics(static_cast<int>(options.model.patch), rms);
     model_.SetFlowPatchStatistics(rms);
   }

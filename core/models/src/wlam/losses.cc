@@ -22,19 +22,23 @@ void Accumulate(LossTerm* total, const LossTerm& term) {
   total->count += term.count;
 }
 
+// Masked sum of squared errors of pred against target; the mask broadcasts to pred.
+LossTerm SquaredErrorTerm(const Tensor& pred, const Tensor& target, const Tensor& mask) {
+  WLA3_CHECK(target.shape() == pred.shape()) << "prediction and target differ in shape";
+  LossTerm t;
+  t.count = tensor::MaskCount(mask, pred.shape());
+  if (t.count > 0) t.numerator = tensor::MaskedSquaredErrorSum(pred, target, mask);
+  return t;
+}
+
 }  // namespace
 
 LossTerm PatchTerm(const Tensor& pred, const Tensor& target_images, int patch,
                    const std::vector<float>& sample_mask) {
   const int64_t n = target_images.dim(0);
   WLA3_CHECK_EQ(static_cast<int64_t>(sample_mask.size()), n);
-  Tensor target = tensor::Patchify(target_images, patch);
-  WLA3_CHECK(target.shape() == pred.shape()) << "prediction and target patches differ";
-  Tensor mask = Tensor::FromVector({n, 1, 1}, sample_mask);
-  LossTerm t;
-  t.count = tensor::MaskCount(mask, pred.shape());
-  if (t.count > 0) t.numerator = tensor::MaskedSquaredErrorSum(pred, target, mask);
-  return t;
+  return SquaredErrorTerm(pred, tensor::Patchify(target_images, patch),
+                          Tensor::FromVector({n, 1, 1}, sample_mask));
 }
 
 std::array<LossTerm, kNumReconstruction> ReconstructionLosses(const WlamOptions& options,
@@ -53,13 +57,9 @@ std::array<LossTerm, kNumReconstruction> ReconstructionLosses(const WlamOptions&
                          b.flow_recorded[s]));
     if (decoded.flow_patch[s].defined()) {
       const Tensor& pred = decoded.flow_patch[s];
-      Tensor mask = Tensor::FromVector({n, 1, 1}, b.flow_recorded[s]);
-      LossTerm t;
-      t.count = tensor::MaskCount(mask, pred.shape());
-      if (t.count > 0)
-        t.numerator = tensor::MaskedSquaredErrorSum(
-            pred, Tensor::FromVector(pred.shape(), b.flow_patch[s]), mask);
-      Accumulate(&terms[kFlowPatch], t);
+      Accumulate(&terms[kFlowPatch],
+                 SquaredErrorTerm(pred, Tensor::FromVector(pred.shape(), b.flow_patch[s]),
+                                  Tensor::FromVector({n, 1, 1}, b.flow_recorded[s])));
     }
     Accumulate(&terms[kDepth],
                PatchTerm(decoded.depth[s], Tensor::FromVector({n, 1, hw, hw}, b.depth1[s]), p,
@@ -69,13 +69,9 @@ std::array<LossTerm, kNumReconstruction> ReconstructionLosses(const WlamOptions&
     std::vector<float> m(b.state_dims);
     for (int64_t i = 0; i < n; ++i)
       for (int j = 0; j < kStateDim; ++j) m[i * kStateDim + j] *= b.state_recorded[i];
-    Tensor mask = Tensor::FromVector({n, kStateDim}, m);
-    LossTerm t;
-    t.count = tensor::MaskCount(mask, mask.shape());
-    if (t.count > 0)
-      t.numerator = tensor::MaskedSquaredErrorSum(
-          decoded.state, Tensor::FromVector({n, kStateDim}, b.state_change), mask);
-    terms[kState] = t;
+    terms[kState] =
+        SquaredErrorTerm(decoded.state, Tensor::FromVector({n, kStateDim}, b.state_change),
+                         Tensor::FromVector({n, kStateDim}, m));
   }
   return terms;
 }

@@ -137,6 +137,11 @@ std::vector<float> PooledFrameChange(const std::vector<float>& image0,
   return out;
 }
 
+int64_t WlamOptions::change_token_inputs() const {
+  const int64_t cells = image_size / kFrameChangeCell;
+  return 6 * cells * cells;
+}
+
 TransitionBatch::TransitionBatch(const WlamOptions& options, int64_t batch_size)
     : n(batch_size), image_size(options.image_size) {
   const size_t hw = static_cast<size_t>(image_size * image_size);
@@ -178,8 +183,8 @@ WlamModel::WlamModel(nn::ParameterArena& arena, const WlamOptions& options)
   state_mean_ = arena.Add("wlam.norm.state_mean", {kStateDim}, nn::Init::Zeros(), false);
   state_std_ = arena.Add("wlam.norm.state_std", {kStateDim}, nn::Init::Ones(), false);
   state_change_std_ = arena.Add("wlam.norm.state_change_std", {kStateDim}, nn::Init::Ones(), false);
-  flow_patch_rms_ = arena.Add("wlam.norm.flow_patch_rms", {kNumProfiles * kNumCameraSlots},
-                              nn::Init::Ones(), false);
+  flow_patch_rms_ =
+      arena.Add("wlam.norm.flow_patch_rms", {kNumFlowPatchStats}, nn::Init::Ones(), false);
   arena.SetFrozen("wlam.norm.");
   const nn::Init token_init = nn::Init::Normal(0.0f, 0.02f);
   cls_ = arena.Add("wlam.enc.cls", {1, d}, token_init, false);
@@ -193,10 +198,10 @@ WlamModel::WlamModel(nn::ParameterArena& arena, const WlamOptions& options)
         nn::PatchEmbed(arena, std::string("wlam.enc.patch_change.") + kCameraSlotNames[s], pe);
     dec_patch_[s] = nn::PatchEmbed(arena, std::string("wlam.dec.patch.") + kCameraSlotNames[s], pe);
   }
-  const int64_t cells = options.image_size / kFrameChangeCell;
   for (int s = 0; s < kNumCameraSlots; ++s)
-    enc_change_token_[s] = nn::Linear(
-        arena, std::string("wlam.enc.change_token.") + kCameraSlotNames[s], 6 * cells * cells, d);
+    enc_change_token_[s] =
+        nn::Linear(arena, std::string("wlam.enc.change_token.") + kCameraSlotNames[s],
+                   options.change_token_inputs(), d);
   enc_state_ = nn::Linear(arena, "wlam.enc.state", 2 * kStateDim, d);
   enc_state_change_ = nn::Linear(arena, "wlam.enc.state_change", 2 * kStateDim, d);
   nn::TransformerBlockOptions bo;
@@ -243,7 +248,7 @@ const float* WlamModel::flow_patch_rms() const {
 }
 void WlamModel::SetFlowPatchStatistics(const float* rms) {
   float* r = arena_->data() + arena_->info(flow_patch_rms_).offset;
-  for (int i = 0; i < kNumProfiles * kNumCameraSlots; ++i) {
+  for (int i = 0; i < kNumFlowPatchStats; ++i) {
     WLA3_CHECK(rms[i] > 0.0f) << "patch flow rms " << i << " is " << rms[i];
     r[i] = rms[i];
   }
@@ -355,9 +360,8 @@ EncoderOutput WlamModel::Encode(const TransitionBatch& b) const {
     // The whole frame's coarse change as one token: a hand moves in one or two patches,
     // and [CLS] would first have to learn where to attend before the latent could carry
     // the motion (docs/wlam.md, "The frame-change token").
-    const int64_t cells = options_.image_size / kFrameChangeCell;
     Tensor pooled =
-        Tensor::FromVector({n, 6 * cells * cells},
+        Tensor::FromVector({n, options_.change_token_inputs()},
                            PooledFrameChange(b.image0[s], b.image1[s], n, options_.image_size));
     seq.Push(tensor::Add(tensor::Reshape(enc_change_token_[s].Forward(pooled), {n, 1, d}), e1),
              keep);

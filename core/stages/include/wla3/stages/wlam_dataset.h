@@ -84,8 +84,8 @@ class WlamDataset {
   // transition (1 on dims nobody records). At least 1e-2 x the state's std of that dim
   // (`state_std`), so a dim that barely moves is not amplified into noise.
   void StateChangeStatistics(int h, const float* state_std, float* change_std) const;
-  // Per embodiment profile and camera slot (profile-major, kNumProfiles x
-  // kNumCameraSlots): the root mean square in pixels of the cached flow averaged over
+  // Per embodiment profile and camera slot (kNumFlowPatchStats, at FlowPatchStatIndex):
+  // the root mean square in pixels of the cached flow averaged over
   // each `patch` x `patch` patch. At least 1e-3 px, so a camera that never sees motion
   // is not amplified into noise; 1 where no episode records that camera.
   // REQUIRES: flow_h() > 0, image_size() % patch == 0.

@@ -91,6 +91,8 @@ struct WlamOptions {
   std::string ConfigString() const;
   static Expected<WlamOptions> FromConfigString(const std::string& config);
   int64_t patches_per_camera() const { return (image_size / patch) * (image_size / patch); }
+  // Width of a camera's change-token input (PooledFrameChange): 6 channels per cell.
+  int64_t change_token_inputs() const;
   bool CameraUsed(int slot) const { return inputs != InputVariant::kPrimary || slot == 0; }
   bool StateUsed() const { return inputs == InputVariant::kFull; }
 };
@@ -153,6 +155,11 @@ std::vector<float> PooledFrameChange(const std::vector<float>& image0,
                                      const std::vector<float>& image1, int64_t n,
                                      int64_t image_size);
 
+// WlamModel::flow_patch_rms holds one value per embodiment profile and camera slot, at
+// this index.
+inline constexpr int kNumFlowPatchStats = kNumProfiles * kNumCameraSlots;
+inline int FlowPatchStatIndex(int profile, int slot) { return profile * kNumCameraSlots + slot; }
+
 // One flow unit is this many pixels (keeps flow targets O(1) at 32-64 px frames).
 inline constexpr float kFlowUnitPixels = 4.0f;
 
@@ -198,10 +205,10 @@ class WlamModel {
   // REQUIRES: kStateDim floats, each > 0.
   void SetStateChangeStatistics(const float* change_std);
   // The root mean square in pixels of the patch-mean training flow per embodiment and
-  // camera, "wlam.norm.flow_patch_rms" [kNumProfiles * kNumCameraSlots] (profile-major,
+  // camera, "wlam.norm.flow_patch_rms" [kNumFlowPatchStats] (at FlowPatchStatIndex,
   // frozen, in every checkpoint); TransitionBatch::flow_patch divides by it.
   const float* flow_patch_rms() const;
-  // REQUIRES: kNumProfiles * kNumCameraSlots floats, each > 0.
+  // REQUIRES: kNumFlowPatchStats floats, each > 0.
   void SetFlowPatchStatistics(const float* rms);
 
  private:
