@@ -262,8 +262,8 @@ Expected<ServerCounters> RunPolicyServer(dds::Participant& participant, Policy& 
   obs_reader.reset();
   snap = engine.Snapshot();
   publish_status(snap);
-  chunk_writer->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(1, 0));
-  status_writer->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(1, 0));
+  (void)chunk_writer->WaitForAcknowledgments(Deadline::InMillis(1000));
+  (void)status_writer->WaitForAcknowledgments(Deadline::InMillis(1000));
   counters.snapshot = snap;
   return counters;
 }

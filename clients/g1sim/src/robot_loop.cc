@@ -275,7 +275,7 @@ class Robot {
     counters_.inbox_overflow = inbox_.overflow();
     // Results are reliable: let them reach the readers before the process exits. The
     // bound only costs time when a reader is slow to acknowledge (a loaded host).
-    result_writer_->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
+    (void)result_writer_->WaitForAcknowledgments(Deadline::InMillis(5000));
     report.counters = counters_;
     return report;
   }

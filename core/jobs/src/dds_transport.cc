@@ -521,8 +521,8 @@ class DdsWorker final : public WorkerTransport {
     // before the participant leaves: an unacknowledged sample goes with its writer, and
     // the coordinator, seeing the worker vanish first, would count a drained attempt as
     // lost. Bounded, so a coordinator that is gone costs at most these waits.
-    if (report_w_) report_w_->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
-    if (status_w_) status_w_->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(1, 0));
+    if (report_w_) (void)report_w_->WaitForAcknowledgments(Deadline::InMillis(5000));
+    if (status_w_) (void)status_w_->WaitForAcknowledgments(Deadline::InMillis(1000));
     assign_r_.reset();
     echo_c_.reset();
     report_w_.reset();

@@ -103,6 +103,54 @@ TEST(Endpoint, CarriesAOneMebibyteString) {
   EXPECT_EQ(received_size.load(), big.size());
 }
 
+// A process that leaves right after its last write waits for the acknowledgment: once it
+// has it, the sample is the reader's even though the writer and its participant are gone.
+TEST(Endpoint, AnAcknowledgedSampleOutlivesItsWriter) {
+  auto b = MakeParticipant("reader");
+  TopicQos qos{.reliable = true, .history_depth = 4};
+  auto reader = Reader<EchoPS>::Create(*b, "test/acks", qos);
+  ASSERT_TRUE(reader.ok());
+  {
+    auto a = MakeParticipant("writer");
+    auto writer = Writer<EchoPS>::Create(*a, "test/acks", qos);
+    ASSERT_TRUE(writer.ok());
+    ASSERT_TRUE((*writer)->WaitForReaders(1, Deadline::InMillis(5000)));
+    ASSERT_TRUE((*writer)->Write(MakeEcho("last", 7)).ok());
+    EXPECT_TRUE((*writer)->WaitForAcknowledgments(Deadline::InMillis(5000)));
+  }
+  wla3_test::Echo e;
+  ASSERT_TRUE((*reader)->TakeWait(&e, Deadline::InMillis(500)));
+  EXPECT_EQ(e.value(), 7);
+}
+
+// A reader with no room left does not acknowledge, so the wait ends false at its deadline.
+TEST(Endpoint, WaitForAcknowledgmentsIsFalseAtItsDeadlineWhileAReaderHasNoRoom) {
+  auto a = MakeParticipant("writer");
+  auto b = MakeParticipant("reader");
+  TopicQos writer_qos{.reliable = true, .history_depth = 0};
+  TopicQos reader_qos{.reliable = true, .history_depth = 0, .max_samples = 1, .max_instances = 1};
+  auto reader = Reader<EchoPS>::Create(*b, "test/acks-full", reader_qos);
+  auto writer = Writer<EchoPS>::Create(*a, "test/acks-full", writer_qos);
+  ASSERT_TRUE(reader.ok() && writer.ok());
+  ASSERT_TRUE((*writer)->WaitForReaders(1, Deadline::InMillis(5000)));
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE((*writer)->Write(MakeEcho("s", k)).ok());
+
+  const auto t0 = SteadyClock::now();
+  EXPECT_FALSE((*writer)->WaitForAcknowledgments(Deadline::InMillis(300)))
+      << "a reader holding one sample cannot have acknowledged three";
+  const auto waited = SteadyClock::now() - t0;
+  EXPECT_GE(waited, std::chrono::milliseconds(250));
+  EXPECT_LT(waited, std::chrono::milliseconds(3000)) << "the wait is bounded by its deadline";
+}
+
+TEST(Endpoint, WaitForAcknowledgmentsWithNoReaderSucceedsAtOnce) {
+  auto a = MakeParticipant("writer");
+  auto writer = Writer<EchoPS>::Create(*a, "test/acks-alone", TopicQos{.reliable = true});
+  ASSERT_TRUE(writer.ok());
+  ASSERT_TRUE((*writer)->Write(MakeEcho("s", 1)).ok());
+  EXPECT_TRUE((*writer)->WaitForAcknowledgments(Deadline::InMillis(1000)));
+}
+
 TEST(Endpoint, DeletedWriterIsReportedLostToALivelinessReader) {
   auto a = MakeParticipant("writer");
   auto b = MakeParticipant("reader");

@@ -115,6 +115,18 @@ class Writer : private eprosima::fastdds::dds::DataWriterListener {
     return cv_.wait_until(lock, deadline.at(), [&] { return matched_.load() >= n; });
   }
 
+  // Waits until every matched reliable reader has acknowledged every sample written so
+  // far; true at once when none is matched. False when the deadline passed first. A
+  // writer deleted with unacknowledged samples loses them, so a process whose last
+  // samples must arrive (a final report, the last chunks) waits here before it leaves.
+  bool WaitForAcknowledgments(Deadline deadline) {
+    const int64_t ns = deadline.Remaining().count();
+    const eprosima::fastrtps::Duration_t bound(static_cast<int32_t>(ns / 1000000000),
+                                               static_cast<uint32_t>(ns % 1000000000));
+    return writer_->wait_for_acknowledgments(bound) ==
+           eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
+  }
+
   eprosima::fastdds::dds::DataWriter* raw() const { return writer_; }
 
  private:
