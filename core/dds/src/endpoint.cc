@@ -61,6 +61,12 @@ void ApplyCommon(const TopicQos& q, Qos* qos) {
 }  // namespace
 
 namespace internal {
+bool WaitForAcknowledgments(fdds::DataWriter* writer, Deadline deadline) {
+  const int64_t ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(deadline.Remaining()).count();
+  return writer->wait_for_acknowledgments(Millis(ms)) == ReturnCode_t::RETCODE_OK;
+}
+
 fdds::DataWriterQos MakeWriterQos(fdds::Publisher* pub, const TopicQos& q) {
   fdds::DataWriterQos qos = pub->get_default_datawriter_qos();
   ApplyCommon(q, &qos);

@@ -65,6 +65,7 @@ eprosima::fastdds::dds::DataWriterQos MakeWriterQos(eprosima::fastdds::dds::Publ
                                                     const TopicQos& qos);
 eprosima::fastdds::dds::DataReaderQos MakeReaderQos(eprosima::fastdds::dds::Subscriber* sub,
                                                     const TopicQos& qos);
+bool WaitForAcknowledgments(eprosima::fastdds::dds::DataWriter* writer, Deadline deadline);
 }  // namespace internal
 
 template <typename PubSubT>
@@ -120,11 +121,7 @@ class Writer : private eprosima::fastdds::dds::DataWriterListener {
   // writer deleted with unacknowledged samples loses them, so a process whose last
   // samples must arrive (a final report, the last chunks) waits here before it leaves.
   bool WaitForAcknowledgments(Deadline deadline) {
-    const int64_t ns = deadline.Remaining().count();
-    const eprosima::fastrtps::Duration_t bound(static_cast<int32_t>(ns / 1000000000),
-                                               static_cast<uint32_t>(ns % 1000000000));
-    return writer_->wait_for_acknowledgments(bound) ==
-           eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
+    return internal::WaitForAcknowledgments(writer_, deadline);
   }
 
   eprosima::fastdds::dds::DataWriter* raw() const { return writer_; }
