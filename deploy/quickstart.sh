@@ -75,7 +75,7 @@ echo
 echo "== live: wla3-policy serving the trained policy, a simulated G1 driven over DDS =="
 live=$dir/live
 mkdir -p "$live"
-build/bin/wla3-policy --checkpoint "$artifacts/6-gpm_post/gpm_post.ckpt" --image-size 32 \
+build/bin/wla3-policy --checkpoint "$artifacts/6-gpm_post/gpm_post.ckpt" \
   --service-id quickstart-policy >"$live/policy.log" 2>&1 &
 policy_pid=$!
 for ((i = 0; i < 600; i++)); do
@@ -86,7 +86,7 @@ done
 grep -q "wla3-policy ready" "$live/policy.log" || { echo "wla3-policy was not ready within 60 s" >&2; exit 1; }
 # One episode per task in the standard setting at the robot's own 30 Hz, each chunk
 # requested and executed over DDS; the simulator prints every episode and the table.
-build/bin/wla3-g1sim run --task all --setting standard --episodes 1 --seed 2000 --size 32 \
+build/bin/wla3-g1sim run --task all --setting standard --episodes 1 --seed 2000 \
   --rate-hz 30 --robot-id quickstart-g1 || echo "(the live run ended with exit code $?)"
 echo "== done in $((SECONDS - started)) s; artifacts of $job were in $artifacts =="
 exit "$rc"

@@ -35,12 +35,15 @@ std::optional<Problem> CheckObservation(const Observation& obs, const PolicyMeta
   for (const std::string& cam : meta.cameras) {
     const CameraImage* im = obs.FindRgb(cam);
     if (im == nullptr) return Problem{"missing_camera", "no rgb8 image from camera '" + cam + "'"};
-    if (im->height != meta.image_height || im->width != meta.image_width)
+    // Any size a real camera has is resized to the model's own (meta.image_*); only
+    // sizes no camera has are refused.
+    if (im->height < kMinCameraSize || im->height > kMaxCameraSize || im->width < kMinCameraSize ||
+        im->width > kMaxCameraSize)
       return Problem{"wrong_image_size", "camera '" + cam + "' is " + std::to_string(im->width) +
                                              "x" + std::to_string(im->height) +
-                                             "; the policy takes " +
-                                             std::to_string(meta.image_width) + "x" +
-                                             std::to_string(meta.image_height)};
+                                             "; the policy takes widths and heights of " +
+                                             std::to_string(kMinCameraSize) + ".." +
+                                             std::to_string(kMaxCameraSize) + " px"};
     const size_t want = static_cast<size_t>(im->height) * static_cast<size_t>(im->width) * 3;
     if (im->data.size() != want)
       return Problem{"wrong_image_size",

@@ -120,8 +120,6 @@ Status GpmPolicyOptions::Validate() const {
     return Status::InvalidArgument("GpmPolicyOptions: checkpoint is required");
   if (flow_steps < 1 || flow_steps > 1000)
     return Status::InvalidArgument("GpmPolicyOptions: flow_steps must be within 1..1000");
-  if (image_size < 8 || image_size > 2048)
-    return Status::InvalidArgument("GpmPolicyOptions: image_size must be within 8..2048");
   if (!(fps > 0)) return Status::InvalidArgument("GpmPolicyOptions: fps must be > 0");
   if (threads < 1 || threads > 256)
     return Status::InvalidArgument("GpmPolicyOptions: threads must be within 1..256");
@@ -162,7 +160,7 @@ Expected<std::unique_ptr<Policy>> LoadGpmPolicy(const GpmPolicyOptions& o) {
   m.fps = o.fps;
   m.flow_steps = o.flow_steps;
   m.cameras = info.cameras.empty() ? e->cameras : info.cameras;
-  m.image_height = m.image_width = o.image_size;
+  m.image_height = m.image_width = info.image_size;
   m.checkpoint_path = o.checkpoint;
   WLA3_ASSIGN_OR_RETURN(m.checkpoint_hash, FileSha256(o.checkpoint));
   WLA3_RETURN_IF_ERROR(ReadNormStats(o.checkpoint, m.embodiment, &m)

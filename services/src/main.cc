@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
   std::string log_level = "warning", profile, policy_kind = "gpm", rtc = "off",
               embodiment = "agibot_g1";
   std::string checkpoint;
-  int domain = -1, flow_steps = 10, image_size = 64, threads = 1;
+  int domain = -1, flow_steps = 10, threads = 1;
   float rtc_max_guidance = 5.0f;
   policy::ServerOptions so;
   app.add_option("--checkpoint", checkpoint, "gpm_post or gpm_mid checkpoint to serve");
@@ -61,8 +61,6 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "intra-op compute threads for inference (1..256)")
       ->capture_default_str();
   app.add_option("--embodiment", embodiment, "embodiment served")->capture_default_str();
-  app.add_option("--image-size", image_size, "camera width and height the robot sends, px")
-      ->capture_default_str();
   app.add_option("--max-robots", so.engine.max_robots, "robots served at once")
       ->capture_default_str();
   app.add_option("--max-jump", so.engine.max_jump,
@@ -95,7 +93,6 @@ int main(int argc, char** argv) {
       return Fail(Status::InvalidArgument("--policy zero takes no --checkpoint"), 2);
     policy::ZeroComputeOptions zo;
     zo.embodiment = embodiment;
-    zo.image_size = image_size;
     auto p = policy::MakeZeroComputePolicy(zo);
     if (!p.ok()) return Fail(p.status(), 2);
     policy = std::move(*p);
@@ -110,7 +107,6 @@ int main(int argc, char** argv) {
     go.checkpoint = checkpoint;
     go.embodiment = embodiment;
     go.flow_steps = flow_steps;
-    go.image_size = image_size;
     go.threads = threads;
     go.rtc_max_guidance = rtc_max_guidance;
     // Bad option values are bad flags (exit 2), not an unusable checkpoint (exit 3).

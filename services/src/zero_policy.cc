@@ -36,8 +36,6 @@ class ZeroComputePolicy final : public Policy {
 Status ZeroComputeOptions::Validate() const {
   if (horizon < 1 || horizon > kHorizonMax)
     return Status::InvalidArgument("ZeroComputeOptions: horizon must be within 1..30");
-  if (image_size < 8 || image_size > 2048)
-    return Status::InvalidArgument("ZeroComputeOptions: image_size must be within 8..2048");
   if (!(fps > 0)) return Status::InvalidArgument("ZeroComputeOptions: fps must be > 0");
   return Status::Ok();
 }
@@ -57,7 +55,8 @@ Expected<std::unique_ptr<Policy>> MakeZeroComputePolicy(const ZeroComputeOptions
   m.fps = o.fps;
   m.flow_steps = 0;
   m.cameras = e->cameras;
-  m.image_height = m.image_width = o.image_size;
+  // It reads no pixels; it advertises the G1 simulator's camera size.
+  m.image_height = m.image_width = 64;
   return std::unique_ptr<Policy>(new ZeroComputePolicy(std::move(m), *e));
 }
 

@@ -67,6 +67,21 @@ OptionSchema Choice(std::string name, std::string def, std::vector<std::string> 
   return o;
 }
 
+// The learning-rate schedule of a training stage (TrainingLoopOptions::schedule):
+// learning_rate is the peak of the cosine schedule.
+std::vector<OptionSchema> ScheduleOptions(const std::string& schedule) {
+  return {
+      Choice("lr_schedule", schedule, {"constant", "cosine"},
+             "Learning-rate schedule: constant (learning_rate throughout) or cosine (linear "
+             "warm-up over warmup_steps to learning_rate, then cosine annealing to "
+             "min_learning_rate at the last step)."),
+      Int("warmup_steps", 0, 0, 10000000, "steps",
+          "Linear warm-up of the cosine schedule; must be below steps."),
+      Float("min_learning_rate", 0.0, 0.0, 1.0, "",
+            "Learning rate at the end of the cosine schedule; at most learning_rate."),
+  };
+}
+
 // WLAM pre-training, annotation and probe (docs/wlam.md, docs/job-spec.md).
 void AddWlamSchemas(std::vector<StageSchema>* all) {
   const std::string paths = " Relative paths are relative to the stage's artifact folder.";
@@ -100,7 +115,8 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
           {{"small", int64_t{1200}}, {"paper", int64_t{200000}}}),
       Int("global_batch", 16, 1, 65536, "transitions", "Transitions per global batch.",
           {{"small", int64_t{32}}, {"paper", int64_t{512}}}),
-      Float("learning_rate", 1e-3, 1e-7, 1.0, "", "AdamW learning rate (constant)."),
+      Float("learning_rate", 1e-3, 1e-7, 1.0, "",
+            "AdamW learning rate (the peak with lr_schedule cosine)."),
       Float("weight_decay", 0.01, 0.0, 1.0, "", "AdamW decoupled weight decay."),
       Float("lambda_pixel", 1.0, 0.0, 1e6, "", "Weight of the pixel term."),
       Float("lambda_flow", 0.1, 0.0, 1e6, "", "Weight of the optical-flow term."),
@@ -119,6 +135,7 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
       Choice("overlap_exchange", "auto", {"auto", "on", "off"},
              "Gradient buckets exchanged during the backward pass; auto: between hosts only."),
   };
+  for (OptionSchema& o : ScheduleOptions("constant")) w.options.push_back(std::move(o));
   all->push_back(std::move(w));
 
   StageSchema a;
@@ -180,12 +197,13 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
   const std::string paths = " Relative paths are relative to the stage's artifact folder.";
   // Options every training stage of this family reads (gpm_training.cc).
   auto training = [&](int64_t steps, int64_t small_steps, int64_t batch, int64_t small_batch,
-                      double lr) {
-    return std::vector<OptionSchema>{
+                      double lr, const std::string& schedule) {
+    std::vector<OptionSchema> out{
         Int("steps", steps, 1, 10000000, "steps", "Optimiser steps.", {{"small", small_steps}}),
         Int("global_batch", batch, 1, 65536, "samples", "Samples per global batch.",
             {{"small", small_batch}}),
-        Float("learning_rate", lr, 1e-7, 1.0, "", "AdamW learning rate (constant)."),
+        Float("learning_rate", lr, 1e-7, 1.0, "",
+              "AdamW learning rate (the peak with lr_schedule cosine)."),
         Float("weight_decay", 0.01, 0.0, 1.0, "", "AdamW decoupled weight decay."),
         Int("max_episodes", 0, 0, 100000000, "episodes", "Use at most this many episodes; 0: all."),
         Int("test_seed_mod", 5, 0, 1000, "",
@@ -198,6 +216,8 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
         Choice("overlap_exchange", "auto", {"auto", "on", "off"},
                "Gradient buckets exchanged during the backward pass; auto: between hosts only."),
     };
+    for (OptionSchema& o : ScheduleOptions(schedule)) out.push_back(std::move(o));
+    return out;
   };
   auto append = [](StageSchema* s, std::vector<OptionSchema> more) {
     for (OptionSchema& o : more) s->options.push_back(std::move(o));
@@ -225,10 +245,12 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
       Float("p_drop_language", 0.3, 0.0, 1.0, "", "Probability of dropping the instruction."),
       Float("p_drop_latent", 0.3, 0.0, 1.0, "", "Probability of dropping the latent chunk."),
       Float("lambda_temporal", 0.5, 0.0, 1e6, "", "Weight of the temporal-difference term."),
+      Int("image_size", 0, 0, 512, "px",
+          "Frames are resized to this square size (a multiple of the 8 px patch); 0: 32."),
       Int("eval_stride", 4, 1, 100000, "steps", "Held-out evaluation: every k-th step."),
       Int("eval_flow_steps", 10, 1, 1000, "steps", "Euler steps of held-out sampling."),
   };
-  append(&l, training(300, 2000, 16, 32, 1e-3));
+  append(&l, training(300, 2000, 16, 32, 1e-3, "constant"));
   all->push_back(std::move(l));
 
   auto policy = [&](StageSchema* s) {
@@ -240,6 +262,10 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
                         "EMA factor rho of the branch-loss normalisers."),
                   Float("lambda_lat", 1.0, 0.0, 1e6, "", "Weight of the normalised latent branch."),
                   Float("lambda_rob", 1.0, 0.0, 1e6, "", "Weight of the normalised robot branch."),
+                  Text("family_weights", "",
+                       "Share of each batch per embodiment family, as g1=W,human=W,umi=W "
+                       "(unnamed families 0; shares are W over the sum of the families with "
+                       "episodes); empty: every recorded step equally likely."),
               });
   };
   StageSchema m;
@@ -261,9 +287,12 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
       Text("lacwm", "../2-lacwm/lacwm.ckpt",
            "The lacwm stage's checkpoint (unused by baseline)." + paths),
       Float("lambda_sem", 0.1, 0.0, 1e6, "", "Weight of the SLA loss L_sem."),
+      Int("image_size", 0, 0, 512, "px",
+          "Frames are resized to this square size (a multiple of the 8 px patch); 0: the "
+          "lacwm checkpoint's (baseline: 32). With LAC-WM it must equal the checkpoint's."),
   };
   policy(&m);
-  append(&m, training(300, 2000, 16, 32, 1e-3));
+  append(&m, training(300, 2000, 16, 32, 1e-3, "constant"));
   all->push_back(std::move(m));
 
   StageSchema p;
@@ -284,7 +313,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
       Int("eval_seed", 7, 0, 1000000000, "", "Seed of the evaluation noise."),
   };
   policy(&p);
-  append(&p, training(200, 1000, 16, 32, 5e-4));
+  append(&p, training(200, 1000, 16, 32, 5e-4, "constant"));
   all->push_back(std::move(p));
 }
 
@@ -361,13 +390,20 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
       Int("episodes", 2, 1, 10000, "episodes", "Seeded episodes per task and setting.",
           {{"small", int64_t{5}}, {"paper", int64_t{50}}}),
       Int("seed", 1000, 0, 1000000000, "", "First scene seed; episode i uses seed + i."),
+      Int("fit_episodes", 0, 0, 10000, "episodes",
+          "Also run this many standard-setting episodes per task on the training seeds "
+          "fit_seed.. and report that fit beside the unseen seeds; 0: none."),
+      Int("fit_seed", 0, 0, 1000000000, "",
+          "First training seed of the fit episodes (the record stage's first seed)."),
       Int("flow_steps", 10, 1, 1000, "steps", "Euler steps per chunk."),
       rtc,
       Int("max_steps", 450, 1, 100000, "steps", "Control-step bound per episode."),
       Float("episode_timeout_s", 120, 1, 36000, "s", "Wall-clock bound per episode."),
       Float("rate_hz", 0, 0, 1000, "Hz",
             "Pace of the simulated robot; 0 runs as fast as chunks arrive."),
-      Int("image_size", 64, 8, 2048, "px", "Camera width and height of the observations."),
+      Int("image_size", 64, 8, 2048, "px",
+          "Camera width and height of the simulated robot (the policy resizes frames to its "
+          "checkpoint's size)."),
       Int("policy_timeout_ms", 30000, 1000, 3600000, "ms",
           "A robot that gets no usable chunk for this long ends its cell (the rest fail)."),
       Int("start_timeout_ms", 120000, 1000, 3600000, "ms",

@@ -236,12 +236,31 @@ class EvalStage final : public Stage {
     const std::string bin = BinDir(so.GetString("bin_dir"));
     WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
 
-    std::vector<std::pair<std::string, std::string>> cells;
-    for (size_t i = 0, n = 0; i < tasks.size(); ++i)
-      for (size_t k = 0; k < settings.size(); ++k, ++n)
-        if (static_cast<int>(n % static_cast<size_t>(ctx.attempt.world)) == ctx.attempt.rank)
-          cells.push_back({tasks[i], settings[k]});
-    const int64_t total = static_cast<int64_t>(cells.size()) * episodes;
+    // The unseen-seed cells, then (fit_episodes > 0) one standard-setting cell per task on
+    // the training seeds: fit and generalisation measured by the same loop.
+    const int fit_episodes = static_cast<int>(so.GetInt("fit_episodes"));
+    const uint64_t fit_seed = static_cast<uint64_t>(so.GetInt("fit_seed"));
+    struct Cell {
+      std::string task, setting;
+      uint64_t seed;
+      int episodes;
+      bool fit;
+    };
+    std::vector<Cell> all_cells;
+    for (const std::string& task : tasks)
+      for (const std::string& setting : settings)
+        all_cells.push_back({task, setting, seed, episodes, false});
+    if (fit_episodes > 0)
+      for (const std::string& task : tasks)
+        all_cells.push_back({task, "standard", fit_seed, fit_episodes, true});
+    std::vector<Cell> cells;
+    int64_t total = 0;
+    for (size_t n = 0; n < all_cells.size(); ++n) {
+      if (static_cast<int>(n % static_cast<size_t>(ctx.attempt.world)) != ctx.attempt.rank)
+        continue;
+      cells.push_back(all_cells[n]);
+      total += all_cells[n].episodes;
+    }
 
     std::vector<EvalEpisode> mine;
     if (!cells.empty()) {
@@ -262,7 +281,6 @@ class EvalStage final : public Stage {
                                          "--flow-steps", std::to_string(so.GetInt("flow_steps")),
                                          "--rtc",        so.GetBool("rtc") ? "on" : "off",
                                          "--seed",       std::to_string(seed),
-                                         "--image-size", std::to_string(so.GetInt("image_size")),
                                          // Rejected chunks are logged at info: the log
                                          // then says why a robot got nothing to execute.
                                          "--log-level",  "info"};
@@ -289,9 +307,11 @@ class EvalStage final : public Stage {
       }
       ctx.reporter->Log("eval rank " + std::to_string(ctx.attempt.rank) + ": " + policy +
                         " policy on DDS domain " + d + ", " + std::to_string(cells.size()) +
-                        " cells x " + std::to_string(episodes) + " episodes");
+                        " cells, " + std::to_string(total) + " episodes");
       int cell_index = 0;
-      for (const auto& [task, setting] : cells) {
+      for (const Cell& c : cells) {
+        const std::string& task = c.task;
+        const std::string& setting = c.setting;
         const std::string log =
             rank_dir + "/run-" + std::to_string(cell_index++) + "-" + task + "-" + setting + ".log";
         WLA3_ASSIGN_OR_RETURN(auto robot,
@@ -306,9 +326,9 @@ class EvalStage final : public Stage {
                                             "--setting",
                                             setting,
                                             "--episodes",
-                                            std::to_string(episodes),
+                                            std::to_string(c.episodes),
                                             "--seed",
-                                            std::to_string(seed),
+                                            std::to_string(c.seed),
                                             "--robot-id",
                                             "eval-" + ctx.attempt.attempt_id + "-r" +
                                                 std::to_string(ctx.attempt.rank),
@@ -324,7 +344,7 @@ class EvalStage final : public Stage {
                                             std::to_string(so.GetInt("policy_timeout_ms"))},
                                            log));
         const Deadline bound = Deadline::InMillis(
-            static_cast<int64_t>(episodes * (episode_timeout_s + 10) * 1000) + 60000);
+            static_cast<int64_t>(c.episodes * (episode_timeout_s + 10) * 1000) + 60000);
         std::vector<EvalEpisode> cell;
         auto harvest = [&] {
           cell.clear();
@@ -332,7 +352,10 @@ class EvalStage final : public Stage {
           std::string line;
           EvalEpisode e;
           while (std::getline(out, line))
-            if (ParseEpisodeLine(line, &e)) cell.push_back(e);
+            if (ParseEpisodeLine(line, &e)) {
+              e.fit = c.fit;
+              cell.push_back(e);
+            }
           ctx.reporter->Progress(
               static_cast<int64_t>(mine.size() + cell.size()), total,
               {{"successes",
@@ -359,11 +382,11 @@ class EvalStage final : public Stage {
             return Status::Internal("eval: wla3-g1sim run exited with " + std::to_string(*rc) +
                                     " on " + task + "/" + setting + ": " + robot->Tail());
           ctx.reporter->Log("eval: " + task + "/" + setting + ": the robot got no usable chunk; " +
-                            std::to_string(episodes - static_cast<int>(cell.size())) +
+                            std::to_string(c.episodes - static_cast<int>(cell.size())) +
                             " episodes count as failures");
-          for (int i = static_cast<int>(cell.size()); i < episodes; ++i)
-            cell.push_back(
-                {task, setting, seed + static_cast<uint64_t>(i), false, 0, "no_usable_chunk"});
+          for (int i = static_cast<int>(cell.size()); i < c.episodes; ++i)
+            cell.push_back({task, setting, c.seed + static_cast<uint64_t>(i), false, 0,
+                            "no_usable_chunk", c.fit});
         }
         mine.insert(mine.end(), cell.begin(), cell.end());
       }
@@ -379,7 +402,8 @@ class EvalStage final : public Stage {
                       {"seed", e.seed},
                       {"success", e.success},
                       {"steps", e.steps},
-                      {"reason", e.reason}});
+                      {"reason", e.reason},
+                      {"fit", e.fit}});
     // The attempt id guards rank 0 against a file left by an earlier attempt.
     const json mine_j = {{"attempt", ctx.attempt.attempt_id}, {"episodes", rows}};
     WLA3_RETURN_IF_ERROR(WriteFileAtomic(rank_dir + "/episodes.json", mine_j.dump(1)));
@@ -412,9 +436,12 @@ class EvalStage final : public Stage {
       }
       for (const auto& e : j["episodes"])
         all.push_back({e.value("task", ""), e.value("setting", ""), e.value("seed", uint64_t{0}),
-                       e.value("success", false), e.value("steps", 0), e.value("reason", "")});
+                       e.value("success", false), e.value("steps", 0), e.value("reason", ""),
+                       e.value("fit", false)});
     }
-    const EvalSummary s = SummariseEval(all);
+    std::vector<EvalEpisode> unseen, fit;
+    for (const EvalEpisode& e : all) (e.fit ? fit : unseen).push_back(e);
+    const EvalSummary s = SummariseEval(unseen);
     json report = {{"policy", policy},
                    {"checkpoint", policy == "gpm" ? Resolve(dir, so.GetString("checkpoint")) : ""},
                    {"flow_steps", so.GetInt("flow_steps")},
@@ -434,6 +461,25 @@ class EvalStage final : public Stage {
     report["per_task"] = per_task;
     report["per_setting"] = per_setting;
     report["cells"] = cells_j;
+    std::string fit_md;
+    if (!fit.empty()) {
+      const EvalSummary f = SummariseEval(fit);
+      json fit_task = json::object();
+      for (size_t t = 0; t < f.tasks.size(); ++t) fit_task[f.tasks[t]] = f.task_rate[t];
+      report["fit"] = {{"setting", "standard"},
+                       {"seeds", {fit_seed, fit_seed + static_cast<uint64_t>(fit_episodes) - 1}},
+                       {"episodes_per_cell", fit_episodes},
+                       {"episodes", f.episodes},
+                       {"successes", f.successes},
+                       {"macro", f.macro},
+                       {"per_task", fit_task}};
+      std::ostringstream fm;
+      fm << "\nFit: success rate (%) on the training seeds " << fit_seed << "–"
+         << fit_seed + fit_episodes - 1 << " (" << fit_episodes
+         << " per task, standard setting), beside the unseen seeds above:\n\n"
+         << EvalMarkdown(f);
+      fit_md = fm.str();
+    }
     json eps = json::array();
     for (const auto& e : all)
       eps.push_back({{"task", e.task},
@@ -441,7 +487,8 @@ class EvalStage final : public Stage {
                      {"seed", e.seed},
                      {"success", e.success},
                      {"steps", e.steps},
-                     {"reason", e.reason}});
+                     {"reason", e.reason},
+                     {"fit", e.fit}});
     report["episode_list"] = eps;
     const std::string md = EvalMarkdown(s);
     std::ostringstream legend;
@@ -453,10 +500,11 @@ class EvalStage final : public Stage {
              << (k + 1 < s.settings.size() ? "," : ";");
     legend << " black line = macro-average.\n";
     WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/report.json", report.dump(1)));
-    WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/report.md", md + legend.str()));
+    WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/report.md", md + legend.str() + fit_md));
     WLA3_RETURN_IF_ERROR(WriteEvalChart(s, dir + "/report.png"));
     std::istringstream lines(md);
     for (std::string line; std::getline(lines, line);) ctx.reporter->Log(line);
+    if (!fit_md.empty()) ctx.reporter->Log(fit_md);
 
     json row = {{"rank", 0},
                 {"episodes", s.episodes},
@@ -466,6 +514,8 @@ class EvalStage final : public Stage {
       row[s.tasks[t] + "_pct"] = std::round(1000 * s.task_rate[t]) / 10;
     for (size_t k = 0; k < s.settings.size(); ++k)
       row[s.settings[k] + "_pct"] = std::round(1000 * s.setting_rate[k]) / 10;
+    if (report.contains("fit"))
+      row["fit_macro_pct"] = std::round(1000 * report["fit"]["macro"].get<double>()) / 10;
     row["report"] = dir + "/report.md";
     return row.dump();
   }

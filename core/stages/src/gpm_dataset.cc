@@ -2,11 +2,15 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <cmath>
+#include <cstdlib>
 #include <set>
+#include <sstream>
 
 #include "wla3/common/check.h"
 #include "wla3/data/episode.h"
 #include "wla3/stages/annotate_stage.h"
+#include "g1_catalogue.h"
 #include "wla3/tensor/ops.h"
 #include "wla3/tensor/rng.h"
 
@@ -250,23 +254,90 @@ LacwmEvaluation EvaluateLacwm(const lacwm::LacwmModel& model,
 
 // ---- GPM ----------------------------------------------------------------------------
 
+Expected<FamilyWeights> ParseFamilyWeights(const std::string& text) {
+  FamilyWeights out;
+  if (text.empty()) return out;
+  out.weight.assign(gpm::kNumEmbodiments, 0.0);
+  std::vector<bool> named(gpm::kNumEmbodiments, false);
+  std::stringstream in(text);
+  std::string item;
+  double total = 0;
+  while (std::getline(in, item, ',')) {
+    const size_t eq = item.find('=');
+    const std::string family = item.substr(0, eq);
+    auto it = std::find(kAllFamilies.begin(), kAllFamilies.end(), family);
+    if (eq == std::string::npos || it == kAllFamilies.end()) {
+      return Status::InvalidArgument("family_weights: '" + item +
+                                     "' is not FAMILY=WEIGHT with FAMILY one of g1, human, umi");
+    }
+    // kAllFamilies lists the families in embodiment-index order (g1, human, umi).
+    const size_t f = static_cast<size_t>(it - kAllFamilies.begin());
+    if (named[f]) return Status::InvalidArgument("family_weights: " + family + " named twice");
+    named[f] = true;
+    const std::string value = item.substr(eq + 1);
+    char* end = nullptr;
+    const double w = std::strtod(value.c_str(), &end);
+    if (value.empty() || *end != '\0' || !std::isfinite(w) || w < 0) {
+      return Status::InvalidArgument("family_weights: the weight of " + family + ", '" + value +
+                                     "', is not a finite number >= 0");
+    }
+    out.weight[f] = w;
+    total += w;
+  }
+  if (total <= 0) return Status::InvalidArgument("family_weights: every weight is 0");
+  return out;
+}
+
+Status GpmTrainModel::CheckFamilyWeights(const std::vector<gpm::PolicyEpisode>& episodes,
+                                         const FamilyWeights& weights) {
+  if (weights.empty()) return Status::Ok();
+  for (const gpm::PolicyEpisode& ep : episodes) {
+    const int f = ep.embodiment_index();
+    if (f >= 0 && ep.steps > 0 && weights.weight[static_cast<size_t>(f)] > 0) return Status::Ok();
+  }
+  return Status::FailedPrecondition(
+      "family_weights: no family with a positive weight has episodes in the data");
+}
+
 GpmTrainModel::GpmTrainModel(const std::vector<gpm::PolicyEpisode>* episodes,
                              const gpm::GpmModel* model, nn::ParameterArena* arena, uint64_t seed,
-                             int64_t global_batch)
+                             int64_t global_batch, FamilyWeights weights)
     : episodes_(episodes),
       model_(model),
       arena_(arena),
       tokenizer_(gpm::Tokenizer::Parse(model->options().vocabulary).value()),
       seed_(seed),
-      global_batch_(global_batch) {
+      global_batch_(global_batch),
+      by_family_(!weights.empty()) {
+  WLA3_CHECK(CheckFamilyWeights(*episodes, weights).ok()) << "GpmTrainModel: family weights";
   for (size_t e = 0; e < episodes->size(); ++e) {
-    for (int t = 0; t < (*episodes)[e].steps; ++t) index_.emplace_back(static_cast<int>(e), t);
+    const int f = (*episodes)[e].embodiment_index();
+    for (int t = 0; t < (*episodes)[e].steps; ++t) {
+      index_.emplace_back(static_cast<int>(e), t);
+      if (by_family_ && f >= 0) family_index_[static_cast<size_t>(f)].emplace_back(e, t);
+    }
   }
+  if (!by_family_) return;
+  double total = 0;
+  for (int f = 0; f < gpm::kNumEmbodiments; ++f) {
+    if (!family_index_[f].empty()) total += weights.weight[static_cast<size_t>(f)];
+    family_cumulative_[f] = total;
+  }
+  for (double& c : family_cumulative_) c /= total;
 }
 
 std::pair<int, int> GpmTrainModel::Candidate(int64_t step, int64_t k) const {
-  return index_[tensor::HashCounter(seed_, static_cast<uint64_t>(step * global_batch_ + k)) %
-                index_.size()];
+  const uint64_t counter = static_cast<uint64_t>(step * global_batch_ + k);
+  const uint64_t h = tensor::HashCounter(seed_, counter);
+  if (!by_family_) return index_[h % index_.size()];
+  // The family from the top 53 bits as a uniform in [0, 1), the step within it from a
+  // second counter hash, so the two draws are independent.
+  const double u = static_cast<double>(h >> 11) * 0x1.0p-53;
+  int f = 0;
+  while (f + 1 < gpm::kNumEmbodiments && (u >= family_cumulative_[f] || family_index_[f].empty()))
+    ++f;
+  const std::vector<std::pair<int, int>>& in = family_index_[f];
+  return in[tensor::HashCounter(seed_ ^ 0x9e3779b97f4a7c15ULL, counter) % in.size()];
 }
 
 void GpmTrainModel::Forward(int64_t step, int64_t begin, int64_t end, float* counts,
@@ -304,64 +375,6 @@ void GpmTrainModel::Backward(const float* weights) {
   if (loss.defined() && loss.requires_grad()) tape_->Backward(loss);
   tape_.reset();
   numerators_ = {};
-}
-
-OpenLoopEvaluation EvaluateOpenLoop(const gpm::GpmModel& model,
-                                    const std::vector<gpm::PolicyEpisode>& episodes, int stride,
-                                    int flow_steps, uint64_t seed) {
-  tensor::NoGradGuard no_grad;
-  const gpm::GpmOptions& o = model.options();
-  const gpm::Tokenizer tok = gpm::Tokenizer::Parse(o.vocabulary).value();
-  std::vector<std::pair<int, int>> items;
-  for (size_t e = 0; e < episodes.size(); ++e) {
-    if (episodes[e].action_steps == 0) continue;
-    for (int t = 0; t < episodes[e].action_steps; t += std::max(stride, 1)) {
-      items.emplace_back(static_cast<int>(e), t);
-    }
-  }
-  OpenLoopEvaluation ev;
-  ev.chunks = static_cast<int64_t>(items.size());
-  if (items.empty()) return ev;
-  const int64_t chunk = 16, W = o.chunk_width(), off = o.HasLatentBranch() ? gpm::kLatentDim : 0;
-  double se = 0, se0 = 0, count = 0, se_first = 0, se0_first = 0, count_first = 0;
-  for (size_t begin = 0; begin < items.size(); begin += chunk) {
-    const int64_t n = std::min<int64_t>(chunk, static_cast<int64_t>(items.size() - begin));
-    gpm::GpmBatch b(o, n);
-    for (int64_t i = 0; i < n; ++i) {
-      const auto [e, t] = items[begin + static_cast<size_t>(i)];
-      gpm::FillGpmSample(model, tok, episodes[static_cast<size_t>(e)], t,
-                         tensor::HashCounter(seed, begin + static_cast<size_t>(i)), &b, i);
-    }
-    const std::vector<float> x = model.Sample(b, flow_steps).ToVector();
-    for (int64_t i = 0; i < n; ++i) {
-      for (int k = 0; k < gpm::kChunkSteps; ++k) {
-        for (int j = 0; j < gpm::kActionDim; ++j) {
-          const size_t a = static_cast<size_t>((i * gpm::kChunkSteps + k) * gpm::kActionDim + j);
-          if (b.action_mask[a] == 0.0f) continue;
-          const double pred = x[static_cast<size_t>((i * gpm::kChunkSteps + k) * W + off + j)];
-          const double target = b.actions[a];
-          se += (pred - target) * (pred - target);
-          se0 += target * target;
-          count += 1;
-          if (k == 0) {
-            se_first += (pred - target) * (pred - target);
-            se0_first += target * target;
-            count_first += 1;
-          }
-        }
-      }
-    }
-  }
-  ev.coordinates = count;
-  if (count > 0) {
-    ev.mse = se / count;
-    ev.mse_mean_action = se0 / count;
-  }
-  if (count_first > 0) {
-    ev.mse_first_step = se_first / count_first;
-    ev.mse_first_step_mean_action = se0_first / count_first;
-  }
-  return ev;
 }
 
 }  // namespace wla3::stages

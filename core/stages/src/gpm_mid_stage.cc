@@ -43,6 +43,7 @@ class GpmMidStage final : public Stage {
     WLA3_ASSIGN_OR_RETURN(gpm::GpmOptions o, gpm::GpmOptions::Preset(so.GetString("model")));
     WLA3_ASSIGN_OR_RETURN(o.variant, gpm::ParseVariant(so.GetString("variant")));
     o.phase = gpm::Phase::kMid;
+    if (so.GetInt("image_size") > 0) o.image_size = so.GetInt("image_size");
     const std::string lacwm_path = ResolvePath(dir, so.GetString("lacwm"));
     if (o.HasWorldModel()) {
       // Architecture and vocabulary come from the world model the policy reads.
@@ -54,6 +55,13 @@ class GpmMidStage final : public Stage {
       }
       o.world_model = *wo;
       o.vocabulary = wo->vocabulary;
+      // H^wm reads the policy's frames, so both see one size.
+      if (so.GetInt("image_size") > 0 && so.GetInt("image_size") != wo->image_size) {
+        return Status::InvalidArgument(
+            "gpm_mid: image_size " + std::to_string(so.GetInt("image_size")) +
+            " differs from the lacwm checkpoint's " + std::to_string(wo->image_size) + " (" +
+            lacwm_path + "); set the lacwm stage's image_size too, or 0 to follow it");
+      }
       o.image_size = wo->image_size;
     }
     PolicyDataOptions dopt;
@@ -85,7 +93,10 @@ class GpmMidStage final : public Stage {
       WLA3_RETURN_IF_ERROR(LoadWorldModelInto(lacwm_path, &arena).WithContext("gpm_mid"));
     const std::string config = o.ConfigString();
     const int64_t global_batch = so.GetInt("global_batch");
-    GpmTrainModel trainer(&*train, &model, &arena, ctx.attempt.seed, global_batch);
+    WLA3_ASSIGN_OR_RETURN(FamilyWeights weights,
+                          ParseFamilyWeights(so.GetString("family_weights")));
+    WLA3_RETURN_IF_ERROR(GpmTrainModel::CheckFamilyWeights(*train, weights).WithContext("gpm_mid"));
+    GpmTrainModel trainer(&*train, &model, &arena, ctx.attempt.seed, global_batch, weights);
     StageTraining t;
     t.name = "gpm_mid";
     t.branch_names = {"lat", "rob", "sem"};

@@ -3,10 +3,13 @@
 #include <cmath>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "wla3/common/hash.h"
 #include "wla3/nn/checkpoint.h"
 #include "wla3/stages/gpm_dataset.h"
 #include "wla3/stages/gpm_training.h"
+#include "wla3/stages/open_loop_eval.h"
 #include "wla3/stages/wlam_stage.h"
 
 namespace wla3::stages {
@@ -64,7 +67,11 @@ class GpmPostStage final : public Stage {
     if (!train.ok()) return train.status().WithContext("gpm_post data");
     const std::string config = o.ConfigString();
     const int64_t global_batch = so.GetInt("global_batch");
-    GpmTrainModel trainer(&*train, &model, &arena, ctx.attempt.seed, global_batch);
+    WLA3_ASSIGN_OR_RETURN(FamilyWeights weights,
+                          ParseFamilyWeights(so.GetString("family_weights")));
+    WLA3_RETURN_IF_ERROR(
+        GpmTrainModel::CheckFamilyWeights(*train, weights).WithContext("gpm_post"));
+    GpmTrainModel trainer(&*train, &model, &arena, ctx.attempt.seed, global_batch, weights);
     StageTraining t;
     t.name = "gpm_post";
     t.branch_names = {"lat", "rob", "sem"};
@@ -89,23 +96,41 @@ class GpmPostStage final : public Stage {
       dopt.held_out = true;
       Expected<std::vector<gpm::PolicyEpisode>> test = LoadPolicyEpisodes(data_dir, ann_dir, dopt);
       if (test.ok()) {
-        const int flow_steps = static_cast<int>(so.GetInt("eval_flow_steps"));
-        const uint64_t eval_seed = static_cast<uint64_t>(so.GetInt("eval_seed"));
-        OpenLoopEvaluation ev = EvaluateOpenLoop(
-            model, *test, static_cast<int>(so.GetInt("eval_stride")), flow_steps, eval_seed);
-        std::ostringstream j;
-        j << "{\"variant\": \"" << gpm::VariantName(o.variant)
-          << "\", \"held_out_episodes\": " << test->size() << ", \"chunks\": " << ev.chunks
-          << ", \"coordinates\": " << ev.coordinates << ", \"flow_steps\": " << flow_steps
-          << ", \"eval_seed\": " << eval_seed << ", \"mse\": " << JsonValue(ev.mse)
-          << ", \"mse_mean_action\": " << JsonValue(ev.mse_mean_action)
-          << ", \"mse_first_step\": " << JsonValue(ev.mse_first_step)
-          << ", \"mse_first_step_mean_action\": " << JsonValue(ev.mse_first_step_mean_action)
-          << "}";
-        WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/eval.json", j.str()));
-        ctx.reporter->Log("gpm_post: open-loop evaluation " + j.str());
-        out << ", \"eval_mse\": " << JsonValue(ev.mse)
-            << ", \"eval_mse_mean_action\": " << JsonValue(ev.mse_mean_action);
+        OpenLoopOptions oo;
+        oo.stride = static_cast<int>(so.GetInt("eval_stride"));
+        oo.flow_steps = static_cast<int>(so.GetInt("eval_flow_steps"));
+        oo.seed = static_cast<uint64_t>(so.GetInt("eval_seed"));
+        const OpenLoopEvaluation ev = EvaluateOpenLoop(model, *test, *train, oo);
+        auto score = [](const OpenLoopScore& s) {
+          return nlohmann::json{{"mse", s.mse},
+                                {"joint_rmse_rad", s.joint_rmse_rad},
+                                {"gripper_rmse_m", s.gripper_rmse_m}};
+        };
+        // NaN (nothing to score) is written as null.
+        const nlohmann::json j = {
+            {"variant", gpm::VariantName(o.variant)},
+            {"held_out_episodes", test->size()},
+            {"chunks", ev.chunks},
+            {"coordinates", ev.coordinates},
+            {"flow_steps", oo.flow_steps},
+            {"eval_seed", oo.seed},
+            {"mse", ev.policy.mse},
+            {"mse_mean_action", ev.mean_action.mse},
+            {"mse_first_step", ev.mse_first_step},
+            {"mse_first_step_mean_action", ev.mse_first_step_mean_action},
+            {"policy", score(ev.policy)},
+            {"mean_action", score(ev.mean_action)},
+            {"hold_state", score(ev.hold_state)},
+            {"nearest_demo", score(ev.nearest_demo)},
+        };
+        WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/eval.json", j.dump()));
+        ctx.reporter->Log("gpm_post: open-loop evaluation " + j.dump());
+        out << ", \"eval_mse\": " << JsonValue(ev.policy.mse)
+            << ", \"eval_mse_mean_action\": " << JsonValue(ev.mean_action.mse)
+            << ", \"eval_joint_rmse_rad\": " << JsonValue(ev.policy.joint_rmse_rad)
+            << ", \"eval_joint_rmse_rad_hold_state\": " << JsonValue(ev.hold_state.joint_rmse_rad)
+            << ", \"eval_joint_rmse_rad_nearest_demo\": "
+            << JsonValue(ev.nearest_demo.joint_rmse_rad);
       } else {
         ctx.reporter->Log("gpm_post: no held-out demos to evaluate (" + test.status().ToString() +
                           ")");

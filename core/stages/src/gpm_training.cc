@@ -86,6 +86,11 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
   lo.branch_normalise = t.branch_normalise;
   if (so.Has("ema_rho")) lo.ema_rho = static_cast<float>(so.GetFloat("ema_rho"));
   lo.learning_rate = static_cast<float>(so.GetFloat("learning_rate"));
+  if (so.Has("lr_schedule")) {
+    lo.schedule = ParseLearningRateSchedule(so.GetString("lr_schedule"));
+    lo.warmup_steps = so.GetInt("warmup_steps");
+    lo.min_learning_rate = static_cast<float>(so.GetFloat("min_learning_rate"));
+  }
   lo.adamw.weight_decay = static_cast<float>(so.GetFloat("weight_decay"));
   lo.adamw.max_grad_norm = 1.0f;
   lo.hash_every = so.GetInt("hash_every");
@@ -135,7 +140,10 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
         [&](const StepReport& s) {
           const int64_t global_step = s.step + 1;
           if (out.first_loss.empty()) out.first_loss = s.branch_loss;
-          Metrics m = {{"world", s.world}, {"compute_ms", s.compute_ms}, {"comm_ms", s.comm_ms}};
+          Metrics m = {{"world", s.world},
+                       {"lr", s.learning_rate},
+                       {"compute_ms", s.compute_ms},
+                       {"comm_ms", s.comm_ms}};
           for (size_t b = 0; b < t.branch_names.size() && b < s.branch_loss.size(); ++b) {
             if (std::isfinite(s.branch_loss[b])) m["loss_" + t.branch_names[b]] = s.branch_loss[b];
             if (std::isfinite(s.ema[b])) m["ema_" + t.branch_names[b]] = s.ema[b];

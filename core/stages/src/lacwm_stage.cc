@@ -23,6 +23,12 @@ class LacwmStage final : public Stage {
     o.p_drop_language = static_cast<float>(so.GetFloat("p_drop_language"));
     o.p_drop_latent = static_cast<float>(so.GetFloat("p_drop_latent"));
     o.lambda_temporal = static_cast<float>(so.GetFloat("lambda_temporal"));
+    if (so.GetInt("image_size") > 0) o.image_size = so.GetInt("image_size");
+    if (o.image_size % o.patch != 0) {
+      return Status::InvalidArgument("lacwm: image_size " + std::to_string(o.image_size) +
+                                     " is not a multiple of the " + std::to_string(o.patch) +
+                                     " px patch");
+    }
     PolicyDataOptions dopt;
     dopt.image_size = static_cast<int>(o.image_size);
     dopt.max_episodes = static_cast<int>(so.GetInt("max_episodes"));

@@ -37,6 +37,21 @@ ExchangeOverlap ParseExchangeOverlap(const std::string& text) {
   return ExchangeOverlap::kAuto;
 }
 
+LearningRateSchedule ParseLearningRateSchedule(const std::string& text) {
+  if (text == "cosine") return LearningRateSchedule::kCosine;
+  WLA3_CHECK(text == "constant") << "lr_schedule \"" << text << "\" is not constant or cosine";
+  return LearningRateSchedule::kConstant;
+}
+
+float TrainingLoopOptions::LearningRateAt(int64_t step) const {
+  if (schedule == LearningRateSchedule::kConstant) return learning_rate;
+  return nn::WarmupCosineSchedule({.peak_lr = learning_rate,
+                                   .min_lr = min_learning_rate,
+                                   .warmup_steps = warmup_steps,
+                                   .total_steps = steps})
+      .At(step);
+}
+
 Status TrainingLoopOptions::Validate() const {
   if (steps < 1) return Status::InvalidArgument("TrainingLoopOptions::steps must be >= 1");
   if (global_batch < 1)
@@ -51,6 +66,18 @@ Status TrainingLoopOptions::Validate() const {
   if (timeout_ms <= 0 || form_timeout_ms <= 0) {
     return Status::InvalidArgument(
         "TrainingLoopOptions::timeout_ms and form_timeout_ms must be > 0");
+  }
+  if (!(learning_rate > 0.0f)) {
+    return Status::InvalidArgument("TrainingLoopOptions::learning_rate must be > 0");
+  }
+  if (schedule == LearningRateSchedule::kCosine) {
+    if (warmup_steps < 0 || warmup_steps >= steps) {
+      return Status::InvalidArgument("warmup_steps " + std::to_string(warmup_steps) +
+                                     " must be in [0, steps " + std::to_string(steps) + ")");
+    }
+    if (!(min_learning_rate >= 0.0f && min_learning_rate <= learning_rate)) {
+      return Status::InvalidArgument("min_learning_rate must be in [0, learning_rate]");
+    }
   }
   std::string error;
   if (!adamw.IsValid(&error)) return Status::InvalidArgument(error);
@@ -409,7 +436,7 @@ struct TrainingLoop::Impl {
     // The reduced gradient has the same bits on every rank, so this decision is too.
     const bool finite = nn::GradsFinite(arena);
     if (finite) {
-      opt.Step(o.learning_rate);
+      opt.Step(o.LearningRateAt(step));
       for (int b = 0; b < nb; ++b) {
         if (small[b] > 0.0f) {
           ema[b] = new_ema[b];
@@ -430,6 +457,7 @@ struct TrainingLoop::Impl {
     report.world = world;
     report.rank = rank;
     report.skipped = !finite;
+    report.learning_rate = o.LearningRateAt(report.step);
     report.branch_loss = loss;
     report.ema = ema;
     report.compute_ms = Ms(t0, t1) + Ms(t2, t3) + Ms(t4, t5);

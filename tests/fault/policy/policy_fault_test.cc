@@ -15,6 +15,7 @@
 #include "wla3/nn/checkpoint.h"
 #include "wla3/nn/layers.h"
 #endif
+#include "wla3/policy/policy.h"
 
 namespace wla3::policy::test {
 namespace {
@@ -49,7 +50,7 @@ TEST(PolicyFaults, BadObservationsAreErrorsForThatRobotWhileOthersAreServed) {
   };
   const std::vector<Bad> bad = {
       {"bad-size", "wrong_image_size",
-       [](uint64_t s) { return MakeObservation("bad-size", s, 32); }},
+       [](uint64_t s) { return MakeObservation("bad-size", s, policy::kMinCameraSize - 1); }},
       {"no-camera", "missing_camera",
        [](uint64_t s) {
          msg::Observation o = MakeObservation("no-camera", s);

@@ -36,6 +36,20 @@ ChunkOut Hold(const Observation& o) {
   return c;
 }
 
+// Real cameras do not change size for a policy: every size within the bounds is
+// accepted whatever the model's own input size, square or not, one per camera.
+TEST(CheckObservation, AcceptsAnyCameraSizeWithinTheBounds) {
+  const PolicyMetadata m = G1Meta();
+  for (const auto& [h, w] : std::vector<std::pair<int, int>>{
+           {32, 32}, {kMinCameraSize, kMinCameraSize}, {48, 80}, {kMaxCameraSize, 16}}) {
+    Observation o = test::GoodObservation("a", 1);
+    o.images[0].height = h;
+    o.images[0].width = w;
+    o.images[0].data.assign(static_cast<size_t>(h) * static_cast<size_t>(w) * 3, 7);
+    EXPECT_FALSE(CheckObservation(o, m).has_value()) << h << "x" << w;
+  }
+}
+
 TEST(CheckObservation, AcceptsAGoodObservationAndNamesEachProblem) {
   const PolicyMetadata m = G1Meta();
   EXPECT_FALSE(CheckObservation(test::GoodObservation("a", 1), m).has_value());
@@ -44,6 +58,17 @@ TEST(CheckObservation, AcceptsAGoodObservationAndNamesEachProblem) {
   auto p = CheckObservation(o, m);
   ASSERT_TRUE(p.has_value());
   EXPECT_EQ(p->code, "wrong_image_size");
+  o = test::GoodObservation("a", 1);
+  o.images[0].height = o.images[0].width = kMinCameraSize - 1;  // head: smaller than any camera
+  o.images[0].data.assign(static_cast<size_t>(3 * (kMinCameraSize - 1) * (kMinCameraSize - 1)), 1);
+  p = CheckObservation(o, m);
+  ASSERT_TRUE(p.has_value());
+  EXPECT_EQ(p->code, "wrong_image_size");
+  EXPECT_NE(p->detail.find("head"), std::string::npos);
+  o = test::GoodObservation("a", 1);
+  o.images[2].width = kMaxCameraSize + 1;  // hand_left: wider than the bound
+  o.images[2].data.assign(static_cast<size_t>(3 * (kMaxCameraSize + 1) * o.images[2].height), 1);
+  EXPECT_EQ(CheckObservation(o, m)->code, "wrong_image_size");
   o = test::GoodObservation("a", 1);
   o.images[0].encoding = "bgr8";  // head has no rgb8 image any more
   p = CheckObservation(o, m);

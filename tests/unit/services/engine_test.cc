@@ -111,10 +111,10 @@ TEST(PolicyEngine, BadInputIsAnErrorForThatRobotWhileOthersAreServed) {
     std::function<void(Observation*)> spoil;
   };
   const std::vector<Case> cases = {
-      {"small-image", "wrong_image_size",
+      {"tiny-image", "wrong_image_size",
        [](Observation* o) {
-         o->images[0].height = o->images[0].width = 32;
-         o->images[0].data.resize(32 * 32 * 3);
+         o->images[0].height = o->images[0].width = kMinCameraSize - 1;
+         o->images[0].data.resize(static_cast<size_t>(3 * (kMinCameraSize - 1) * (kMinCameraSize - 1)));
        }},
       {"no-head", "missing_camera", [](Observation* o) { o->images.erase(o->images.begin()); }},
       {"nan-state", "non_finite_state",

@@ -12,6 +12,7 @@
 #include "wla3/models/gpm/gpm.h"
 #include "wla3/models/gpm/tokenizer.h"
 #include "wla3/nn/checkpoint.h"
+#include "wla3/policy/checks.h"
 #include "wla3/policy/embodiment.h"
 #include "wla3/policy/engine.h"
 #include "wla3/policy/gpm_policy.h"
@@ -147,6 +148,33 @@ TEST_F(GpmServicePolicy, RunsOnTheConfiguredIntraOpThreads) {
   EXPECT_EQ(tensor::NumThreads(), 1);
   EXPECT_EQ(out.horizon, 30);
   EXPECT_EQ(out.action_dim, 16);
+}
+
+// Served from the checkpoint alone: the 16 px model takes the simulator's 64 px
+// cameras, 32 px ones and cameras of different sizes, with no option naming a size, and
+// its metadata says the size it computes at.
+TEST_F(GpmServicePolicy, TakesItsSizeFromTheCheckpointAndAnswersAnyCameraSize) {
+  auto p = LoadGpmPolicy(options_);
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  EXPECT_EQ((*p)->metadata().image_height, 16);
+  EXPECT_EQ((*p)->metadata().image_width, 16);
+  for (const std::vector<int>& sizes : std::vector<std::vector<int>>{{64, 64, 64}, {32, 32, 32},
+                                                                     {64, 32, 48}}) {
+    Observation o = GoodObservation("a", 1);
+    int cam = 0;
+    for (CameraImage& im : o.images) {
+      if (im.encoding != "rgb8") continue;
+      const int size = sizes[static_cast<size_t>(cam++)];
+      im.height = im.width = size;
+      im.data.assign(static_cast<size_t>(size * size * 3), 90);
+    }
+    ASSERT_FALSE(CheckObservation(o, (*p)->metadata()).has_value());
+    ChunkOut out;
+    bool guided = false;
+    ASSERT_TRUE((*p)->Infer(o, 9, nullptr, &out, &guided).ok()) << sizes[0];
+    EXPECT_EQ(out.horizon, 30);
+    for (int j = 0; j < 16; ++j) EXPECT_TRUE(std::isfinite(out.actions[0][j]));
+  }
 }
 
 TEST_F(GpmServicePolicy, RefusesBadOptions) {

@@ -23,7 +23,9 @@ struct Problem {
 
 // Codes: bad_version, unknown_embodiment (not the policy's), bad_state_size,
 // non_finite_state, missing_camera (a required rgb8 camera absent), wrong_image_size
-// (height/width other than the policy's, or data size not height*width*3).
+// (height or width outside kMinCameraSize..kMaxCameraSize, or data size not
+// height*width*3). A camera of any size within the bounds is accepted: the policy resizes
+// it to its own input size.
 std::optional<Problem> CheckObservation(const Observation& obs, const PolicyMetadata& meta);
 
 struct OutputLimits {

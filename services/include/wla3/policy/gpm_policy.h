@@ -1,4 +1,6 @@
-// The GPM as a Policy: wraps models::gpm::GpmPolicy (wla3/models/gpm/inference.h), which
+// The GPM as a Policy, served from its checkpoint alone: cameras, frame size, vocabulary
+// and normalisation statistics all come from the file, and robots may send any camera
+// size within kMinCameraSize..kMaxCameraSize (frames are resized to the model's). Wraps models::gpm::GpmPolicy (wla3/models/gpm/inference.h), which
 // integrates the LARA flow field with N Euler steps from seeded noise and returns the
 // joint [latent ; robot] chunk in native units. A real-time-chunking guide (rtc.h) is
 // applied inside that integration (InferenceOptions::rtc: guided inpainting), so Infer
@@ -19,9 +21,6 @@ struct GpmPolicyOptions {
   std::string checkpoint;  // REQUIRED: a gpm_post or gpm_mid checkpoint
   std::string embodiment = "agibot_g1";
   int flow_steps = 10;  // REQUIRES: 1..1000. Default: 10
-  // Camera width and height the robot must send (the recorded size; the model resizes to
-  // its own input size inside). Default: 64, the G1 simulator's.
-  int image_size = 64;
   double fps = 30;
   // Intra-op threads of the compute core for inference. At the GPM's sizes one thread
   // is fastest on a shared host: every op of a 2-thread team waits for both threads, and

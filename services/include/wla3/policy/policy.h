@@ -57,6 +57,11 @@ struct Observation {
   const CameraImage* FindRgb(const std::string& camera) const;
 };
 
+// Camera frames a policy accepts, px per side: the inclusive bounds of an observation's
+// rgb8 width and height (each camera may have its own size).
+inline constexpr int kMinCameraSize = 8;
+inline constexpr int kMaxCameraSize = 2048;
+
 // What a policy serves; published on the metadata topic.
 struct PolicyMetadata {
   std::string kind;  // "gpm" or "zero-compute"
@@ -67,6 +72,9 @@ struct PolicyMetadata {
   double fps = 30;      // control rate the rows are meant for, Hz
   int flow_steps = 0;   // Euler steps per chunk (0: no integration)
   std::vector<std::string> cameras{"head", "hand_left", "hand_right"};  // rgb8, required
+  // The frame size the policy computes at (a GPM's, from its checkpoint). Robots send
+  // their cameras' own size: any width and height within kMinCameraSize..kMaxCameraSize
+  // is accepted and resized to this one (CheckObservation).
   int image_height = 64;
   int image_width = 64;
   std::string checkpoint_path;

@@ -13,7 +13,6 @@ namespace wla3::policy {
 struct ZeroComputeOptions {
   std::string embodiment = "agibot_g1";
   int horizon = 30;     // REQUIRES: 1..30. Default: 30
-  int image_size = 64;  // expected camera width and height, px. Default: 64
   double fps = 30;
   Status Validate() const;
 };

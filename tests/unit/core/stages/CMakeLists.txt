@@ -11,3 +11,7 @@ wla3_unit_test(stages_training_test
 wla3_unit_test(record_stage_test
   SOURCES record_stage_test.cc
   LIBS wla3_stages)
+# The GPM trainer's batch composition (family weights).
+wla3_unit_test(gpm_dataset_test
+  SOURCES gpm_dataset_test.cc
+  LIBS wla3_stages)

@@ -609,6 +609,93 @@ TEST(TrainingLoopResume, HalfThenResumeEqualsTheUninterruptedRunBitwise) {
   }
 }
 
+TEST(TrainingLoopSchedule, CosineWarmsUpAnnealsAndIsAppliedAtEveryStep) {
+  TrainingLoopOptions o = ResumeOptions(1, 10);
+  o.learning_rate = 4e-3f;
+  EXPECT_EQ(o.LearningRateAt(0), 4e-3f);  // constant
+  EXPECT_EQ(o.LearningRateAt(9), 4e-3f);
+  o.schedule = LearningRateSchedule::kCosine;
+  o.warmup_steps = 2;
+  o.min_learning_rate = 1e-4f;
+  ASSERT_TRUE(o.Validate().ok());
+  EXPECT_FLOAT_EQ(o.LearningRateAt(0), 2e-3f);  // warm-up: 1/2, 2/2 of the peak
+  EXPECT_FLOAT_EQ(o.LearningRateAt(1), 4e-3f);
+  EXPECT_FLOAT_EQ(o.LearningRateAt(2), 4e-3f);  // cosine starts at the peak
+  // Halfway through the 8 cosine steps: the mean of peak and floor.
+  EXPECT_FLOAT_EQ(o.LearningRateAt(6), 0.5f * (4e-3f + 1e-4f));
+  for (int64_t s = 3; s < 10; ++s) EXPECT_LT(o.LearningRateAt(s), o.LearningRateAt(s - 1));
+  EXPECT_GT(o.LearningRateAt(9), 1e-4f);
+  // Every step reports the rate of its own update.
+  const RegressOptions ro{.seed = 5, .hidden = 8, .dataset_size = 128, .global_batch = 8};
+  std::vector<float> reported;
+  auto none = [](int, RegressModel&, TrainingLoop&) { return Status::Ok(); };
+  const std::vector<RankRun> cosine =
+      RunRegress(1, ro, o, none, [&](int, const StepReport& s, RegressModel&, TrainingLoop&) {
+        reported.push_back(s.learning_rate);
+      });
+  ASSERT_TRUE(cosine[0].status.ok()) << cosine[0].status.ToString();
+  ASSERT_EQ(reported.size(), 10u);
+  for (int64_t s = 0; s < 10; ++s) EXPECT_EQ(reported[static_cast<size_t>(s)], o.LearningRateAt(s));
+  // And the optimiser used it: the same run at the constant peak ends elsewhere.
+  TrainingLoopOptions flat = o;
+  flat.schedule = LearningRateSchedule::kConstant;
+  const std::vector<RankRun> constant = RunRegress(
+      1, ro, flat, none, [](int, const StepReport&, RegressModel&, TrainingLoop&) {});
+  ASSERT_TRUE(constant[0].status.ok());
+  EXPECT_NE(0, std::memcmp(cosine[0].params.data(), constant[0].params.data(),
+                           cosine[0].params.size() * sizeof(float)));
+}
+
+TEST(TrainingLoopSchedule, RefusesAWarmUpPastTheLastStepOrAFloorAboveThePeak) {
+  TrainingLoopOptions o = ResumeOptions(1, 10);
+  o.schedule = LearningRateSchedule::kCosine;
+  o.warmup_steps = 10;
+  EXPECT_NE(o.Validate().ToString().find("warmup_steps 10"), std::string::npos)
+      << o.Validate().ToString();
+  o.warmup_steps = 0;
+  o.min_learning_rate = 2 * o.learning_rate;
+  EXPECT_NE(o.Validate().ToString().find("min_learning_rate"), std::string::npos);
+  o.min_learning_rate = 0;
+  EXPECT_TRUE(o.Validate().ok());
+  EXPECT_EQ(ParseLearningRateSchedule("cosine"), LearningRateSchedule::kCosine);
+  EXPECT_EQ(ParseLearningRateSchedule("constant"), LearningRateSchedule::kConstant);
+}
+
+// The rate is a function of the step alone, so a resumed attempt continues the schedule:
+// half, checkpoint, resume equals the uninterrupted cosine run bit for bit.
+TEST(TrainingLoopSchedule, AResumedCosineRunEqualsTheUninterruptedOneBitwise) {
+  const RegressOptions ro{.seed = 23, .hidden = 16, .dataset_size = 512, .global_batch = 24};
+  constexpr int64_t kSteps = 12, kHalf = 5;
+  auto cosine = [](int64_t steps) {
+    TrainingLoopOptions o = ResumeOptions(1, steps);
+    o.schedule = LearningRateSchedule::kCosine;
+    o.warmup_steps = 3;
+    o.min_learning_rate = 1e-5f;
+    return o;
+  };
+  auto none = [](int, RegressModel&, TrainingLoop&) { return Status::Ok(); };
+  auto ignore = [](int, const StepReport&, RegressModel&, TrainingLoop&) {};
+  const std::vector<RankRun> straight = RunRegress(1, ro, cosine(kSteps), none, ignore);
+  const std::string path = TempPath("cosine-half.ckpt");
+  Status saved = Status::Internal("no checkpoint written");
+  // The first attempt runs the full-length schedule and is cut after kHalf steps.
+  TrainingLoopOptions first = cosine(kSteps);
+  RunRegress(1, ro, first, none,
+             [&](int, const StepReport& s, RegressModel& m, TrainingLoop& loop) {
+               if (s.step + 1 == kHalf) saved = SaveLoop(path, m, loop);
+             });
+  ASSERT_TRUE(saved.ok()) << saved.ToString();
+  const std::vector<RankRun> resumed = RunRegress(
+      1, ro, cosine(kSteps),
+      [&](int, RegressModel& m, TrainingLoop& loop) { return LoadLoop(path, m, loop, true, true); },
+      ignore);
+  ASSERT_TRUE(straight[0].status.ok() && resumed[0].status.ok());
+  EXPECT_EQ(0, std::memcmp(straight[0].params.data(), resumed[0].params.data(),
+                           straight[0].params.size() * sizeof(float)));
+  std::error_code ec;
+  std::filesystem::remove(path, ec);
+}
+
 TEST(TrainingLoopState, EncodesEveryBitAndRefusesMalformedText) {
   TrainingLoopState s;
   s.step = 40;

@@ -15,6 +15,11 @@
 //   <artifact_dir>/report.md     the Markdown table (rows: tasks, columns: settings)
 //   <artifact_dir>/report.png    a bar chart: success per task and the macro-average,
 //                                one bar per setting (colours in report.md)
+// With fit_episodes > 0 each task also runs that many standard-setting episodes on the
+// training seeds fit_seed.. ("fit" cells, shared round-robin after the others); report.json
+// holds them under "fit" and report.md as a second table, so that fit (training seeds)
+// and generalisation (unseen seeds) are read side by side; the rates above count only
+// the unseen seeds.
 // Rank 0's result row holds the per-task, per-setting and macro rates (%), which
 // `wla3 watch` prints as the stage's result table; the table is also logged.
 #pragma once
@@ -35,6 +40,7 @@ struct EvalEpisode {
   bool success = false;
   int steps = 0;
   std::string reason;
+  bool fit = false;  // run on a training seed (fit_episodes), not an unseen one
 };
 
 // Per-task, per-setting and macro success rates in [0, 1] from episodes of any ranks.

@@ -94,14 +94,35 @@ LacwmEvaluation EvaluateLacwm(const lacwm::LacwmModel& model,
                               const std::vector<gpm::PolicyEpisode>& episodes, int stride,
                               int flow_steps, uint64_t seed);
 
+// How the GPM trainer spreads a batch over embodiment families (the stage option
+// family_weights). Empty: every recorded step of every episode is equally likely, so a
+// family's share of a batch is its share of the frames. Otherwise family f (indexed as
+// gpm::EmbodimentIndex: 0 g1, 1 human, 2 umi) fills a share weight[f] / sum of the
+// weights of the families that have episodes, and within a family every step is equally
+// likely. Lets gpm_post visit the frames of the robot it serves as often as it needs,
+// whatever the other families' episode lengths.
+struct FamilyWeights {
+  std::vector<double> weight;  // empty, or one per embodiment family, each >= 0
+  bool empty() const { return weight.empty(); }
+};
+// "g1=3,human=1,umi=1" (families not named get 0; "" gives the empty weights). Errors:
+// InvalidArgument naming the entry (unknown family, a weight that is not a finite
+// number >= 0, a family named twice, every weight 0).
+Expected<FamilyWeights> ParseFamilyWeights(const std::string& text);
+
 // GPM: branches kBranchLatent, kBranchRobot, kBranchSemantic (gpm.h). Every sample's
 // masks come from gpm::FillGpmSample (the data mixture lives there).
 class GpmTrainModel final : public DataParallelModel {
  public:
   // `arena` holds the model (built by the caller, who may load weights into it before
-  // training); both it and `episodes` outlive this object.
+  // training); both it and `episodes` outlive this object. REQUIRES: with non-empty
+  // `weights`, some family with a positive weight has episodes (CheckFamilyWeights).
   GpmTrainModel(const std::vector<gpm::PolicyEpisode>* episodes, const gpm::GpmModel* model,
-                nn::ParameterArena* arena, uint64_t seed, int64_t global_batch);
+                nn::ParameterArena* arena, uint64_t seed, int64_t global_batch,
+                FamilyWeights weights = {});
+  // FailedPrecondition when non-empty `weights` give every family with episodes weight 0.
+  static Status CheckFamilyWeights(const std::vector<gpm::PolicyEpisode>& episodes,
+                                   const FamilyWeights& weights);
   nn::ParameterArena& arena() override { return *arena_; }
   int num_branches() const override { return gpm::kNumBranches; }
   void Forward(int64_t step, int64_t begin, int64_t end, float* counts, float* numerators) override;
@@ -118,25 +139,12 @@ class GpmTrainModel final : public DataParallelModel {
   uint64_t seed_;
   int64_t global_batch_;
   std::vector<std::pair<int, int>> index_;
+  // With family weights: the candidates of each family and the cumulative share of each.
+  std::array<std::vector<std::pair<int, int>>, gpm::kNumEmbodiments> family_index_;
+  std::array<double, gpm::kNumEmbodiments> family_cumulative_{};
+  bool by_family_ = false;
   std::unique_ptr<tensor::Tape> tape_;
   std::array<tensor::Tensor, gpm::kNumBranches> numerators_;
 };
-
-// Open-loop robot-action error on held-out demos: for every `stride`-th step of every
-// episode with robot actions, one chunk by `flow_steps` Euler steps (noise seeded by
-// (seed, sample)); squared error on the valid, existing coordinates in the policy's
-// standardised units, averaged per coordinate. The mean-action baseline predicts the
-// training mean (0 in these units).
-struct OpenLoopEvaluation {
-  int64_t chunks = 0;
-  double coordinates = 0;
-  double mse = 0;
-  double mse_mean_action = 0;
-  double mse_first_step = 0;  // the first action of each chunk only
-  double mse_first_step_mean_action = 0;
-};
-OpenLoopEvaluation EvaluateOpenLoop(const gpm::GpmModel& model,
-                                    const std::vector<gpm::PolicyEpisode>& episodes, int stride,
-                                    int flow_steps, uint64_t seed);
 
 }  // namespace wla3::stages

@@ -52,8 +52,10 @@ struct StageTrainingResult {
 };
 
 // Runs TrainingLoop over a stage transport with the loop options read from the stage
-// options learning_rate, weight_decay, ema_rho (when present), hash_every, timeout_ms,
-// lease_ms and min_world; checkpoints every checkpoint interval and at the end.
+// options learning_rate, weight_decay, ema_rho (when present), lr_schedule with
+// warmup_steps and min_learning_rate (when present; else a constant rate), hash_every,
+// timeout_ms, lease_ms and min_world; checkpoints every checkpoint interval and at the
+// end. Each step's rate is the progress metric "lr".
 // Errors (besides the loop's): InvalidArgument (resume step at or past total_steps;
 // neither arena nor save set), the checkpoint's own (NotFound, Corruption,
 // FailedPrecondition for another model), with "<name> resume" or "<name> checkpoint"

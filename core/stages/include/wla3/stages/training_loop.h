@@ -90,6 +90,14 @@ enum class ExchangeOverlap {
 // "auto", "on", "off" (the stage option overlap_exchange; the schema admits no other).
 ExchangeOverlap ParseExchangeOverlap(const std::string& text);
 
+// How the learning rate moves over a stage (TrainingLoopOptions::schedule).
+enum class LearningRateSchedule {
+  kConstant,  // learning_rate throughout
+  kCosine,    // linear warm-up, then cosine annealing to min_learning_rate
+};
+// "constant", "cosine" (the stage option lr_schedule; the schema admits no other).
+LearningRateSchedule ParseLearningRateSchedule(const std::string& text);
+
 struct TrainingLoopOptions {
   // Steps to train (global batches), counting those done before a Resume: Run trains
   // steps [state().step, steps). REQUIRES: >= 1.
@@ -108,7 +116,17 @@ struct TrainingLoopOptions {
   // Per branch: true divides L_b by sg(m_b), false lets lambda_b L_b in plain (gpm_mid's
   // L_sem). Empty: `normalise` for every branch. REQUIRES: empty or one per branch.
   std::vector<bool> branch_normalise;
+  // Peak AdamW learning rate: the rate of every update with kConstant, the rate after
+  // warm-up with kCosine. REQUIRES: > 0.
   float learning_rate = 1e-3f;
+  // kCosine: linear warm-up over warmup_steps, then a cosine from learning_rate down to
+  // min_learning_rate at `steps` (nn::WarmupCosineSchedule). The rate of update s is a
+  // function of s alone, so a resumed attempt continues the same schedule.
+  LearningRateSchedule schedule = LearningRateSchedule::kConstant;
+  int64_t warmup_steps = 0;        // kCosine only. REQUIRES: 0 <= warmup_steps < steps.
+  float min_learning_rate = 0.0f;  // kCosine only. REQUIRES: 0 <= min <= learning_rate.
+  // The rate of update `step` (zero-based) under this schedule.
+  float LearningRateAt(int64_t step) const;
   nn::AdamWOptions adamw;
   // Steps between parameter-hash comparisons. Default: 10. REQUIRES: >= 1.
   int64_t hash_every = 10;
@@ -164,6 +182,7 @@ struct StepReport {
   int world = 0;
   int rank = 0;
   bool skipped = false;            // non-finite gradient: no update
+  float learning_rate = 0;         // of this step's update (TrainingLoopOptions::LearningRateAt)
   std::vector<float> branch_loss;  // global L_b (NaN where D_b == 0)
   std::vector<float> ema;          // m_b after the step
   double compute_ms = 0;           // forward + backward + optimizer

@@ -1,0 +1,131 @@
+// GpmTrainModel's batch composition: which (episode, step) each global sample draws,
+// with and without per-family weights (core/stages/include/wla3/stages/gpm_dataset.h).
+#include <gtest/gtest.h>
+
+#include <array>
+#include <map>
+
+#include "wla3/models/gpm/gpm.h"
+#include "wla3/models/gpm/tokenizer.h"
+#include "wla3/stages/gpm_dataset.h"
+#include "wla3/tensor/rng.h"
+
+namespace wla3::stages {
+namespace {
+
+using gpm::PolicyEpisode;
+
+// Candidate drawing reads only an episode's embodiment and length.
+PolicyEpisode Bare(const std::string& embodiment, int steps) {
+  PolicyEpisode ep;
+  ep.embodiment = embodiment;
+  ep.steps = steps;
+  return ep;
+}
+
+gpm::GpmOptions TinyBaseline() {
+  gpm::GpmOptions o = gpm::GpmOptions::Preset("tiny").value();
+  o.variant = gpm::Variant::kBaseline;
+  o.image_size = 16;
+  o.dim = o.expert_dim = 32;
+  o.vlm_layers = o.expert_layers = 1;
+  o.max_words = 8;
+  o.sla_dim = 1;
+  o.vocabulary = gpm::Tokenizer::Build({"put the eraser on the shelf"}).Serialize();
+  return o;
+}
+
+constexpr int64_t kBatch = 64, kSteps = 200;
+
+// Share of the kSteps x kBatch draws that land in each embodiment family, and how often
+// each (episode, step) was drawn.
+struct Draws {
+  std::array<double, gpm::kNumEmbodiments> share{};
+  std::map<std::pair<int, int>, int> visits;
+};
+Draws Draw(const std::vector<PolicyEpisode>& eps, const FamilyWeights& w) {
+  nn::ParameterArena arena(1);
+  gpm::GpmModel model(arena, TinyBaseline());
+  GpmTrainModel trainer(&eps, &model, &arena, 17, kBatch, w);
+  Draws d;
+  for (int64_t s = 0; s < kSteps; ++s) {
+    for (int64_t k = 0; k < kBatch; ++k) {
+      const auto c = trainer.Candidate(s, k);
+      d.share[static_cast<size_t>(eps[static_cast<size_t>(c.first)].embodiment_index())] +=
+          1.0 / (kSteps * kBatch);
+      ++d.visits[c];
+    }
+  }
+  return d;
+}
+
+const std::vector<PolicyEpisode> kMixed = {Bare("agibot_g1", 20), Bare("human_hand", 200),
+                                           Bare("human_hand", 200), Bare("umi_gripper", 100)};
+
+TEST(GpmFamilyWeights, WithoutWeightsEveryRecordedStepIsEquallyLikelyAsBefore) {
+  nn::ParameterArena arena(1);
+  gpm::GpmModel model(arena, TinyBaseline());
+  GpmTrainModel trainer(&kMixed, &model, &arena, 17, kBatch);
+  // The draw is the one jobs trained with before family weights existed, bit for bit.
+  std::vector<std::pair<int, int>> all;
+  for (size_t e = 0; e < kMixed.size(); ++e)
+    for (int t = 0; t < kMixed[e].steps; ++t) all.emplace_back(static_cast<int>(e), t);
+  for (int64_t s = 0; s < 5; ++s)
+    for (int64_t k = 0; k < kBatch; ++k)
+      EXPECT_EQ(trainer.Candidate(s, k),
+                all[tensor::HashCounter(17, static_cast<uint64_t>(s * kBatch + k)) % all.size()]);
+  const Draws d = Draw(kMixed, {});
+  EXPECT_NEAR(d.share[0], 20.0 / 520, 0.01);  // g1's share of the frames
+  EXPECT_NEAR(d.share[1], 400.0 / 520, 0.02);
+}
+
+TEST(GpmFamilyWeights, EachFamilyFillsItsShareAndEveryStepOfItIsVisited) {
+  const Draws d = Draw(kMixed, ParseFamilyWeights("g1=2,human=1,umi=1").value());
+  EXPECT_NEAR(d.share[0], 0.50, 0.02);
+  EXPECT_NEAR(d.share[1], 0.25, 0.02);
+  EXPECT_NEAR(d.share[2], 0.25, 0.02);
+  // Half of 12800 draws over g1's 20 steps: each step about 320 times.
+  for (int t = 0; t < 20; ++t) {
+    const auto it = d.visits.find({0, t});
+    ASSERT_NE(it, d.visits.end()) << "g1 step " << t << " never drawn";
+    EXPECT_NEAR(it->second, 320, 90) << "g1 step " << t;
+  }
+}
+
+TEST(GpmFamilyWeights, UnnamedAndAbsentFamiliesGetNothingAndTheRestShare) {
+  // Only g1 named: every sample is a g1 one.
+  EXPECT_NEAR(Draw(kMixed, ParseFamilyWeights("g1=1").value()).share[0], 1.0, 1e-12);
+  // umi is weighted but has no episodes: g1 and human split the batch 1:1.
+  const std::vector<PolicyEpisode> no_umi = {Bare("agibot_g1", 30), Bare("human_hand", 300)};
+  const Draws d = Draw(no_umi, ParseFamilyWeights("g1=1,human=1,umi=5").value());
+  EXPECT_NEAR(d.share[0], 0.5, 0.02);
+  EXPECT_NEAR(d.share[1], 0.5, 0.02);
+  EXPECT_EQ(d.share[2], 0.0);
+}
+
+TEST(GpmFamilyWeights, ParsingNamesTheBadEntry) {
+  EXPECT_TRUE(ParseFamilyWeights("").value().empty());
+  const FamilyWeights w = ParseFamilyWeights("umi=0.5,g1=3").value();
+  EXPECT_EQ(w.weight, (std::vector<double>{3.0, 0.0, 0.5}));
+  for (const auto& [text, named] : std::vector<std::pair<std::string, std::string>>{
+           {"robot=1", "'robot=1'"},
+           {"g1", "'g1'"},
+           {"g1=-1", "'-1'"},
+           {"g1=nan", "'nan'"},
+           {"g1=2x", "'2x'"},
+           {"g1=1,g1=2", "g1 named twice"},
+           {"g1=0,human=0", "every weight is 0"}}) {
+    const Expected<FamilyWeights> bad = ParseFamilyWeights(text);
+    ASSERT_FALSE(bad.ok()) << text;
+    EXPECT_EQ(bad.status().code(), Code::kInvalidArgument);
+    EXPECT_NE(bad.status().ToString().find(named), std::string::npos) << bad.status().ToString();
+  }
+  // A positive weight only on families without episodes is refused before training.
+  const std::vector<PolicyEpisode> human_only = {Bare("human_hand", 10)};
+  const Status none = GpmTrainModel::CheckFamilyWeights(human_only, ParseFamilyWeights("g1=1").value());
+  EXPECT_EQ(none.code(), Code::kFailedPrecondition);
+  EXPECT_TRUE(GpmTrainModel::CheckFamilyWeights(human_only, {}).ok());
+}
+
+}  // namespace
+}  // namespace wla3::stages
