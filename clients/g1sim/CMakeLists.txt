@@ -1,6 +1,6 @@
 # wla3_g1sim: the simulated AgiBot G1 (MuJoCo), its scenes and tasks, headless
 # rendering, the Ceres-IK scripted expert, episode recording, and the DDS robot client.
-# wla3-g1sim: the command line (record, render, inspect, run, expert-serve).
+# wla3-g1sim: the command line (record, render, inspect, run, expert-serve, replay).
 find_package(mujoco REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
@@ -26,4 +26,10 @@ wla3_library(wla3_g1sim_robot
   PUBLIC_LIBS wla3_g1sim wla3_g1sim_loop wla3_common
   PRIVATE_LIBS wla3_dds wla3_idl_robot)
 
-wla3_executable(wla3-g1sim SOURCES src/main.cc LIBS wla3_g1sim_robot wla3_dds CLI11::CLI11)
+# wla3_g1sim_replay: recorded episodes through the robot loop's chunk path, in process.
+wla3_library(wla3_g1sim_replay
+  SOURCES src/replay.cc
+  PUBLIC_LIBS wla3_g1sim wla3_g1sim_loop wla3_data wla3_common)
+
+wla3_executable(wla3-g1sim SOURCES src/main.cc
+  LIBS wla3_g1sim_robot wla3_g1sim_replay wla3_dds CLI11::CLI11)

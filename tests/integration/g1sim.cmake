@@ -13,8 +13,11 @@ if(TARGET wla3-g1sim)
     COMMAND ${WLA3_REPO_DIR}/clients/g1sim/scripts/closed_loop_success.sh --episodes 1 --min-rate 100)
   add_test(NAME g1sim_closed_loop_two_robots
     COMMAND ${CMAKE_CURRENT_LIST_DIR}/g1sim/closed_loop_test.sh)
+  # Recorded episodes of every task replayed in process through the loop's chunk path.
+  add_test(NAME g1sim_replay
+    COMMAND ${CMAKE_CURRENT_LIST_DIR}/g1sim/replay_test.sh)
   set_tests_properties(g1sim_cli g1sim_expert_success g1sim_closed_loop_success
-    g1sim_closed_loop_two_robots PROPERTIES
+    g1sim_closed_loop_two_robots g1sim_replay PROPERTIES
     LABELS integration TIMEOUT 240
     ENVIRONMENT "WLA3_BIN_DIR=${CMAKE_BINARY_DIR}/bin;WLA3_REPO_DIR=${WLA3_REPO_DIR}")
 endif()

@@ -4,6 +4,7 @@
 //   inspect      validate episode files and print what they hold
 //   run          the simulator as a DDS robot against a policy (success table)
 //   expert-serve the scripted expert as a DDS policy (an oracle, for testing the loop)
+//   replay       recorded g1 episodes through the robot loop's chunk path (in process)
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -11,6 +12,7 @@
 #include <atomic>
 #include <csignal>
 #include <filesystem>
+#include <iomanip>
 #include <iostream>
 
 #include "wla3/common/build_info.h"
@@ -18,6 +20,7 @@
 #include "wla3/data/episode.h"
 #include "wla3/dds/participant.h"
 #include "wla3/g1sim/recorder.h"
+#include "wla3/g1sim/replay.h"
 #include "wla3/g1sim/robot_loop.h"
 #include "wla3/g1sim/video.h"
 
@@ -243,6 +246,35 @@ int Serve(const DdsArgs& d, const ExpertServeOptions& o) {
   return 0;
 }
 
+// Exit 0: every replay agrees with its recording; 1: one differs; 2: bad options or a
+// file that cannot be replayed (reported, the other files are still replayed).
+int Replay(const std::vector<std::string>& files, const ReplayOptions& o) {
+  // Checked here, not by CLI11's required(): an empty list is a bad argument like any other.
+  if (files.empty()) return Fail(Status::InvalidArgument("replay: no episode files given"));
+  if (auto st = o.Validate(); !st.ok()) return Fail(st);
+  int agree = 0, differ = 0, errors = 0;
+  double max_dev = 0;
+  for (const auto& f : files) {
+    auto r = ReplayEpisodeFile(f, o);
+    if (!r.ok()) {
+      std::cerr << "wla3-g1sim: " << r.status().ToString() << std::endl;
+      ++errors;
+      continue;
+    }
+    std::cout << ReplayLine(*r) << std::endl;
+    if (r->Agrees())
+      ++agree;
+    else
+      ++differ;
+    max_dev = std::max(max_dev, r->max_state_deviation);
+  }
+  std::cout << "replay summary: episodes " << files.size() << " agree " << agree << " differ "
+            << differ << " errors " << errors << " max_state_dev " << std::scientific
+            << std::setprecision(2) << max_dev << std::endl;
+  if (errors > 0) return 2;
+  return differ > 0 ? 1 : 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -329,7 +361,25 @@ int main(int argc, char** argv) {
   serve->add_option("--max-answers", so.max_answers, "stop after this many answers (0: never)")
       ->capture_default_str();
 
-  CLI11_PARSE(app, argc, argv);
+  std::vector<std::string> replay_files;
+  ReplayOptions rpo;
+  auto* rep = app.add_subcommand(
+      "replay", "run recorded g1 episodes' actions through the robot loop's chunk path");
+  rep->add_option("files", replay_files, "episode .h5 files (family g1)");
+  rep->add_option("--refill", rpo.refill, "push a chunk below this fraction of one (as run)")
+      ->capture_default_str();
+  rep->add_option("--blend", rpo.blend, "overlapping chunks: latest or average (as run)")
+      ->capture_default_str();
+  rep->add_option("--horizon", rpo.horizon, "recorded actions per chunk (1..30)")
+      ->capture_default_str();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    // replay promises exit 2 for every bad argument; CLI11's own codes differ.
+    return rc != 0 && rep->parsed() ? 2 : rc;
+  }
   ro.render.height = ro.render.width;
   auto level = ParseLogLevel(log_level);
   if (!level.ok()) return Fail(level.status());
@@ -339,5 +389,6 @@ int main(int argc, char** argv) {
   if (*ins) return Inspect(files);
   if (*run) return Run(dds_args, runa);
   if (*serve) return Serve(dds_args, so);
+  if (*rep) return Replay(replay_files, rpo);
   return 2;
 }

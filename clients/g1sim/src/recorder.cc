@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include "wla3/g1sim/episode_rules.h"
+
 namespace wla3::g1sim {
 namespace {
 
@@ -33,8 +35,7 @@ Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& o, data::Episode
   so.model.render_width = o.render.width;
   so.model.render_height = o.render.height;
   WLA3_ASSIGN_OR_RETURN(auto sim, Sim::Create(MakeScene(o.task, o.setting, o.family, o.seed), so));
-  // Let the object and lift settle on their contacts before the expert looks at them.
-  for (int i = 0; i < 5; ++i) sim->Step(sim->HomeAction());
+  Settle(*sim);
   ExpertOptions eo;
   eo.seed = o.seed;
   eo.noise = o.expert_noise;
@@ -63,7 +64,7 @@ Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& o, data::Episode
   std::map<std::string, data::Array<uint8_t>> images;
   std::map<std::string, data::Array<uint16_t>> depths;
   CameraFrame frame;
-  int hold = 0;
+  SuccessHold success(o.success_hold);
   for (int t = 0; t < o.max_steps; ++t) {
     const ExpertStep& step = expert->At(t);
     if (rec) {
@@ -105,13 +106,11 @@ Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& o, data::Episode
     }
     sim->Step(step.action);
     out.steps = t + 1;
-    if (t + 1 >= expert->size() && sim->TaskSuccess()) {
-      if (++hold >= o.success_hold) {
-        out.success = true;
-        break;
-      }
-    } else {
-      hold = 0;
+    // The recorder follows a known plan and records it to its end, so the goal counts
+    // only once the plan is done; `run` and `replay` know no plan and count it at once.
+    if (success.Observe(t + 1 >= expert->size() && sim->TaskSuccess())) {
+      out.success = true;
+      break;
     }
   }
   if (!rec) return out;

@@ -16,6 +16,7 @@
 #include "wla3/common/clock.h"
 #include "wla3/common/log.h"
 #include "wla3/dds/endpoint.h"
+#include "wla3/g1sim/episode_rules.h"
 #include "wla3/g1sim/expert.h"
 #include "wla3/g1sim/sim.h"
 #include "wla3_idl/robotPubSubTypes.h"
@@ -24,10 +25,6 @@ namespace wla3::g1sim {
 namespace msg = wla3_msgs::msg;
 
 namespace {
-
-// Settling steps before the expert plans and before step 0 of a robot episode; both
-// sides do the same so the expert's plan starts from the state the robot is in.
-constexpr int kSettleSteps = 5;
 
 // Chunk topic: one sample per answer, unkeyed and shared by every robot, so readers and
 // the expert's writer keep a few samples: a chunk for one robot must not replace
@@ -425,7 +422,7 @@ class Robot {
     so.model.render_height = o_.render.height;
     WLA3_ASSIGN_OR_RETURN(auto sim,
                           Sim::Create(MakeScene(e->task, e->setting, Family::kG1, e->seed), so));
-    for (int i = 0; i < kSettleSteps; ++i) sim->Step(sim->HomeAction());
+    Settle(*sim);
     WLA3_ASSIGN_OR_RETURN(auto renderer, Renderer::Create(*sim, o_.render));
     WLA3_ASSIGN_OR_RETURN(auto blend, MakeBlendRule(o_.blend));
     ActionQueue queue(kNativeDim, std::move(blend));
@@ -447,7 +444,7 @@ class Robot {
     SteadyClock::time_point request_time{};
     std::vector<InboxChunk> arrived;
     int64_t t = 0;
-    int hold = 0;
+    SuccessHold success(o_.success_hold);
     e->reason = "step_limit";
     while (t < o_.max_steps) {
       if (stop_ && stop_->load()) return Status::Cancelled("run stopped by a signal");
@@ -501,14 +498,10 @@ class Robot {
       std::copy(a->begin(), a->end(), act.begin());
       sim->Step(act);
       ++t;
-      if (sim->TaskSuccess()) {
-        if (++hold >= o_.success_hold) {
-          e->success = true;
-          e->reason = "success";
-          break;
-        }
-      } else {
-        hold = 0;
+      if (success.Observe(sim->TaskSuccess())) {
+        e->success = true;
+        e->reason = "success";
+        break;
       }
       if (o_.rate_hz > 0)
         std::this_thread::sleep_until(
@@ -685,7 +678,7 @@ class ExpertServer {
       WLA3_LOG(kWarning, "expert-serve") << sim.status().ToString();
       return nullptr;
     }
-    for (int i = 0; i < kSettleSteps; ++i) (*sim)->Step((*sim)->HomeAction());
+    Settle(**sim);
     ExpertOptions eo;
     eo.seed = ref->seed;
     eo.noise = o_.noise;
