@@ -266,6 +266,13 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
                        "Share of each batch per embodiment family, as g1=W,human=W,umi=W "
                        "(unnamed families 0; shares are W over the sum of the families with "
                        "episodes); empty: every recorded step equally likely."),
+                  Int("augment_shift", 0, 0, 256, "px",
+                      "Random shift of each training frame, per sample and camera, up to this "
+                      "many pixels along each axis at the model's image size (edges repeat); "
+                      "0: none."),
+                  Float("augment_colour", 0.0, 0.0, 1.0, "",
+                        "Colour jitter of each training sample's frames: per-channel gain in "
+                        "[1-c, 1+c] and brightness in [-c/2, c/2]; 0: none."),
               });
   };
   StageSchema m;

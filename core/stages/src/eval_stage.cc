@@ -276,13 +276,13 @@ class EvalStage final : public Stage {
                          rank_dir + "/policy.log"));
         ready = "expert-serve ready";
       } else {
+        // Rejected chunks are logged at info: the log then says why a robot got nothing
+        // to execute.
         std::vector<std::string> args = {"--domain",     d,
                                          "--profile",    "local",
                                          "--flow-steps", std::to_string(so.GetInt("flow_steps")),
                                          "--rtc",        so.GetBool("rtc") ? "on" : "off",
                                          "--seed",       std::to_string(seed),
-                                         // Rejected chunks are logged at info: the log
-                                         // then says why a robot got nothing to execute.
                                          "--log-level",  "info"};
         if (policy == "zero") {
           args.insert(args.end(), {"--policy", "zero"});

@@ -1,16 +1,17 @@
 #include "wla3/stages/gpm_dataset.h"
 
 #include <algorithm>
-#include <filesystem>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <set>
 #include <sstream>
 
+#include "g1_catalogue.h"
 #include "wla3/common/check.h"
+#include "wla3/common/log.h"
 #include "wla3/data/episode.h"
 #include "wla3/stages/annotate_stage.h"
-#include "g1_catalogue.h"
 #include "wla3/tensor/ops.h"
 #include "wla3/tensor/rng.h"
 
@@ -41,6 +42,7 @@ Expected<gpm::PolicyEpisode> ReadPolicyEpisode(const std::string& path, int imag
   ep.instruction = a.instruction;
   ep.task = a.task;
   ep.seed = a.seed;
+  ep.success = a.success;
   ep.steps = r.num_steps();
   ep.image_size = image_size;
   const int e = ep.embodiment_index();
@@ -111,6 +113,10 @@ Expected<std::vector<gpm::PolicyEpisode>> LoadPolicyEpisodes(const std::string& 
       if (held != options.held_out) continue;
     }
     if (!tasks.empty() && tasks.count(ep.task) == 0) continue;
+    if (options.successful_only && !ep.success) {
+      WLA3_LOG(kInfo, "data") << f << ": a failed demonstration (success 0), not trained on";
+      continue;
+    }
     if (!annotations_dir.empty()) {
       const std::string a = (std::filesystem::path(annotations_dir) /
                              (std::filesystem::path(f).stem().string() + ".wlam"))
@@ -299,17 +305,71 @@ Status GpmTrainModel::CheckFamilyWeights(const std::vector<gpm::PolicyEpisode>& 
       "family_weights: no family with a positive weight has episodes in the data");
 }
 
+Status GpmSampling::Validate(int64_t image_size) const {
+  if (shift_px < 0 || 2 * static_cast<int64_t>(shift_px) >= image_size) {
+    return Status::InvalidArgument("augment_shift " + std::to_string(shift_px) +
+                                   " must be in [0, image_size / 2) for " +
+                                   std::to_string(image_size) + " px frames");
+  }
+  if (!(colour_jitter >= 0.0f && colour_jitter <= 1.0f)) {
+    return Status::InvalidArgument("augment_colour must be in [0, 1]");
+  }
+  return Status::Ok();
+}
+
+void AugmentGpmSample(const GpmSampling& sampling, uint64_t seed, int64_t size,
+                      gpm::GpmBatch* batch, int64_t i) {
+  const float c = sampling.colour_jitter;
+  const int r = sampling.shift_px;
+  if (r == 0 && c == 0.0f) return;
+  const uint64_t s = seed ^ 0x6175676d656e74ULL;  // "augment": draws of their own
+  float gain[3] = {1, 1, 1}, offset = 0;
+  if (c > 0.0f) {
+    for (int ch = 0; ch < 3; ++ch) gain[ch] = 1.0f + c * (2 * tensor::CounterUniform(s, ch) - 1);
+    offset = 0.5f * c * (2 * tensor::CounterUniform(s, 3) - 1);
+  }
+  const size_t plane = static_cast<size_t>(size * size);
+  std::vector<float> src(plane);
+  for (int slot = 0; slot < gpm::kNumCameraSlots; ++slot) {
+    if (batch->camera_present[static_cast<size_t>(i * gpm::kNumCameraSlots + slot)] == 0.0f)
+      continue;
+    int dx = 0, dy = 0;
+    if (r > 0) {
+      const uint64_t k = 8 + 2 * static_cast<uint64_t>(slot);
+      dx = static_cast<int>(tensor::HashCounter(s, k) % static_cast<uint64_t>(2 * r + 1)) - r;
+      dy = static_cast<int>(tensor::HashCounter(s, k + 1) % static_cast<uint64_t>(2 * r + 1)) - r;
+    }
+    float* img =
+        batch->images[static_cast<size_t>(slot)].data() + static_cast<size_t>(i) * 3 * plane;
+    for (int ch = 0; ch < 3; ++ch) {
+      float* p = img + static_cast<size_t>(ch) * plane;
+      std::copy(p, p + plane, src.begin());
+      for (int64_t y = 0; y < size; ++y) {
+        const int64_t sy = std::clamp<int64_t>(y - dy, 0, size - 1);
+        for (int64_t x = 0; x < size; ++x) {
+          const int64_t sx = std::clamp<int64_t>(x - dx, 0, size - 1);
+          const float v = src[static_cast<size_t>(sy * size + sx)];
+          p[y * size + x] = std::clamp(gain[ch] * v + offset, 0.0f, 1.0f);
+        }
+      }
+    }
+  }
+}
+
 GpmTrainModel::GpmTrainModel(const std::vector<gpm::PolicyEpisode>* episodes,
                              const gpm::GpmModel* model, nn::ParameterArena* arena, uint64_t seed,
-                             int64_t global_batch, FamilyWeights weights)
+                             int64_t global_batch, GpmSampling sampling)
     : episodes_(episodes),
       model_(model),
       arena_(arena),
       tokenizer_(gpm::Tokenizer::Parse(model->options().vocabulary).value()),
       seed_(seed),
       global_batch_(global_batch),
-      by_family_(!weights.empty()) {
+      by_family_(!sampling.family_weights.empty()),
+      sampling_(std::move(sampling)) {
+  const FamilyWeights& weights = sampling_.family_weights;
   WLA3_CHECK(CheckFamilyWeights(*episodes, weights).ok()) << "GpmTrainModel: family weights";
+  WLA3_CHECK(sampling_.Validate(model->options().image_size).ok()) << "GpmTrainModel: sampling";
   for (size_t e = 0; e < episodes->size(); ++e) {
     const int f = (*episodes)[e].embodiment_index();
     for (int t = 0; t < (*episodes)[e].steps; ++t) {
@@ -351,8 +411,10 @@ void GpmTrainModel::Forward(int64_t step, int64_t begin, int64_t end, float* cou
   for (int64_t i = 0; i < n; ++i) {
     const int64_t k = begin + i;
     const auto [e, t] = Candidate(step, k);
-    gpm::FillGpmSample(*model_, tokenizer_, (*episodes_)[static_cast<size_t>(e)], t,
-                       SampleSeed(seed_, step, k), &batch, i);
+    const uint64_t sample_seed = SampleSeed(seed_, step, k);
+    gpm::FillGpmSample(*model_, tokenizer_, (*episodes_)[static_cast<size_t>(e)], t, sample_seed,
+                       &batch, i);
+    AugmentGpmSample(sampling_, sample_seed, model_->options().image_size, &batch, i);
   }
   tape_ = std::make_unique<tensor::Tape>();
   gpm::GpmLossSums l = gpm::GpmLosses(model_->options(), batch, model_->Forward(batch));

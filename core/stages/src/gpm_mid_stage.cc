@@ -68,6 +68,7 @@ class GpmMidStage final : public Stage {
     dopt.image_size = static_cast<int>(o.image_size);
     dopt.max_episodes = static_cast<int>(so.GetInt("max_episodes"));
     dopt.test_seed_mod = static_cast<int>(so.GetInt("test_seed_mod"));
+    dopt.successful_only = true;
     const std::string data_dir = ResolvePath(dir, so.GetString("data"));
     const std::string ann_dir = ResolvePath(dir, so.GetString("annotations"));
     ctx.reporter->Log("gpm_mid: loading episodes from " + data_dir);
@@ -93,10 +94,15 @@ class GpmMidStage final : public Stage {
       WLA3_RETURN_IF_ERROR(LoadWorldModelInto(lacwm_path, &arena).WithContext("gpm_mid"));
     const std::string config = o.ConfigString();
     const int64_t global_batch = so.GetInt("global_batch");
-    WLA3_ASSIGN_OR_RETURN(FamilyWeights weights,
+    GpmSampling sampling;
+    WLA3_ASSIGN_OR_RETURN(sampling.family_weights,
                           ParseFamilyWeights(so.GetString("family_weights")));
-    WLA3_RETURN_IF_ERROR(GpmTrainModel::CheckFamilyWeights(*train, weights).WithContext("gpm_mid"));
-    GpmTrainModel trainer(&*train, &model, &arena, ctx.attempt.seed, global_batch, weights);
+    WLA3_RETURN_IF_ERROR(
+        GpmTrainModel::CheckFamilyWeights(*train, sampling.family_weights).WithContext("gpm_mid"));
+    sampling.shift_px = static_cast<int>(so.GetInt("augment_shift"));
+    sampling.colour_jitter = static_cast<float>(so.GetFloat("augment_colour"));
+    WLA3_RETURN_IF_ERROR(sampling.Validate(o.image_size).WithContext("gpm_mid"));
+    GpmTrainModel trainer(&*train, &model, &arena, ctx.attempt.seed, global_batch, sampling);
     StageTraining t;
     t.name = "gpm_mid";
     t.branch_names = {"lat", "rob", "sem"};

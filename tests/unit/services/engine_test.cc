@@ -114,7 +114,8 @@ TEST(PolicyEngine, BadInputIsAnErrorForThatRobotWhileOthersAreServed) {
       {"tiny-image", "wrong_image_size",
        [](Observation* o) {
          o->images[0].height = o->images[0].width = kMinCameraSize - 1;
-         o->images[0].data.resize(static_cast<size_t>(3 * (kMinCameraSize - 1) * (kMinCameraSize - 1)));
+         o->images[0].data.resize(
+             static_cast<size_t>(3 * (kMinCameraSize - 1) * (kMinCameraSize - 1)));
        }},
       {"no-head", "missing_camera", [](Observation* o) { o->images.erase(o->images.begin()); }},
       {"nan-state", "non_finite_state",

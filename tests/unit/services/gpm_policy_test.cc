@@ -158,8 +158,8 @@ TEST_F(GpmServicePolicy, TakesItsSizeFromTheCheckpointAndAnswersAnyCameraSize) {
   ASSERT_TRUE(p.ok()) << p.status().ToString();
   EXPECT_EQ((*p)->metadata().image_height, 16);
   EXPECT_EQ((*p)->metadata().image_width, 16);
-  for (const std::vector<int>& sizes : std::vector<std::vector<int>>{{64, 64, 64}, {32, 32, 32},
-                                                                     {64, 32, 48}}) {
+  for (const std::vector<int>& sizes :
+       std::vector<std::vector<int>>{{64, 64, 64}, {32, 32, 32}, {64, 32, 48}}) {
     Observation o = GoodObservation("a", 1);
     int cam = 0;
     for (CameraImage& im : o.images) {

@@ -1,10 +1,11 @@
 // The GPM as a Policy, served from its checkpoint alone: cameras, frame size, vocabulary
 // and normalisation statistics all come from the file, and robots may send any camera
-// size within kMinCameraSize..kMaxCameraSize (frames are resized to the model's). Wraps models::gpm::GpmPolicy (wla3/models/gpm/inference.h), which
-// integrates the LARA flow field with N Euler steps from seeded noise and returns the
-// joint [latent ; robot] chunk in native units. A real-time-chunking guide (rtc.h) is
-// applied inside that integration (InferenceOptions::rtc: guided inpainting), so Infer
-// reports it as applied and the engine does not blend the finished chunk.
+// size within kMinCameraSize..kMaxCameraSize (frames are resized to the model's). Wraps
+// models::gpm::GpmPolicy (wla3/models/gpm/inference.h), which integrates the LARA flow
+// field with N Euler steps from seeded noise and returns the joint [latent ; robot]
+// chunk in native units. A real-time-chunking guide (rtc.h) is applied inside that
+// integration (InferenceOptions::rtc: guided inpainting), so Infer reports it as
+// applied and the engine does not blend the finished chunk.
 //
 // Threads: Infer sets the compute core's intra-op thread count of its calling thread to
 // `threads` (tensor::SetNumThreads) before each chunk.

@@ -12,7 +12,7 @@ namespace wla3::policy {
 
 struct ZeroComputeOptions {
   std::string embodiment = "agibot_g1";
-  int horizon = 30;     // REQUIRES: 1..30. Default: 30
+  int horizon = 30;  // REQUIRES: 1..30. Default: 30
   double fps = 30;
   Status Validate() const;
 };

@@ -2,8 +2,11 @@
 // with and without per-family weights (core/stages/include/wla3/stages/gpm_dataset.h).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <map>
+#include <set>
 
 #include "wla3/models/gpm/gpm.h"
 #include "wla3/models/gpm/tokenizer.h"
@@ -46,7 +49,7 @@ struct Draws {
 Draws Draw(const std::vector<PolicyEpisode>& eps, const FamilyWeights& w) {
   nn::ParameterArena arena(1);
   gpm::GpmModel model(arena, TinyBaseline());
-  GpmTrainModel trainer(&eps, &model, &arena, 17, kBatch, w);
+  GpmTrainModel trainer(&eps, &model, &arena, 17, kBatch, {.family_weights = w});
   Draws d;
   for (int64_t s = 0; s < kSteps; ++s) {
     for (int64_t k = 0; k < kBatch; ++k) {
@@ -107,14 +110,14 @@ TEST(GpmFamilyWeights, ParsingNamesTheBadEntry) {
   EXPECT_TRUE(ParseFamilyWeights("").value().empty());
   const FamilyWeights w = ParseFamilyWeights("umi=0.5,g1=3").value();
   EXPECT_EQ(w.weight, (std::vector<double>{3.0, 0.0, 0.5}));
-  for (const auto& [text, named] : std::vector<std::pair<std::string, std::string>>{
-           {"robot=1", "'robot=1'"},
-           {"g1", "'g1'"},
-           {"g1=-1", "'-1'"},
-           {"g1=nan", "'nan'"},
-           {"g1=2x", "'2x'"},
-           {"g1=1,g1=2", "g1 named twice"},
-           {"g1=0,human=0", "every weight is 0"}}) {
+  for (const auto& [text, named] :
+       std::vector<std::pair<std::string, std::string>>{{"robot=1", "'robot=1'"},
+                                                        {"g1", "'g1'"},
+                                                        {"g1=-1", "'-1'"},
+                                                        {"g1=nan", "'nan'"},
+                                                        {"g1=2x", "'2x'"},
+                                                        {"g1=1,g1=2", "g1 named twice"},
+                                                        {"g1=0,human=0", "every weight is 0"}}) {
     const Expected<FamilyWeights> bad = ParseFamilyWeights(text);
     ASSERT_FALSE(bad.ok()) << text;
     EXPECT_EQ(bad.status().code(), Code::kInvalidArgument);
@@ -122,9 +125,77 @@ TEST(GpmFamilyWeights, ParsingNamesTheBadEntry) {
   }
   // A positive weight only on families without episodes is refused before training.
   const std::vector<PolicyEpisode> human_only = {Bare("human_hand", 10)};
-  const Status none = GpmTrainModel::CheckFamilyWeights(human_only, ParseFamilyWeights("g1=1").value());
+  const Status none =
+      GpmTrainModel::CheckFamilyWeights(human_only, ParseFamilyWeights("g1=1").value());
   EXPECT_EQ(none.code(), Code::kFailedPrecondition);
   EXPECT_TRUE(GpmTrainModel::CheckFamilyWeights(human_only, {}).ok());
+}
+
+// A batch of one sample whose head frame is a gradient (value = x / 16 + y / 256) and
+// whose other cameras are absent.
+gpm::GpmBatch GradientBatch(const gpm::GpmOptions& o) {
+  gpm::GpmBatch b(o, 1);
+  b.camera_present = {1.0f, 0.0f, 0.0f};
+  const int64_t S = o.image_size;
+  for (int ch = 0; ch < 3; ++ch)
+    for (int64_t y = 0; y < S; ++y)
+      for (int64_t x = 0; x < S; ++x)
+        b.images[0][static_cast<size_t>((ch * S + y) * S + x)] = x / 16.0f + y / 256.0f;
+  return b;
+}
+
+TEST(GpmAugment, ShiftMovesEachFramePixelsWithinTheBoundAndRepeatsTheEdge) {
+  const gpm::GpmOptions o = TinyBaseline();
+  const int64_t S = o.image_size;
+  const gpm::GpmBatch before = GradientBatch(o);
+  std::set<std::pair<int, int>> shifts;
+  for (uint64_t seed = 0; seed < 64; ++seed) {
+    gpm::GpmBatch b = before;
+    AugmentGpmSample({.shift_px = 2}, seed, S, &b, 0);
+    // The frame is the original moved by (dx, dy): recover them from one interior pixel.
+    const float v = b.images[0][static_cast<size_t>(8 * S + 8)];
+    const int dx = 8 - static_cast<int>(std::lround(std::floor(v * 16.0f)));
+    const int dy = 8 - static_cast<int>(std::lround((v - (8 - dx) / 16.0f) * 256.0f));
+    ASSERT_LE(std::abs(dx), 2);
+    ASSERT_LE(std::abs(dy), 2);
+    shifts.insert({dx, dy});
+    for (int ch = 0; ch < 3; ++ch)
+      for (int64_t y = 0; y < S; ++y)
+        for (int64_t x = 0; x < S; ++x) {
+          const int64_t sx = std::clamp<int64_t>(x - dx, 0, S - 1);
+          const int64_t sy = std::clamp<int64_t>(y - dy, 0, S - 1);
+          ASSERT_EQ(b.images[0][static_cast<size_t>((ch * S + y) * S + x)],
+                    before.images[0][static_cast<size_t>((ch * S + sy) * S + sx)]);
+        }
+    // Absent cameras stay untouched.
+    EXPECT_EQ(b.images[1], before.images[1]);
+  }
+  EXPECT_GT(shifts.size(), 15u);  // of the 25 possible shifts, most are drawn
+}
+
+TEST(GpmAugment, ColourJitterScalesChannelsWithinTheBoundAndNothingIsTheIdentity) {
+  const gpm::GpmOptions o = TinyBaseline();
+  const int64_t S = o.image_size;
+  const gpm::GpmBatch before = GradientBatch(o);
+  gpm::GpmBatch same = before;
+  AugmentGpmSample({}, 3, S, &same, 0);
+  EXPECT_EQ(same.images[0], before.images[0]);
+  for (uint64_t seed = 0; seed < 16; ++seed) {
+    gpm::GpmBatch b = before;
+    AugmentGpmSample({.colour_jitter = 0.2f}, seed, S, &b, 0);
+    EXPECT_NE(b.images[0], before.images[0]);
+    for (size_t j = 0; j < b.images[0].size(); ++j) {
+      const float x = before.images[0][j], y = b.images[0][j];
+      ASSERT_GE(y, 0.0f);
+      ASSERT_LE(y, 1.0f);
+      // gain in [0.8, 1.2], offset in [-0.1, 0.1], then clipped
+      ASSERT_LE(y, std::min(1.0f, 1.2f * x + 0.1f) + 1e-6f);
+      ASSERT_GE(y, std::max(0.0f, 0.8f * x - 0.1f) - 1e-6f);
+    }
+  }
+  EXPECT_FALSE(GpmSampling{.shift_px = 8}.Validate(16).ok());  // half the frame
+  EXPECT_TRUE(GpmSampling{.shift_px = 7}.Validate(16).ok());
+  EXPECT_FALSE(GpmSampling{.colour_jitter = 1.5f}.Validate(16).ok());
 }
 
 }  // namespace

@@ -639,8 +639,8 @@ TEST(TrainingLoopSchedule, CosineWarmsUpAnnealsAndIsAppliedAtEveryStep) {
   // And the optimiser used it: the same run at the constant peak ends elsewhere.
   TrainingLoopOptions flat = o;
   flat.schedule = LearningRateSchedule::kConstant;
-  const std::vector<RankRun> constant = RunRegress(
-      1, ro, flat, none, [](int, const StepReport&, RegressModel&, TrainingLoop&) {});
+  const std::vector<RankRun> constant =
+      RunRegress(1, ro, flat, none, [](int, const StepReport&, RegressModel&, TrainingLoop&) {});
   ASSERT_TRUE(constant[0].status.ok());
   EXPECT_NE(0, std::memcmp(cosine[0].params.data(), constant[0].params.data(),
                            cosine[0].params.size() * sizeof(float)));

@@ -39,6 +39,10 @@ struct PolicyDataOptions {
   bool held_out = false;
   // Only episodes of these tasks ("eraser", ...); empty: all.
   std::vector<std::string> tasks;
+  // Skip episodes whose recording did not reach its goal: a policy imitating a failed
+  // demonstration learns the failure. The policy stages set it; LAC-WM, which learns how
+  // scenes evolve, keeps every episode.
+  bool successful_only = false;
 };
 
 // Reads every *.h5 of `episodes_dir` and, when `annotations_dir` is not empty, its
@@ -110,16 +114,39 @@ struct FamilyWeights {
 // number >= 0, a family named twice, every weight 0).
 Expected<FamilyWeights> ParseFamilyWeights(const std::string& text);
 
+// How the GPM trainer draws and perturbs its samples (stage options family_weights,
+// augment_shift, augment_colour). The defaults draw every recorded step equally and
+// leave frames as recorded.
+struct GpmSampling {
+  FamilyWeights family_weights;
+  // Each camera frame of a training sample moves by a whole number of pixels in
+  // [-shift_px, shift_px] along each axis (edge pixels repeat), drawn per sample and
+  // camera: the policy must read where things are relative to each other, not from one
+  // fixed pixel. REQUIRES: 0 <= shift_px < image_size / 2.
+  int shift_px = 0;
+  // Each training sample's frames (all its cameras alike, as one light would) are
+  // scaled per colour channel by a gain in [1 - c, 1 + c] and offset by a brightness in
+  // [-c / 2, c / 2], then clipped to [0, 1]. REQUIRES: 0 <= colour_jitter <= 1.
+  float colour_jitter = 0.0f;
+  Status Validate(int64_t image_size) const;
+};
+
+// Applies GpmSampling's shift and colour jitter to sample i of `batch` (frames of
+// `size` x `size`), every draw from `seed`. Identity with shift_px 0 and colour_jitter 0.
+void AugmentGpmSample(const GpmSampling& sampling, uint64_t seed, int64_t size,
+                      gpm::GpmBatch* batch, int64_t i);
+
 // GPM: branches kBranchLatent, kBranchRobot, kBranchSemantic (gpm.h). Every sample's
 // masks come from gpm::FillGpmSample (the data mixture lives there).
 class GpmTrainModel final : public DataParallelModel {
  public:
   // `arena` holds the model (built by the caller, who may load weights into it before
   // training); both it and `episodes` outlive this object. REQUIRES: with non-empty
-  // `weights`, some family with a positive weight has episodes (CheckFamilyWeights).
+  // family weights, some family with a positive weight has episodes
+  // (CheckFamilyWeights); sampling.Validate(image size).ok().
   GpmTrainModel(const std::vector<gpm::PolicyEpisode>* episodes, const gpm::GpmModel* model,
                 nn::ParameterArena* arena, uint64_t seed, int64_t global_batch,
-                FamilyWeights weights = {});
+                GpmSampling sampling = {});
   // FailedPrecondition when non-empty `weights` give every family with episodes weight 0.
   static Status CheckFamilyWeights(const std::vector<gpm::PolicyEpisode>& episodes,
                                    const FamilyWeights& weights);
@@ -143,6 +170,7 @@ class GpmTrainModel final : public DataParallelModel {
   std::array<std::vector<std::pair<int, int>>, gpm::kNumEmbodiments> family_index_;
   std::array<double, gpm::kNumEmbodiments> family_cumulative_{};
   bool by_family_ = false;
+  GpmSampling sampling_;
   std::unique_ptr<tensor::Tape> tape_;
   std::array<tensor::Tensor, gpm::kNumBranches> numerators_;
 };

@@ -30,7 +30,8 @@ struct PolicyEpisode {
   std::string embodiment;  // profile name; EmbodimentIndex must know it
   std::string instruction;
   std::string task;
-  int64_t seed = 0;  // the episode's scene seed (held-out splits use it)
+  int64_t seed = 0;     // the episode's scene seed (held-out splits use it)
+  bool success = true;  // the recording reached its goal
   int steps = 0;
   int image_size = 0;  // frames below are image_size x image_size
   // Per camera slot: steps x S x S x 3 RGB (empty where not recorded).
