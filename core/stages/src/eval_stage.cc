@@ -82,6 +82,19 @@ const char* kColourNames[4] = {"blue", "red", "yellow", "green"};
 
 }  // namespace
 
+int64_t ParseRejectedChunks(const std::string& output) {
+  const std::string stop = "wla3-policy stopped:";
+  const size_t at = output.rfind(stop);
+  if (at == std::string::npos) return -1;
+  std::istringstream in(output.substr(at + stop.size(), output.find('\n', at) - at));
+  std::string key;
+  int64_t value = 0;
+  while (in >> key) {
+    if (key == "rejected") return (in >> value) ? value : -1;
+  }
+  return -1;
+}
+
 bool ParseEpisodeLine(const std::string& line, EvalEpisode* e) {
   std::istringstream in(line);
   std::string word, robot;
@@ -263,6 +276,7 @@ class EvalStage final : public Stage {
     }
 
     std::vector<EvalEpisode> mine;
+    int64_t chunks_rejected = -1;  // by the service's output checks; -1: not known
     if (!cells.empty()) {
       DomainLock domain;
       WLA3_RETURN_IF_ERROR(domain.Take(Hash64(ctx.attempt.attempt_id) ^ ::getpid()));
@@ -393,6 +407,11 @@ class EvalStage final : public Stage {
       server->Terminate();
       for (int i = 0; i < 50 && !server->Poll(); ++i)
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      if (policy != "expert") {
+        chunks_rejected = ParseRejectedChunks(server->Output());
+        if (chunks_rejected < 0)
+          ctx.reporter->Log("eval: the policy service printed no stop line; refusals unknown");
+      }
     }
 
     json rows = json::array();
@@ -405,7 +424,9 @@ class EvalStage final : public Stage {
                       {"reason", e.reason},
                       {"fit", e.fit}});
     // The attempt id guards rank 0 against a file left by an earlier attempt.
-    const json mine_j = {{"attempt", ctx.attempt.attempt_id}, {"episodes", rows}};
+    const json mine_j = {{"attempt", ctx.attempt.attempt_id},
+                         {"episodes", rows},
+                         {"chunks_rejected", chunks_rejected}};
     WLA3_RETURN_IF_ERROR(WriteFileAtomic(rank_dir + "/episodes.json", mine_j.dump(1)));
     const int my_ok = static_cast<int>(
         std::count_if(mine.begin(), mine.end(), [](const EvalEpisode& e) { return e.success; }));
@@ -416,6 +437,8 @@ class EvalStage final : public Stage {
 
     // Rank 0: every rank's episodes, then the report.
     std::vector<EvalEpisode> all;
+    int64_t rejected_total = 0;
+    bool rejected_known = true;
     const Deadline wait_all = Deadline::InMillis(so.GetInt("gather_timeout_ms"));
     for (int r = 0; r < ctx.attempt.world; ++r) {
       const std::string f = dir + "/rank-" + std::to_string(r) + "/episodes.json";
@@ -434,6 +457,12 @@ class EvalStage final : public Stage {
         if (!ctx.cancel->SleepFor(std::chrono::milliseconds(200)))
           return Status::Cancelled("eval: cancelled while gathering the ranks' episodes");
       }
+      const int64_t rejected = j.value("chunks_rejected", int64_t{-1});
+      if (rejected >= 0) {
+        rejected_total += rejected;
+      } else if (!j["episodes"].empty()) {
+        rejected_known = false;
+      }
       for (const auto& e : j["episodes"])
         all.push_back({e.value("task", ""), e.value("setting", ""), e.value("seed", uint64_t{0}),
                        e.value("success", false), e.value("steps", 0), e.value("reason", ""),
@@ -450,7 +479,10 @@ class EvalStage final : public Stage {
                    {"episodes_per_cell", episodes},
                    {"episodes", s.episodes},
                    {"successes", s.successes},
-                   {"macro", s.macro}};
+                   {"macro", s.macro},
+                   // Chunks the policy service refused to publish (output checks), over
+                   // every rank; null when a service did not say.
+                   {"chunks_rejected", rejected_known ? json(rejected_total) : json(nullptr)}};
     json per_task = json::object(), per_setting = json::object(), cells_j = json::object();
     for (size_t t = 0; t < s.tasks.size(); ++t) {
       per_task[s.tasks[t]] = s.task_rate[t];

@@ -62,6 +62,19 @@ TEST(EvalSummary, ParsesTheSimulatorsEpisodeLines) {
                        &e));
 }
 
+TEST(EvalSummary, CountsRefusalsFromTheServicesStopLineOnly) {
+  // A rejection line says "rejected" too; only the stop line's count is the total.
+  const std::string log =
+      "robot r1 chunk rejected: jump: joint 3 moves 0.41 rad\n"
+      "robot r1 chunk rejected: jump: joint 2 moves 0.38 rad\n"
+      "wla3-policy stopped: observations 40 chunks 38 rejected 2 bad_observations 0 robots 1\n";
+  EXPECT_EQ(ParseRejectedChunks(log), 2);
+  EXPECT_EQ(ParseRejectedChunks("wla3-policy stopped: observations 4 chunks 4 rejected 0 "
+                                "bad_observations 0 robots 1\n"),
+            0);
+  EXPECT_EQ(ParseRejectedChunks("robot r1 chunk rejected: jump\n"), -1);  // no stop line
+}
+
 TEST(EvalSummary, WritesAPngBarChart) {
   testing::TempDir dir("eval-png");
   const EvalSummary s =
@@ -86,6 +99,7 @@ TEST(EvalStage, RunsSeededEpisodesThroughTheDdsLoopAndWritesTheReport) {
   o.Set("settings", std::string("standard"));
   o.Set("episodes", int64_t{2});
   o.Set("max_steps", int64_t{20});
+  o.Set("fit_episodes", int64_t{1});  // one more per task on training seed 0
   o.Set("bin_dir", testing::BinDir());
   auto stage = StageRegistry::Builtin().Create("eval");
   ASSERT_TRUE(stage.ok()) << stage.status().ToString();
@@ -102,7 +116,8 @@ TEST(EvalStage, RunsSeededEpisodesThroughTheDdsLoopAndWritesTheReport) {
   Expected<std::string> row = (*stage)->Run(ctx);
   ASSERT_TRUE(row.ok()) << row.status().ToString();
   const nlohmann::json r = nlohmann::json::parse(*row);
-  EXPECT_EQ(r["episodes"], 4);
+  EXPECT_EQ(r["episodes"], 4);  // the unseen seeds only
+  EXPECT_EQ(r["fit_macro_pct"], 0.0);
   // The zero-compute policy holds the robot still: no task can succeed.
   EXPECT_EQ(r["successes"], 0);
   EXPECT_EQ(r["macro_pct"], 0.0);
@@ -111,16 +126,27 @@ TEST(EvalStage, RunsSeededEpisodesThroughTheDdsLoopAndWritesTheReport) {
     EXPECT_TRUE(std::filesystem::exists(dir.File(f))) << f;
   std::ifstream jf(dir.File("report.json"));
   const nlohmann::json report = nlohmann::json::parse(jf);
-  EXPECT_EQ(report["episode_list"].size(), 4u);
-  std::set<uint64_t> seeds;
+  EXPECT_EQ(report["episode_list"].size(), 6u);
+  std::set<uint64_t> seeds, fit_seeds;
   for (const auto& e : report["episode_list"]) {
-    seeds.insert(e["seed"].get<uint64_t>());
+    (e["fit"].get<bool>() ? fit_seeds : seeds).insert(e["seed"].get<uint64_t>());
     EXPECT_EQ(e["steps"], 20);
     EXPECT_EQ(e["reason"], "step_limit");
   }
   EXPECT_EQ(seeds, (std::set<uint64_t>{1000, 1001}));
-  EXPECT_EQ(reporter.last_step, 4);
-  EXPECT_EQ(reporter.last_total, 4);
+  EXPECT_EQ(fit_seeds, (std::set<uint64_t>{0}));
+  ASSERT_TRUE(report.contains("fit"));
+  EXPECT_EQ(report["fit"]["episodes"], 2);
+  EXPECT_EQ(report["fit"]["seeds"], nlohmann::json::array({0, 0}));
+  EXPECT_EQ(report["fit"]["per_task"].size(), 2u);
+  EXPECT_EQ(report["episodes"], 4);
+  // The zero-compute policy's holds pass every output check.
+  EXPECT_EQ(report["chunks_rejected"], 0);
+  std::ifstream mf(dir.File("report.md"));
+  const std::string md((std::istreambuf_iterator<char>(mf)), std::istreambuf_iterator<char>());
+  EXPECT_NE(md.find("Fit: success rate (%) on the training seeds 0–0"), std::string::npos) << md;
+  EXPECT_EQ(reporter.last_step, 6);
+  EXPECT_EQ(reporter.last_total, 6);
   bool table_logged = false;
   for (const auto& l : reporter.lines)
     table_logged |= l.find("**0.0** (macro)") != std::string::npos;

@@ -58,6 +58,9 @@ Status WriteEvalChart(const EvalSummary& s, const std::string& path);
 // Parses one "episode robot .. task T setting S seed K success B steps N reason R" line
 // printed by wla3-g1sim run. False when the line is not one.
 bool ParseEpisodeLine(const std::string& line, EvalEpisode* e);
+// The chunks a policy service refused (its output checks), from the "wla3-policy
+// stopped: ... rejected N ..." line it prints on exit; -1 without that line.
+int64_t ParseRejectedChunks(const std::string& output);
 
 std::unique_ptr<Stage> MakeEvalStage();
 
