@@ -346,6 +346,9 @@ void AddRecordSchema(std::vector<StageSchema>* all) {
            "Comma-separated settings (standard, spatial, illumination, background) or all."),
       Int("episodes", 3, 1, 100000, "episodes", "Episodes per family, task and setting.",
           {{"small", int64_t{8}}, {"paper", int64_t{50}}}),
+      Text("family_episodes", "",
+           "Episodes per task and setting for the families named, as g1=N,human=N,umi=N; "
+           "families not named record `episodes`."),
       Int("seed", 0, 0, 1000000000, "", "First scene seed; episode i uses seed + i."),
       Int("image_size", 32, 8, 2048, "px", "Camera width and height.",
           {{"small", int64_t{64}}, {"paper", int64_t{128}}}),

@@ -2,12 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <set>
-#include <sstream>
 
-#include "g1_catalogue.h"
+#include "family_values.h"
 #include "wla3/common/check.h"
 #include "wla3/common/log.h"
 #include "wla3/data/episode.h"
@@ -263,32 +261,11 @@ LacwmEvaluation EvaluateLacwm(const lacwm::LacwmModel& model,
 Expected<FamilyWeights> ParseFamilyWeights(const std::string& text) {
   FamilyWeights out;
   if (text.empty()) return out;
-  out.weight.assign(gpm::kNumEmbodiments, 0.0);
-  std::vector<bool> named(gpm::kNumEmbodiments, false);
-  std::stringstream in(text);
-  std::string item;
+  WLA3_ASSIGN_OR_RETURN(const FamilyValues values, ParseFamilyValues(text, "family_weights"));
   double total = 0;
-  while (std::getline(in, item, ',')) {
-    const size_t eq = item.find('=');
-    const std::string family = item.substr(0, eq);
-    auto it = std::find(kAllFamilies.begin(), kAllFamilies.end(), family);
-    if (eq == std::string::npos || it == kAllFamilies.end()) {
-      return Status::InvalidArgument("family_weights: '" + item +
-                                     "' is not FAMILY=WEIGHT with FAMILY one of g1, human, umi");
-    }
-    // kAllFamilies lists the families in embodiment-index order (g1, human, umi).
-    const size_t f = static_cast<size_t>(it - kAllFamilies.begin());
-    if (named[f]) return Status::InvalidArgument("family_weights: " + family + " named twice");
-    named[f] = true;
-    const std::string value = item.substr(eq + 1);
-    char* end = nullptr;
-    const double w = std::strtod(value.c_str(), &end);
-    if (value.empty() || *end != '\0' || !std::isfinite(w) || w < 0) {
-      return Status::InvalidArgument("family_weights: the weight of " + family + ", '" + value +
-                                     "', is not a finite number >= 0");
-    }
-    out.weight[f] = w;
-    total += w;
+  for (const std::optional<double>& v : values) {
+    out.weight.push_back(v.value_or(0.0));
+    total += out.weight.back();
   }
   if (total <= 0) return Status::InvalidArgument("family_weights: every weight is 0");
   return out;

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "child_process.h"
+#include "family_values.h"
 #include "g1_catalogue.h"
 
 namespace wla3::stages {
@@ -58,8 +59,17 @@ class RecordStage final : public Stage {
         const std::vector<RecordUnit> units,
         RecordUnitsForRank(so.GetString("families"), so.GetString("tasks"),
                            so.GetString("settings"), ctx.attempt.rank, ctx.attempt.world));
-    const int episodes = static_cast<int>(so.GetInt("episodes"));
-    const int64_t total = static_cast<int64_t>(units.size()) * episodes;
+    WLA3_ASSIGN_OR_RETURN(const FamilyValues per_family,
+                          ParseFamilyValues(so.GetString("family_episodes"), "family_episodes"));
+    // Episodes of a unit: its family's count when family_episodes names it, else `episodes`.
+    auto episodes_of = [&](const RecordUnit& unit) {
+      const size_t f = static_cast<size_t>(
+          std::find(kAllFamilies.begin(), kAllFamilies.end(), unit.family) - kAllFamilies.begin());
+      const std::optional<double>& n = per_family[f];
+      return n ? static_cast<int>(std::lround(*n)) : static_cast<int>(so.GetInt("episodes"));
+    };
+    int64_t total = 0;
+    for (const RecordUnit& unit : units) total += episodes_of(unit);
     const std::string bin = BinDir(so.GetString("bin_dir"));
     WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
     const std::string done_dir = dir + "/.recorded";
@@ -74,6 +84,8 @@ class RecordStage final : public Stage {
     int64_t finished = 0;  // episodes of this rank done, skipped units included
     int recorded = 0, expert_failures = 0, skipped_units = 0;
     for (const RecordUnit& unit : units) {
+      const int episodes = episodes_of(unit);
+      if (episodes == 0) continue;
       const std::string marker = done_dir + "/" + unit.Name() + ".done";
       if (std::filesystem::exists(marker)) {
         finished += episodes;

@@ -4,7 +4,9 @@
 //
 // Work units are (family, task, setting) triples in that nesting order; unit i belongs to
 // rank i % world. For each of its units a rank runs one `wla3-g1sim record` child
-// (`episodes` episodes, seeds seed .. seed + episodes - 1, `image_size` px cameras)
+// (`episodes` episodes, or the family's count in `family_episodes`, e.g. "g1=20" for
+// many robot demonstrations beside few human and UMI ones; seeds seed .. seed +
+// episodes - 1, `image_size` px cameras; a unit with 0 episodes is skipped)
 // writing into the stage's artifact folder, which later stages name as their `data`
 // (`data: ../0-record`). Every child has a wall-clock bound (episodes x
 // episode_timeout_s), is killed and reaped on timeout, cancellation or error, and its
