@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 
 #include "wla3/data/episode.h"
@@ -22,7 +23,8 @@ struct RecordRun {
   testing::RecordingReporter reporter;
 };
 
-void RunRecord(const std::string& dir, const std::string& bin_dir, RecordRun* run) {
+void RunRecord(const std::string& dir, const std::string& bin_dir, RecordRun* run,
+               const std::function<void(jobs::StageOptions*)>& change = {}) {
   const jobs::StageSchema* schema = jobs::FindStageSchema("record");
   ASSERT_NE(schema, nullptr);
   jobs::StageOptions o;
@@ -33,6 +35,7 @@ void RunRecord(const std::string& dir, const std::string& bin_dir, RecordRun* ru
   o.Set("image_size", int64_t{16});
   o.Set("max_steps", int64_t{25});
   o.Set("bin_dir", bin_dir);
+  if (change) change(&o);
   auto stage = StageRegistry::Builtin().Create("record");
   ASSERT_TRUE(stage.ok()) << stage.status().ToString();
   CancellationToken cancel;
@@ -78,6 +81,31 @@ TEST(RecordStage, RecordsReadableEpisodesAndResumesFinishedUnits) {
   ASSERT_FALSE(second.reporter.lines.empty());
   EXPECT_NE(second.reporter.lines.back().find("2 already recorded"), std::string::npos)
       << second.reporter.lines.back();
+}
+
+// Many robot demonstrations beside few of the other families: family_episodes gives a
+// family its own count, and 0 leaves it out.
+TEST(RecordStage, FamilyEpisodesGivesEachFamilyItsOwnCount) {
+  testing::TempDir dir("record-stage-families");
+  RecordRun run;
+  RunRecord(dir.path(), testing::BinDir(), &run, [](jobs::StageOptions* o) {
+    o->Set("families", std::string("g1,human,umi"));
+    o->Set("tasks", std::string("eraser"));
+    o->Set("family_episodes", std::string("g1=2,umi=0"));
+  });
+  ASSERT_TRUE(run.row.ok()) << run.row.status().ToString();
+  EXPECT_EQ(nlohmann::json::parse(*run.row)["episodes"], 3);  // g1 2, human `episodes` 1
+  EXPECT_EQ(run.reporter.last_total, 3);
+  for (const char* name :
+       {"eraser_standard_g1_0.h5", "eraser_standard_g1_1.h5", "eraser_standard_human_0.h5"})
+    EXPECT_TRUE(data::EpisodeReader::Open(dir.File(name)).ok()) << name;
+  EXPECT_FALSE(std::filesystem::exists(dir.File("eraser_standard_umi_0.h5")));
+  RecordRun bad;
+  RunRecord(dir.path(), testing::BinDir(), &bad,
+            [](jobs::StageOptions* o) { o->Set("family_episodes", std::string("robot=2")); });
+  ASSERT_FALSE(bad.row.ok());
+  EXPECT_NE(bad.row.status().message().find("family_episodes: 'robot=2'"), std::string::npos)
+      << bad.row.status().ToString();
 }
 
 TEST(RecordStage, AMissingSimulatorFailsTheAttemptWithTheExitStatus) {

@@ -1,0 +1,213 @@
+#!/usr/bin/env bash
+# The main closed-loop experiment: a WLA3 policy trained from an empty folder and
+# evaluated on scene seeds it never trained on (docs/results.md "A working policy",
+# docs/results/closed-loop.json). Every number is computed by the jobs it submits to a
+# local cluster (coordinator + 2 workers) kept in OUT.
+#
+#   deploy/experiments/policy.sh OUT
+#
+# One job records the demonstrations (g1: DEMOS per task, seeds 0..DEMOS-1; human and
+# UMI: OTHER per task, for WLAM and the latent branch), then runs WLAM -> annotate ->
+# LAC-WM -> GPM mid-training -> GPM post-training -> closed-loop eval on every setting
+# (EVAL_EPISODES per task x setting, seeds from 1000: never trained on, never used for
+# selection) with FIT_EPISODES per task on the training seeds beside them. Then the
+# learning curves, each point its own job on the same artifacts:
+#   success against training steps: the gpm_post checkpoints at 1/4 and 1/2 of its steps
+#     and the final one, evaluated on the standard setting;
+#   success against demonstrations per task: gpm_mid + gpm_post + eval on the first 1/4
+#     and 1/2 of the g1 demonstrations (same schedule), and the main run.
+# Writes OUT/report.md, OUT/closed-loop.json (copied to docs/results/closed-loop.json by
+# hand when it is the figure of record) and OUT/wall.txt.
+#
+# Knobs (environment), defaults the recipe docs/gpm.md chose: DEMOS (40), OTHER (3),
+# VARIANT (full), MID_STEPS (8000), POST_STEPS (6000), EVAL_EPISODES (10),
+# FIT_EPISODES (5), CURVE_EPISODES (10, standard setting), SEED (1), CURVES (1; 0 skips
+# the curves). Binaries: WLA3_BIN_DIR (default build/bin). The job resumes where it
+# stopped when the script is run again on the same OUT (stages checkpoint; the cluster
+# keeps its database there).
+set -euo pipefail
+repo=$(cd "$(dirname "$0")/../.." && pwd)
+out=$(realpath -m "${1:?"usage: policy.sh OUT"}")
+bin=${WLA3_BIN_DIR:-$repo/build/bin}
+for b in wla3 wla3-coordinator wla3-worker wla3-policy wla3-g1sim; do
+  [[ -x "$bin/$b" ]] || { echo "policy.sh: $bin/$b is missing: cmake --build --preset dev" >&2; exit 1; }
+done
+demos=${DEMOS:-40}
+other=${OTHER:-3}
+variant=${VARIANT:-full}
+mid_steps=${MID_STEPS:-8000}
+post_steps=${POST_STEPS:-6000}
+eval_episodes=${EVAL_EPISODES:-10}
+fit_episodes=${FIT_EPISODES:-5}
+curve_episodes=${CURVE_EPISODES:-10}
+seed=${SEED:-1}
+export WLA3_BIN_DIR=$bin OMP_WAIT_POLICY=passive
+mkdir -p "$out/specs" "$out/data"
+started=$(date +%s)
+cluster=$out/cluster
+domain=${WLA3_DOMAIN:-$((100 + $$ % 100))}
+cleanup() { "$repo/deploy/cluster.sh" stop "$cluster" >/dev/null || true; }
+trap cleanup EXIT
+"$repo/deploy/cluster.sh" start "$cluster" --workers 2 --domain "$domain"
+"$repo/deploy/cluster.sh" wait "$cluster"
+# shellcheck disable=SC1091
+source "$cluster/env"
+wla3=$bin/wla3
+
+# run_job NAME: submits specs/NAME.yaml once (a rerun follows the job already
+# submitted), waits for it and prints its artifact folder.
+run_job() {
+  local name=$1 job
+  if [[ -f "$out/specs/$name.job" ]]; then
+    job=$(cat "$out/specs/$name.job")
+  else
+    job=$("$wla3" submit "$out/specs/$name.yaml")
+    echo "$job" >"$out/specs/$name.job"
+  fi
+  echo "== $job: $name ==" >&2
+  "$wla3" watch --no-tty "$job" >"$out/$name.watch.log" 2>&1 ||
+    { echo "policy.sh: $job ($name) failed; see $out/$name.watch.log" >&2; exit 1; }
+  echo "$cluster/artifacts/$job"
+}
+
+# The policy stages and the eval of one run. $1: g1 data folder, $2: eval settings,
+# $3: eval episodes, $4: fit episodes, $5: first stage index.
+policy_stages() {
+  local data=$1 settings=$2 episodes=$3 fit=$4 i=$5
+  cat <<SPEC
+  - stage: gpm_mid
+    world_size: {min: 1, max: 2}
+    max_attempts: 3
+    options: {variant: $variant, data: "$data", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001}
+  - stage: gpm_post
+    world_size: {min: 1, max: 2}
+    max_attempts: 3
+    options: {init: ../$i-gpm_mid/gpm_mid.ckpt, data: "$data", annotations: "$annotations", test_seed_mod: 10, steps: $post_steps, global_batch: 32, family_weights: "g1=1", lr_schedule: cosine, warmup_steps: 200, learning_rate: 0.0005}
+  - stage: eval
+    world_size: {min: 1, max: 2}
+    max_attempts: 2
+    options: {policy: gpm, checkpoint: ../$((i + 1))-gpm_post/gpm_post.ckpt, settings: $settings, episodes: $episodes, fit_episodes: $fit, fit_seed: 0}
+SPEC
+}
+
+# 1. Data and the shared stages, and the main run.
+annotations=../2-annotate
+lacwm=../3-lacwm/lacwm.ckpt
+{
+  cat <<SPEC
+version: 1
+name: policy-main
+preset: tiny
+seed: $seed
+pipeline:
+  - stage: record
+    world_size: {min: 1, max: 2}
+    max_attempts: 3
+    options: {families: "g1,human,umi", tasks: all, settings: standard, episodes: $other, family_episodes: "g1=$demos", image_size: 64}
+  - stage: wlam
+    world_size: {min: 1, max: 2}
+    max_attempts: 3
+    options: {data: ../0-record, steps: 400}
+  - stage: annotate
+    world_size: {min: 1, max: 2}
+    max_attempts: 3
+    options: {data: ../0-record, checkpoint: ../1-wlam/wlam.ckpt}
+  - stage: lacwm
+    world_size: {min: 1, max: 2}
+    max_attempts: 3
+    options: {data: ../0-record, annotations: ../2-annotate, test_seed_mod: 10, steps: 600}
+SPEC
+  policy_stages ../0-record all "$eval_episodes" "$fit_episodes" 4
+} >"$out/specs/main.yaml"
+main=$(run_job main)
+echo "main_done_s $(($(date +%s) - started))" >>"$out/wall.txt"
+
+curve_rows=()
+if [[ ${CURVES:-1} != 0 ]]; then
+  # 2. Success against training steps: earlier gpm_post checkpoints, standard setting.
+  for frac in 4 2; do
+    step=$((post_steps / frac))
+    ckpt=$main/5-gpm_post/checkpoints/step-$step/gpm_post.ckpt
+    [[ -f $ckpt ]] || { echo "policy.sh: no checkpoint at step $step ($ckpt)" >&2; continue; }
+    cat >"$out/specs/steps-$step.yaml" <<SPEC
+version: 1
+name: policy-steps-$step
+preset: tiny
+seed: $seed
+pipeline:
+  - stage: eval
+    world_size: {min: 1, max: 2}
+    options: {policy: gpm, checkpoint: "$ckpt", settings: standard, episodes: $curve_episodes}
+SPEC
+    a=$(run_job "steps-$step")
+    curve_rows+=("steps|$step|$a/0-eval/report.json")
+  done
+  curve_rows+=("steps|$post_steps|$main/6-eval/report.json")
+  # 3. Success against demonstrations per task: the first demos/4 and demos/2 g1 seeds
+  #    (held-out and human/UMI episodes as in the main run).
+  for frac in 4 2; do
+    n=$((demos / frac))
+    sub=$out/data/demos-$n
+    mkdir -p "$sub"
+    for f in "$main"/0-record/*.h5; do
+      stem=$(basename "$f" .h5) s=${stem##*_}
+      [[ $stem == *_g1_* && $s -ge $n ]] || ln -sf "$f" "$sub/"
+    done
+    annotations=$main/2-annotate lacwm=$main/3-lacwm/lacwm.ckpt
+    { printf 'version: 1\nname: policy-demos-%s\npreset: tiny\nseed: %s\npipeline:\n' "$n" "$seed"
+      policy_stages "$sub" standard "$curve_episodes" 0 0; } >"$out/specs/demos-$n.yaml"
+    a=$(run_job "demos-$n")
+    curve_rows+=("demos|$n|$a/2-eval/report.json")
+  done
+  curve_rows+=("demos|$demos|$main/6-eval/report.json")
+fi
+wall=$(($(date +%s) - started))
+echo "total_s $wall" >>"$out/wall.txt"
+
+python3 - "$out" "$main" "$wall" "$demos" "$other" "$variant" "$mid_steps" "$post_steps" \
+  "$eval_episodes" "$fit_episodes" "$seed" "${curve_rows[@]}" <<'PY'
+import json, sys
+out, main, wall, demos, other, variant, mid, post, ep, fit, seed, *curves = sys.argv[1:]
+r = json.load(open(f"{main}/6-eval/report.json"))
+ol = json.load(open(f"{main}/5-gpm_post/eval.json"))
+settings = ["standard", "spatial", "illumination", "background"]
+per = {k: r["per_setting"].get(k) for k in settings}
+headline = [per[k] for k in settings[1:] if per[k] is not None]
+res = {
+    "command": "deploy/experiments/policy.sh OUT",
+    "knobs": {"DEMOS": int(demos), "OTHER": int(other), "VARIANT": variant,
+              "MID_STEPS": int(mid), "POST_STEPS": int(post), "SEED": int(seed)},
+    "training_data": f"g1 standard-setting demonstrations, scene seeds 0..{int(demos) - 1} per task "
+                     f"(seed % 10 == 9 held out for the open-loop check), {other} human and {other} "
+                     "UMI per task; failed demonstrations are not trained on",
+    "eval_seeds": r["seeds"], "episodes_per_cell": r["episodes_per_cell"],
+    "success": per, "per_task": r["per_task"],
+    "macro_standard": per["standard"],
+    "macro_spatial_illumination_background": sum(headline) / len(headline) if headline else None,
+    "fit": r.get("fit"), "chunks_rejected": r.get("chunks_rejected"),
+    "open_loop": {k: ol.get(k) for k in ("policy", "mean_action", "hold_state", "nearest_demo")},
+    "wall_time_s": int(wall),
+    "curves": [],
+}
+for c in curves:
+    kind, x, path = c.split("|")
+    cr = json.load(open(path))
+    res["curves"].append({"against": kind, "x": int(x), "standard": cr["per_setting"].get("standard"),
+                          "episodes": cr["episodes"]})
+json.dump(res, open(f"{out}/closed-loop.json", "w"), indent=1)
+pct = lambda v: "–" if v is None else f"{100 * v:.1f}"
+lines = ["# Closed-loop success of the WLA3 policy (deploy/experiments/policy.sh)", "",
+         f"Unseen seeds {r['seeds'][0]}–{r['seeds'][1]}, {r['episodes_per_cell']} episodes per task × setting; "
+         f"wall time {int(wall) // 60} min from an empty folder.", "",
+         "| standard | spatial | illumination | background | macro (spatial, illumination, background) |",
+         "| --- | --- | --- | --- | --- |",
+         f"| {pct(per['standard'])} | {pct(per['spatial'])} | {pct(per['illumination'])} | "
+         f"{pct(per['background'])} | **{pct(res['macro_spatial_illumination_background'])}** |", ""]
+if r.get("fit"):
+    lines += [f"Fit (training seeds {r['fit']['seeds'][0]}–{r['fit']['seeds'][1]}, standard): "
+              f"{pct(r['fit']['macro'])} %.", ""]
+lines += ["| curve | x | standard % | episodes |", "| --- | --- | --- | --- |"]
+lines += [f"| {c['against']} | {c['x']} | {pct(c['standard'])} | {c['episodes']} |" for c in res["curves"]]
+open(f"{out}/report.md", "w").write("\n".join(lines) + "\n")
+print("\n".join(lines))
+PY
