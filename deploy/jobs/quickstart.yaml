@@ -1,16 +1,20 @@
 # The whole WLA3 pipeline on the tiny preset, data included, as one job: what
 # deploy/quickstart.sh submits to its local cluster.
-#   record    scripted-expert episodes (g1, human, umi; 6 tasks; seeds 0..2; 32 px)
+#   record    scripted-expert episodes: g1 20 per task (seeds 0..19), human and umi 3
+#             per task (seeds 0..2); 6 tasks; standard setting; 32 px
 #   wlam      WLAM pre-training                      -> 1-wlam/wlam.ckpt
 #   annotate  z_bar, g and c_seg per step            -> 2-annotate/
 #   probe     linear probes vs chance / random-init / pixel-difference -> 3-probe/probe.md
 #   lacwm     LAC-WM pre-training                    -> 4-lacwm/lacwm.ckpt
-#   gpm_mid   GPM mid-training (VLM + SLA + LARA)    -> 5-gpm_mid/gpm_mid.ckpt
-#   gpm_post  GPM post-training on the task demos    -> 6-gpm_post/gpm_post.ckpt
-#   eval      the policy drives the simulated G1 over DDS -> 7-eval/report.{md,json,png}
-# Test episodes are scene seed 2 (seed % 3 == 2) in every stage that holds data out.
-# Every key is documented in docs/job-spec.md.
-# long: about 15 minutes on 2 cores; tests/integration/pipeline runs it on small counts.
+#   gpm_mid   GPM mid-training (VLM + SLA + LARA), every family -> 5-gpm_mid/gpm_mid.ckpt
+#   gpm_post  GPM post-training on the g1 demos      -> 6-gpm_post/gpm_post.ckpt
+#   eval      the policy drives the simulated G1 over DDS on seeds from 1000 (never
+#             trained on), and on training seeds for the fit -> 7-eval/report.{md,json,png}
+# Held out of training: probe seed % 3 == 2; lacwm and gpm seed % 10 == 9 (their open-loop
+# checks read those). Failed demonstrations are not trained on. The policy stages anneal
+# their learning rate (cosine), which halves the robot loss at the same step count
+# (docs/gpm.md "Training recipe"). Every key is documented in docs/job-spec.md.
+# long: about 20 minutes on 2 cores; tests/integration/pipeline runs it on small counts.
 version: 1
 name: quickstart
 preset: tiny
@@ -24,6 +28,7 @@ pipeline:
       tasks: all
       settings: standard
       episodes: 3
+      family_episodes: g1=20
       image_size: 32
   - stage: wlam
     world_size: {min: 1, max: 2}
@@ -50,7 +55,7 @@ pipeline:
     options:
       data: ../0-record
       annotations: ../2-annotate
-      test_seed_mod: 3
+      test_seed_mod: 10
       steps: 300
   - stage: gpm_mid
     world_size: {min: 1, max: 2}
@@ -60,9 +65,11 @@ pipeline:
       data: ../0-record
       annotations: ../2-annotate
       lacwm: ../4-lacwm/lacwm.ckpt
-      test_seed_mod: 3
-      steps: 600
+      test_seed_mod: 10
+      steps: 1500
       global_batch: 32
+      lr_schedule: cosine
+      warmup_steps: 100
   - stage: gpm_post
     world_size: {min: 1, max: 2}
     max_attempts: 3
@@ -70,10 +77,13 @@ pipeline:
       init: ../5-gpm_mid/gpm_mid.ckpt
       data: ../0-record
       annotations: ../2-annotate
-      test_seed_mod: 3
-      steps: 1500
+      test_seed_mod: 10
+      steps: 5000
       global_batch: 32
       learning_rate: 0.001
+      lr_schedule: cosine
+      warmup_steps: 200
+      family_weights: g1=1
   - stage: eval
     world_size: {min: 1, max: 2}
     max_attempts: 2
@@ -81,5 +91,6 @@ pipeline:
       policy: gpm
       checkpoint: ../6-gpm_post/gpm_post.ckpt
       settings: all
-      episodes: 2
+      episodes: 3
+      fit_episodes: 3
       image_size: 32

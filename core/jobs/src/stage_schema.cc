@@ -266,6 +266,9 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
                        "Share of each batch per embodiment family, as g1=W,human=W,umi=W "
                        "(unnamed families 0; shares are W over the sum of the families with "
                        "episodes); empty: every recorded step equally likely."),
+                  Flag("train_on_failed", false,
+                       "Also train on demonstrations whose recording did not reach its goal "
+                       "(truncated or failed); by default they are skipped."),
                   Int("augment_shift", 0, 0, 256, "px",
                       "Random shift of each training frame, per sample and camera, up to this "
                       "many pixels along each axis at the model's image size (edges repeat); "

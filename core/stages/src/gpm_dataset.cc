@@ -103,6 +103,7 @@ Expected<std::vector<gpm::PolicyEpisode>> LoadPolicyEpisodes(const std::string& 
     files.resize(static_cast<size_t>(options.max_episodes));
   }
   std::vector<gpm::PolicyEpisode> out;
+  int failed = 0;
   const std::set<std::string> tasks(options.tasks.begin(), options.tasks.end());
   for (const std::string& f : files) {
     WLA3_ASSIGN_OR_RETURN(gpm::PolicyEpisode ep, ReadPolicyEpisode(f, options.image_size));
@@ -113,6 +114,7 @@ Expected<std::vector<gpm::PolicyEpisode>> LoadPolicyEpisodes(const std::string& 
     if (!tasks.empty() && tasks.count(ep.task) == 0) continue;
     if (options.successful_only && !ep.success) {
       WLA3_LOG(kInfo, "data") << f << ": a failed demonstration (success 0), not trained on";
+      ++failed;
       continue;
     }
     if (!annotations_dir.empty()) {
@@ -136,8 +138,11 @@ Expected<std::vector<gpm::PolicyEpisode>> LoadPolicyEpisodes(const std::string& 
     out.push_back(std::move(ep));
   }
   if (out.empty()) {
-    return Status::NotFound("no episode in " + episodes_dir +
-                            " matches the split and tasks asked for");
+    return Status::NotFound(
+        "no episode in " + episodes_dir + " matches the split and tasks asked for" +
+        (failed > 0 ? " (" + std::to_string(failed) +
+                          " failed demonstrations skipped; train_on_failed: true keeps them)"
+                    : ""));
   }
   return out;
 }

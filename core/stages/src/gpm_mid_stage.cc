@@ -68,7 +68,7 @@ class GpmMidStage final : public Stage {
     dopt.image_size = static_cast<int>(o.image_size);
     dopt.max_episodes = static_cast<int>(so.GetInt("max_episodes"));
     dopt.test_seed_mod = static_cast<int>(so.GetInt("test_seed_mod"));
-    dopt.successful_only = true;
+    dopt.successful_only = !so.GetBool("train_on_failed");
     const std::string data_dir = ResolvePath(dir, so.GetString("data"));
     const std::string ann_dir = ResolvePath(dir, so.GetString("annotations"));
     ctx.reporter->Log("gpm_mid: loading episodes from " + data_dir);

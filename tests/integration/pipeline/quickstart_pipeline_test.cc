@@ -19,17 +19,25 @@ namespace {
 // Small counts per stage kind; every other option keeps the example's value.
 const std::map<std::string, std::map<std::string, std::string>> kSmall = {
     {"record",
-     {{"families", "g1,human"}, {"tasks", "eraser,trash"}, {"episodes", "3"},
+     {{"families", "g1,human"},
+      {"tasks", "eraser,trash"},
+      {"episodes", "3"},
+      {"family_episodes", ""},
       {"max_steps", "60"}}},
     {"wlam", {{"steps", "4"}}},
     {"probe", {{"iterations", "20"}}},
-    {"lacwm", {{"steps", "4"}}},
-    {"gpm_mid", {{"steps", "4"}}},
-    {"gpm_post", {{"steps", "4"}}},
+    // Three seeds per unit: hold seed 2 out so the open-loop checks have demos to read.
+    {"lacwm", {{"steps", "4"}, {"test_seed_mod", "3"}}},
+    // 60-step episodes end before their goal: train on them anyway.
+    {"gpm_mid",
+     {{"steps", "4"}, {"warmup_steps", "1"}, {"test_seed_mod", "3"}, {"train_on_failed", "true"}}},
+    {"gpm_post",
+     {{"steps", "4"}, {"warmup_steps", "1"}, {"test_seed_mod", "3"}, {"train_on_failed", "true"}}},
     {"eval",
      {{"tasks", "eraser"},
       {"settings", "standard"},
       {"episodes", "1"},
+      {"fit_episodes", "1"},
       {"max_steps", "60"},
       {"policy_timeout_ms", "10000"}}},
 };
@@ -70,15 +78,31 @@ TEST(QuickstartPipeline, EveryStageRunsOnTheLastOnesArtifactsAndTheEvalReportsSu
                         "4-lacwm/lacwm.ckpt", "5-gpm_mid/gpm_mid.ckpt",
                         "6-gpm_post/gpm_post.ckpt", "7-eval/report.md", "7-eval/report.png"})
     EXPECT_TRUE(std::filesystem::exists(a + "/" + f)) << f;
+  // The open-loop check on the held-out demos scores the policy beside its baselines, in
+  // native units on the G1's joints.
+  std::ifstream open_loop_file(a + "/6-gpm_post/eval.json");
+  ASSERT_TRUE(open_loop_file.good());
+  const nlohmann::json open_loop = nlohmann::json::parse(open_loop_file);
+  for (const char* who : {"policy", "mean_action", "hold_state", "nearest_demo"}) {
+    ASSERT_TRUE(open_loop.contains(who)) << open_loop.dump();
+    EXPECT_GT(open_loop[who]["joint_rmse_rad"].get<double>(), 0.0) << who;
+  }
   std::ifstream report_file(a + "/7-eval/report.json");
   ASSERT_TRUE(report_file.good());
   const nlohmann::json report = nlohmann::json::parse(report_file);
-  ASSERT_EQ(report["episode_list"].size(), 1u);
+  // One unseen seed and one training seed (the fit), each reported on its own.
+  ASSERT_EQ(report["episode_list"].size(), 2u);
+  EXPECT_EQ(report["episodes"], 1);
+  ASSERT_TRUE(report.contains("fit")) << report.dump();
+  EXPECT_EQ(report["fit"]["episodes"], 1);
+  EXPECT_EQ(report["fit"]["seeds"], nlohmann::json::array({0, 0}));
   // The trained policy answered the robot over DDS. Four optimiser steps make a policy
   // whose chunks the service's output checks may refuse (the robot then ends the
   // episode at step 0, reason no_usable_chunk); either way the service must have
   // answered: the robot executed chunks, or the policy log names each refused one.
-  const nlohmann::json& episode = report["episode_list"][0];
+  nlohmann::json episode;
+  for (const auto& e : report["episode_list"])
+    if (!e["fit"].get<bool>()) episode = e;
   std::ifstream policy_log_file(a + "/7-eval/rank-0/policy.log");
   const std::string policy_log((std::istreambuf_iterator<char>(policy_log_file)),
                                std::istreambuf_iterator<char>());
