@@ -78,7 +78,7 @@ pipeline:
       data: ../0-record
       annotations: ../2-annotate
       test_seed_mod: 10
-      steps: 5000
+      steps: 8000
       global_batch: 32
       learning_rate: 0.001
       lr_schedule: cosine

@@ -67,11 +67,19 @@ std::string Duration(double secs) {
   return o.str();
 }
 
+// Progress metrics span orders of magnitude (a learning rate of 3e-4, a loss of 0.02, a
+// step time of 25 ms): three significant digits, not a fixed decimal.
 std::string MetricsText(const json& m) {
   std::string out;
   if (!m.is_object()) return out;
   for (auto it = m.begin(); it != m.end(); ++it) {
-    out += (out.empty() ? "" : " ") + it.key() + "=" + Cell(it.value());
+    std::string value = Cell(it.value());
+    if (it.value().is_number_float()) {
+      std::ostringstream s;
+      s << std::setprecision(3) << it.value().get<double>();
+      value = s.str();
+    }
+    out += (out.empty() ? "" : " ") + it.key() + "=" + value;
   }
   return out;
 }
