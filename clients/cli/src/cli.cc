@@ -41,13 +41,20 @@ int64_t Int(const json& j, const char* key, int64_t def = 0) {
   return j[key].get<int64_t>();
 }
 
-// A number for a table cell: integers as they are, others with up to 1 decimal.
+// A number for a table cell: integers as they are, others with 1 decimal, except values
+// below 1 in magnitude (an RMSE of 0.049 rad, a loss of 0.06), which keep 3 significant
+// digits rather than reading as 0.0.
 std::string Cell(const json& v) {
   if (v.is_string()) return v.get<std::string>();
   if (v.is_number_integer()) return std::to_string(v.get<int64_t>());
   if (v.is_number()) {
+    const double x = v.get<double>();
     std::ostringstream s;
-    s << std::fixed << std::setprecision(1) << v.get<double>();
+    if (x != 0.0 && std::fabs(x) < 1.0) {
+      s << std::setprecision(3) << x;
+    } else {
+      s << std::fixed << std::setprecision(1) << x;
+    }
     return s.str();
   }
   if (v.is_null()) return "-";
