@@ -6,10 +6,17 @@
 #   annotate  z_bar, g and c_seg per step            -> 2-annotate/
 #   probe     linear probes vs chance / random-init / pixel-difference -> 3-probe/probe.md
 #   lacwm     LAC-WM pre-training                    -> 4-lacwm/lacwm.ckpt
-#   gpm_mid   GPM mid-training (VLM + SLA + LARA), every family -> 5-gpm_mid/gpm_mid.ckpt
+#   gpm_mid   GPM mid-training on the g1 demos, variant baseline (VLM + flow-matching
+#             expert; see below)                     -> 5-gpm_mid/gpm_mid.ckpt
 #   gpm_post  GPM post-training on the g1 demos      -> 6-gpm_post/gpm_post.ckpt
-#   eval      the policy drives the simulated G1 over DDS on seeds from 1000 (never
-#             trained on), and on training seeds for the fit -> 7-eval/report.{md,json,png}
+#   eval      the policy drives the simulated G1 (64 px cameras, resized by the policy
+#             service) over DDS on seeds from 1000 (never trained on), 5 per task and
+#             setting, and on training seeds 0..2 for the fit -> 7-eval/report.{md,json,png}
+# The GPM variant is `baseline`: at this budget it succeeds about twice as often as the
+# full WLA3 GPM (LAC-WM context, latent branch, SLA; mid-training on every family), whose
+# runs reached 7-10 % on unseen standard seeds against 15-18 % (docs/results.md "First
+# trained policies that complete tasks"). Set `variant: full` (and drop family_weights
+# from gpm_mid) for the paper's model; deploy/experiments/policy.sh runs it.
 # Held out of training: probe seed % 3 == 2; lacwm and gpm seed % 10 == 9 (their open-loop
 # checks read those). Failed demonstrations are not trained on. The policy stages anneal
 # their learning rate (cosine), which halves the robot loss at the same step count
@@ -61,15 +68,16 @@ pipeline:
     world_size: {min: 1, max: 2}
     max_attempts: 3
     options:
-      variant: full
+      variant: baseline
       data: ../0-record
       annotations: ../2-annotate
       lacwm: ../4-lacwm/lacwm.ckpt
       test_seed_mod: 10
-      steps: 1500
+      steps: 6000
       global_batch: 32
       lr_schedule: cosine
-      warmup_steps: 100
+      warmup_steps: 300
+      family_weights: g1=1
   - stage: gpm_post
     world_size: {min: 1, max: 2}
     max_attempts: 3
@@ -78,11 +86,11 @@ pipeline:
       data: ../0-record
       annotations: ../2-annotate
       test_seed_mod: 10
-      steps: 8000
+      steps: 2000
       global_batch: 32
-      learning_rate: 0.001
+      learning_rate: 0.0003
       lr_schedule: cosine
-      warmup_steps: 200
+      warmup_steps: 100
       family_weights: g1=1
   - stage: eval
     world_size: {min: 1, max: 2}
@@ -91,6 +99,5 @@ pipeline:
       policy: gpm
       checkpoint: ../6-gpm_post/gpm_post.ckpt
       settings: all
-      episodes: 3
+      episodes: 5
       fit_episodes: 3
-      image_size: 32
