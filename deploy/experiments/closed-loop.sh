@@ -36,15 +36,8 @@ post_steps=${POST_STEPS:-1500}
 seed=${SEED:-1}
 export WLA3_BIN_DIR=$bin OMP_WAIT_POLICY=passive
 mkdir -p "$out/specs" "$out/data"
-cluster=$out/cluster
-domain=${WLA3_DOMAIN:-$((100 + $$ % 100))}
-cleanup() { "$repo/deploy/cluster.sh" stop "$cluster" >/dev/null || true; }
-trap cleanup EXIT
-"$repo/deploy/cluster.sh" start "$cluster" --workers 2 --domain "$domain"
-"$repo/deploy/cluster.sh" wait "$cluster"
-# shellcheck disable=SC1091
-source "$cluster/env"
-wla3=$bin/wla3
+# shellcheck source=deploy/experiments/cluster-env.sh
+source "$repo/deploy/experiments/cluster-env.sh"
 
 # Submits a spec and follows it; prints the job id, fails if the job does.
 run_job() {

@@ -44,15 +44,8 @@ seed=${SEED:-1}
 export WLA3_BIN_DIR=$bin OMP_WAIT_POLICY=passive
 mkdir -p "$out/specs" "$out/data"
 started=$(date +%s)
-cluster=$out/cluster
-domain=${WLA3_DOMAIN:-$((100 + $$ % 100))}
-cleanup() { "$repo/deploy/cluster.sh" stop "$cluster" >/dev/null || true; }
-trap cleanup EXIT
-"$repo/deploy/cluster.sh" start "$cluster" --workers 2 --domain "$domain"
-"$repo/deploy/cluster.sh" wait "$cluster"
-# shellcheck disable=SC1091
-source "$cluster/env"
-wla3=$bin/wla3
+# shellcheck source=deploy/experiments/cluster-env.sh
+source "$repo/deploy/experiments/cluster-env.sh"
 
 # run_job NAME: submits specs/NAME.yaml once (a rerun follows the job already
 # submitted), waits for it and prints its artifact folder.

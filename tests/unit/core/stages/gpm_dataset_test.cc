@@ -131,6 +131,17 @@ TEST(GpmFamilyWeights, ParsingNamesTheBadEntry) {
   EXPECT_TRUE(GpmTrainModel::CheckFamilyWeights(human_only, {}).ok());
 }
 
+GpmSampling Shift(int px) {
+  GpmSampling s;
+  s.shift_px = px;
+  return s;
+}
+GpmSampling Colour(float c) {
+  GpmSampling s;
+  s.colour_jitter = c;
+  return s;
+}
+
 // A batch of one sample whose head frame is a gradient (value = x / 16 + y / 256) and
 // whose other cameras are absent.
 gpm::GpmBatch GradientBatch(const gpm::GpmOptions& o) {
@@ -151,7 +162,7 @@ TEST(GpmAugment, ShiftMovesEachFramePixelsWithinTheBoundAndRepeatsTheEdge) {
   std::set<std::pair<int, int>> shifts;
   for (uint64_t seed = 0; seed < 64; ++seed) {
     gpm::GpmBatch b = before;
-    AugmentGpmSample({.shift_px = 2}, seed, S, &b, 0);
+    AugmentGpmSample(Shift(2), seed, S, &b, 0);
     // The frame is the original moved by (dx, dy): recover them from one interior pixel.
     const float v = b.images[0][static_cast<size_t>(8 * S + 8)];
     const int dx = 8 - static_cast<int>(std::lround(std::floor(v * 16.0f)));
@@ -182,7 +193,7 @@ TEST(GpmAugment, ColourJitterScalesChannelsWithinTheBoundAndNothingIsTheIdentity
   EXPECT_EQ(same.images[0], before.images[0]);
   for (uint64_t seed = 0; seed < 16; ++seed) {
     gpm::GpmBatch b = before;
-    AugmentGpmSample({.colour_jitter = 0.2f}, seed, S, &b, 0);
+    AugmentGpmSample(Colour(0.2f), seed, S, &b, 0);
     EXPECT_NE(b.images[0], before.images[0]);
     for (size_t j = 0; j < b.images[0].size(); ++j) {
       const float x = before.images[0][j], y = b.images[0][j];
@@ -193,9 +204,9 @@ TEST(GpmAugment, ColourJitterScalesChannelsWithinTheBoundAndNothingIsTheIdentity
       ASSERT_GE(y, std::max(0.0f, 0.8f * x - 0.1f) - 1e-6f);
     }
   }
-  EXPECT_FALSE(GpmSampling{.shift_px = 8}.Validate(16).ok());  // half the frame
-  EXPECT_TRUE(GpmSampling{.shift_px = 7}.Validate(16).ok());
-  EXPECT_FALSE(GpmSampling{.colour_jitter = 1.5f}.Validate(16).ok());
+  EXPECT_FALSE(Shift(8).Validate(16).ok());  // half the frame
+  EXPECT_TRUE(Shift(7).Validate(16).ok());
+  EXPECT_FALSE(Colour(1.5f).Validate(16).ok());
 }
 
 }  // namespace
