@@ -20,7 +20,8 @@
 # hand when it is the figure of record) and OUT/wall.txt.
 #
 # Knobs (environment), defaults the recipe docs/gpm.md chose: DEMOS (40), OTHER (3),
-# VARIANT (full), MID_STEPS (8000), POST_STEPS (6000), EVAL_EPISODES (10),
+# VARIANT (full), MID_STEPS (8000), POST_STEPS (6000), MID_FAMILIES (g1=1,human=1: the
+# gpm_mid family_weights), EVAL_EPISODES (10),
 # FIT_EPISODES (5), CURVE_EPISODES (10, standard setting), SEED (1), CURVES (1; 0 skips
 # the curves). Binaries: WLA3_BIN_DIR (default build/bin). The job resumes where it
 # stopped when the script is run again on the same OUT (stages checkpoint; the cluster
@@ -41,6 +42,9 @@ eval_episodes=${EVAL_EPISODES:-10}
 fit_episodes=${FIT_EPISODES:-5}
 curve_episodes=${CURVE_EPISODES:-10}
 seed=${SEED:-1}
+# UMI's wrist camera shares the G1's hand_left patch embedding; with UMI in mid-training
+# the G1 policy succeeded half as often (docs/gpm.md "Training recipe").
+mid_families=${MID_FAMILIES:-g1=1,human=1}
 export WLA3_BIN_DIR=$bin OMP_WAIT_POLICY=passive
 mkdir -p "$out/specs" "$out/data"
 started=$(date +%s)
@@ -71,7 +75,7 @@ policy_stages() {
   - stage: gpm_mid
     world_size: {min: 1, max: 2}
     max_attempts: 3
-    options: {variant: $variant, data: "$data", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001}
+    options: {variant: $variant, data: "$data", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001, family_weights: "$mid_families"}
   - stage: gpm_post
     world_size: {min: 1, max: 2}
     max_attempts: 3
