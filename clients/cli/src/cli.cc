@@ -41,9 +41,9 @@ int64_t Int(const json& j, const char* key, int64_t def = 0) {
   return j[key].get<int64_t>();
 }
 
-// A number for a table cell: integers as they are, others with 1 decimal, except values
-// below 1 in magnitude (an RMSE of 0.049 rad, a loss of 0.06), which keep 3 significant
-// digits rather than reading as 0.0.
+// A number for a table cell or a progress metric: integers as they are, others with 1
+// decimal, except values below 1 in magnitude (an RMSE of 0.049 rad, a learning rate of
+// 3e-4), which keep 3 significant digits rather than reading as 0.0.
 std::string Cell(const json& v) {
   if (v.is_string()) return v.get<std::string>();
   if (v.is_number_integer()) return std::to_string(v.get<int64_t>());
@@ -74,19 +74,11 @@ std::string Duration(double secs) {
   return o.str();
 }
 
-// Progress metrics span orders of magnitude (a learning rate of 3e-4, a loss of 0.02, a
-// step time of 25 ms): three significant digits, not a fixed decimal.
 std::string MetricsText(const json& m) {
   std::string out;
   if (!m.is_object()) return out;
   for (auto it = m.begin(); it != m.end(); ++it) {
-    std::string value = Cell(it.value());
-    if (it.value().is_number_float()) {
-      std::ostringstream s;
-      s << std::setprecision(3) << it.value().get<double>();
-      value = s.str();
-    }
-    out += (out.empty() ? "" : " ") + it.key() + "=" + value;
+    out += (out.empty() ? "" : " ") + it.key() + "=" + Cell(it.value());
   }
   return out;
 }

@@ -68,10 +68,11 @@ OptionSchema Choice(std::string name, std::string def, std::vector<std::string> 
 }
 
 // The learning-rate schedule of a training stage (TrainingLoopOptions::schedule):
-// learning_rate is the peak of the cosine schedule.
-std::vector<OptionSchema> ScheduleOptions(const std::string& schedule) {
+// learning_rate is the peak of the cosine schedule. Constant by default, as the stages'
+// tests and recorded results were made.
+std::vector<OptionSchema> ScheduleOptions() {
   return {
-      Choice("lr_schedule", schedule, {"constant", "cosine"},
+      Choice("lr_schedule", "constant", {"constant", "cosine"},
              "Learning-rate schedule: constant (learning_rate throughout) or cosine (linear "
              "warm-up over warmup_steps to learning_rate, then cosine annealing to "
              "min_learning_rate at the last step)."),
@@ -135,7 +136,7 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
       Choice("overlap_exchange", "auto", {"auto", "on", "off"},
              "Gradient buckets exchanged during the backward pass; auto: between hosts only."),
   };
-  for (OptionSchema& o : ScheduleOptions("constant")) w.options.push_back(std::move(o));
+  for (OptionSchema& o : ScheduleOptions()) w.options.push_back(std::move(o));
   all->push_back(std::move(w));
 
   StageSchema a;
@@ -197,7 +198,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
   const std::string paths = " Relative paths are relative to the stage's artifact folder.";
   // Options every training stage of this family reads (gpm_training.cc).
   auto training = [&](int64_t steps, int64_t small_steps, int64_t batch, int64_t small_batch,
-                      double lr, const std::string& schedule) {
+                      double lr) {
     std::vector<OptionSchema> out{
         Int("steps", steps, 1, 10000000, "steps", "Optimiser steps.", {{"small", small_steps}}),
         Int("global_batch", batch, 1, 65536, "samples", "Samples per global batch.",
@@ -216,7 +217,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
         Choice("overlap_exchange", "auto", {"auto", "on", "off"},
                "Gradient buckets exchanged during the backward pass; auto: between hosts only."),
     };
-    for (OptionSchema& o : ScheduleOptions(schedule)) out.push_back(std::move(o));
+    for (OptionSchema& o : ScheduleOptions()) out.push_back(std::move(o));
     return out;
   };
   auto append = [](StageSchema* s, std::vector<OptionSchema> more) {
@@ -250,7 +251,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
       Int("eval_stride", 4, 1, 100000, "steps", "Held-out evaluation: every k-th step."),
       Int("eval_flow_steps", 10, 1, 1000, "steps", "Euler steps of held-out sampling."),
   };
-  append(&l, training(300, 2000, 16, 32, 1e-3, "constant"));
+  append(&l, training(300, 2000, 16, 32, 1e-3));
   all->push_back(std::move(l));
 
   auto policy = [&](StageSchema* s) {
@@ -302,7 +303,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
           "lacwm checkpoint's (baseline: 32). With LAC-WM it must equal the checkpoint's."),
   };
   policy(&m);
-  append(&m, training(300, 2000, 16, 32, 1e-3, "constant"));
+  append(&m, training(300, 2000, 16, 32, 1e-3));
   all->push_back(std::move(m));
 
   StageSchema p;
@@ -323,7 +324,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
       Int("eval_seed", 7, 0, 1000000000, "", "Seed of the evaluation noise."),
   };
   policy(&p);
-  append(&p, training(200, 1000, 16, 32, 5e-4, "constant"));
+  append(&p, training(200, 1000, 16, 32, 5e-4));
   all->push_back(std::move(p));
 }
 

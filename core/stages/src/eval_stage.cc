@@ -80,6 +80,17 @@ std::string Pct(double r) {
 constexpr uint8_t kColours[4][3] = {{66, 133, 244}, {219, 68, 55}, {244, 180, 0}, {15, 157, 88}};
 const char* kColourNames[4] = {"blue", "red", "yellow", "green"};
 
+// An episode as rank-<r>/episodes.json and report.json's episode_list hold it.
+json EpisodeJson(const EvalEpisode& e) {
+  return {{"task", e.task},   {"setting", e.setting}, {"seed", e.seed}, {"success", e.success},
+          {"steps", e.steps}, {"reason", e.reason},   {"fit", e.fit}};
+}
+EvalEpisode EpisodeFromJson(const json& e) {
+  return {e.value("task", ""),       e.value("setting", ""), e.value("seed", uint64_t{0}),
+          e.value("success", false), e.value("steps", 0),    e.value("reason", ""),
+          e.value("fit", false)};
+}
+
 }  // namespace
 
 int64_t ParseRejectedChunks(const std::string& output) {
@@ -415,14 +426,7 @@ class EvalStage final : public Stage {
     }
 
     json rows = json::array();
-    for (const auto& e : mine)
-      rows.push_back({{"task", e.task},
-                      {"setting", e.setting},
-                      {"seed", e.seed},
-                      {"success", e.success},
-                      {"steps", e.steps},
-                      {"reason", e.reason},
-                      {"fit", e.fit}});
+    for (const auto& e : mine) rows.push_back(EpisodeJson(e));
     // The attempt id guards rank 0 against a file left by an earlier attempt.
     const json mine_j = {{"attempt", ctx.attempt.attempt_id},
                          {"episodes", rows},
@@ -463,10 +467,7 @@ class EvalStage final : public Stage {
       } else if (!j["episodes"].empty()) {
         rejected_known = false;
       }
-      for (const auto& e : j["episodes"])
-        all.push_back({e.value("task", ""), e.value("setting", ""), e.value("seed", uint64_t{0}),
-                       e.value("success", false), e.value("steps", 0), e.value("reason", ""),
-                       e.value("fit", false)});
+      for (const auto& e : j["episodes"]) all.push_back(EpisodeFromJson(e));
     }
     std::vector<EvalEpisode> unseen, fit;
     for (const EvalEpisode& e : all) (e.fit ? fit : unseen).push_back(e);
@@ -513,14 +514,7 @@ class EvalStage final : public Stage {
       fit_md = fm.str();
     }
     json eps = json::array();
-    for (const auto& e : all)
-      eps.push_back({{"task", e.task},
-                     {"setting", e.setting},
-                     {"seed", e.seed},
-                     {"success", e.success},
-                     {"steps", e.steps},
-                     {"reason", e.reason},
-                     {"fit", e.fit}});
+    for (const auto& e : all) eps.push_back(EpisodeJson(e));
     report["episode_list"] = eps;
     const std::string md = EvalMarkdown(s);
     std::ostringstream legend;

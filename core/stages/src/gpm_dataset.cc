@@ -299,6 +299,21 @@ Status GpmSampling::Validate(int64_t image_size) const {
   return Status::Ok();
 }
 
+Expected<GpmSampling> ReadGpmSampling(const jobs::StageOptions& options,
+                                      const std::vector<gpm::PolicyEpisode>& episodes,
+                                      int64_t image_size, const std::string& stage) {
+  GpmSampling sampling;
+  Expected<FamilyWeights> weights = ParseFamilyWeights(options.GetString("family_weights"));
+  if (!weights.ok()) return weights.status().WithContext(stage);
+  sampling.family_weights = std::move(*weights);
+  WLA3_RETURN_IF_ERROR(
+      GpmTrainModel::CheckFamilyWeights(episodes, sampling.family_weights).WithContext(stage));
+  sampling.shift_px = static_cast<int>(options.GetInt("augment_shift"));
+  sampling.colour_jitter = static_cast<float>(options.GetFloat("augment_colour"));
+  WLA3_RETURN_IF_ERROR(sampling.Validate(image_size).WithContext(stage));
+  return sampling;
+}
+
 void AugmentGpmSample(const GpmSampling& sampling, uint64_t seed, int64_t size,
                       gpm::GpmBatch* batch, int64_t i) {
   const float c = sampling.colour_jitter;

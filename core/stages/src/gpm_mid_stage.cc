@@ -94,14 +94,8 @@ class GpmMidStage final : public Stage {
       WLA3_RETURN_IF_ERROR(LoadWorldModelInto(lacwm_path, &arena).WithContext("gpm_mid"));
     const std::string config = o.ConfigString();
     const int64_t global_batch = so.GetInt("global_batch");
-    GpmSampling sampling;
-    WLA3_ASSIGN_OR_RETURN(sampling.family_weights,
-                          ParseFamilyWeights(so.GetString("family_weights")));
-    WLA3_RETURN_IF_ERROR(
-        GpmTrainModel::CheckFamilyWeights(*train, sampling.family_weights).WithContext("gpm_mid"));
-    sampling.shift_px = static_cast<int>(so.GetInt("augment_shift"));
-    sampling.colour_jitter = static_cast<float>(so.GetFloat("augment_colour"));
-    WLA3_RETURN_IF_ERROR(sampling.Validate(o.image_size).WithContext("gpm_mid"));
+    WLA3_ASSIGN_OR_RETURN(const GpmSampling sampling,
+                          ReadGpmSampling(so, *train, o.image_size, "gpm_mid"));
     GpmTrainModel trainer(&*train, &model, &arena, ctx.attempt.seed, global_batch, sampling);
     StageTraining t;
     t.name = "gpm_mid";

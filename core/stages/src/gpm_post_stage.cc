@@ -68,14 +68,8 @@ class GpmPostStage final : public Stage {
     if (!train.ok()) return train.status().WithContext("gpm_post data");
     const std::string config = o.ConfigString();
     const int64_t global_batch = so.GetInt("global_batch");
-    GpmSampling sampling;
-    WLA3_ASSIGN_OR_RETURN(sampling.family_weights,
-                          ParseFamilyWeights(so.GetString("family_weights")));
-    WLA3_RETURN_IF_ERROR(
-        GpmTrainModel::CheckFamilyWeights(*train, sampling.family_weights).WithContext("gpm_post"));
-    sampling.shift_px = static_cast<int>(so.GetInt("augment_shift"));
-    sampling.colour_jitter = static_cast<float>(so.GetFloat("augment_colour"));
-    WLA3_RETURN_IF_ERROR(sampling.Validate(o.image_size).WithContext("gpm_post"));
+    WLA3_ASSIGN_OR_RETURN(const GpmSampling sampling,
+                          ReadGpmSampling(so, *train, o.image_size, "gpm_post"));
     GpmTrainModel trainer(&*train, &model, &arena, ctx.attempt.seed, global_batch, sampling);
     StageTraining t;
     t.name = "gpm_post";

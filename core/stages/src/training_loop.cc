@@ -43,13 +43,16 @@ LearningRateSchedule ParseLearningRateSchedule(const std::string& text) {
   return LearningRateSchedule::kConstant;
 }
 
+nn::WarmupCosineOptions TrainingLoopOptions::CosineOptions() const {
+  return {.peak_lr = learning_rate,
+          .min_lr = min_learning_rate,
+          .warmup_steps = warmup_steps,
+          .total_steps = steps};
+}
+
 float TrainingLoopOptions::LearningRateAt(int64_t step) const {
   if (schedule == LearningRateSchedule::kConstant) return learning_rate;
-  return nn::WarmupCosineSchedule({.peak_lr = learning_rate,
-                                   .min_lr = min_learning_rate,
-                                   .warmup_steps = warmup_steps,
-                                   .total_steps = steps})
-      .At(step);
+  return nn::WarmupCosineSchedule(CosineOptions()).At(step);
 }
 
 Status TrainingLoopOptions::Validate() const {
@@ -70,16 +73,18 @@ Status TrainingLoopOptions::Validate() const {
   if (!(learning_rate > 0.0f)) {
     return Status::InvalidArgument("TrainingLoopOptions::learning_rate must be > 0");
   }
+  std::string error;
   if (schedule == LearningRateSchedule::kCosine) {
+    // Stricter than the schedule's own rule: a warm-up that fills every step never anneals.
     if (warmup_steps < 0 || warmup_steps >= steps) {
       return Status::InvalidArgument("warmup_steps " + std::to_string(warmup_steps) +
                                      " must be in [0, steps " + std::to_string(steps) + ")");
     }
-    if (!(min_learning_rate >= 0.0f && min_learning_rate <= learning_rate)) {
-      return Status::InvalidArgument("min_learning_rate must be in [0, learning_rate]");
+    if (!CosineOptions().IsValid(&error)) {
+      return Status::InvalidArgument("lr_schedule cosine (learning_rate, min_learning_rate): " +
+                                     error);
     }
   }
-  std::string error;
   if (!adamw.IsValid(&error)) return Status::InvalidArgument(error);
   return membership.Validate();
 }
@@ -435,8 +440,9 @@ struct TrainingLoop::Impl {
     }
     // The reduced gradient has the same bits on every rank, so this decision is too.
     const bool finite = nn::GradsFinite(arena);
+    const float learning_rate = o.LearningRateAt(step);
     if (finite) {
-      opt.Step(o.LearningRateAt(step));
+      opt.Step(learning_rate);
       for (int b = 0; b < nb; ++b) {
         if (small[b] > 0.0f) {
           ema[b] = new_ema[b];
@@ -457,7 +463,7 @@ struct TrainingLoop::Impl {
     report.world = world;
     report.rank = rank;
     report.skipped = !finite;
-    report.learning_rate = o.LearningRateAt(report.step);
+    report.learning_rate = learning_rate;
     report.branch_loss = loss;
     report.ema = ema;
     report.compute_ms = Ms(t0, t1) + Ms(t2, t3) + Ms(t4, t5);

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "wla3/common/status.h"
+#include "wla3/jobs/stage_schema.h"
 #include "wla3/models/gpm/data.h"
 #include "wla3/models/gpm/gpm.h"
 #include "wla3/models/gpm/tokenizer.h"
@@ -130,6 +131,13 @@ struct GpmSampling {
   float colour_jitter = 0.0f;
   Status Validate(int64_t image_size) const;
 };
+
+// The sampling options of gpm_mid and gpm_post (family_weights, augment_shift,
+// augment_colour), checked against the episodes they will draw from and the model's
+// frame size. Errors: InvalidArgument / FailedPrecondition with `stage` in front.
+Expected<GpmSampling> ReadGpmSampling(const jobs::StageOptions& options,
+                                      const std::vector<gpm::PolicyEpisode>& episodes,
+                                      int64_t image_size, const std::string& stage);
 
 // Applies GpmSampling's shift and colour jitter to sample i of `batch` (frames of
 // `size` x `size`), every draw from `seed`. Identity with shift_px 0 and colour_jitter 0.

@@ -127,6 +127,8 @@ struct TrainingLoopOptions {
   float min_learning_rate = 0.0f;  // kCosine only. REQUIRES: 0 <= min <= learning_rate.
   // The rate of update `step` (zero-based) under this schedule.
   float LearningRateAt(int64_t step) const;
+  // The kCosine schedule as nn::WarmupCosineSchedule takes it.
+  nn::WarmupCosineOptions CosineOptions() const;
   nn::AdamWOptions adamw;
   // Steps between parameter-hash comparisons. Default: 10. REQUIRES: >= 1.
   int64_t hash_every = 10;
