@@ -301,6 +301,10 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
       Int("image_size", 0, 0, 512, "px",
           "Frames are resized to this square size (a multiple of the 8 px patch); 0: the "
           "lacwm checkpoint's (baseline: 32). With LAC-WM it must equal the checkpoint's."),
+      Int("keypoints", 0, 0, 64, "",
+          "Keypoints per camera of a convolutional stem with spatial softmax, fed to the VLM "
+          "as one token per camera beside the patch tokens (docs/gpm.md); 0: patches only. "
+          "gpm_post and the policy service take it from the checkpoint."),
   };
   policy(&m);
   append(&m, training(300, 2000, 16, 32, 1e-3));

@@ -44,6 +44,7 @@ class GpmMidStage final : public Stage {
     WLA3_ASSIGN_OR_RETURN(o.variant, gpm::ParseVariant(so.GetString("variant")));
     o.phase = gpm::Phase::kMid;
     if (so.GetInt("image_size") > 0) o.image_size = so.GetInt("image_size");
+    o.keypoints = so.GetInt("keypoints");
     const std::string lacwm_path = ResolvePath(dir, so.GetString("lacwm"));
     if (o.HasWorldModel()) {
       // Architecture and vocabulary come from the world model the policy reads.

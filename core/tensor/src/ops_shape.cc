@@ -1,4 +1,5 @@
 // Shape ops: reshape (aliasing), permute, concat, slice, index-select, patchify.
+#include <algorithm>
 #include <cstring>
 
 #include "internal.h"
@@ -229,6 +230,67 @@ Tensor Patchify(const Tensor& images, int patch) {
   const int64_t n = out.numel();
   for (int64_t o = 0; o < n; ++o) po[o] = px[map(o)];
   if (internal::ShouldRecord({&images})) RecordGather(out, images, map);
+  return out;
+}
+
+Tensor Im2Col(const Tensor& x, int kernel, int stride, int pad) {
+  WLA3_CHECK_EQ(x.rank(), 4) << "Im2Col wants [B, H, W, C], got " << x.shape().ToString();
+  const int64_t b = x.dim(0), h = x.dim(1), w = x.dim(2), c = x.dim(3);
+  const int64_t k = kernel, s = stride, p = pad;
+  WLA3_CHECK(k >= 1 && s >= 1 && p >= 0 && p < k && h + 2 * p >= k && w + 2 * p >= k)
+      << "Im2Col: kernel " << k << " stride " << s << " pad " << p << " on "
+      << x.shape().ToString();
+  const int64_t ho = (h + 2 * p - k) / s + 1, wo = (w + 2 * p - k) / s + 1, vec = k * k * c;
+  Tensor out = internal::NewTensor(Shape{b, ho * wo, vec});
+  // visit(row, f): for every kernel tap (dy, dx) of the windows in output row `row`
+  // (= bi * ho + oy), f(column offset, input offset or -1 in the padding): each tap is
+  // a run of c contiguous channels on both sides, channels-last.
+  auto visit = [=](int64_t row, auto&& f) {
+    const int64_t bi = row / ho, oy = row % ho;
+    for (int64_t ox = 0; ox < wo; ++ox) {
+      const int64_t col = (row * wo + ox) * vec;
+      for (int64_t dy = 0; dy < k; ++dy) {
+        const int64_t y = oy * s - p + dy;
+        for (int64_t dx = 0; dx < k; ++dx) {
+          const int64_t xx = ox * s - p + dx;
+          const bool inside = y >= 0 && y < h && xx >= 0 && xx < w;
+          f(col + (dy * k + dx) * c, inside ? ((bi * h + y) * w + xx) * c : int64_t{-1});
+        }
+      }
+    }
+  };
+  const float* px = x.data();
+  float* po = out.data();
+  const int64_t row_grain = std::max<int64_t>(1, internal::kElementwiseGrain / (wo * vec));
+  internal::ParallelFor(b * ho, row_grain, [&](int64_t first, int64_t end) {
+    for (int64_t row = first; row < end; ++row) {
+      visit(row, [&](int64_t o, int64_t i) {
+        if (i < 0) {
+          std::memset(po + o, 0, sizeof(float) * static_cast<size_t>(c));
+        } else {
+          std::memcpy(po + o, px + i, sizeof(float) * static_cast<size_t>(c));
+        }
+      });
+    }
+  });
+  if (internal::ShouldRecord({&x})) {
+    ImplPtr xi = x.impl(), oi = out.impl();
+    // Overlapping windows read one input element many times and their gradients add up;
+    // rows of one image overlap, images do not, so the scatter runs in parallel by image.
+    const int64_t image_grain = std::max<int64_t>(1, row_grain / ho);
+    internal::Record(out, {xi.get()}, [xi, oi, visit, b, ho, c, image_grain]() {
+      float* gx = internal::GradOf(xi);
+      const float* g = oi->grad;
+      internal::ParallelFor(b, image_grain, [&](int64_t first, int64_t end) {
+        for (int64_t row = first * ho; row < end * ho; ++row) {
+          visit(row, [&](int64_t o, int64_t i) {
+            if (i < 0) return;
+            for (int64_t ci = 0; ci < c; ++ci) gx[i + ci] += g[o + ci];
+          });
+        }
+      });
+    });
+  }
   return out;
 }
 

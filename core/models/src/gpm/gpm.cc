@@ -85,6 +85,8 @@ Status GpmOptions::Validate() const {
   if (image_size < 1 || patch < 1 || image_size % patch != 0) {
     return fail("image_size must be a positive multiple of patch");
   }
+  if (keypoints < 0 || keypoints > 64) return fail("keypoints must be in [0, 64]");
+  if (keypoints > 0 && image_size < 4) return fail("keypoints need image_size >= 4");
   if (dim < 1 || num_heads < 1 || dim % num_heads != 0) return fail("dim % num_heads != 0");
   if (expert_dim < 1 || expert_dim % num_heads != 0) return fail("expert_dim % num_heads != 0");
   if (vlm_layers < 1 || expert_layers < 1) return fail("layers must be >= 1");
@@ -107,6 +109,8 @@ std::string GpmOptions::ConfigString() const {
     << " vlm_layers=" << vlm_layers << " max_words=" << max_words << " sla_dim=" << sla_dim
     << " expert_dim=" << expert_dim << " expert_layers=" << expert_layers
     << " vocabulary=" << vocabulary;
+  // Written only when set, so that checkpoints without a stem keep their config.
+  if (keypoints > 0) s << " keypoints=" << keypoints;
   if (HasWorldModel()) s << " || " << world_model.ConfigString();
   return s.str();
 }
@@ -136,6 +140,8 @@ Expected<GpmOptions> GpmOptions::FromConfigString(const std::string& config) {
         o.image_size = std::stoll(v);
       else if (k == "patch")
         o.patch = std::stoll(v);
+      else if (k == "keypoints")
+        o.keypoints = std::stoll(v);
       else if (k == "dim")
         o.dim = std::stoll(v);
       else if (k == "num_heads")
@@ -202,6 +208,12 @@ GpmModel::GpmModel(nn::ParameterArena& arena, const GpmOptions& o) : options_(o)
     patch_[s] = nn::PatchEmbed(
         arena, "gpm.vlm.patch." + std::to_string(s),
         {.channels = 3, .height = o.image_size, .width = o.image_size, .patch = o.patch, .dim = D});
+    if (o.keypoints > 0) {
+      const std::string prefix = "gpm.vlm.keypoints." + std::to_string(s);
+      keypoint_stem_[s] = nn::KeypointEncoder(
+          arena, prefix, {.height = o.image_size, .width = o.image_size, .keypoints = o.keypoints});
+      keypoint_token_[s] = nn::Linear(arena, prefix + ".token", 2 * o.keypoints, D);
+    }
   }
   words_ = arena.Add("gpm.vlm.words", {o.vocabulary_size(), D}, nn::Init::Normal(0.0f, 0.02f));
   word_pos_ = arena.Add("gpm.vlm.word_pos", {o.max_words, D}, nn::Init::Normal(0.0f, 0.02f));
@@ -283,13 +295,23 @@ void GpmModel::SetLatentStatistics(const float* mean, const float* std) {
 GpmModel::Context GpmModel::Encode(const GpmBatch& b) const {
   const GpmOptions& o = options_;
   const int64_t n = b.n, S = o.image_size, P = o.patches(), W = o.max_words, D = o.dim;
+  const int64_t C = o.camera_tokens();
+  const bool keypoints = o.keypoints > 0;
   std::vector<Tensor> parts;
   std::vector<float> keep;
   const bool sem = o.HasSemantic();
-  const int64_t L = kNumCameraSlots * P + W + (sem ? 1 : 0);
+  const int64_t L = C + W + (sem ? 1 : 0);
   keep.assign(static_cast<size_t>(n * L), 0.0f);
+  std::array<Tensor, kNumCameraSlots> frames;
   for (int s = 0; s < kNumCameraSlots; ++s) {
-    parts.push_back(patch_[s].Forward(Tensor::FromVector({n, 3, S, S}, b.images[s])));
+    frames[s] = Tensor::FromVector({n, 3, S, S}, b.images[s]);
+    parts.push_back(patch_[s].Forward(frames[s]));
+  }
+  if (keypoints) {
+    for (int s = 0; s < kNumCameraSlots; ++s) {
+      Tensor kp = tensor::Reshape(keypoint_stem_[s].Forward(frames[s]), {n, 1, 2 * o.keypoints});
+      parts.push_back(keypoint_token_[s].Forward(kp));
+    }
   }
   Tensor w = tensor::Reshape(tensor::IndexSelect(arena_->View(words_), 0, b.words), {n, W, D});
   parts.push_back(tensor::Add(w, arena_->View(word_pos_)));
@@ -301,9 +323,10 @@ GpmModel::Context GpmModel::Encode(const GpmBatch& b) const {
     for (int s = 0; s < kNumCameraSlots; ++s) {
       const float present = b.camera_present[static_cast<size_t>(i * kNumCameraSlots + s)];
       for (int64_t p = 0; p < P; ++p) k[s * P + p] = present > 0.5f ? 1.0f : 0.0f;
+      if (keypoints) k[kNumCameraSlots * P + s] = present > 0.5f ? 1.0f : 0.0f;
     }
     for (int64_t j = 0; j < W; ++j) {
-      k[kNumCameraSlots * P + j] = b.words[static_cast<size_t>(i * W + j)] != Tokenizer::kPadId;
+      k[C + j] = b.words[static_cast<size_t>(i * W + j)] != Tokenizer::kPadId;
     }
     if (sem) k[L - 1] = 1.0f;
   }

@@ -8,6 +8,7 @@
 #include <functional>
 
 #include "wla3/nn/attention.h"
+#include "wla3/nn/conv.h"
 #include "wla3/nn/embedding.h"
 #include "wla3/tensor/rng.h"
 
@@ -152,6 +153,66 @@ TEST(Layers, PatchEmbedEqualsConvolutionAndHasGradients) {
   EXPECT_NEAR(out.data()[1 * 3 + 2], conv, 1e-5);
   EXPECT_EQ(0, CheckLayerGradients(
                    arena, [&](const Tensor& x) { return pe.Forward(x); }, img));
+}
+
+TEST(Layers, Conv2dEqualsDirectConvolutionAndHasGradients) {
+  ParameterArena arena(11);
+  Conv2d conv(arena, "c", {.in = 2, .out = 3, .kernel = 3, .stride = 2, .pad = 1});
+  Tensor x = Random({1, 5, 4, 2}, 12);  // [B, H, W, C]
+  Tensor y = conv.Forward(x);
+  EXPECT_EQ(y.shape(), (Shape{1, 3, 2, 3}));
+  // Output (1, 1), channel 2: the window centred on input (2, 2), computed by hand.
+  const float* w = arena.data() + arena.info(arena.Find("c.weight")).offset;
+  const float* b = arena.data() + arena.info(arena.Find("c.bias")).offset;
+  double direct = b[2];
+  for (int dy = 0; dy < 3; ++dy)
+    for (int dx = 0; dx < 3; ++dx)
+      for (int c = 0; c < 2; ++c) {
+        const int iy = 2 - 1 + dy, ix = 2 - 1 + dx;
+        direct += double(w[2 * 18 + (dy * 3 + dx) * 2 + c]) * x.data()[(iy * 4 + ix) * 2 + c];
+      }
+  EXPECT_NEAR(y.data()[(1 * 2 + 1) * 3 + 2], direct, 1e-5);
+  EXPECT_EQ(0, CheckLayerGradients(
+                   arena, [&](const Tensor& in) { return conv.Forward(in); }, x));
+}
+
+TEST(Layers, SpatialSoftmaxFindsAPeakToSubPixelPrecision) {
+  // One sharp peak at (x = 3, y = 1) of a 4 x 5 map, and a second keypoint split evenly
+  // between two neighbouring pixels: its expectation lies half-way between them.
+  std::vector<float> f(4 * 5 * 2, 0.0f);
+  f[(1 * 5 + 3) * 2 + 0] = 40.0f;
+  f[(2 * 5 + 0) * 2 + 1] = 40.0f;
+  f[(2 * 5 + 1) * 2 + 1] = 40.0f;
+  Tensor kp = SpatialSoftmax(Tensor::FromVector({1, 4, 5, 2}, f));
+  ASSERT_EQ(kp.shape(), (Shape{1, 2, 2}));
+  EXPECT_NEAR(kp.data()[0], -1.0f + 2.0f * 3 / 4, 1e-4);  // x of column 3 of 5
+  EXPECT_NEAR(kp.data()[1], -1.0f + 2.0f * 1 / 3, 1e-4);  // y of row 1 of 4
+  EXPECT_NEAR(kp.data()[2], -1.0f + 2.0f * 0.5f / 4, 1e-4);
+  EXPECT_NEAR(kp.data()[3], -1.0f + 2.0f * 2 / 3, 1e-4);
+  // A flat map: the centre.
+  Tensor flat = SpatialSoftmax(Tensor::Zeros({1, 3, 3, 1}));
+  EXPECT_NEAR(flat.data()[0], 0.0f, 1e-6);
+  EXPECT_NEAR(flat.data()[1], 0.0f, 1e-6);
+}
+
+TEST(Layers, KeypointEncoderShapesAndGradients) {
+  ParameterArena arena(13);
+  KeypointEncoder enc(arena, "kp",
+                      {.channels = 2, .height = 6, .width = 6, .widths = {3, 4}, .keypoints = 2});
+  EXPECT_EQ(enc.keypoints(), 2);
+  EXPECT_GE(arena.Find("kp.conv.0.weight"), 0);
+  EXPECT_GE(arena.Find("kp.conv.1.weight"), 0);
+  EXPECT_GE(arena.Find("kp.score.weight"), 0);
+  Tensor img = Random({2, 2, 6, 6}, 14);
+  Tensor kp = enc.Forward(img);
+  EXPECT_EQ(kp.shape(), (Shape{2, 2, 2}));
+  for (float v : kp.ToVector()) {
+    EXPECT_GE(v, -1.0f);
+    EXPECT_LE(v, 1.0f);
+  }
+  // eps below the smallest ReLU pre-activation, so that no difference straddles a kink.
+  EXPECT_EQ(0, CheckLayerGradients(
+                   arena, [&](const Tensor& x) { return enc.Forward(x); }, img, 1e-3));
 }
 
 TEST(Layers, TimeEmbeddingFilmAndAdaNorm) {

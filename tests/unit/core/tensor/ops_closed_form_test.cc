@@ -86,6 +86,22 @@ TEST(ClosedForm, PermuteConcatSliceIndexSelect) {
   EXPECT_EQ(Patchify(img, 2).ToVector(), (std::vector<float>{0, 1, 4, 5, 2, 3, 6, 7}));
 }
 
+TEST(ClosedForm, Im2ColWindowsWithPadding) {
+  // One 2x3 single-channel image, 2x2 windows, stride 1, pad 1: a 3x4 grid of windows,
+  // those on the border reading zeros.
+  Tensor img = Tensor::FromVector({1, 2, 3, 1}, {1, 2, 3, 4, 5, 6});
+  Tensor cols = Im2Col(img, 2, 1, 1);
+  EXPECT_EQ(cols.shape(), (Shape{1, 12, 4}));
+  const std::vector<float> v = cols.ToVector();
+  EXPECT_EQ(std::vector<float>(v.begin(), v.begin() + 4), (std::vector<float>{0, 0, 0, 1}));
+  // Window (1, 1) covers pixels (0..1, 0..1).
+  EXPECT_EQ(std::vector<float>(v.begin() + 20, v.begin() + 24), (std::vector<float>{1, 2, 4, 5}));
+  EXPECT_EQ(std::vector<float>(v.end() - 4, v.end()), (std::vector<float>{6, 0, 0, 0}));
+  // Two channels stay interleaved per pixel; stride 2 without padding halves the grid.
+  Tensor two = Tensor::FromVector({1, 2, 2, 2}, {1, 10, 2, 20, 3, 30, 4, 40});
+  EXPECT_EQ(Im2Col(two, 2, 2, 0).ToVector(), (std::vector<float>{1, 10, 2, 20, 3, 30, 4, 40}));
+}
+
 TEST(ClosedForm, SumMeanOverAxes) {
   Tensor x = Tensor::FromVector({2, 3}, {0, 1, 2, 3, 4, 5});
   EXPECT_EQ(Sum(x, {0}).ToVector(), (std::vector<float>{3, 5, 7}));

@@ -163,6 +163,11 @@ TEST(OpGradients, ShapeOps) {
                    {RandomTensor({2, 3, 2}, 98)}));
   EXPECT_EQ(0, ExpectGradientsMatch([](const V& x) { return Patchify(x[0], 2); },
                                     {RandomTensor({2, 2, 4, 6}, 99)}));
+  // Overlapping windows (stride < kernel) with padding: gradients of shared pixels add.
+  EXPECT_EQ(0, ExpectGradientsMatch([](const V& x) { return Im2Col(x[0], 3, 1, 1); },
+                                    {RandomTensor({2, 4, 5, 2}, 97)}));
+  EXPECT_EQ(0, ExpectGradientsMatch([](const V& x) { return Im2Col(x[0], 3, 2, 1); },
+                                    {RandomTensor({1, 5, 6, 3}, 96)}));
 }
 
 TEST(OpGradients, Reductions) {

@@ -70,6 +70,13 @@ Tensor IndexSelect(const Tensor& x, int axis, const std::vector<int64_t>& indice
 // order and each vector ordered (c, dy, dx) like a Conv2d weight [D, C, p, p].
 // REQUIRES: H and W divisible by p.
 Tensor Patchify(const Tensor& images, int patch);
+// Sliding windows of a channels-last image batch, the input of a convolution as one
+// GEMM: x [B, H, W, C] -> [B, Ho*Wo, k*k*C], windows in row-major order and each vector
+// ordered (dy, dx, c); Ho = (H + 2 pad - k) / stride + 1 (likewise Wo). Positions in the
+// zero padding read 0. Linear(Im2Col(x, k, s, p), weight [D, k*k*C], bias) is a Conv2d
+// whose output [B, Ho*Wo, D] is again channels-last.
+// REQUIRES: kernel, stride >= 1; 0 <= pad < kernel; H + 2 pad >= kernel (and W).
+Tensor Im2Col(const Tensor& x, int kernel, int stride, int pad);
 
 // ---- Reductions -------------------------------------------------------------------
 // Sum or mean over `axes` (each listed once). keepdim keeps reduced dims as size 1.

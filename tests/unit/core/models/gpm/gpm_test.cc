@@ -252,6 +252,70 @@ TEST(GpmModel, SlaTargetsAndPredictionsHaveTheSegmentFeatureShape) {
   EXPECT_FALSE(arena.info(arena.Find("gpm.wm.proj.weight")).frozen);
 }
 
+// The convolutional stem adds one token per camera slot: its parameters learn from the
+// frames, sampling through the cached expert plan still agrees with the reference, and
+// an absent camera's keypoint token is blocked like its patches.
+TEST(GpmModel, KeypointStemAddsOneTokenPerCameraThatLearnsFromTheFrames) {
+  GpmOptions o = Tiny(Variant::kBaseline, Phase::kMid);
+  EXPECT_EQ(std::string::npos, o.ConfigString().find("keypoints"));
+  o.keypoints = 4;
+  ASSERT_TRUE(o.Validate().ok()) << o.Validate().ToString();
+  EXPECT_EQ(3 * (4 + 1), o.camera_tokens());
+  Expected<GpmOptions> back = GpmOptions::FromConfigString(o.ConfigString());
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(4, back->keypoints);
+  GpmOptions bad = o;
+  bad.keypoints = 65;
+  EXPECT_FALSE(bad.Validate().ok());
+
+  nn::ParameterArena arena(5);
+  GpmModel model(arena, o);
+  for (const char* name : {"gpm.vlm.keypoints.0.conv.0.weight", "gpm.vlm.keypoints.2.score.weight",
+                           "gpm.vlm.keypoints.1.token.weight"}) {
+    EXPECT_GE(arena.Find(name), 0) << name;
+  }
+  Tokenizer tok = Tokenizer::Parse(o.vocabulary).value();
+  PolicyEpisode robot = MakeEpisode("agibot_g1", 10, 7, 8);
+  PolicyEpisode umi = MakeEpisode("umi_gripper", 10, 8, 8);  // hand_left camera only
+  GpmBatch b(o, 2);
+  FillGpmSample(model, tok, robot, 3, 1, &b, 0);
+  FillGpmSample(model, tok, umi, 3, 2, &b, 1);
+  ASSERT_EQ(0.0f, b.camera_present[1 * kNumCameraSlots + 0]);
+
+  arena.ZeroGrad();
+  {
+    tensor::Tape tape;
+    GpmLossSums l = GpmLosses(o, b, model.Forward(b));
+    tape.Backward(l.branch[kBranchRobot].numerator);
+  }
+  const nn::ParamInfo& stem = arena.info(arena.Find("gpm.vlm.keypoints.0.conv.0.weight"));
+  double grad = 0;
+  for (size_t i = 0; i < stem.size; ++i) grad += std::fabs(arena.grads()[stem.offset + i]);
+  EXPECT_GT(grad, 0.0) << "no gradient reaches the head camera's stem";
+
+  const std::vector<float> planned = model.Sample(b, 3).ToVector();
+  const std::vector<float> reference = model.SampleReference(b, 3).ToVector();
+  ASSERT_EQ(planned.size(), reference.size());
+  for (size_t i = 0; i < planned.size(); ++i) ASSERT_NEAR(planned[i], reference[i], 1e-4f) << i;
+
+  // The UMI sample (row 1) has no head camera: what its head frame holds does not matter
+  // beyond round-off, while the robot's (row 0) does.
+  const size_t frame = 3 * 16 * 16, row = 30 * 32;
+  auto max_change = [&](size_t first_pixel, size_t first_value) {
+    GpmBatch changed = b;
+    for (size_t i = first_pixel; i < first_pixel + frame; ++i) changed.images[0][i] = 1.0f;
+    tensor::NoGradGuard no_grad;
+    const std::vector<float> v0 = model.Forward(b).v_hat.ToVector();
+    const std::vector<float> v1 = model.Forward(changed).v_hat.ToVector();
+    float most = 0;
+    for (size_t i = first_value; i < first_value + row; ++i)
+      most = std::max(most, std::fabs(v0[i] - v1[i]));
+    return most;
+  };
+  EXPECT_LT(max_change(frame, row), 1e-5f);
+  EXPECT_GT(max_change(0, 0), 1e-3f);
+}
+
 // The loop reduces the model's counts and numerators; its branch losses and EMA must
 // follow the appendix equations from those global values, the same on 1 and 2 workers.
 TEST(GpmTraining, EmaFollowsGlobalBranchLossesAndIsIdenticalAcrossRanks) {

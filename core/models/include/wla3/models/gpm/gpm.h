@@ -11,10 +11,14 @@
 //   GpmLossSums l = GpmLosses(o, b, f);    // per-branch masked sums and counts
 //
 // VLM tokens, one sequence per sample (bidirectional; absent cameras and pad words are
-// blocked as keys): [ camera slot 0 patches | slot 1 | slot 2 | words | q_sem ]; each
-// camera slot has its own patch embedding; q_sem (mid-training of the full variant
-// only) is a learned token whose output feeds the SLA head P_sem -> c_hat_seg.
-// H^vlm is every VLM output token.
+// blocked as keys): [ camera slot 0 patches | slot 1 | slot 2 | keypoint tokens | words |
+// q_sem ]; each camera slot has its own patch embedding; q_sem (mid-training of the
+// full variant only) is a learned token whose output feeds the SLA head P_sem -> c_hat_seg.
+// With keypoints K > 0, each camera slot also has a convolutional stem with spatial
+// softmax (nn::KeypointEncoder) whose K image coordinates, flattened, are projected to
+// one token per slot: the visual tokenizer is ours to choose (the paper's VLM is
+// pretrained), and continuous keypoints locate a small object that the 8 px patches of
+// a 32 px frame blur. H^vlm is every VLM output token.
 //
 // Policy context H_pol = [ H^vlm ; LN(P_wm(H^wm)) ; P_state(r_pol) ] where H^wm is the
 // frozen LAC-WM's causal first-frame features of the primary camera and instruction
@@ -31,9 +35,9 @@
 //   full      + SLA (q_sem, P_sem, L_sem) in mid-training
 // Post-training (phase kPost) never has q_sem, the SLA head or L_sem.
 //
-// Parameters: "gpm.vlm.*", "gpm.sem.*" (q_sem and P_sem), "gpm.wm.*" (P_wm and its LN),
-// "gpm.expert.*", frozen "gpm.norm.*" (standardisation, travels with checkpoints) and,
-// with LAC-WM, the frozen "lacwm.*" (copied from the lacwm checkpoint).
+// Parameters: "gpm.vlm.*" (the stems "gpm.vlm.keypoints.<slot>.*"), "gpm.sem.*" (q_sem and P_sem),
+// "gpm.wm.*" (P_wm and its LN), "gpm.expert.*", frozen "gpm.norm.*" (standardisation, travels with
+// checkpoints) and, with LAC-WM, the frozen "lacwm.*" (copied from the lacwm checkpoint).
 //
 // Thread-safety: Forward may run concurrently on distinct threads only under
 // NoGradGuard. Sample and SampleReference may run concurrently on distinct threads:
@@ -50,6 +54,7 @@
 #include "wla3/models/gpm/inference.h"
 #include "wla3/models/lacwm/lacwm.h"
 #include "wla3/nn/attention.h"
+#include "wla3/nn/conv.h"
 #include "wla3/nn/embedding.h"
 #include "wla3/nn/layers.h"
 #include "wla3/nn/parameter_arena.h"
@@ -86,6 +91,9 @@ struct GpmOptions {
   // Camera frames are image_size x image_size. REQUIRES: divisible by patch.
   int64_t image_size = 32;
   int64_t patch = 8;
+  // Keypoints per camera of the convolutional stem; 0: patch tokens only.
+  // REQUIRES: 0 <= keypoints <= 64, and image_size >= 4 when keypoints > 0.
+  int64_t keypoints = 0;
   int64_t dim = 64;  // VLM width. REQUIRES: divisible by num_heads.
   int num_heads = 4;
   int vlm_layers = 2;
@@ -103,6 +111,8 @@ struct GpmOptions {
   bool HasSemantic() const { return variant == Variant::kFull && phase == Phase::kMid; }
   int64_t chunk_width() const { return HasLatentBranch() ? kLatentDim + kActionDim : kActionDim; }
   int64_t patches() const { return (image_size / patch) * (image_size / patch); }
+  // VLM tokens per sample before the words: every slot's patches and keypoint token.
+  int64_t camera_tokens() const { return kNumCameraSlots * (patches() + (keypoints > 0 ? 1 : 0)); }
   int64_t vocabulary_size() const;
 
   // tiny (dims 64, 2 + 2 layers) and small (dims 128, 4 + 3 layers).
@@ -229,6 +239,8 @@ class GpmModel {
   std::optional<lacwm::LacwmModel> wm_;
   // VLM.
   std::array<nn::PatchEmbed, kNumCameraSlots> patch_;
+  std::array<nn::KeypointEncoder, kNumCameraSlots> keypoint_stem_;  // keypoints > 0
+  std::array<nn::Linear, kNumCameraSlots> keypoint_token_;
   nn::ParamId words_ = -1, word_pos_ = -1, q_sem_ = -1;
   std::vector<nn::TransformerBlock> vlm_blocks_;
   nn::LayerNorm vlm_norm_;
