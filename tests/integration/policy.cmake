@@ -32,4 +32,7 @@ if(TARGET wla3_stages AND TARGET wla3-policy AND TARGET wla3-g1sim)
     LIBS wla3_stages wla3_test_support nlohmann_json::nlohmann_json
     LABELS integration TIMEOUT 150)
   add_dependencies(wla3_eval_stage_test wla3-policy wla3-g1sim)
+  if(TARGET wla3_make_gpm_checkpoint)
+    add_dependencies(wla3_eval_stage_test wla3_make_gpm_checkpoint)
+  endif()
 endif()

@@ -413,6 +413,17 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
           "fit_seed.. and report that fit beside the unseen seeds; 0: none."),
       Int("fit_seed", 0, 0, 1000000000, "",
           "First training seed of the fit episodes (the record stage's first seed)."),
+      Text("select_from", "",
+           "Checkpoint selection: a folder of step-<N>/ checkpoints (gpm_post's "
+           "checkpoints/); each, and `checkpoint` itself, runs select_episodes "
+           "standard-setting episodes per task on the validation seeds select_seed.., and the "
+           "best is evaluated (the later one on a tie). Empty: no selection."),
+      Int("select_episodes", 3, 1, 10000, "episodes",
+          "Validation episodes per task and candidate checkpoint."),
+      Int("select_seed", 500, 0, 1000000000, "",
+          "First validation seed: scene seeds of the training distribution that were not "
+          "recorded for training and are not evaluation or fit seeds (refused if they "
+          "overlap those)."),
       Int("flow_steps", 10, 1, 1000, "steps", "Euler steps per chunk."),
       rtc,
       Int("max_steps", 450, 1, 100000, "steps", "Control-step bound per episode."),

@@ -1,29 +1,18 @@
 #include "wla3/stages/eval_stage.h"
 
-#include <fcntl.h>
-#include <signal.h>
-#include <sys/file.h>
-#include <sys/prctl.h>
-#include <sys/stat.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <optional>
 #include <sstream>
-#include <thread>
 
-#include "child_process.h"
+#include "eval_runner.h"
 #include "g1_catalogue.h"
 #include "png_encoder.h"
-#include "wla3/common/hash.h"
+#include "wla3/common/check.h"
 
 namespace wla3::stages {
 namespace {
@@ -36,39 +25,6 @@ std::string Resolve(const std::string& base, const std::string& path) {
   return (std::filesystem::path(base) / path).lexically_normal().string();
 }
 
-// A DDS domain no other process on this host holds (the lock files of the test support
-// library, so that eval ranks, jobs and tests never share one). Held until destruction.
-class DomainLock {
- public:
-  ~DomainLock() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  Status Take(uint64_t salt) {
-    const std::string dir = "/tmp/wla3-test-domains";
-    ::mkdir(dir.c_str(), 0777);
-    ::chmod(dir.c_str(), 0777);
-    const int start = static_cast<int>(salt % 130);
-    for (int i = 0; i < 130; ++i) {
-      const int d = 100 + (start + i) % 130;
-      const std::string path = dir + "/" + std::to_string(d) + ".lock";
-      const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-      if (fd < 0) continue;
-      if (::flock(fd, LOCK_EX | LOCK_NB) == 0) {
-        fd_ = fd;
-        domain_ = d;
-        return Status::Ok();
-      }
-      ::close(fd);
-    }
-    return Status::Unavailable("eval: no free DDS domain in 100..229 on this host");
-  }
-  int domain() const { return domain_; }
-
- private:
-  int fd_ = -1;
-  int domain_ = -1;
-};
-
 std::string Pct(double r) {
   if (r < 0) return "–";
   std::ostringstream s;
@@ -79,17 +35,6 @@ std::string Pct(double r) {
 // Setting colours of the chart (listed in report.md).
 constexpr uint8_t kColours[4][3] = {{66, 133, 244}, {219, 68, 55}, {244, 180, 0}, {15, 157, 88}};
 const char* kColourNames[4] = {"blue", "red", "yellow", "green"};
-
-// An episode as rank-<r>/episodes.json and report.json's episode_list hold it.
-json EpisodeJson(const EvalEpisode& e) {
-  return {{"task", e.task},   {"setting", e.setting}, {"seed", e.seed}, {"success", e.success},
-          {"steps", e.steps}, {"reason", e.reason},   {"fit", e.fit}};
-}
-EvalEpisode EpisodeFromJson(const json& e) {
-  return {e.value("task", ""),       e.value("setting", ""), e.value("seed", uint64_t{0}),
-          e.value("success", false), e.value("steps", 0),    e.value("reason", ""),
-          e.value("fit", false)};
-}
 
 }  // namespace
 
@@ -244,7 +189,68 @@ Status WriteEvalChart(const EvalSummary& s, const std::string& path) {
   return WriteFileAtomic(path, EncodePng(w, h, img));
 }
 
+size_t BestCandidate(const std::vector<double>& macro) {
+  WLA3_CHECK(!macro.empty()) << "BestCandidate of no candidates";
+  size_t best = 0;
+  for (size_t c = 1; c < macro.size(); ++c)
+    if (macro[c] >= macro[best]) best = c;
+  return best;
+}
+
 namespace {
+
+// Candidates of checkpoint selection: every <select_from>/step-<N>/<name of checkpoint>,
+// in step order, then `checkpoint` itself (the final one) unless it is one of them.
+struct Candidate {
+  std::string checkpoint;
+  int64_t step = -1;  // -1: the final checkpoint
+};
+Expected<std::vector<Candidate>> ListCandidates(const std::string& folder,
+                                                const std::string& final_checkpoint) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec))
+    return Status::NotFound("eval: select_from " + folder + " is not a folder");
+  const std::string name = fs::path(final_checkpoint).filename().string();
+  std::vector<Candidate> out;
+  for (const fs::directory_entry& d : fs::directory_iterator(folder, ec)) {
+    const std::string dir = d.path().filename().string();
+    if (dir.rfind("step-", 0) != 0) continue;
+    int64_t step = -1;
+    try {
+      step = std::stoll(dir.substr(5));
+    } catch (...) {
+      continue;
+    }
+    const fs::path file = d.path() / name;
+    if (fs::is_regular_file(file, ec)) out.push_back({file.string(), step});
+  }
+  std::sort(out.begin(), out.end(),
+            [](const Candidate& a, const Candidate& b) { return a.step < b.step; });
+  const bool listed = std::any_of(out.begin(), out.end(), [&](const Candidate& c) {
+    return fs::equivalent(c.checkpoint, final_checkpoint, ec);
+  });
+  if (!listed) out.push_back({final_checkpoint, -1});
+  return out;
+}
+
+// Seeds [first, first + n) as "a–b".
+std::string SeedRange(uint64_t first, int n) {
+  return std::to_string(first) + "–" + std::to_string(first + static_cast<uint64_t>(n) - 1);
+}
+bool Overlap(uint64_t a, int na, uint64_t b, int nb) {
+  return na > 0 && nb > 0 && a < b + static_cast<uint64_t>(nb) && b < a + static_cast<uint64_t>(na);
+}
+
+// The cells of this rank among `all` (cell i belongs to rank i % world).
+template <typename T>
+std::vector<T> MyShare(const StageContext& ctx, const std::vector<T>& all) {
+  std::vector<T> mine;
+  for (size_t n = 0; n < all.size(); ++n)
+    if (static_cast<int>(n % static_cast<size_t>(ctx.attempt.world)) == ctx.attempt.rank)
+      mine.push_back(all[n]);
+  return mine;
+}
 
 class EvalStage final : public Stage {
  public:
@@ -256,186 +262,64 @@ class EvalStage final : public Stage {
     const std::vector<std::string> settings = SplitList(so.GetString("settings"), kAllSettings);
     const int episodes = static_cast<int>(so.GetInt("episodes"));
     const uint64_t seed = static_cast<uint64_t>(so.GetInt("seed"));
-    const double episode_timeout_s = so.GetFloat("episode_timeout_s");
-    const std::string bin = BinDir(so.GetString("bin_dir"));
+    const int fit_episodes = static_cast<int>(so.GetInt("fit_episodes"));
+    const uint64_t fit_seed = static_cast<uint64_t>(so.GetInt("fit_seed"));
+    const int select_episodes = static_cast<int>(so.GetInt("select_episodes"));
+    const uint64_t select_seed = static_cast<uint64_t>(so.GetInt("select_seed"));
     WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
+    EvalPolicy served{policy, policy == "gpm" ? Resolve(dir, so.GetString("checkpoint")) : ""};
+
+    // Checkpoint selection on validation seeds: scene seeds of the training distribution
+    // (standard setting) that are neither evaluation nor fit seeds.
+    std::vector<Candidate> candidates;
+    if (!so.GetString("select_from").empty()) {
+      if (policy != "gpm") return Status::InvalidArgument("eval: select_from needs policy gpm");
+      if (Overlap(select_seed, select_episodes, seed, episodes) ||
+          Overlap(select_seed, select_episodes, fit_seed, fit_episodes))
+        return Status::InvalidArgument(
+            "eval: the validation seeds " + SeedRange(select_seed, select_episodes) +
+            " (select_seed, select_episodes) overlap the evaluation seeds " +
+            SeedRange(seed, episodes) +
+            (fit_episodes > 0 ? " or the fit seeds " + SeedRange(fit_seed, fit_episodes) : ""));
+      WLA3_ASSIGN_OR_RETURN(
+          candidates, ListCandidates(Resolve(dir, so.GetString("select_from")), served.checkpoint));
+    }
 
     // The unseen-seed cells, then (fit_episodes > 0) one standard-setting cell per task on
     // the training seeds: fit and generalisation measured by the same loop.
-    const int fit_episodes = static_cast<int>(so.GetInt("fit_episodes"));
-    const uint64_t fit_seed = static_cast<uint64_t>(so.GetInt("fit_seed"));
-    struct Cell {
-      std::string task, setting;
-      uint64_t seed;
-      int episodes;
-      bool fit;
-    };
-    std::vector<Cell> all_cells;
+    std::vector<EvalCell> all_cells;
     for (const std::string& task : tasks)
       for (const std::string& setting : settings)
         all_cells.push_back({task, setting, seed, episodes, false});
     if (fit_episodes > 0)
       for (const std::string& task : tasks)
         all_cells.push_back({task, "standard", fit_seed, fit_episodes, true});
-    std::vector<Cell> cells;
-    int64_t total = 0;
-    for (size_t n = 0; n < all_cells.size(); ++n) {
-      if (static_cast<int>(n % static_cast<size_t>(ctx.attempt.world)) != ctx.attempt.rank)
-        continue;
-      cells.push_back(all_cells[n]);
-      total += all_cells[n].episodes;
+    const std::vector<EvalCell> cells = MyShare(ctx, all_cells);
+    // Selection cells: (candidate, task), shared round-robin like the others.
+    std::vector<std::pair<size_t, EvalCell>> select_cells;
+    for (size_t c = 0; c < candidates.size(); ++c)
+      for (const std::string& task : tasks)
+        select_cells.push_back({c, {task, "standard", select_seed, select_episodes, false}});
+    select_cells = MyShare(ctx, select_cells);
+    EvalProgress progress;
+    for (const EvalCell& c : cells) progress.total += c.episodes;
+    for (const auto& [c, cell] : select_cells) progress.total += cell.episodes;
+
+    json selection;
+    if (!candidates.empty()) {
+      WLA3_ASSIGN_OR_RETURN(selection, Select(ctx, candidates, select_cells, &progress));
+      served.checkpoint = selection["selected"].get<std::string>();
     }
 
-    std::vector<EvalEpisode> mine;
-    int64_t chunks_rejected = -1;  // by the service's output checks; -1: not known
-    if (!cells.empty()) {
-      DomainLock domain;
-      WLA3_RETURN_IF_ERROR(domain.Take(Hash64(ctx.attempt.attempt_id) ^ ::getpid()));
-      const std::string d = std::to_string(domain.domain());
-      std::unique_ptr<Child> server;
-      std::string ready;
-      if (policy == "expert") {
-        WLA3_ASSIGN_OR_RETURN(
-            server,
-            Child::Spawn(bin + "/wla3-g1sim", {"--domain", d, "--profile", "local", "expert-serve"},
-                         rank_dir + "/policy.log"));
-        ready = "expert-serve ready";
-      } else {
-        // Rejected chunks are logged at info: the log then says why a robot got nothing
-        // to execute.
-        std::vector<std::string> args = {"--domain",     d,
-                                         "--profile",    "local",
-                                         "--flow-steps", std::to_string(so.GetInt("flow_steps")),
-                                         "--rtc",        so.GetBool("rtc") ? "on" : "off",
-                                         "--seed",       std::to_string(seed),
-                                         "--log-level",  "info"};
-        if (policy == "zero") {
-          args.insert(args.end(), {"--policy", "zero"});
-        } else {
-          args.insert(args.end(), {"--checkpoint", Resolve(dir, so.GetString("checkpoint"))});
-        }
-        WLA3_ASSIGN_OR_RETURN(server,
-                              Child::Spawn(bin + "/wla3-policy", args, rank_dir + "/policy.log"));
-        ready = "wla3-policy ready";
-      }
-      const Deadline start_by = Deadline::InMillis(so.GetInt("start_timeout_ms"));
-      while (server->Output().find(ready) == std::string::npos) {
-        if (server->Poll())
-          return Status::FailedPrecondition("eval: the policy service exited with " +
-                                            std::to_string(*server->Poll()) + ": " +
-                                            server->Tail());
-        if (start_by.Expired())
-          return Status::Timeout("eval: the policy service was not ready within " +
-                                 std::to_string(so.GetInt("start_timeout_ms")) + " ms");
-        if (!ctx.cancel->SleepFor(std::chrono::milliseconds(50)))
-          return Status::Cancelled("eval: cancelled while starting the policy service");
-      }
-      ctx.reporter->Log("eval rank " + std::to_string(ctx.attempt.rank) + ": " + policy +
-                        " policy on DDS domain " + d + ", " + std::to_string(cells.size()) +
-                        " cells, " + std::to_string(total) + " episodes");
-      int cell_index = 0;
-      for (const Cell& c : cells) {
-        const std::string& task = c.task;
-        const std::string& setting = c.setting;
-        const std::string log =
-            rank_dir + "/run-" + std::to_string(cell_index++) + "-" + task + "-" + setting + ".log";
-        WLA3_ASSIGN_OR_RETURN(auto robot,
-                              Child::Spawn(bin + "/wla3-g1sim",
-                                           {"--domain",
-                                            d,
-                                            "--profile",
-                                            "local",
-                                            "run",
-                                            "--task",
-                                            task,
-                                            "--setting",
-                                            setting,
-                                            "--episodes",
-                                            std::to_string(c.episodes),
-                                            "--seed",
-                                            std::to_string(c.seed),
-                                            "--robot-id",
-                                            "eval-" + ctx.attempt.attempt_id + "-r" +
-                                                std::to_string(ctx.attempt.rank),
-                                            "--rate-hz",
-                                            std::to_string(so.GetFloat("rate_hz")),
-                                            "--max-steps",
-                                            std::to_string(so.GetInt("max_steps")),
-                                            "--episode-timeout-s",
-                                            std::to_string(episode_timeout_s),
-                                            "--size",
-                                            std::to_string(so.GetInt("image_size")),
-                                            "--policy-timeout-ms",
-                                            std::to_string(so.GetInt("policy_timeout_ms"))},
-                                           log));
-        const Deadline bound = Deadline::InMillis(
-            static_cast<int64_t>(c.episodes * (episode_timeout_s + 10) * 1000) + 60000);
-        std::vector<EvalEpisode> cell;
-        auto harvest = [&] {
-          cell.clear();
-          std::istringstream out(robot->Output());
-          std::string line;
-          EvalEpisode e;
-          while (std::getline(out, line))
-            if (ParseEpisodeLine(line, &e)) {
-              e.fit = c.fit;
-              cell.push_back(e);
-            }
-          ctx.reporter->Progress(
-              static_cast<int64_t>(mine.size() + cell.size()), total,
-              {{"successes",
-                static_cast<double>(std::count_if(
-                    cell.begin(), cell.end(), [](const EvalEpisode& x) { return x.success; }))}});
-        };
-        std::optional<int> rc;
-        while (!(rc = robot->Poll())) {
-          if (bound.Expired())
-            return Status::Timeout("eval: " + task + "/" + setting +
-                                   " did not finish in time: " + robot->Tail());
-          if (server->Poll())
-            return Status::Unavailable("eval: the policy service died (exit " +
-                                       std::to_string(*server->Poll()) + "): " + server->Tail());
-          if (!ctx.cancel->SleepFor(std::chrono::milliseconds(200)))
-            return Status::Cancelled("eval: cancelled during " + task + "/" + setting);
-          harvest();
-        }
-        harvest();
-        if (*rc != 0 && *rc != 1) {
-          // The robot gave up (no usable chunk within policy_timeout_ms): the episodes it
-          // did not finish count as failures, the evaluation goes on.
-          if (server->Poll() || *rc != 3)
-            return Status::Internal("eval: wla3-g1sim run exited with " + std::to_string(*rc) +
-                                    " on " + task + "/" + setting + ": " + robot->Tail());
-          ctx.reporter->Log("eval: " + task + "/" + setting + ": the robot got no usable chunk; " +
-                            std::to_string(c.episodes - static_cast<int>(cell.size())) +
-                            " episodes count as failures");
-          for (int i = static_cast<int>(cell.size()); i < c.episodes; ++i)
-            cell.push_back({task, setting, c.seed + static_cast<uint64_t>(i), false, 0,
-                            "no_usable_chunk", c.fit});
-        }
-        mine.insert(mine.end(), cell.begin(), cell.end());
-      }
-      server->Terminate();
-      for (int i = 0; i < 50 && !server->Poll(); ++i)
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      if (policy != "expert") {
-        chunks_rejected = ParseRejectedChunks(server->Output());
-        if (chunks_rejected < 0)
-          ctx.reporter->Log("eval: the policy service printed no stop line; refusals unknown");
-      }
-    }
-
-    json rows = json::array();
-    for (const auto& e : mine) rows.push_back(EpisodeJson(e));
-    // The attempt id guards rank 0 against a file left by an earlier attempt.
-    const json mine_j = {{"attempt", ctx.attempt.attempt_id},
-                         {"episodes", rows},
-                         {"chunks_rejected", chunks_rejected}};
-    WLA3_RETURN_IF_ERROR(WriteFileAtomic(rank_dir + "/episodes.json", mine_j.dump(1)));
-    const int my_ok = static_cast<int>(
-        std::count_if(mine.begin(), mine.end(), [](const EvalEpisode& e) { return e.success; }));
+    WLA3_ASSIGN_OR_RETURN(EvalRun run, RunEvalCells(ctx, served, cells, "run", &progress));
+    WLA3_RETURN_IF_ERROR(WriteAttemptFile(
+        ctx, rank_dir + "/episodes.json",
+        {{"episodes", EpisodesJson(run.episodes)}, {"chunks_rejected", run.chunks_rejected}}));
+    const int my_ok = static_cast<int>(std::count_if(
+        run.episodes.begin(), run.episodes.end(), [](const EvalEpisode& e) { return e.success; }));
     if (ctx.attempt.rank != 0) {
-      json r = {{"rank", ctx.attempt.rank}, {"episodes", mine.size()}, {"successes", my_ok}};
+      json r = {
+          {"rank", ctx.attempt.rank}, {"episodes", run.episodes.size()}, {"successes", my_ok}};
       return r.dump();
     }
 
@@ -443,37 +327,24 @@ class EvalStage final : public Stage {
     std::vector<EvalEpisode> all;
     int64_t rejected_total = 0;
     bool rejected_known = true;
-    const Deadline wait_all = Deadline::InMillis(so.GetInt("gather_timeout_ms"));
     for (int r = 0; r < ctx.attempt.world; ++r) {
       const std::string f = dir + "/rank-" + std::to_string(r) + "/episodes.json";
-      json j;
-      for (;;) {
-        if (std::filesystem::exists(f)) {
-          WLA3_ASSIGN_OR_RETURN(std::string text, ReadFile(f));
-          j = json::parse(text, nullptr, false);
-          if (!j.is_object() || !j.contains("episodes") || !j["episodes"].is_array())
-            return Status::Corruption("eval: " + f + " is not an episodes file");
-          if (j.value("attempt", "") == ctx.attempt.attempt_id) break;
-        }
-        if (wait_all.Expired())
-          return Status::Timeout("eval: rank " + std::to_string(r) + " wrote no " + f +
-                                 " for attempt " + ctx.attempt.attempt_id);
-        if (!ctx.cancel->SleepFor(std::chrono::milliseconds(200)))
-          return Status::Cancelled("eval: cancelled while gathering the ranks' episodes");
-      }
+      WLA3_ASSIGN_OR_RETURN(json j, WaitForAttemptFile(ctx, f));
+      if (!j.contains("episodes") || !j["episodes"].is_array())
+        return Status::Corruption("eval: " + f + " is not an episodes file");
       const int64_t rejected = j.value("chunks_rejected", int64_t{-1});
       if (rejected >= 0) {
         rejected_total += rejected;
       } else if (!j["episodes"].empty()) {
         rejected_known = false;
       }
-      for (const auto& e : j["episodes"]) all.push_back(EpisodeFromJson(e));
+      for (const EvalEpisode& e : EpisodesFromJson(j["episodes"])) all.push_back(e);
     }
     std::vector<EvalEpisode> unseen, fit;
     for (const EvalEpisode& e : all) (e.fit ? fit : unseen).push_back(e);
     const EvalSummary s = SummariseEval(unseen);
     json report = {{"policy", policy},
-                   {"checkpoint", policy == "gpm" ? Resolve(dir, so.GetString("checkpoint")) : ""},
+                   {"checkpoint", served.checkpoint},
                    {"flow_steps", so.GetInt("flow_steps")},
                    {"rtc", so.GetBool("rtc")},
                    {"seeds", {seed, seed + static_cast<uint64_t>(episodes) - 1}},
@@ -484,6 +355,10 @@ class EvalStage final : public Stage {
                    // Chunks the policy service refused to publish (output checks), over
                    // every rank; null when a service did not say.
                    {"chunks_rejected", rejected_known ? json(rejected_total) : json(nullptr)}};
+    if (!selection.is_null()) {
+      selection.erase("attempt");
+      report["selection"] = selection;
+    }
     json per_task = json::object(), per_setting = json::object(), cells_j = json::object();
     for (size_t t = 0; t < s.tasks.size(); ++t) {
       per_task[s.tasks[t]] = s.task_rate[t];
@@ -507,24 +382,23 @@ class EvalStage final : public Stage {
                        {"macro", f.macro},
                        {"per_task", fit_task}};
       std::ostringstream fm;
-      fm << "\nFit: success rate (%) on the training seeds " << fit_seed << "–"
-         << fit_seed + fit_episodes - 1 << " (" << fit_episodes
+      fm << "\nFit: success rate (%) on the training seeds " << SeedRange(fit_seed, fit_episodes)
+         << " (" << fit_episodes
          << " per task, standard setting), beside the unseen seeds above:\n\n"
          << EvalMarkdown(f);
       fit_md = fm.str();
     }
-    json eps = json::array();
-    for (const auto& e : all) eps.push_back(EpisodeJson(e));
-    report["episode_list"] = eps;
+    report["episode_list"] = EpisodesJson(all);
     const std::string md = EvalMarkdown(s);
     std::ostringstream legend;
     legend << "\nSuccess rate (%) of `" << policy << "` over " << episodes
-           << " seeded episodes per cell (seeds " << seed << "–" << seed + episodes - 1
+           << " seeded episodes per cell (seeds " << SeedRange(seed, episodes)
            << "); macro = mean over tasks. report.png bars per setting:";
     for (size_t k = 0; k < s.settings.size(); ++k)
       legend << " " << s.settings[k] << " = " << kColourNames[k % 4]
              << (k + 1 < s.settings.size() ? "," : ";");
     legend << " black line = macro-average.\n";
+    if (!selection.is_null()) legend << SelectionMarkdown(selection);
     WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/report.json", report.dump(1)));
     WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/report.md", md + legend.str() + fit_md));
     WLA3_RETURN_IF_ERROR(WriteEvalChart(s, dir + "/report.png"));
@@ -542,8 +416,88 @@ class EvalStage final : public Stage {
       row[s.settings[k] + "_pct"] = std::round(1000 * s.setting_rate[k]) / 10;
     if (report.contains("fit"))
       row["fit_macro_pct"] = std::round(1000 * report["fit"]["macro"].get<double>()) / 10;
+    if (!selection.is_null()) row["selected_step"] = selection["selected_step"];
     row["report"] = dir + "/report.md";
     return row.dump();
+  }
+
+ private:
+  // Runs this rank's selection cells (one policy service per candidate), gathers every
+  // rank's on rank 0, which picks the candidate with the highest macro success (the
+  // later one on a tie: more training for the same result) and writes select.json; the
+  // other ranks wait for that file. Returns its content.
+  static Expected<json> Select(StageContext& ctx, const std::vector<Candidate>& candidates,
+                               const std::vector<std::pair<size_t, EvalCell>>& my_cells,
+                               EvalProgress* progress) {
+    const std::string dir = ctx.attempt.artifact_dir;
+    WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
+    json mine = json::array();
+    for (size_t c = 0; c < candidates.size(); ++c) {
+      std::vector<EvalCell> cells;
+      for (const auto& [index, cell] : my_cells)
+        if (index == c) cells.push_back(cell);
+      if (cells.empty()) continue;
+      WLA3_ASSIGN_OR_RETURN(EvalRun run, RunEvalCells(ctx, {"gpm", candidates[c].checkpoint}, cells,
+                                                      "select-" + std::to_string(c), progress));
+      mine.push_back({{"candidate", c}, {"episodes", EpisodesJson(run.episodes)}});
+    }
+    WLA3_RETURN_IF_ERROR(WriteAttemptFile(ctx, rank_dir + "/select.json", {{"runs", mine}}));
+    const std::string chosen = dir + "/select.json";
+    if (ctx.attempt.rank != 0) return WaitForAttemptFile(ctx, chosen);
+
+    std::vector<std::vector<EvalEpisode>> per_candidate(candidates.size());
+    for (int r = 0; r < ctx.attempt.world; ++r) {
+      const std::string f = dir + "/rank-" + std::to_string(r) + "/select.json";
+      WLA3_ASSIGN_OR_RETURN(json j, WaitForAttemptFile(ctx, f));
+      for (const json& run : j.value("runs", json::array())) {
+        const size_t c = run.value("candidate", candidates.size());
+        if (c >= candidates.size()) return Status::Corruption("eval: " + f + ": bad candidate");
+        for (const EvalEpisode& e : EpisodesFromJson(run["episodes"]))
+          per_candidate[c].push_back(e);
+      }
+    }
+    json table = json::array();
+    std::vector<double> macro;
+    for (size_t c = 0; c < candidates.size(); ++c) {
+      const EvalSummary s = SummariseEval(per_candidate[c]);
+      macro.push_back(s.macro);
+      table.push_back({{"checkpoint", candidates[c].checkpoint},
+                       {"step", candidates[c].step >= 0 ? json(candidates[c].step) : json(nullptr)},
+                       {"episodes", s.episodes},
+                       {"successes", s.successes},
+                       {"macro", s.macro}});
+    }
+    const size_t best = BestCandidate(macro);
+    const double best_macro = macro[best];
+    const int n = static_cast<int>(ctx.options.GetInt("select_episodes"));
+    const uint64_t first = static_cast<uint64_t>(ctx.options.GetInt("select_seed"));
+    json doc = {{"setting", "standard"},
+                {"seeds", {first, first + static_cast<uint64_t>(n) - 1}},
+                {"episodes_per_task", n},
+                {"candidates", table},
+                {"selected", candidates[best].checkpoint},
+                {"selected_step", table[best]["step"]},
+                {"selected_macro", best_macro}};
+    ctx.reporter->Log("eval: selected " + candidates[best].checkpoint + " (" + Pct(best_macro) +
+                      " % on validation seeds " + SeedRange(first, n) + ")");
+    WLA3_RETURN_IF_ERROR(WriteAttemptFile(ctx, chosen, doc));
+    doc["attempt"] = ctx.attempt.attempt_id;
+    return doc;
+  }
+
+  static std::string SelectionMarkdown(const json& selection) {
+    std::ostringstream m;
+    const auto seeds = selection["seeds"];
+    m << "\nCheckpoint selected on validation seeds " << seeds[0].get<uint64_t>() << "–"
+      << seeds[1].get<uint64_t>() << " (" << selection["episodes_per_task"].get<int>()
+      << " per task, standard setting; neither training nor evaluation seeds):\n\n"
+      << "| step | validation success % | |\n| --- | --- | --- |\n";
+    for (const json& c : selection["candidates"]) {
+      const bool chosen = c["checkpoint"] == selection["selected"];
+      m << "| " << (c["step"].is_null() ? std::string("final") : c["step"].dump()) << " | "
+        << Pct(c["macro"].get<double>()) << " | " << (chosen ? "**selected**" : "") << " |\n";
+    }
+    return m.str();
   }
 };
 

@@ -75,6 +75,13 @@ TEST(EvalSummary, CountsRefusalsFromTheServicesStopLineOnly) {
   EXPECT_EQ(ParseRejectedChunks("robot r1 chunk rejected: jump\n"), -1);  // no stop line
 }
 
+TEST(EvalSummary, TheBestCandidateIsTheHighestAndTheLaterOnATie) {
+  EXPECT_EQ(BestCandidate({0.1, 0.3, 0.2}), 1u);
+  EXPECT_EQ(BestCandidate({0.3, 0.1, 0.3}), 2u);
+  EXPECT_EQ(BestCandidate({0.0, 0.0, 0.0}), 2u);
+  EXPECT_EQ(BestCandidate({0.5}), 0u);
+}
+
 TEST(EvalSummary, WritesAPngBarChart) {
   testing::TempDir dir("eval-png");
   const EvalSummary s =
@@ -151,6 +158,109 @@ TEST(EvalStage, RunsSeededEpisodesThroughTheDdsLoopAndWritesTheReport) {
   for (const auto& l : reporter.lines)
     table_logged |= l.find("**0.0** (macro)") != std::string::npos;
   EXPECT_TRUE(table_logged);
+}
+
+// Options of the eval stage with the schema's defaults and a short episode.
+jobs::StageOptions ShortEval() {
+  const jobs::StageSchema* schema = jobs::FindStageSchema("eval");
+  jobs::StageOptions o;
+  for (const jobs::OptionSchema& opt : schema->options) o.Set(opt.name, opt.DefaultFor("tiny"));
+  o.Set("tasks", std::string("eraser"));
+  o.Set("settings", std::string("standard"));
+  o.Set("episodes", int64_t{1});
+  o.Set("max_steps", int64_t{10});
+  o.Set("bin_dir", testing::BinDir());
+  return o;
+}
+
+Expected<std::string> RunEval(const std::string& dir, const jobs::StageOptions& o,
+                              testing::RecordingReporter* reporter) {
+  auto stage = StageRegistry::Builtin().Create("eval");
+  if (!stage.ok()) return stage.status();
+  CancellationToken cancel;
+  StageContext ctx;
+  ctx.attempt.job_id = "job-select";
+  ctx.attempt.attempt_id = "job-select.s0.a0";
+  ctx.attempt.stage_kind = "eval";
+  ctx.attempt.artifact_dir = dir;
+  ctx.options = o;
+  ctx.reporter = reporter;
+  ctx.cancel = &cancel;
+  return (*stage)->Run(ctx);
+}
+
+// Checkpoint selection with real gpm_post checkpoints (untrained, so every candidate
+// scores 0 and the tie goes to the final one): every candidate runs on the validation
+// seeds through its own policy service, and the report names the selected checkpoint.
+TEST(EvalStage, SelectsACheckpointOnValidationSeedsBeforeTheEvaluation) {
+  testing::TempDir dir("eval-select");
+  const std::string post = dir.File("post");
+  std::vector<std::string> files = {post + "/checkpoints/step-1/gpm_post.ckpt",
+                                    post + "/checkpoints/step-2/gpm_post.ckpt",
+                                    post + "/gpm_post.ckpt"};
+  for (size_t i = 0; i < files.size(); ++i) {
+    std::filesystem::create_directories(std::filesystem::path(files[i]).parent_path());
+    auto made = testing::RunProcess(
+        testing::Command(testing::BinDir() + "/wla3_make_gpm_checkpoint",
+                         {"--preset", "tiny", "--out", files[i], "--seed", std::to_string(i + 1)}),
+        Deadline::InMillis(60000));
+    ASSERT_TRUE(made.ok());
+    ASSERT_EQ(made->exit_code, 0) << made->output;
+  }
+  std::filesystem::create_directories(post + "/checkpoints/step-3");  // no checkpoint: skipped
+  jobs::StageOptions o = ShortEval();
+  o.Set("policy", std::string("gpm"));
+  o.Set("checkpoint", files[2]);
+  o.Set("select_from", post + "/checkpoints");
+  o.Set("select_episodes", int64_t{1});
+  testing::RecordingReporter reporter;
+  Expected<std::string> row = RunEval(dir.File("eval"), o, &reporter);
+  ASSERT_TRUE(row.ok()) << row.status().ToString();
+  EXPECT_EQ(nlohmann::json::parse(*row)["selected_step"], nullptr);  // the final one
+  std::ifstream jf(dir.File("eval/report.json"));
+  const nlohmann::json report = nlohmann::json::parse(jf);
+  ASSERT_TRUE(report.contains("selection")) << report.dump(1);
+  const nlohmann::json& sel = report["selection"];
+  ASSERT_EQ(sel["candidates"].size(), 3u);
+  EXPECT_EQ(sel["candidates"][0]["step"], 1);
+  EXPECT_EQ(sel["candidates"][1]["step"], 2);
+  EXPECT_EQ(sel["candidates"][2]["step"], nullptr);
+  for (const auto& c : sel["candidates"]) EXPECT_EQ(c["episodes"], 1);
+  EXPECT_EQ(sel["seeds"], nlohmann::json::array({500, 500}));
+  EXPECT_EQ(sel["selected"], files[2]);
+  EXPECT_EQ(report["checkpoint"], files[2]);
+  EXPECT_EQ(report["episodes"], 1);  // the evaluation itself, validation episodes apart
+  EXPECT_EQ(report["episode_list"][0]["seed"], 1000);
+  EXPECT_TRUE(std::filesystem::exists(dir.File("eval/select.json")));
+  EXPECT_EQ(reporter.last_total, 4);  // 3 candidates x 1 task, then 1 evaluation episode
+  std::ifstream mf(dir.File("eval/report.md"));
+  const std::string md((std::istreambuf_iterator<char>(mf)), std::istreambuf_iterator<char>());
+  EXPECT_NE(md.find("Checkpoint selected on validation seeds 500–500"), std::string::npos) << md;
+  EXPECT_NE(md.find("| final | 0.0 | **selected** |"), std::string::npos) << md;
+}
+
+TEST(EvalStage, RefusesValidationSeedsThatOverlapTheEvaluationOrAMissingFolder) {
+  testing::TempDir dir("eval-select-bad");
+  jobs::StageOptions o = ShortEval();
+  o.Set("policy", std::string("gpm"));
+  o.Set("checkpoint", dir.File("gpm_post.ckpt"));
+  o.Set("select_from", dir.File("checkpoints"));
+  o.Set("select_seed", int64_t{1000});
+  testing::RecordingReporter reporter;
+  Expected<std::string> row = RunEval(dir.File("eval"), o, &reporter);
+  ASSERT_FALSE(row.ok());
+  EXPECT_EQ(row.status().code(), Code::kInvalidArgument);
+  EXPECT_NE(row.status().message().find("validation seeds 1000–1002"), std::string::npos)
+      << row.status().ToString();
+  o.Set("select_seed", int64_t{500});
+  row = RunEval(dir.File("eval"), o, &reporter);
+  ASSERT_FALSE(row.ok());
+  EXPECT_NE(row.status().message().find("is not a folder"), std::string::npos)
+      << row.status().ToString();
+  o.Set("policy", std::string("zero"));
+  row = RunEval(dir.File("eval"), o, &reporter);
+  ASSERT_FALSE(row.ok());
+  EXPECT_NE(row.status().message().find("select_from needs policy gpm"), std::string::npos);
 }
 
 }  // namespace

@@ -20,6 +20,14 @@
 // holds them under "fit" and report.md as a second table, so that fit (training seeds)
 // and generalisation (unseen seeds) are read side by side; the rates above count only
 // the unseen seeds.
+// With select_from set (policy gpm), the stage first selects the checkpoint it evaluates:
+// each candidate (every select_from/step-<N>/<checkpoint's file name>, in step order,
+// then `checkpoint` itself) runs select_episodes standard-setting episodes per task on
+// the validation seeds select_seed.. (cells shared round-robin, one policy service per
+// candidate and rank); rank 0 picks BestCandidate of their macro rates and writes
+// <artifact_dir>/select.json, which the other ranks wait for; report.json then names the
+// selected checkpoint and holds the table under "selection". Validation seeds that
+// overlap the evaluation or fit seeds are refused.
 // Rank 0's result row holds the per-task, per-setting and macro rates (%), which
 // `wla3 watch` prints as the stage's result table; the table is also logged.
 #pragma once
@@ -61,6 +69,10 @@ bool ParseEpisodeLine(const std::string& line, EvalEpisode* e);
 // The chunks a policy service refused (its output checks), from the "wla3-policy
 // stopped: ... rejected N ..." line it prints on exit; -1 without that line.
 int64_t ParseRejectedChunks(const std::string& output);
+
+// The index of the highest validation rate, the later one on a tie (more training for
+// the same result). REQUIRES: !macro.empty().
+size_t BestCandidate(const std::vector<double>& macro);
 
 std::unique_ptr<Stage> MakeEvalStage();
 

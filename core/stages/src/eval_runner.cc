@@ -1,0 +1,251 @@
+#include "eval_runner.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "child_process.h"
+#include "wla3/common/hash.h"
+
+namespace wla3::stages {
+namespace {
+
+using json = nlohmann::json;
+
+// A DDS domain no other process on this host holds (the lock files of the test support
+// library, so that eval ranks, jobs and tests never share one). Held until destruction.
+class DomainLock {
+ public:
+  ~DomainLock() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  Status Take(uint64_t salt) {
+    const std::string dir = "/tmp/wla3-test-domains";
+    ::mkdir(dir.c_str(), 0777);
+    ::chmod(dir.c_str(), 0777);
+    const int start = static_cast<int>(salt % 130);
+    for (int i = 0; i < 130; ++i) {
+      const int d = 100 + (start + i) % 130;
+      const std::string path = dir + "/" + std::to_string(d) + ".lock";
+      const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+      if (fd < 0) continue;
+      if (::flock(fd, LOCK_EX | LOCK_NB) == 0) {
+        fd_ = fd;
+        domain_ = d;
+        return Status::Ok();
+      }
+      ::close(fd);
+    }
+    return Status::Unavailable("eval: no free DDS domain in 100..229 on this host");
+  }
+  int domain() const { return domain_; }
+
+ private:
+  int fd_ = -1;
+  int domain_ = -1;
+};
+
+}  // namespace
+
+Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
+                               const std::vector<EvalCell>& cells, const std::string& tag,
+                               EvalProgress* progress) {
+  EvalRun run;
+  if (cells.empty()) return run;
+  const jobs::StageOptions& so = ctx.options;
+  const double episode_timeout_s = so.GetFloat("episode_timeout_s");
+  const std::string bin = BinDir(so.GetString("bin_dir"));
+  WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
+  DomainLock domain;
+  WLA3_RETURN_IF_ERROR(domain.Take(Hash64(ctx.attempt.attempt_id + "/" + tag) ^ ::getpid()));
+  const std::string d = std::to_string(domain.domain());
+  std::unique_ptr<Child> server;
+  std::string ready;
+  if (policy.kind == "expert") {
+    WLA3_ASSIGN_OR_RETURN(
+        server,
+        Child::Spawn(bin + "/wla3-g1sim", {"--domain", d, "--profile", "local", "expert-serve"},
+                     rank_dir + "/" + tag + "-policy.log"));
+    ready = "expert-serve ready";
+  } else {
+    // Rejected chunks are logged at info: the log then says why a robot got nothing
+    // to execute.
+    std::vector<std::string> args = {"--domain",     d,
+                                     "--profile",    "local",
+                                     "--flow-steps", std::to_string(so.GetInt("flow_steps")),
+                                     "--rtc",        so.GetBool("rtc") ? "on" : "off",
+                                     "--seed",       std::to_string(so.GetInt("seed")),
+                                     "--log-level",  "info"};
+    if (policy.kind == "zero") {
+      args.insert(args.end(), {"--policy", "zero"});
+    } else {
+      args.insert(args.end(), {"--checkpoint", policy.checkpoint});
+    }
+    WLA3_ASSIGN_OR_RETURN(
+        server, Child::Spawn(bin + "/wla3-policy", args, rank_dir + "/" + tag + "-policy.log"));
+    ready = "wla3-policy ready";
+  }
+  const Deadline start_by = Deadline::InMillis(so.GetInt("start_timeout_ms"));
+  while (server->Output().find(ready) == std::string::npos) {
+    if (server->Poll())
+      return Status::FailedPrecondition("eval: the policy service exited with " +
+                                        std::to_string(*server->Poll()) + ": " + server->Tail());
+    if (start_by.Expired())
+      return Status::Timeout("eval: the policy service was not ready within " +
+                             std::to_string(so.GetInt("start_timeout_ms")) + " ms");
+    if (!ctx.cancel->SleepFor(std::chrono::milliseconds(50)))
+      return Status::Cancelled("eval: cancelled while starting the policy service");
+  }
+  int64_t episodes = 0;
+  for (const EvalCell& c : cells) episodes += c.episodes;
+  ctx.reporter->Log("eval rank " + std::to_string(ctx.attempt.rank) + " (" + tag +
+                    "): " + (policy.kind == "gpm" ? policy.checkpoint : policy.kind) +
+                    " on DDS domain " + d + ", " + std::to_string(cells.size()) + " cells, " +
+                    std::to_string(episodes) + " episodes");
+  int cell_index = 0;
+  for (const EvalCell& c : cells) {
+    const std::string log = rank_dir + "/" + tag + "-" + std::to_string(cell_index++) + "-" +
+                            c.task + "-" + c.setting + ".log";
+    WLA3_ASSIGN_OR_RETURN(auto robot, Child::Spawn(bin + "/wla3-g1sim",
+                                                   {"--domain",
+                                                    d,
+                                                    "--profile",
+                                                    "local",
+                                                    "run",
+                                                    "--task",
+                                                    c.task,
+                                                    "--setting",
+                                                    c.setting,
+                                                    "--episodes",
+                                                    std::to_string(c.episodes),
+                                                    "--seed",
+                                                    std::to_string(c.seed),
+                                                    "--robot-id",
+                                                    "eval-" + ctx.attempt.attempt_id + "-r" +
+                                                        std::to_string(ctx.attempt.rank),
+                                                    "--rate-hz",
+                                                    std::to_string(so.GetFloat("rate_hz")),
+                                                    "--max-steps",
+                                                    std::to_string(so.GetInt("max_steps")),
+                                                    "--episode-timeout-s",
+                                                    std::to_string(episode_timeout_s),
+                                                    "--size",
+                                                    std::to_string(so.GetInt("image_size")),
+                                                    "--policy-timeout-ms",
+                                                    std::to_string(so.GetInt("policy_timeout_ms"))},
+                                                   log));
+    const Deadline bound = Deadline::InMillis(
+        static_cast<int64_t>(c.episodes * (episode_timeout_s + 10) * 1000) + 60000);
+    std::vector<EvalEpisode> cell;
+    auto harvest = [&] {
+      cell.clear();
+      std::istringstream out(robot->Output());
+      std::string line;
+      EvalEpisode e;
+      while (std::getline(out, line))
+        if (ParseEpisodeLine(line, &e)) {
+          e.fit = c.fit;
+          cell.push_back(e);
+        }
+      ctx.reporter->Progress(progress->done + static_cast<int64_t>(cell.size()), progress->total,
+                             {{"successes", static_cast<double>(std::count_if(
+                                                cell.begin(), cell.end(),
+                                                [](const EvalEpisode& x) { return x.success; }))}});
+    };
+    std::optional<int> rc;
+    while (!(rc = robot->Poll())) {
+      if (bound.Expired())
+        return Status::Timeout("eval: " + c.task + "/" + c.setting +
+                               " did not finish in time: " + robot->Tail());
+      if (server->Poll())
+        return Status::Unavailable("eval: the policy service died (exit " +
+                                   std::to_string(*server->Poll()) + "): " + server->Tail());
+      if (!ctx.cancel->SleepFor(std::chrono::milliseconds(200)))
+        return Status::Cancelled("eval: cancelled during " + c.task + "/" + c.setting);
+      harvest();
+    }
+    harvest();
+    if (*rc != 0 && *rc != 1) {
+      // The robot gave up (no usable chunk within policy_timeout_ms): the episodes it
+      // did not finish count as failures, the evaluation goes on.
+      if (server->Poll() || *rc != 3)
+        return Status::Internal("eval: wla3-g1sim run exited with " + std::to_string(*rc) + " on " +
+                                c.task + "/" + c.setting + ": " + robot->Tail());
+      ctx.reporter->Log("eval: " + c.task + "/" + c.setting + ": the robot got no usable chunk; " +
+                        std::to_string(c.episodes - static_cast<int>(cell.size())) +
+                        " episodes count as failures");
+      for (int i = static_cast<int>(cell.size()); i < c.episodes; ++i)
+        cell.push_back({c.task, c.setting, c.seed + static_cast<uint64_t>(i), false, 0,
+                        "no_usable_chunk", c.fit});
+    }
+    progress->done += c.episodes;
+    run.episodes.insert(run.episodes.end(), cell.begin(), cell.end());
+  }
+  server->Terminate();
+  for (int i = 0; i < 50 && !server->Poll(); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  if (policy.kind != "expert") {
+    run.chunks_rejected = ParseRejectedChunks(server->Output());
+    if (run.chunks_rejected < 0)
+      ctx.reporter->Log("eval: the policy service printed no stop line; refusals unknown");
+  }
+  return run;
+}
+
+json EpisodesJson(const std::vector<EvalEpisode>& episodes) {
+  json rows = json::array();
+  for (const EvalEpisode& e : episodes) {
+    rows.push_back({{"task", e.task},
+                    {"setting", e.setting},
+                    {"seed", e.seed},
+                    {"success", e.success},
+                    {"steps", e.steps},
+                    {"reason", e.reason},
+                    {"fit", e.fit}});
+  }
+  return rows;
+}
+
+std::vector<EvalEpisode> EpisodesFromJson(const json& episodes) {
+  std::vector<EvalEpisode> out;
+  if (!episodes.is_array()) return out;
+  for (const json& e : episodes) {
+    out.push_back({e.value("task", ""), e.value("setting", ""), e.value("seed", uint64_t{0}),
+                   e.value("success", false), e.value("steps", 0), e.value("reason", ""),
+                   e.value("fit", false)});
+  }
+  return out;
+}
+
+Status WriteAttemptFile(const StageContext& ctx, const std::string& path, json doc) {
+  doc["attempt"] = ctx.attempt.attempt_id;
+  return WriteFileAtomic(path, doc.dump(1));
+}
+
+Expected<json> WaitForAttemptFile(StageContext& ctx, const std::string& path) {
+  const Deadline bound = Deadline::InMillis(ctx.options.GetInt("gather_timeout_ms"));
+  for (;;) {
+    if (std::filesystem::exists(path)) {
+      WLA3_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
+      json j = json::parse(text, nullptr, false);
+      if (!j.is_object()) return Status::Corruption("eval: " + path + " is not a JSON object");
+      if (j.value("attempt", "") == ctx.attempt.attempt_id) return j;
+    }
+    if (bound.Expired())
+      return Status::Timeout("eval: no " + path + " from attempt " + ctx.attempt.attempt_id +
+                             " within gather_timeout_ms");
+    if (!ctx.cancel->SleepFor(std::chrono::milliseconds(200)))
+      return Status::Cancelled("eval: cancelled while waiting for " + path);
+  }
+}
+
+}  // namespace wla3::stages
