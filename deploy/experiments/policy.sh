@@ -10,20 +10,25 @@
 # UMI: OTHER per task, for WLAM and the latent branch), then runs WLAM -> annotate ->
 # LAC-WM -> GPM mid-training -> GPM post-training -> closed-loop eval on every setting
 # (EVAL_EPISODES per task x setting, seeds from 1000: never trained on, never used for
-# selection) with FIT_EPISODES per task on the training seeds beside them. Then the
-# learning curves, each point its own job on the same artifacts:
+# selection) with FIT_EPISODES per task on the training seeds beside them. The eval
+# first selects the checkpoint it evaluates among gpm_post's checkpoints at 1/4, 1/2 and
+# 3/4 of its steps and the final one, by SELECT_EPISODES standard-setting episodes per
+# task on validation seeds 500.. (never recorded for training, never evaluated on).
+# Then the learning curves, each point its own job on the same artifacts:
 #   success against training steps: the gpm_post checkpoints at 1/4 and 1/2 of its steps
-#     and the final one, evaluated on the standard setting;
+#     and the final one, evaluated on the standard setting (no selection);
 #   success against demonstrations per task: gpm_mid + gpm_post + eval on the first 1/4
 #     and 1/2 of the g1 demonstrations (same schedule), and the main run.
 # Writes OUT/report.md, OUT/closed-loop.json (copied to docs/results/closed-loop.json by
 # hand when it is the figure of record) and OUT/wall.txt.
 #
 # Knobs (environment), defaults the recipe docs/gpm.md chose: DEMOS (40), OTHER (3),
-# VARIANT (full), MID_STEPS (8000), POST_STEPS (6000), MID_FAMILIES (g1=1,human=1: the
-# gpm_mid family_weights), EVAL_EPISODES (10),
-# FIT_EPISODES (5), CURVE_EPISODES (10, standard setting), SEED (1), CURVES (1; 0 skips
-# the curves). Binaries: WLA3_BIN_DIR (default build/bin). The job resumes where it
+# VARIANT (baseline: at this budget the WLA3 additions cost success, docs/results.md),
+# KEYPOINTS (16: the gpm_mid keypoint stem; 0 for patch tokens only), MID_STEPS (8000),
+# POST_STEPS (6000), MID_FAMILIES (the gpm_mid family_weights; g1=1 for baseline, whose
+# loss has no term for human demos, else g1=1,human=1), EVAL_EPISODES (10),
+# FIT_EPISODES (5), SELECT_EPISODES (3; 0: evaluate the final checkpoint), CURVE_EPISODES
+# (10, standard setting), SEED (1), CURVES (1; 0 skips the curves). Binaries: WLA3_BIN_DIR (default build/bin). The job resumes where it
 # stopped when the script is run again on the same OUT (stages checkpoint; the cluster
 # keeps its database there).
 set -euo pipefail
@@ -35,16 +40,20 @@ for b in wla3 wla3-coordinator wla3-worker wla3-policy wla3-g1sim; do
 done
 demos=${DEMOS:-40}
 other=${OTHER:-3}
-variant=${VARIANT:-full}
+variant=${VARIANT:-baseline}
+keypoints=${KEYPOINTS:-16}
 mid_steps=${MID_STEPS:-8000}
 post_steps=${POST_STEPS:-6000}
 eval_episodes=${EVAL_EPISODES:-10}
 fit_episodes=${FIT_EPISODES:-5}
+select_episodes=${SELECT_EPISODES:-3}
 curve_episodes=${CURVE_EPISODES:-10}
 seed=${SEED:-1}
 # UMI's wrist camera shares the G1's hand_left patch embedding; with UMI in mid-training
 # the G1 policy succeeded half as often (docs/gpm.md "Training recipe").
-mid_families=${MID_FAMILIES:-g1=1,human=1}
+default_families=g1=1,human=1
+[[ $variant == baseline ]] && default_families=g1=1
+mid_families=${MID_FAMILIES:-$default_families}
 export WLA3_BIN_DIR=$bin OMP_WAIT_POLICY=passive
 mkdir -p "$out/specs" "$out/data"
 started=$(date +%s)
@@ -70,20 +79,24 @@ run_job() {
 # The policy stages and the eval of one run. $1: g1 data folder, $2: eval settings,
 # $3: eval episodes, $4: fit episodes, $5: first stage index.
 policy_stages() {
-  local data=$1 settings=$2 episodes=$3 fit=$4 i=$5
+  local data=$1 settings=$2 episodes=$3 fit=$4 i=$5 select=""
+  if ((select_episodes > 0)); then
+    select=", select_from: ../$((i + 1))-gpm_post/checkpoints, select_episodes: $select_episodes, select_seed: 500"
+  fi
   cat <<SPEC
   - stage: gpm_mid
     world_size: {min: 1, max: 2}
     max_attempts: 3
-    options: {variant: $variant, data: "$data", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001, family_weights: "$mid_families"}
+    options: {variant: $variant, keypoints: $keypoints, data: "$data", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001, family_weights: "$mid_families"}
   - stage: gpm_post
     world_size: {min: 1, max: 2}
     max_attempts: 3
+    checkpoint_interval: $((post_steps / 4))
     options: {init: ../$i-gpm_mid/gpm_mid.ckpt, data: "$data", annotations: "$annotations", test_seed_mod: 10, steps: $post_steps, global_batch: 32, family_weights: "g1=1", lr_schedule: cosine, warmup_steps: 200, learning_rate: 0.0005}
   - stage: eval
     world_size: {min: 1, max: 2}
     max_attempts: 2
-    options: {policy: gpm, checkpoint: ../$((i + 1))-gpm_post/gpm_post.ckpt, settings: $settings, episodes: $episodes, fit_episodes: $fit, fit_seed: 0}
+    options: {policy: gpm, checkpoint: ../$((i + 1))-gpm_post/gpm_post.ckpt, settings: $settings, episodes: $episodes, fit_episodes: $fit, fit_seed: 0$select}
 SPEC
 }
 
@@ -139,7 +152,18 @@ SPEC
     a=$(run_job "steps-$step")
     curve_rows+=("steps|$step|$a/0-eval/report.json")
   done
-  curve_rows+=("steps|$post_steps|$main/6-eval/report.json")
+  cat >"$out/specs/steps-$post_steps.yaml" <<SPEC
+version: 1
+name: policy-steps-$post_steps
+preset: tiny
+seed: $seed
+pipeline:
+  - stage: eval
+    world_size: {min: 1, max: 2}
+    options: {policy: gpm, checkpoint: "$main/5-gpm_post/gpm_post.ckpt", settings: standard, episodes: $curve_episodes}
+SPEC
+  a=$(run_job "steps-$post_steps")
+  curve_rows+=("steps|$post_steps|$a/0-eval/report.json")
   # 3. Success against demonstrations per task: the first demos/4 and demos/2 g1 seeds
   #    (held-out and human/UMI episodes as in the main run).
   for frac in 4 2; do
@@ -161,10 +185,10 @@ fi
 wall=$(($(date +%s) - started))
 echo "total_s $wall" >>"$out/wall.txt"
 
-python3 - "$out" "$main" "$wall" "$demos" "$other" "$variant" "$mid_steps" "$post_steps" \
-  "$eval_episodes" "$fit_episodes" "$seed" "${curve_rows[@]}" <<'PY'
+python3 - "$out" "$main" "$wall" "$demos" "$other" "$variant" "$keypoints" "$mid_steps" \
+  "$post_steps" "$eval_episodes" "$fit_episodes" "$seed" "${curve_rows[@]}" <<'PY'
 import json, sys
-out, main, wall, demos, other, variant, mid, post, ep, fit, seed, *curves = sys.argv[1:]
+out, main, wall, demos, other, variant, keypoints, mid, post, ep, fit, seed, *curves = sys.argv[1:]
 r = json.load(open(f"{main}/6-eval/report.json"))
 ol = json.load(open(f"{main}/5-gpm_post/eval.json"))
 settings = ["standard", "spatial", "illumination", "background"]
@@ -172,7 +196,7 @@ per = {k: r["per_setting"].get(k) for k in settings}
 headline = [per[k] for k in settings[1:] if per[k] is not None]
 res = {
     "command": "deploy/experiments/policy.sh OUT",
-    "knobs": {"DEMOS": int(demos), "OTHER": int(other), "VARIANT": variant,
+    "knobs": {"DEMOS": int(demos), "OTHER": int(other), "VARIANT": variant, "KEYPOINTS": int(keypoints),
               "MID_STEPS": int(mid), "POST_STEPS": int(post), "SEED": int(seed)},
     "training_data": f"g1 standard-setting demonstrations, scene seeds 0..{int(demos) - 1} per task "
                      f"(seed % 10 == 9 held out for the open-loop check), {other} human and {other} "
@@ -182,6 +206,7 @@ res = {
     "macro_standard": per["standard"],
     "macro_spatial_illumination_background": sum(headline) / len(headline) if headline else None,
     "fit": r.get("fit"), "chunks_rejected": r.get("chunks_rejected"),
+    "selection": r.get("selection"),
     "open_loop": {k: ol.get(k) for k in ("policy", "mean_action", "hold_state", "nearest_demo")},
     "wall_time_s": int(wall),
     "curves": [],
@@ -200,6 +225,14 @@ lines = ["# Closed-loop success of the WLA3 policy (deploy/experiments/policy.sh
          "| --- | --- | --- | --- | --- |",
          f"| {pct(per['standard'])} | {pct(per['spatial'])} | {pct(per['illumination'])} | "
          f"{pct(per['background'])} | **{pct(res['macro_spatial_illumination_background'])}** |", ""]
+if r.get("selection"):
+    sel = r["selection"]
+    step = "final" if sel["selected_step"] is None else f"step {sel['selected_step']}"
+    lines += [f"Checkpoint selected on validation seeds {sel['seeds'][0]}–{sel['seeds'][1]} "
+              f"({sel['episodes_per_task']} per task, standard): {step} "
+              f"({pct(sel['selected_macro'])} % there; candidates: "
+              + ", ".join(("final" if c["step"] is None else str(c["step"])) + f" {pct(c['macro'])}"
+                          for c in sel["candidates"]) + ").", ""]
 if r.get("fit"):
     lines += [f"Fit (training seeds {r['fit']['seeds'][0]}–{r['fit']['seeds'][1]}, standard): "
               f"{pct(r['fit']['macro'])} %.", ""]

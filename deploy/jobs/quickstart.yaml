@@ -7,10 +7,11 @@
 #   probe     linear probes vs chance / random-init / pixel-difference -> 3-probe/probe.md
 #   lacwm     LAC-WM pre-training                    -> 4-lacwm/lacwm.ckpt
 #   gpm_mid   GPM mid-training on the g1 demos, variant baseline (VLM + flow-matching
-#             expert; see below)                     -> 5-gpm_mid/gpm_mid.ckpt
+#             expert; see below) with the keypoint stem (16 spatial-softmax keypoints
+#             per camera)                            -> 5-gpm_mid/gpm_mid.ckpt
 #   gpm_post  GPM post-training on the g1 demos      -> 6-gpm_post/gpm_post.ckpt
 #   eval      the policy drives the simulated G1 (64 px cameras, resized by the policy
-#             service) over DDS on seeds from 1000 (never trained on), 5 per task and
+#             service) over DDS on seeds from 1000 (never trained on), 10 per task and
 #             setting, and on training seeds 0..2 for the fit -> 7-eval/report.{md,json,png}
 # The GPM variant is `baseline`: at this budget it succeeds about twice as often as the
 # full WLA3 GPM (LAC-WM context, latent branch, SLA; mid-training on every family), whose
@@ -69,6 +70,7 @@ pipeline:
     max_attempts: 3
     options:
       variant: baseline
+      keypoints: 16
       data: ../0-record
       annotations: ../2-annotate
       lacwm: ../4-lacwm/lacwm.ckpt
@@ -99,5 +101,5 @@ pipeline:
       policy: gpm
       checkpoint: ../6-gpm_post/gpm_post.ckpt
       settings: all
-      episodes: 5
+      episodes: 10
       fit_episodes: 3

@@ -74,7 +74,7 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
     WLA3_ASSIGN_OR_RETURN(
         server,
         Child::Spawn(bin + "/wla3-g1sim", {"--domain", d, "--profile", "local", "expert-serve"},
-                     rank_dir + "/" + tag + "-policy.log"));
+                     rank_dir + "/" + tag + "policy.log"));
     ready = "expert-serve ready";
   } else {
     // Rejected chunks are logged at info: the log then says why a robot got nothing
@@ -91,7 +91,7 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
       args.insert(args.end(), {"--checkpoint", policy.checkpoint});
     }
     WLA3_ASSIGN_OR_RETURN(
-        server, Child::Spawn(bin + "/wla3-policy", args, rank_dir + "/" + tag + "-policy.log"));
+        server, Child::Spawn(bin + "/wla3-policy", args, rank_dir + "/" + tag + "policy.log"));
     ready = "wla3-policy ready";
   }
   const Deadline start_by = Deadline::InMillis(so.GetInt("start_timeout_ms"));
@@ -107,13 +107,14 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
   }
   int64_t episodes = 0;
   for (const EvalCell& c : cells) episodes += c.episodes;
-  ctx.reporter->Log("eval rank " + std::to_string(ctx.attempt.rank) + " (" + tag +
-                    "): " + (policy.kind == "gpm" ? policy.checkpoint : policy.kind) +
-                    " on DDS domain " + d + ", " + std::to_string(cells.size()) + " cells, " +
+  ctx.reporter->Log("eval rank " + std::to_string(ctx.attempt.rank) +
+                    (tag.empty() ? "" : " (" + tag.substr(0, tag.size() - 1) + ")") + ": " +
+                    (policy.kind == "gpm" ? policy.checkpoint : policy.kind) + " on DDS domain " +
+                    d + ", " + std::to_string(cells.size()) + " cells, " +
                     std::to_string(episodes) + " episodes");
   int cell_index = 0;
   for (const EvalCell& c : cells) {
-    const std::string log = rank_dir + "/" + tag + "-" + std::to_string(cell_index++) + "-" +
+    const std::string log = rank_dir + "/" + tag + "run-" + std::to_string(cell_index++) + "-" +
                             c.task + "-" + c.setting + ".log";
     WLA3_ASSIGN_OR_RETURN(auto robot, Child::Spawn(bin + "/wla3-g1sim",
                                                    {"--domain",

@@ -42,7 +42,8 @@ struct EvalRun {
 };
 
 // Runs `cells` against one policy service started for them; logs go to
-// <rank dir>/<tag>-policy.log and <tag>-<i>-<task>-<setting>.log. Every wait is bounded
+// <rank dir>/<tag>policy.log and <tag>run-<i>-<task>-<setting>.log (tag "" for the
+// evaluation, "select-<candidate>-" for selection). Every wait is bounded
 // by the stage's options (start_timeout_ms, the episode timeout). A robot that got no
 // usable chunk (exit 3) fails its remaining episodes and the run goes on.
 // Errors: a child that cannot start or dies, a timeout, cancellation.

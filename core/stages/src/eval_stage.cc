@@ -311,7 +311,7 @@ class EvalStage final : public Stage {
       served.checkpoint = selection["selected"].get<std::string>();
     }
 
-    WLA3_ASSIGN_OR_RETURN(EvalRun run, RunEvalCells(ctx, served, cells, "run", &progress));
+    WLA3_ASSIGN_OR_RETURN(EvalRun run, RunEvalCells(ctx, served, cells, "", &progress));
     WLA3_RETURN_IF_ERROR(WriteAttemptFile(
         ctx, rank_dir + "/episodes.json",
         {{"episodes", EpisodesJson(run.episodes)}, {"chunks_rejected", run.chunks_rejected}}));
@@ -438,7 +438,7 @@ class EvalStage final : public Stage {
         if (index == c) cells.push_back(cell);
       if (cells.empty()) continue;
       WLA3_ASSIGN_OR_RETURN(EvalRun run, RunEvalCells(ctx, {"gpm", candidates[c].checkpoint}, cells,
-                                                      "select-" + std::to_string(c), progress));
+                                                      "select-" + std::to_string(c) + "-", progress));
       mine.push_back({{"candidate", c}, {"episodes", EpisodesJson(run.episodes)}});
     }
     WLA3_RETURN_IF_ERROR(WriteAttemptFile(ctx, rank_dir + "/select.json", {{"runs", mine}}));
