@@ -15,6 +15,13 @@ double Ms(int64_t ns) { return static_cast<double>(ns) / 1e6; }
 // Seeds are a pure function of (service seed, robot, episode, observation) so that the
 // same observation always gets the same chunk, whatever else the service is doing.
 uint64_t ChunkSeed(uint64_t seed, const Observation& obs) {
+  // A simulated episode (scene id set) draws its noise by scene and step, so that an
+  // evaluation repeats exactly whichever robot, rank or run asks; a real robot's by
+  // robot, episode and request.
+  if (!obs.scene_id.empty()) {
+    const uint64_t step = obs.step;
+    return Hash64(&step, sizeof(step), Hash64(obs.scene_id, seed));
+  }
   uint64_t h = Hash64(obs.robot_id, seed);
   h = Hash64(&obs.episode_id, sizeof(obs.episode_id), h);
   return Hash64(&obs.seq, sizeof(obs.seq), h);

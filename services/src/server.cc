@@ -123,6 +123,7 @@ Observation FromSample(const msg::Observation& s) {
   }
   o.state = s.state();
   o.extra_state = s.extra_state();
+  o.scene_id = s.scene_id();
   return o;
 }
 

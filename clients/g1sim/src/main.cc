@@ -349,6 +349,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   run->add_option("--rate-hz", ro.rate_hz, "pace the simulation (0: as fast as chunks come)")
       ->capture_default_str();
+  run->add_flag("--lockstep", ro.lockstep,
+                "apply every chunk exactly --lockstep-latency steps after its request, waiting "
+                "for it there (deterministic; rate 0)");
+  run->add_option("--lockstep-latency", ro.lockstep_latency,
+                  "steps from a request to its chunk in lockstep (1: a 30 Hz robot whose "
+                  "policy answers within a period)")
+      ->capture_default_str();
   run->add_option("--size", ro.render.width, "camera width and height, px")->capture_default_str();
   run->add_option("--min-rate", runa.min_rate, "exit 1 if a task's success rate (%) is lower")
       ->capture_default_str();

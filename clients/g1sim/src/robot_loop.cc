@@ -155,6 +155,10 @@ Status RobotOptions::Validate() const {
   if (result_readers < 0)
     return Status::InvalidArgument("RobotOptions: result_readers must be >= 0");
   if (!(rate_hz >= 0)) return Status::InvalidArgument("RobotOptions: rate_hz must be >= 0");
+  if (lockstep && rate_hz > 0)
+    return Status::InvalidArgument("RobotOptions: lockstep needs rate_hz 0 (it does not pace)");
+  if (lockstep_latency < 0 || lockstep_latency >= kChunkHorizonMax)
+    return Status::InvalidArgument("RobotOptions: lockstep_latency must be within 0..29 steps");
   return render.Validate();
 }
 
@@ -399,7 +403,8 @@ class Robot {
         ++counters_.unknown_observation;
         continue;
       }
-      const int64_t age_ms = (WallNanosNow() - sent->second.second) / 1000000;
+      // In lockstep the simulator waited for the answer: it is never late.
+      const int64_t age_ms = o_.lockstep ? 0 : (WallNanosNow() - sent->second.second) / 1000000;
       if (auto drop = gate->Admit(c.obs_seq, age_ms)) {
         ++counters_.rejected[static_cast<int>(*drop)];
         ++*rejected;
@@ -442,6 +447,7 @@ class Robot {
     bool outstanding = false;
     bool answer_rejected = false;  // a chunk came for the outstanding request and was refused
     SteadyClock::time_point request_time{};
+    int64_t request_step = 0;
     std::vector<InboxChunk> arrived;
     int64_t t = 0;
     SuccessHold success(o_.success_hold);
@@ -453,7 +459,11 @@ class Robot {
         e->reason = "timeout";
         break;
       }
-      inbox_.Drain(&arrived, now);
+      // In lockstep an answer is taken at the step it is due (or when the queue is empty,
+      // which happens at the same step in every run), never earlier.
+      const bool due = !o_.lockstep || !outstanding || t >= request_step + o_.lockstep_latency ||
+                       queue.Remaining(t) == 0;
+      if (due) inbox_.Drain(&arrived, now);
       int rejected = 0;
       if (Absorb(arrived, e->episode_id, t, &queue, &gate, limits, &rejected) > 0) {
         last_progress = now;
@@ -476,10 +486,16 @@ class Robot {
         outstanding = true;
         answer_rejected = false;
         request_time = now;
+        request_step = t;
       }
-      std::optional<std::vector<double>> a = queue.Pop(t);
+      // In lockstep the robot waits at the step an answer is due; otherwise it acts on
+      // while the policy computes.
+      std::optional<std::vector<double>> a;
+      if (!(o_.lockstep && outstanding && t >= request_step + o_.lockstep_latency))
+        a = queue.Pop(t);
       if (!a) {
-        // The queue ran dry: the simulated robot waits (bounded) for the next chunk.
+        // The queue ran dry (or an answer is awaited): the simulated robot waits
+        // (bounded) for the next chunk.
         if (now - last_progress > std::chrono::milliseconds(o_.policy_timeout_ms))
           return Status::Unavailable("no usable action chunk for robot '" + o_.robot_id +
                                      "' within " + std::to_string(o_.policy_timeout_ms) +

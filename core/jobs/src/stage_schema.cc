@@ -430,6 +430,14 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
       Float("episode_timeout_s", 120, 1, 36000, "s", "Wall-clock bound per episode."),
       Float("rate_hz", 0, 0, 1000, "Hz",
             "Pace of the simulated robot; 0 runs as fast as chunks arrive."),
+      Flag("lockstep", false,
+           "The simulated robot applies every chunk exactly lockstep_latency_steps after "
+           "requesting it (waiting there for it), so that episodes depend on the policy's "
+           "answers alone, not on its speed or the machine's load: a repeatable evaluation. "
+           "Needs rate_hz 0."),
+      Int("lockstep_latency_steps", 1, 0, 29, "steps",
+          "Simulated latency of a chunk in lockstep; 1: a 30 Hz robot whose policy answers "
+          "within one control period."),
       Int("image_size", 64, 8, 2048, "px",
           "Camera width and height of the simulated robot (the policy resizes frames to its "
           "checkpoint's size)."),

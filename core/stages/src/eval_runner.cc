@@ -116,34 +116,20 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
   for (const EvalCell& c : cells) {
     const std::string log = rank_dir + "/" + tag + "run-" + std::to_string(cell_index++) + "-" +
                             c.task + "-" + c.setting + ".log";
-    WLA3_ASSIGN_OR_RETURN(auto robot, Child::Spawn(bin + "/wla3-g1sim",
-                                                   {"--domain",
-                                                    d,
-                                                    "--profile",
-                                                    "local",
-                                                    "run",
-                                                    "--task",
-                                                    c.task,
-                                                    "--setting",
-                                                    c.setting,
-                                                    "--episodes",
-                                                    std::to_string(c.episodes),
-                                                    "--seed",
-                                                    std::to_string(c.seed),
-                                                    "--robot-id",
-                                                    "eval-" + ctx.attempt.attempt_id + "-r" +
-                                                        std::to_string(ctx.attempt.rank),
-                                                    "--rate-hz",
-                                                    std::to_string(so.GetFloat("rate_hz")),
-                                                    "--max-steps",
-                                                    std::to_string(so.GetInt("max_steps")),
-                                                    "--episode-timeout-s",
-                                                    std::to_string(episode_timeout_s),
-                                                    "--size",
-                                                    std::to_string(so.GetInt("image_size")),
-                                                    "--policy-timeout-ms",
-                                                    std::to_string(so.GetInt("policy_timeout_ms"))},
-                                                   log));
+    std::vector<std::string> robot_args = {
+        "--domain", d, "--profile", "local", "run", "--task", c.task, "--setting", c.setting,
+        "--episodes", std::to_string(c.episodes), "--seed", std::to_string(c.seed),
+        "--robot-id", "eval-" + ctx.attempt.attempt_id + "-r" + std::to_string(ctx.attempt.rank),
+        "--rate-hz", std::to_string(so.GetFloat("rate_hz")), "--max-steps",
+        std::to_string(so.GetInt("max_steps")), "--episode-timeout-s",
+        std::to_string(episode_timeout_s), "--size", std::to_string(so.GetInt("image_size")),
+        "--policy-timeout-ms", std::to_string(so.GetInt("policy_timeout_ms"))};
+    if (so.GetBool("lockstep")) {
+      robot_args.insert(robot_args.end(),
+                        {"--lockstep", "--lockstep-latency",
+                         std::to_string(so.GetInt("lockstep_latency_steps"))});
+    }
+    WLA3_ASSIGN_OR_RETURN(auto robot, Child::Spawn(bin + "/wla3-g1sim", robot_args, log));
     const Deadline bound = Deadline::InMillis(
         static_cast<int64_t>(c.episodes * (episode_timeout_s + 10) * 1000) + 60000);
     std::vector<EvalEpisode> cell;

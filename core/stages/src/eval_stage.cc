@@ -267,6 +267,8 @@ class EvalStage final : public Stage {
     const int select_episodes = static_cast<int>(so.GetInt("select_episodes"));
     const uint64_t select_seed = static_cast<uint64_t>(so.GetInt("select_seed"));
     WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
+    if (so.GetBool("lockstep") && so.GetFloat("rate_hz") > 0)
+      return Status::InvalidArgument("eval: lockstep needs rate_hz 0 (the robot waits, unpaced)");
     EvalPolicy served{policy, policy == "gpm" ? Resolve(dir, so.GetString("checkpoint")) : ""};
 
     // Checkpoint selection on validation seeds: scene seeds of the training distribution

@@ -200,6 +200,38 @@ TEST(PolicyEngine, SeedsArePureFunctionsOfTheObservation) {
   EXPECT_EQ(policy.last_seed, s1);
 }
 
+TEST(PolicyEngine, ASimulatedEpisodeIsSeededByItsSceneAndStep) {
+  // Another robot id, episode id and request number: the same scene and step draw the
+  // same noise, so an evaluation repeats whichever robot, rank or run asks.
+  FnPolicy policy(nullptr);
+  RecordingSink sink;
+  EngineOptions o;
+  o.seed = 5;
+  PolicyEngine engine(policy, o, &sink);
+  Observation a = GoodObservation("a", 1);
+  a.scene_id = "eraser/standard/1000";
+  a.step = 15;
+  engine.Submit(a, 0);
+  Drain(engine);
+  const uint64_t s1 = policy.last_seed;
+  Observation b = GoodObservation("b", 7);
+  b.episode_id = a.episode_id + 1;
+  b.scene_id = a.scene_id;
+  b.step = a.step;
+  engine.Submit(b, 0);
+  Drain(engine);
+  EXPECT_EQ(policy.last_seed, s1);
+  b.step = 16;
+  engine.Submit(b, 0);
+  Drain(engine);
+  EXPECT_NE(policy.last_seed, s1);
+  b.step = 15;
+  b.scene_id = "eraser/standard/1001";
+  engine.Submit(b, 0);
+  Drain(engine);
+  EXPECT_NE(policy.last_seed, s1);
+}
+
 TEST(PolicyEngine, RealTimeChunkingGuidesTheNextChunkOfAnEpisode) {
   // The first chunk ramps joint 0 by 0.01 rad per row; the second, unguided, would
   // restart from the current state. With RTC the rows executed during inference follow

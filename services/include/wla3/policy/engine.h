@@ -42,7 +42,7 @@ namespace wla3::policy {
 struct EngineOptions {
   int max_robots = 16;  // robots served at once. REQUIRES: >= 1. Default: 16
   bool rtc = false;     // real-time chunking. Default: off
-  uint64_t seed = 0;    // chunk seeds are derived from it, the robot, episode and obs seq
+  uint64_t seed = 0;    // chunk seeds: from it, the robot, episode and obs seq (simulated: scene, step)
   // A robot silent for this long may be forgotten to make room for a new one. Unit: s.
   // REQUIRES: > 0. Default: 30
   double idle_forget_s = 30;

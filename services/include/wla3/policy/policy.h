@@ -52,6 +52,9 @@ struct Observation {
   std::vector<CameraImage> images;
   std::vector<float> state;  // native state (G1: 14 joints rad, 2 gripper widths m)
   std::vector<float> extra_state;
+  // Simulators only ("task/setting/seed"), empty on real robots. No policy reads it as an
+  // input; the service seeds a simulated episode's noise from it (engine.cc).
+  std::string scene_id;
 
   // The rgb8 image of `camera`, or nullptr.
   const CameraImage* FindRgb(const std::string& camera) const;

@@ -58,6 +58,13 @@ TEST(RobotOptions, ValidateNamesTheBadOption) {
   o = {};
   o.episode_timeout_s = 0;
   EXPECT_FALSE(o.Validate().ok());
+  o = {};
+  o.lockstep = true;  // the default pace is 30 Hz
+  EXPECT_NE(o.Validate().message().find("lockstep needs rate_hz 0"), std::string::npos);
+  o.rate_hz = 0;
+  EXPECT_TRUE(o.Validate().ok());
+  o.lockstep_latency = 30;  // past the end of any chunk
+  EXPECT_NE(o.Validate().message().find("lockstep_latency"), std::string::npos);
   ExpertServeOptions s;
   EXPECT_TRUE(s.Validate().ok());
   s.horizon = 31;

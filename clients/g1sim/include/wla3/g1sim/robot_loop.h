@@ -11,7 +11,8 @@
 // Received chunks are checked (action_queue.h), dropped
 // when late or answering an observation older than one already executed, and blended
 // into the queue. The simulator does not advance while the queue is empty (a simulated
-// robot can wait; the time spent waiting is counted), and every wait is bounded.
+// robot can wait; the time spent waiting is counted), nor, with `lockstep`, while a
+// request is outstanding; every wait is bounded.
 //
 // Fast DDS types stay in the .cc files; callers pass a Participant.
 #pragma once
@@ -74,6 +75,19 @@ struct RobotOptions {
   int result_readers = 0;
   // Control rate the simulator is paced to; 0 runs as fast as chunks arrive. Default: 30
   double rate_hz = 30;
+  // Simulated latency instead of the real one: a chunk requested at step s is applied at
+  // step s + lockstep_latency, exactly (from its row lockstep_latency, the row that
+  // answers that step); the robot acts on its queue until then and waits there for the
+  // answer if it has not come (an answer that comes earlier waits in the inbox). An
+  // episode then depends on the policy's answers alone, not on its speed or the
+  // machine's load (a deterministic evaluation; the policy service seeds a simulated
+  // episode's noise by scene and step). Latency 1 is a 30 Hz robot whose policy answers
+  // within a control period. The wall-clock chunk deadline drops nothing (a request
+  // lost on the best-effort topic is still repeated after it); policy_timeout_ms bounds
+  // the wait. REQUIRES: rate_hz == 0; 0 <= lockstep_latency < the chunk length (30).
+  // Default: false, latency 1
+  bool lockstep = false;
+  int lockstep_latency = 1;
   RenderOptions render;  // cameras of the observations. Default: 64×64 with depth
   Status Validate() const;
 };
