@@ -28,7 +28,10 @@
 # POST_STEPS (6000), MID_FAMILIES (the gpm_mid family_weights; g1=1 for baseline, whose
 # loss has no term for human demos, else g1=1,human=1), EVAL_EPISODES (10),
 # FIT_EPISODES (5), SELECT_EPISODES (3; 0: evaluate the final checkpoint), CURVE_EPISODES
-# (10, standard setting), SEED (1), CURVES (1; 0 skips the curves). Binaries: WLA3_BIN_DIR (default build/bin). The job resumes where it
+# (10, standard setting), LOCKSTEP (1: every eval applies each chunk one control step
+# after its request, a 30 Hz robot whose policy answers within a period, so results
+# repeat whatever the load; 0: real time, unpaced), SEED (1), CURVES (1; 0 skips the
+# curves). Binaries: WLA3_BIN_DIR (default build/bin). The job resumes where it
 # stopped when the script is run again on the same OUT (stages checkpoint; the cluster
 # keeps its database there).
 set -euo pipefail
@@ -47,6 +50,8 @@ post_steps=${POST_STEPS:-6000}
 eval_episodes=${EVAL_EPISODES:-10}
 fit_episodes=${FIT_EPISODES:-5}
 select_episodes=${SELECT_EPISODES:-3}
+lockstep=true
+[[ ${LOCKSTEP:-1} == 0 ]] && lockstep=false
 curve_episodes=${CURVE_EPISODES:-10}
 seed=${SEED:-1}
 # UMI's wrist camera shares the G1's hand_left patch embedding; with UMI in mid-training
@@ -96,7 +101,7 @@ policy_stages() {
   - stage: eval
     world_size: {min: 1, max: 2}
     max_attempts: 2
-    options: {policy: gpm, checkpoint: ../$((i + 1))-gpm_post/gpm_post.ckpt, settings: $settings, episodes: $episodes, fit_episodes: $fit, fit_seed: 0$select}
+    options: {policy: gpm, checkpoint: ../$((i + 1))-gpm_post/gpm_post.ckpt, settings: $settings, episodes: $episodes, fit_episodes: $fit, fit_seed: 0, lockstep: $lockstep$select}
 SPEC
 }
 
@@ -147,7 +152,7 @@ seed: $seed
 pipeline:
   - stage: eval
     world_size: {min: 1, max: 2}
-    options: {policy: gpm, checkpoint: "$ckpt", settings: standard, episodes: $curve_episodes}
+    options: {policy: gpm, checkpoint: "$ckpt", settings: standard, episodes: $curve_episodes, lockstep: $lockstep}
 SPEC
     a=$(run_job "steps-$step")
     curve_rows+=("steps|$step|$a/0-eval/report.json")
@@ -160,7 +165,7 @@ seed: $seed
 pipeline:
   - stage: eval
     world_size: {min: 1, max: 2}
-    options: {policy: gpm, checkpoint: "$main/5-gpm_post/gpm_post.ckpt", settings: standard, episodes: $curve_episodes}
+    options: {policy: gpm, checkpoint: "$main/5-gpm_post/gpm_post.ckpt", settings: standard, episodes: $curve_episodes, lockstep: $lockstep}
 SPEC
   a=$(run_job "steps-$post_steps")
   curve_rows+=("steps|$post_steps|$a/0-eval/report.json")
@@ -185,10 +190,10 @@ fi
 wall=$(($(date +%s) - started))
 echo "total_s $wall" >>"$out/wall.txt"
 
-python3 - "$out" "$main" "$wall" "$demos" "$other" "$variant" "$keypoints" "$mid_steps" \
-  "$post_steps" "$eval_episodes" "$fit_episodes" "$seed" "${curve_rows[@]}" <<'PY'
+python3 - "$out" "$main" "$wall" "$demos" "$other" "$variant" "$keypoints" "$lockstep" \
+  "$mid_steps" "$post_steps" "$eval_episodes" "$fit_episodes" "$seed" "${curve_rows[@]}" <<'PY'
 import json, sys
-out, main, wall, demos, other, variant, keypoints, mid, post, ep, fit, seed, *curves = sys.argv[1:]
+out, main, wall, demos, other, variant, keypoints, lockstep, mid, post, ep, fit, seed, *curves = sys.argv[1:]
 r = json.load(open(f"{main}/6-eval/report.json"))
 ol = json.load(open(f"{main}/5-gpm_post/eval.json"))
 settings = ["standard", "spatial", "illumination", "background"]
@@ -197,6 +202,7 @@ headline = [per[k] for k in settings[1:] if per[k] is not None]
 res = {
     "command": "deploy/experiments/policy.sh OUT",
     "knobs": {"DEMOS": int(demos), "OTHER": int(other), "VARIANT": variant, "KEYPOINTS": int(keypoints),
+              "LOCKSTEP": lockstep,
               "MID_STEPS": int(mid), "POST_STEPS": int(post), "SEED": int(seed)},
     "training_data": f"g1 standard-setting demonstrations, scene seeds 0..{int(demos) - 1} per task "
                      f"(seed % 10 == 9 held out for the open-loop check), {other} human and {other} "
@@ -220,7 +226,10 @@ json.dump(res, open(f"{out}/closed-loop.json", "w"), indent=1)
 pct = lambda v: "–" if v is None else f"{100 * v:.1f}"
 lines = ["# Closed-loop success of the WLA3 policy (deploy/experiments/policy.sh)", "",
          f"Unseen seeds {r['seeds'][0]}–{r['seeds'][1]}, {r['episodes_per_cell']} episodes per task × setting; "
-         f"wall time {int(wall) // 60} min from an empty folder.", "",
+         f"wall time {int(wall) // 60} min from an empty folder. Robot: "
+         + ("lockstep, each chunk applied one control step after its request (a 30 Hz robot "
+            "whose policy answers within a period)." if lockstep == "true" else
+            "real time, unpaced (chunks applied when they arrive)."), "",
          "| standard | spatial | illumination | background | macro (spatial, illumination, background) |",
          "| --- | --- | --- | --- | --- |",
          f"| {pct(per['standard'])} | {pct(per['spatial'])} | {pct(per['illumination'])} | "
