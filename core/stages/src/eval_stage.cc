@@ -439,8 +439,9 @@ class EvalStage final : public Stage {
       for (const auto& [index, cell] : my_cells)
         if (index == c) cells.push_back(cell);
       if (cells.empty()) continue;
-      WLA3_ASSIGN_OR_RETURN(EvalRun run, RunEvalCells(ctx, {"gpm", candidates[c].checkpoint}, cells,
-                                                      "select-" + std::to_string(c) + "-", progress));
+      WLA3_ASSIGN_OR_RETURN(EvalRun run,
+                            RunEvalCells(ctx, {"gpm", candidates[c].checkpoint}, cells,
+                                         "select-" + std::to_string(c) + "-", progress));
       mine.push_back({{"candidate", c}, {"episodes", EpisodesJson(run.episodes)}});
     }
     WLA3_RETURN_IF_ERROR(WriteAttemptFile(ctx, rank_dir + "/select.json", {{"runs", mine}}));

@@ -42,7 +42,9 @@ namespace wla3::policy {
 struct EngineOptions {
   int max_robots = 16;  // robots served at once. REQUIRES: >= 1. Default: 16
   bool rtc = false;     // real-time chunking. Default: off
-  uint64_t seed = 0;    // chunk seeds: from it, the robot, episode and obs seq (simulated: scene, step)
+  // Chunk seeds derive from it and the robot, episode and obs seq (a simulated
+  // episode: its scene and step).
+  uint64_t seed = 0;
   // A robot silent for this long may be forgotten to make room for a new one. Unit: s.
   // REQUIRES: > 0. Default: 30
   double idle_forget_s = 30;
