@@ -115,6 +115,9 @@ Status SchedulerOptions::Validate() const {
   if (adopt_grace_ms < 100 || adopt_grace_ms > 3600000)
     return Status::InvalidArgument(
         "Violated constraint: SchedulerOptions::adopt_grace_ms in [100, 3600000]");
+  if (finishing_grace_ms < 0 || finishing_grace_ms > 60000)
+    return Status::InvalidArgument(
+        "Violated constraint: SchedulerOptions::finishing_grace_ms in [0, 60000]");
   if (tick_ms < 10 || tick_ms > 10000)
     return Status::InvalidArgument("Violated constraint: SchedulerOptions::tick_ms in [10, 10000]");
   if (progress_persist_ms < 0)
@@ -285,6 +288,21 @@ Status Scheduler::TrySchedule(const JobRecord& job, std::set<std::string>& free,
     return Status::Ok();
   }
   waiting_msg_.erase(job.id);
+  if (int(free.size()) < next->world_max) {
+    // Alive workers that still report an attempt this coordinator no longer runs: they
+    // have just sent its final report and are about to report idle.
+    int finishing = 0;
+    for (const WorkerInfo& w : members_.All()) {
+      if (w.alive && !free.count(w.status.worker_id) && w.status.state == jobs::kWorkerBusy &&
+          !running_.count(w.status.attempt_id))
+        ++finishing;
+    }
+    if (finishing > 0) {
+      const int64_t since = finishing_wait_since_.emplace(job.id, now).first->second;
+      if (now - since < options_.finishing_grace_ms) return Status::Ok();
+    }
+  }
+  finishing_wait_since_.erase(job.id);
   int world = std::min<int>(next->world_max, int(free.size()));
   std::vector<std::string> chosen(free.begin(), std::next(free.begin(), world));
   for (const auto& w : chosen) free.erase(w);

@@ -150,6 +150,30 @@ TEST_F(SchedulerTest, AStageWhoseRanksShareItsUnitsReportsTheSumOfTheirProgress)
   }
 }
 
+// The next stage is scheduled on the final report of the last one, a moment before that
+// stage's worker reports idle: it must wait for that worker rather than start on fewer.
+TEST_F(SchedulerTest, TheNextStageWaitsForTheWorkerThatJustFinishedTheLastOne) {
+  gate_->Release();  // every attempt finishes at once
+  InProcessCluster c(Opts(&gate_registry_));
+  ASSERT_TRUE(c.StartCoordinator().ok());
+  ASSERT_TRUE(c.AddWorker("w1").ok());
+  ASSERT_TRUE(c.AddWorker("w2").ok());
+  ASSERT_TRUE(c.WaitForIdleWorkers(2, Deadline::InMillis(5000)));
+  const std::string spec =
+      "version: 1\nname: two\npipeline:\n"
+      "  - stage: doctor\n    name: first\n    world_size: {min: 1, max: 1}\n"
+      "  - stage: doctor\n    name: second\n    world_size: {min: 1, max: 2}\n"
+      "  - stage: doctor\n    name: third\n    world_size: {min: 1, max: 2}\n";
+  auto job = c.Submit(spec);
+  ASSERT_TRUE(job.ok()) << job.status().ToString();
+  ASSERT_TRUE(c.WaitForJobState(*job, "succeeded", Deadline::InMillis(10000)));
+  std::vector<int> worlds(3, 0);
+  for (const stages::StageAttempt& a : gate_->Seen())
+    if (a.rank == 0) worlds[size_t(a.stage_index)] = a.world;
+  EXPECT_EQ(worlds, (std::vector<int>{1, 2, 2}));
+  EXPECT_EQ(gate_->started.load(), 5);
+}
+
 TEST_F(SchedulerTest, FailsTheJobWithTheReasonAfterMaxAttempts) {
   gate_->fail = true;
   InProcessCluster c(Opts(&gate_registry_));
@@ -275,6 +299,9 @@ TEST(SchedulerOptions, ValidateNamesTheBrokenRule) {
   EXPECT_TRUE(o.Validate().ok());
   o.tick_ms = 1;
   EXPECT_NE(o.Validate().message().find("tick_ms"), std::string::npos);
+  o.tick_ms = 100;
+  o.finishing_grace_ms = -1;
+  EXPECT_NE(o.Validate().message().find("finishing_grace_ms"), std::string::npos);
 }
 
 }  // namespace

@@ -39,6 +39,11 @@ struct SchedulerOptions {
   int64_t tick_ms = 100;
   // Least time between progress writes to the store per attempt. Unit: ms. Default: 1000.
   int64_t progress_persist_ms = 1000;
+  // A worker reports idle a moment after the final report of its attempt (the two travel
+  // separately), so the next stage, scheduled on that report, would start on fewer
+  // workers than it may use and keep them for its whole run. It waits this long for such
+  // a finishing worker instead. Unit: ms. Default: 1000. REQUIRES: 0..60000.
+  int64_t finishing_grace_ms = 1000;
   // Largest accepted request field (spec text, ids). Unit: bytes. Default: 1 MiB.
   size_t max_request_bytes = 1 << 20;
 
@@ -110,6 +115,7 @@ class Scheduler {
   std::map<std::string, Running> running_;  // by attempt id
   uint64_t state_seq_ = 0;
   std::map<std::string, std::string> waiting_msg_;  // job -> last "waiting for" message
+  std::map<std::string, int64_t> finishing_wait_since_;  // job -> when it began to wait
 
   std::atomic<bool> stop_{false};
   std::mutex tick_mu_;
