@@ -24,8 +24,8 @@
 #
 # Knobs (environment), defaults the recipe docs/gpm.md chose: DEMOS (40), OTHER (3),
 # VARIANT (baseline: at this budget the WLA3 additions cost success, docs/results.md),
-# KEYPOINTS (16: the gpm_mid keypoint stem; 0 for patch tokens only), MID_STEPS (8000),
-# POST_STEPS (6000), MID_FAMILIES (the gpm_mid family_weights; g1=1 for baseline, whose
+# KEYPOINTS (16: the gpm_mid keypoint stem; 0 for patch tokens only), MID_STEPS (6000),
+# POST_STEPS (3000), MID_FAMILIES (the gpm_mid family_weights; g1=1 for baseline, whose
 # loss has no term for human demos, else g1=1,human=1), EVAL_EPISODES (10),
 # FIT_EPISODES (5), SELECT_EPISODES (3; 0: evaluate the final checkpoint), CURVE_EPISODES
 # (10, standard setting), LOCKSTEP (1: every eval applies each chunk one control step
@@ -45,8 +45,8 @@ demos=${DEMOS:-40}
 other=${OTHER:-3}
 variant=${VARIANT:-baseline}
 keypoints=${KEYPOINTS:-16}
-mid_steps=${MID_STEPS:-8000}
-post_steps=${POST_STEPS:-6000}
+mid_steps=${MID_STEPS:-6000}
+post_steps=${POST_STEPS:-3000}
 eval_episodes=${EVAL_EPISODES:-10}
 fit_episodes=${FIT_EPISODES:-5}
 select_episodes=${SELECT_EPISODES:-3}
