@@ -23,6 +23,15 @@ if(TARGET wla3_models)
   if(TARGET wla3_policy_integration_test)
     add_dependencies(wla3_policy_integration_test wla3_make_gpm_checkpoint)
   endif()
+  # A lockstep run of the simulated robot against a learned policy repeats exactly under
+  # another load (the script lives with the other g1sim loop tests).
+  if(TARGET wla3-policy AND TARGET wla3-g1sim)
+    add_test(NAME g1sim_lockstep_repeats
+      COMMAND ${CMAKE_CURRENT_LIST_DIR}/g1sim/lockstep_test.sh)
+    set_tests_properties(g1sim_lockstep_repeats PROPERTIES
+      LABELS integration TIMEOUT 240
+      ENVIRONMENT "WLA3_BIN_DIR=${CMAKE_BINARY_DIR}/bin;WLA3_REPO_DIR=${WLA3_REPO_DIR}")
+  endif()
 endif()
 # The eval stage in-process: aggregation, report files, and one rank's real run of
 # wla3-policy (zero-compute) and wla3-g1sim over a private domain.

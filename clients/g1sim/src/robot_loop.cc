@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "wla3/common/clock.h"
+#include "wla3/common/hash.h"
 #include "wla3/common/log.h"
 #include "wla3/dds/endpoint.h"
 #include "wla3/g1sim/episode_rules.h"
@@ -270,7 +271,8 @@ class Robot {
           WLA3_RETURN_IF_ERROR(PublishResult(e));
           std::cout << "episode robot " << o_.robot_id << " task " << TaskName(t) << " setting "
                     << SettingName(s) << " seed " << e.seed << " success " << (e.success ? 1 : 0)
-                    << " steps " << e.steps << " reason " << e.reason << std::endl;
+                    << " steps " << e.steps << " reason " << e.reason << " state_hash " << std::hex
+                    << e.state_hash << std::dec << std::endl;
           report.episodes.push_back(e);
         }
     counters_.inbox_overflow = inbox_.overflow();
@@ -524,6 +526,8 @@ class Robot {
             start + std::chrono::nanoseconds(static_cast<int64_t>(t * 1e9 / o_.rate_hz)));
     }
     e->steps = static_cast<int>(t);
+    const NativeVector state = sim->State();
+    e->state_hash = Hash64(state.data(), sizeof(state));
     return Status::Ok();
   }
 

@@ -12,22 +12,7 @@ bin="${WLA3_BIN_DIR:?}/wla3-g1sim"
 dir="$(mktemp -d)"
 source "${WLA3_REPO_DIR:?}/clients/g1sim/scripts/private_domain.sh"
 take_private_domain || exit 1
-pids=()
-cleanup() {
-  # TERM first, so DDS processes unlink their shared memory; KILL what is left after 3 s.
-  for p in "${pids[@]}"; do kill "$p" 2> /dev/null; done
-  for _ in $(seq 30); do
-    alive=0
-    for p in "${pids[@]}"; do kill -0 "$p" 2> /dev/null && alive=1; done
-    [[ $alive -eq 0 ]] && break
-    sleep 0.1
-  done
-  for p in "${pids[@]}"; do kill -9 "$p" 2> /dev/null; done
-  wait 2> /dev/null
-  rm -rf "$dir"
-}
-trap cleanup EXIT
-fail() { echo "FAIL: $*"; for f in "$dir"/*.log; do echo "== $f"; tail -20 "$f"; done; exit 1; }
+source "$(dirname "$0")/background_processes.sh"
 count() { grep -o "$1=[0-9]*" "$2" | tail -1 | cut -d= -f2; }
 cd "$dir"
 
