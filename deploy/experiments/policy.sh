@@ -220,8 +220,9 @@ res = {
 for c in curves:
     kind, x, path = c.split("|")
     cr = json.load(open(path))
+    standard = [e for e in cr["episode_list"] if e["setting"] == "standard" and not e["fit"]]
     res["curves"].append({"against": kind, "x": int(x), "standard": cr["per_setting"].get("standard"),
-                          "episodes": cr["episodes"]})
+                          "episodes": len(standard)})
 json.dump(res, open(f"{out}/closed-loop.json", "w"), indent=1)
 pct = lambda v: "–" if v is None else f"{100 * v:.1f}"
 lines = ["# Closed-loop success of the WLA3 policy (deploy/experiments/policy.sh)", "",
