@@ -139,10 +139,12 @@ echo "main_done_s $(($(date +%s) - started))" >>"$out/wall.txt"
 
 curve_rows=()
 if [[ ${CURVES:-1} != 0 ]]; then
-  # 2. Success against training steps: earlier gpm_post checkpoints, standard setting.
-  for frac in 4 2; do
+  # 2. Success against training steps: gpm_post's checkpoints at 1/4 and 1/2 of its steps
+  #    and the final one, standard setting, no selection.
+  for frac in 4 2 1; do
     step=$((post_steps / frac))
     ckpt=$main/5-gpm_post/checkpoints/step-$step/gpm_post.ckpt
+    ((frac == 1)) && ckpt=$main/5-gpm_post/gpm_post.ckpt
     [[ -f $ckpt ]] || { echo "policy.sh: no checkpoint at step $step ($ckpt)" >&2; continue; }
     cat >"$out/specs/steps-$step.yaml" <<SPEC
 version: 1
@@ -157,18 +159,6 @@ SPEC
     a=$(run_job "steps-$step")
     curve_rows+=("steps|$step|$a/0-eval/report.json")
   done
-  cat >"$out/specs/steps-$post_steps.yaml" <<SPEC
-version: 1
-name: policy-steps-$post_steps
-preset: tiny
-seed: $seed
-pipeline:
-  - stage: eval
-    world_size: {min: 1, max: 2}
-    options: {policy: gpm, checkpoint: "$main/5-gpm_post/gpm_post.ckpt", settings: standard, episodes: $curve_episodes, lockstep: $lockstep}
-SPEC
-  a=$(run_job "steps-$post_steps")
-  curve_rows+=("steps|$post_steps|$a/0-eval/report.json")
   # 3. Success against demonstrations per task: the first demos/4 and demos/2 g1 seeds
   #    (held-out and human/UMI episodes as in the main run).
   for frac in 4 2; do
