@@ -3,14 +3,16 @@
 #include "wla3/collective/transport/dds.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
+
+#include "wla3/testing/support.h"
 
 namespace wla3::collective {
 namespace {
 
 DdsTransportOptions Options(DdsMode mode) {
   DdsTransportOptions o;
-  o.domain = 180 + static_cast<int>(::getpid() % 50);
+  static const int domain = wla3::testing::UniqueDomain();  // one per process, held to exit
+  o.domain = domain;
   o.job = 0xd5;
   o.mode = mode;
   if (mode == DdsMode::kNetwork) o.interfaces = {"127.0.0.1"};

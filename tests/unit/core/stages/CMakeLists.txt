@@ -5,7 +5,7 @@ wla3_unit_test(wlam_stage_test
 # The shared data-parallel training loop and the regress stage.
 wla3_unit_test(stages_training_test
   SOURCES training_loop_test.cc regress_test.cc
-  LIBS wla3_stages wla3_collective
+  LIBS wla3_stages wla3_collective wla3_test_support
   TIMEOUT 120)
 # The record stage's split of work among ranks (the real recording: tests/integration/record).
 wla3_unit_test(record_stage_test

@@ -14,6 +14,7 @@
 #include "wla3/nn/checkpoint.h"
 #include "wla3/stages/gpm_training.h"
 #include "wla3/stages/regress_stage.h"
+#include "wla3/testing/support.h"
 
 // Options are spelled with designated initializers, the rest left at defaults on purpose.
 #pragma GCC diagnostic ignored "-Wmissing-field-initializers"
@@ -790,7 +791,8 @@ StageRun RunRegressStageTraining(const std::string& dir, const std::string& resu
   const RegressOptions ro{.seed = 8, .hidden = 16, .dataset_size = 512, .global_batch = 16};
   RegressModel model(ro);
   dds::ParticipantOptions po;
-  po.domain = 100 + static_cast<int>(::getpid() % 100);
+  static const int domain = wla3::testing::UniqueDomain();  // one per process, held to exit
+  po.domain = domain;
   CancellationToken cancel;
   RecordingReporter reporter(cancel_after > 0 ? &cancel : nullptr, cancel_after);
   StageContext ctx;
