@@ -305,6 +305,11 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
           "Keypoints per camera of a convolutional stem with spatial softmax, fed to the VLM "
           "as one token per camera beside the patch tokens (docs/gpm.md); 0: patches only. "
           "gpm_post and the policy service take it from the checkpoint."),
+      Flag("relative_actions", false,
+           "Predict the arm joints (UMI: the tool position) as changes from the state the "
+           "chunk is requested at, standardised by the statistics of those changes; gripper "
+           "widths stay absolute (docs/gpm.md). gpm_post and the policy service take it "
+           "from the checkpoint."),
   };
   policy(&m);
   append(&m, training(300, 2000, 16, 32, 1e-3));

@@ -154,14 +154,18 @@ OpenLoopEvaluation EvaluateOpenLoop(const gpm::GpmModel& model,
           const double predicted = x[static_cast<size_t>((i * gpm::kChunkSteps + k) * W + off + j)];
           policy.Add(predicted, target, as[j], j, g1);
           mean.Add(0.0, target, as[j], j, g1);
-          if (j < ds && !ep.state.empty()) {
-            const double held = (ep.state[static_cast<size_t>(t * ds + j)] - am[j]) / as[j];
+          const float* origin =
+              ep.state.empty() ? nullptr : ep.state.data() + static_cast<size_t>(t) * ds;
+          const float shift = gpm::ActionOrigin(o, emb, origin, j);
+          if (j < ds && origin != nullptr) {
+            const double held = (origin[j] - shift - am[j]) / as[j];
             hold.Add(held, target, as[j], j, g1);
           }
           if (ne >= 0) {
             const gpm::PolicyEpisode& d = nearest.episode(ne);
             const int row = std::min(nt + k, d.action_steps - 1);
-            const double replayed = (d.actions[static_cast<size_t>(row * da + j)] - am[j]) / as[j];
+            const double replayed =
+                (d.actions[static_cast<size_t>(row * da + j)] - shift - am[j]) / as[j];
             demo.Add(replayed, target, as[j], j, g1);
           }
           if (k == 0) {

@@ -91,17 +91,37 @@ float Noise(uint64_t seed, uint64_t index) {
 
 }  // namespace
 
+float ActionOrigin(const GpmOptions& options, int embodiment, const float* state, int j) {
+  if (!options.relative_actions || state == nullptr) return 0.0f;
+  return IsRelativeActionCoordinate(embodiment, j) ? state[j] : 0.0f;
+}
+
 void SetStatistics(const std::vector<PolicyEpisode>& episodes, GpmModel* model) {
+  const GpmOptions& o = model->options();
   for (int e = 0; e < kNumEmbodiments; ++e) {
     const char* names[kNumEmbodiments] = {"agibot_g1", "human_hand", "umi_gripper"};
     const int ds = NativeStateDim(names[e]), da = NativeActionDim(names[e]);
     Moments s(ds), a(da);
+    std::vector<float> row(static_cast<size_t>(da));
     for (const PolicyEpisode& ep : episodes) {
       if (ep.embodiment_index() != e) continue;
       if (!ep.state.empty()) {
         for (int t = 0; t < ep.steps; ++t) s.Add(ep.state.data() + t * ds, ds);
       }
-      for (int t = 0; t < ep.action_steps; ++t) a.Add(ep.actions.data() + t * da, da);
+      if (!o.relative_actions || ep.state.empty()) {
+        for (int t = 0; t < ep.action_steps; ++t) a.Add(ep.actions.data() + t * da, da);
+        continue;
+      }
+      // Every (t, k) pair a chunk trains on: the statistics of what the model predicts.
+      for (int t = 0; t < ep.steps; ++t) {
+        const float* origin = ep.state.data() + static_cast<size_t>(t) * ds;
+        for (int k = 0; k < kChunkSteps && t + k < ep.action_steps; ++k) {
+          const float* act = ep.actions.data() + static_cast<size_t>(t + k) * da;
+          for (int j = 0; j < da; ++j)
+            row[static_cast<size_t>(j)] = act[j] - ActionOrigin(o, e, origin, j);
+          a.Add(row.data(), da);
+        }
+      }
     }
     std::vector<float> mean, sd;
     s.Finish(kPolicyStateDim, &mean, &sd);
@@ -165,6 +185,8 @@ void FillGpmSample(const GpmModel& model, const Tokenizer& tok, const PolicyEpis
   const float* ls = model.latent_std();
   const float* am = model.action_mean(e);
   const float* as = model.action_std(e);
+  const float* origin =
+      (human || ep.state.empty()) ? nullptr : ep.state.data() + static_cast<size_t>(t) * ds;
   for (int k = 0; k < kChunkSteps; ++k) {
     const int step = t + k;
     float* z = b->latents.data() + (i * kChunkSteps + k) * kLatentDim;
@@ -180,7 +202,10 @@ void FillGpmSample(const GpmModel& model, const Tokenizer& tok, const PolicyEpis
     for (int j = 0; j < kActionDim; ++j) {
       const bool valid = has_a && j < da;
       am_out[j] = valid ? 1.0f : 0.0f;
-      a[j] = valid ? (ep.actions[static_cast<size_t>(step * da + j)] - am[j]) / as[j] : 0.0f;
+      a[j] = valid ? (ep.actions[static_cast<size_t>(step * da + j)] -
+                      ActionOrigin(o, e, origin, j) - am[j]) /
+                         as[j]
+                   : 0.0f;
     }
   }
   float* c = b->c_seg.data() + i * o.sla_dim;

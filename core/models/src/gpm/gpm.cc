@@ -26,6 +26,16 @@ int EmbodimentIndex(const std::string& e) {
   return -1;
 }
 
+bool IsRelativeActionCoordinate(int embodiment, int j) {
+  switch (embodiment) {
+    case 0:
+      return j >= 0 && j < 14;
+    case 2:
+      return j >= 1 && j <= 3;
+  }
+  return false;
+}
+
 int NativeActionDim(const std::string& e) {
   switch (EmbodimentIndex(e)) {
     case 0:
@@ -111,6 +121,7 @@ std::string GpmOptions::ConfigString() const {
     << " vocabulary=" << vocabulary;
   // Written only when set, so that checkpoints without a stem keep their config.
   if (keypoints > 0) s << " keypoints=" << keypoints;
+  if (relative_actions) s << " relative_actions=1";
   if (HasWorldModel()) s << " || " << world_model.ConfigString();
   return s.str();
 }
@@ -142,6 +153,8 @@ Expected<GpmOptions> GpmOptions::FromConfigString(const std::string& config) {
         o.patch = std::stoll(v);
       else if (k == "keypoints")
         o.keypoints = std::stoll(v);
+      else if (k == "relative_actions")
+        o.relative_actions = std::stoll(v) != 0;
       else if (k == "dim")
         o.dim = std::stoll(v);
       else if (k == "num_heads")

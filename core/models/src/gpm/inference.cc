@@ -143,8 +143,9 @@ Expected<PolicyChunk> GpmPolicy::Predict(const PolicyObservation& obs,
     for (size_t k = 0; k < rtc.weight.size(); ++k) {
       for (int j = 0; j < da; ++j) {
         const size_t at = k * static_cast<size_t>(W) + static_cast<size_t>(off + j);
-        guide->target[at] =
-            (rtc.target[k * static_cast<size_t>(da) + static_cast<size_t>(j)] - am[j]) / as[j];
+        guide->target[at] = (rtc.target[k * static_cast<size_t>(da) + static_cast<size_t>(j)] -
+                             ActionOrigin(o, e, obs.state.data(), j) - am[j]) /
+                            as[j];
         guide->weight[at] = rtc.weight[k];
       }
     }
@@ -172,7 +173,8 @@ Expected<PolicyChunk> GpmPolicy::Predict(const PolicyObservation& obs,
   }
   for (int k = 0; k < kChunkSteps; ++k) {
     for (int j = 0; j < da; ++j) {
-      const float v = x[static_cast<size_t>(k * W + off + j)] * as[j] + am[j];
+      const float v = x[static_cast<size_t>(k * W + off + j)] * as[j] + am[j] +
+                      ActionOrigin(o, e, obs.state.data(), j);
       chunk.actions[static_cast<size_t>(k * kActionDim + j)] = v;
       chunk.native[static_cast<size_t>(k * da + j)] = v;
     }

@@ -463,6 +463,89 @@ TEST(GpmPolicy, InferenceIsDeterministicAndRefusesOtherCheckpointKinds) {
   std::filesystem::remove_all(dir);
 }
 
+// relative_actions: arm-joint targets are changes from the request state, with the
+// statistics of those changes; grippers stay absolute; inference adds the state back.
+TEST(GpmData, RelativeActionsAreChangesFromTheRequestStateAndInferenceAddsItBack) {
+  GpmOptions abs_o = Tiny(Variant::kBaseline, Phase::kPost);
+  GpmOptions rel_o = abs_o;
+  rel_o.relative_actions = true;
+  EXPECT_EQ(std::string::npos, abs_o.ConfigString().find("relative_actions"));
+  Expected<GpmOptions> back = GpmOptions::FromConfigString(rel_o.ConfigString());
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_TRUE(back->relative_actions);
+  EXPECT_TRUE(IsRelativeActionCoordinate(0, 13));
+  EXPECT_FALSE(IsRelativeActionCoordinate(0, 14));  // g1 gripper widths
+  EXPECT_TRUE(IsRelativeActionCoordinate(2, 1));    // UMI tool position
+  EXPECT_FALSE(IsRelativeActionCoordinate(2, 0));   // UMI gripper width
+
+  const PolicyEpisode ep = MakeEpisode("agibot_g1", 40, 11, 8);
+  nn::ParameterArena rel_arena(4);
+  GpmModel rel(rel_arena, rel_o);
+  SetStatistics({ep}, &rel);
+  // The statistics are over every (t, k) of a chunk: of a[t+k] - s[t] for joint 0, of
+  // a[t+k] for the gripper.
+  double sum = 0, sq = 0, n = 0, grip = 0;
+  for (int t = 0; t < ep.steps; ++t) {
+    for (int k = 0; k < kChunkSteps && t + k < ep.action_steps; ++k) {
+      const double d =
+          ep.actions[static_cast<size_t>((t + k) * 16)] - ep.state[static_cast<size_t>(t * 16)];
+      sum += d;
+      sq += d * d;
+      n += 1;
+      grip += ep.actions[static_cast<size_t>((t + k) * 16 + 14)];
+    }
+  }
+  EXPECT_NEAR(sum / n, rel.action_mean(0)[0], 1e-4);
+  EXPECT_NEAR(std::sqrt(sq / n - (sum / n) * (sum / n)), rel.action_std(0)[0], 1e-4);
+  EXPECT_NEAR(grip / n, rel.action_mean(0)[14], 1e-4);
+
+  Tokenizer tok = Tokenizer::Parse(rel_o.vocabulary).value();
+  GpmBatch b(rel_o, 1);
+  const int t = 3;
+  FillGpmSample(rel, tok, ep, t, 1, &b, 0);
+  for (int k : {0, 7, 29}) {
+    for (int j : {0, 13, 14, 15}) {
+      const float origin = j < 14 ? ep.state[static_cast<size_t>(t * 16 + j)] : 0.0f;
+      const float expected =
+          (ep.actions[static_cast<size_t>((t + k) * 16 + j)] - origin - rel.action_mean(0)[j]) /
+          rel.action_std(0)[j];
+      EXPECT_NEAR(expected, b.actions[static_cast<size_t>(k * 32 + j)], 1e-5) << k << " " << j;
+    }
+  }
+
+  // The same parameters and statistics under both conventions: the relative policy's
+  // chunk is the absolute one plus the state on the arm joints, and equal elsewhere.
+  nn::ParameterArena abs_arena(4);
+  GpmModel absolute(abs_arena, abs_o);
+  for (int e = 0; e < kNumEmbodiments; ++e) {
+    absolute.SetStateStatistics(e, rel.state_mean(e), rel.state_std(e));
+    absolute.SetActionStatistics(e, rel.action_mean(e), rel.action_std(e));
+  }
+  const std::string dir = TempDir("relative");
+  ASSERT_TRUE(nn::SaveCheckpoint(dir + "/rel.ckpt", rel_o.ConfigString(), rel_arena, {}).ok());
+  ASSERT_TRUE(nn::SaveCheckpoint(dir + "/abs.ckpt", abs_o.ConfigString(), abs_arena, {}).ok());
+  PolicyObservation obs;
+  obs.embodiment = "agibot_g1";
+  obs.instruction = kInstructions[0];
+  for (int j = 0; j < 16; ++j) obs.state.push_back(0.05f * static_cast<float>(j) - 0.3f);
+  obs.images.push_back({"head", 16, 16, std::vector<uint8_t>(16 * 16 * 3, 90)});
+  Expected<std::unique_ptr<GpmPolicy>> rp = GpmPolicy::Load(dir + "/rel.ckpt");
+  Expected<std::unique_ptr<GpmPolicy>> ap = GpmPolicy::Load(dir + "/abs.ckpt");
+  ASSERT_TRUE(rp.ok() && ap.ok());
+  Expected<PolicyChunk> rc = (*rp)->Predict(obs, {.flow_steps = 3, .seed = 2});
+  Expected<PolicyChunk> ac = (*ap)->Predict(obs, {.flow_steps = 3, .seed = 2});
+  ASSERT_TRUE(rc.ok() && ac.ok());
+  for (int k = 0; k < kChunkSteps; ++k) {
+    for (int j = 0; j < 16; ++j) {
+      const size_t at = static_cast<size_t>(k * 16 + j);
+      EXPECT_NEAR(ac->native[at] + (j < 14 ? obs.state[static_cast<size_t>(j)] : 0.0f),
+                  rc->native[at], 1e-4)
+          << k << " " << j;
+    }
+  }
+  std::filesystem::remove_all(dir);
+}
+
 // Episode and annotation files on disk to PolicyEpisode: interfaces and SLA target shapes.
 TEST(GpmDataset, LoadsEpisodesWithAnnotationsIntoTheInterfaces) {
   const std::string dir = TempDir("data");

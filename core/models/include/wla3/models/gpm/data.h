@@ -60,9 +60,18 @@ void DeriveInterfaces(PolicyEpisode* ep);
 // Area-average (downscale) or nearest (upscale) resize of an RGB frame to S x S.
 void ResizeRgb(const uint8_t* src, int height, int width, int size, uint8_t* dst);
 
+// What is subtracted from native action coordinate j of `embodiment` before it is
+// standardised, for a chunk requested at native state `state` (NativeStateDim values,
+// or null where there is none): state[j] where relative_actions makes j relative
+// (IsRelativeActionCoordinate), else 0. Training targets, inference outputs, guidance and
+// the open-loop baselines all go through it, so they share one convention.
+float ActionOrigin(const GpmOptions& options, int embodiment, const float* state, int j);
+
 // Per-embodiment state/action and latent statistics over every step of `episodes`,
 // written into the model's frozen standardisation tables (std floor 1e-3; dims an
-// embodiment lacks keep mean 0, std 1).
+// embodiment lacks keep mean 0, std 1). With relative_actions, the action statistics are
+// over every (t, k) pair a chunk trains on: of a_{t+k} - s_t for a relative coordinate, of
+// a_{t+k} for an absolute one.
 void SetStatistics(const std::vector<PolicyEpisode>& episodes, GpmModel* model);
 // Latent statistics for LAC-WM, the same way.
 void SetLatentStatistics(const std::vector<PolicyEpisode>& episodes, lacwm::LacwmModel* model);

@@ -71,6 +71,11 @@ inline constexpr int kNumEmbodiments = 3;  // 0 agibot_g1, 1 human_hand, 2 umi_g
 // -1 when unknown.
 int CameraSlot(const std::string& camera);
 int EmbodimentIndex(const std::string& embodiment);
+// Native action coordinates that GpmOptions::relative_actions predicts as a change from
+// the state's coordinate of the same index: g1's 14 arm joints and UMI's tool position
+// (state and action share one layout, data.h). Gripper widths and orientations stay
+// absolute: a gripper is open or closed wherever it starts.
+bool IsRelativeActionCoordinate(int embodiment, int j);
 
 // Loss branches as the training loop sees them.
 inline constexpr int kBranchLatent = 0;
@@ -94,6 +99,11 @@ struct GpmOptions {
   // Keypoints per camera of the convolutional stem; 0: patch tokens only.
   // REQUIRES: 0 <= keypoints <= 64, and image_size >= 4 when keypoints > 0.
   int64_t keypoints = 0;
+  // Robot actions relative to the state the chunk is requested at: the standardised
+  // target of coordinate j at chunk step k is (a_{t+k,j} - s_{t,j} - mean_j) / std_j for
+  // the coordinates IsRelativeActionCoordinate names, with mean and std of those
+  // differences; the others stay absolute. false: every coordinate absolute.
+  bool relative_actions = false;
   int64_t dim = 64;  // VLM width. REQUIRES: divisible by num_heads.
   int num_heads = 4;
   int vlm_layers = 2;
