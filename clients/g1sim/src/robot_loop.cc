@@ -271,8 +271,9 @@ class Robot {
           WLA3_RETURN_IF_ERROR(PublishResult(e));
           std::cout << "episode robot " << o_.robot_id << " task " << TaskName(t) << " setting "
                     << SettingName(s) << " seed " << e.seed << " success " << (e.success ? 1 : 0)
-                    << " steps " << e.steps << " reason " << e.reason << " state_hash " << std::hex
-                    << e.state_hash << std::dec << std::endl;
+                    << " steps " << e.steps << " reason " << e.reason << " grasp_step "
+                    << e.grasp_step << " state_hash " << std::hex << e.state_hash << std::dec
+                    << std::endl;
           report.episodes.push_back(e);
         }
     counters_.inbox_overflow = inbox_.overflow();
@@ -516,6 +517,8 @@ class Robot {
       std::copy(a->begin(), a->end(), act.begin());
       sim->Step(act);
       ++t;
+      if (e->grasp_step < 0 && (sim->Grasped(Arm::kLeft) || sim->Grasped(Arm::kRight)))
+        e->grasp_step = static_cast<int>(t);
       if (success.Observe(sim->TaskSuccess())) {
         e->success = true;
         e->reason = "success";

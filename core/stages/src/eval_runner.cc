@@ -197,7 +197,8 @@ json EpisodesJson(const std::vector<EvalEpisode>& episodes) {
                     {"success", e.success},
                     {"steps", e.steps},
                     {"reason", e.reason},
-                    {"fit", e.fit}});
+                    {"fit", e.fit},
+                    {"grasp_step", e.grasp_step}});
   }
   return rows;
 }
@@ -208,7 +209,7 @@ std::vector<EvalEpisode> EpisodesFromJson(const json& episodes) {
   for (const json& e : episodes) {
     out.push_back({e.value("task", ""), e.value("setting", ""), e.value("seed", uint64_t{0}),
                    e.value("success", false), e.value("steps", 0), e.value("reason", ""),
-                   e.value("fit", false)});
+                   e.value("fit", false), e.value("grasp_step", -1)});
   }
   return out;
 }

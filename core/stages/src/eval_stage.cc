@@ -67,6 +67,7 @@ bool ParseEpisodeLine(const std::string& line, EvalEpisode* e) {
     e->success = kv["success"] == "1";
     e->steps = std::stoi(kv["steps"]);
     e->reason = kv["reason"];
+    e->grasp_step = kv.count("grasp_step") ? std::stoi(kv["grasp_step"]) : -1;
   } catch (...) {
     return false;
   }
@@ -106,6 +107,8 @@ EvalSummary SummariseEval(const std::vector<EvalEpisode>& episodes) {
     c.second += e.success;
     ++s.episodes;
     s.successes += e.success;
+    s.grasped += e.grasp_step >= 0;
+    s.failed_after_grasp += e.grasp_step >= 0 && !e.success;
   }
   s.cell_rate.assign(s.tasks.size(), std::vector<double>(s.settings.size(), -1));
   s.task_rate.assign(s.tasks.size(), 0);
@@ -149,6 +152,10 @@ std::string EvalMarkdown(const EvalSummary& s) {
   m << "| **all tasks** |";
   for (size_t k = 0; k < s.settings.size(); ++k) m << " " << Pct(s.setting_rate[k]) << " |";
   m << " **" << Pct(s.macro) << "** (macro) |\n";
+  const int failures = s.episodes - s.successes;
+  m << "\nA hand held the object in " << s.grasped << " of " << s.episodes << " episodes; of the "
+    << failures << " failures, " << failures - s.failed_after_grasp << " never held it and "
+    << s.failed_after_grasp << " held it and still failed.\n";
   return m.str();
 }
 
@@ -353,6 +360,8 @@ class EvalStage final : public Stage {
                    {"episodes_per_cell", episodes},
                    {"episodes", s.episodes},
                    {"successes", s.successes},
+                   {"grasped", s.grasped},
+                   {"failed_after_grasp", s.failed_after_grasp},
                    {"macro", s.macro},
                    // Chunks the policy service refused to publish (output checks), over
                    // every rank; null when a service did not say.
@@ -381,6 +390,8 @@ class EvalStage final : public Stage {
                        {"episodes_per_cell", fit_episodes},
                        {"episodes", f.episodes},
                        {"successes", f.successes},
+                       {"grasped", f.grasped},
+                       {"failed_after_grasp", f.failed_after_grasp},
                        {"macro", f.macro},
                        {"per_task", fit_task}};
       std::ostringstream fm;

@@ -33,6 +33,10 @@ for f in a.log b.log; do
   [[ $(count rejected $f) -eq 0 ]] || fail "$f: the expert's chunks were rejected"
   [[ $(count chunks_accepted $f) -gt 0 ]] || fail "$f: no chunk accepted"
   grep -q "| .* | standard | .* | 100.0% |" $f || fail "$f: no success table"
+  # Every task is carried: each episode reports the step its hand first held the object.
+  grep "^episode robot" $f | awk '{ g = -1; for (i = 1; i < NF; ++i) { if ($i == "steps") s = $(i + 1);
+      if ($i == "grasp_step") g = $(i + 1) } if (g < 1 || g > s) bad = 1 } END { exit bad }' ||
+    fail "$f: an episode reports no grasp step within it"
 done
 # Both robots share the chunk topic: each saw (and ignored) the other's chunks.
 [[ $(count other_robot a.log) -gt 0 && $(count other_robot b.log) -gt 0 ]] ||

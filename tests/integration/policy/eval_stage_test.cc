@@ -19,12 +19,14 @@ namespace {
 
 TEST(EvalSummary, RatesPerTaskPerSettingAndTheMacroAverageOverTasks) {
   std::vector<EvalEpisode> e;
-  auto add = [&](const char* t, const char* s, bool ok) { e.push_back({t, s, 0, ok, 10, ""}); };
+  auto add = [&](const char* t, const char* s, bool ok, int grasp = -1) {
+    e.push_back({t, s, 0, ok, 10, "", false, grasp});
+  };
   // book: 3 of 4; eraser: 1 of 2 (only standard) -> macro (0.75 + 0.5) / 2, not 4/6.
-  add("book", "standard", true);
-  add("book", "standard", true);
-  add("book", "spatial", true);
-  add("book", "spatial", false);
+  add("book", "standard", true, 40);
+  add("book", "standard", true, 41);
+  add("book", "spatial", true, 50);
+  add("book", "spatial", false, 60);  // held the book and still failed
   add("eraser", "standard", true);
   add("eraser", "standard", false);
   const EvalSummary s = SummariseEval(e);
@@ -38,23 +40,34 @@ TEST(EvalSummary, RatesPerTaskPerSettingAndTheMacroAverageOverTasks) {
   EXPECT_LT(s.cell_rate[0][1], 0);  // eraser/spatial: no episodes
   EXPECT_EQ(s.episodes, 6);
   EXPECT_EQ(s.successes, 4);
+  EXPECT_EQ(s.grasped, 4);  // the book episodes
+  EXPECT_EQ(s.failed_after_grasp, 1);
   const std::string md = EvalMarkdown(s);
   EXPECT_NE(md.find("| eraser | 50.0 | – | 50.0 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| book | 100.0 | 50.0 | 75.0 |"), std::string::npos) << md;
   EXPECT_NE(md.find("**62.5** (macro)"), std::string::npos) << md;
+  EXPECT_NE(md.find("held the object in 4 of 6 episodes; of the 2 failures, 1 never held it and "
+                    "1 held it"),
+            std::string::npos)
+      << md;
 }
 
 TEST(EvalSummary, ParsesTheSimulatorsEpisodeLines) {
   EvalEpisode e;
   ASSERT_TRUE(ParseEpisodeLine(
       "episode robot r1 task pencil_case setting background seed 1003 success 1 steps 212 "
-      "reason success",
+      "reason success grasp_step 88 state_hash 3fa2",
       &e));
   EXPECT_EQ(e.task, "pencil_case");
   EXPECT_EQ(e.setting, "background");
   EXPECT_EQ(e.seed, 1003u);
   EXPECT_TRUE(e.success);
   EXPECT_EQ(e.steps, 212);
+  EXPECT_EQ(e.grasp_step, 88);
+  ASSERT_TRUE(ParseEpisodeLine(
+      "episode robot r1 task book setting standard seed 4 success 0 steps 9 reason step_limit",
+      &e));
+  EXPECT_EQ(e.grasp_step, -1);  // a simulator that does not say
   EXPECT_FALSE(ParseEpisodeLine("episode robot r1 task eraser", &e));
   EXPECT_FALSE(
       ParseEpisodeLine("result robot r1 task eraser setting a seed 1 success 1 steps 2 "
@@ -139,7 +152,9 @@ TEST(EvalStage, RunsSeededEpisodesThroughTheDdsLoopAndWritesTheReport) {
     (e["fit"].get<bool>() ? fit_seeds : seeds).insert(e["seed"].get<uint64_t>());
     EXPECT_EQ(e["steps"], 20);
     EXPECT_EQ(e["reason"], "step_limit");
+    EXPECT_EQ(e["grasp_step"], -1);  // a robot held still never holds the object
   }
+  EXPECT_EQ(report["grasped"], 0);
   EXPECT_EQ(seeds, (std::set<uint64_t>{1000, 1001}));
   EXPECT_EQ(fit_seeds, (std::set<uint64_t>{0}));
   ASSERT_TRUE(report.contains("fit"));

@@ -116,6 +116,9 @@ struct RobotEpisode {
   bool success = false;
   int steps = 0;
   std::string reason;  // "success", "step_limit", "timeout"
+  // The first step after which either hand held the object, -1 if none did: tells a
+  // failure that never reached the object from one that lost it on the way.
+  int grasp_step = -1;
   // Hash64 of the robot's native state (bytes of the doubles) when the episode ended: two
   // runs that executed the same actions report the same value.
   uint64_t state_hash = 0;

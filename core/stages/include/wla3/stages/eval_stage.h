@@ -49,6 +49,7 @@ struct EvalEpisode {
   int steps = 0;
   std::string reason;
   bool fit = false;  // run on a training seed (fit_episodes), not an unseen one
+  int grasp_step = -1;  // first step the object was held; -1 never (or not reported)
 };
 
 // Per-task, per-setting and macro success rates in [0, 1] from episodes of any ranks.
@@ -58,13 +59,16 @@ struct EvalSummary {
   std::vector<double> task_rate, setting_rate;
   double macro = 0;  // mean of the task rates (each task weighs the same)
   int episodes = 0, successes = 0;
+  // Episodes in which a hand held the object at some step, and failures among them:
+  // failures - failed_after_grasp never got hold of the object.
+  int grasped = 0, failed_after_grasp = 0;
 };
 EvalSummary SummariseEval(const std::vector<EvalEpisode>& episodes);
 std::string EvalMarkdown(const EvalSummary& s);
 // A PNG bar chart (self-contained encoder). Errors: IoError.
 Status WriteEvalChart(const EvalSummary& s, const std::string& path);
-// Parses one "episode robot .. task T setting S seed K success B steps N reason R" line
-// printed by wla3-g1sim run. False when the line is not one.
+// Parses one "episode robot .. task T setting S seed K success B steps N reason R
+// [grasp_step G]" line printed by wla3-g1sim run. False when the line is not one.
 bool ParseEpisodeLine(const std::string& line, EvalEpisode* e);
 // The chunks a policy service refused (its output checks), from the "wla3-policy
 // stopped: ... rejected N ..." line it prints on exit; -1 without that line.
