@@ -11,7 +11,7 @@
 # OPTIONS is the inside of a YAML flow mapping ("keypoints: 0, relative_actions: true")
 # added to, or overriding, the base gpm_mid options: baseline variant, the keypoint stem
 # (16), g1 only, MID_STEPS at 32 per batch, cosine from 1e-3. One job records the
-# demonstrations (g1: DEMOS per task, seeds 0..DEMOS-1, 32 px, standard setting). Then one
+# demonstrations (g1: DEMOS per task, seeds 0..DEMOS-1, RECORD_SIZE px, standard setting). Then one
 # job per (arm, seed): gpm_mid -> gpm_post (POST_STEPS, cosine from 3e-4) -> eval on the
 # standard setting, EVAL_EPISODES per task from scene seed 1000 and FIT_EPISODES per task
 # on training seeds, in lockstep (LOCKSTEP=1: each chunk applied one control step after
@@ -19,7 +19,7 @@
 # run two jobs at a time (world size 1 each). Prints, and writes to OUT/report.md, one row
 # per job and the mean and spread per arm.
 #
-# Knobs (environment): DEMOS (20), SEEDS ("1 2 3"), MID_STEPS (6000), POST_STEPS (2000),
+# Knobs (environment): DEMOS (20), RECORD_SIZE (32; 64 where an arm sets image_size 64), SEEDS ("1 2 3"), MID_STEPS (6000), POST_STEPS (2000),
 # EVAL_EPISODES (10), FIT_EPISODES (3), LOCKSTEP (1). Binaries: WLA3_BIN_DIR (default
 # build/bin). A rerun on the same OUT follows the jobs already submitted.
 set -euo pipefail
@@ -37,6 +37,7 @@ for b in wla3 wla3-coordinator wla3-worker wla3-policy wla3-g1sim; do
   [[ -x "$bin/$b" ]] || { echo "recipe.sh: $bin/$b is missing: cmake --build --preset dev" >&2; exit 1; }
 done
 demos=${DEMOS:-20}
+record_size=${RECORD_SIZE:-32}
 seeds=${SEEDS:-1 2 3}
 mid_steps=${MID_STEPS:-6000}
 post_steps=${POST_STEPS:-2000}
@@ -70,7 +71,7 @@ seed: 1
 pipeline:
   - stage: record
     world_size: {min: 1, max: 2}
-    options: {families: g1, tasks: all, settings: standard, episodes: $demos, image_size: 32}
+    options: {families: g1, tasks: all, settings: standard, episodes: $demos, image_size: $record_size}
 SPEC
 submit record
 follow record

@@ -299,8 +299,14 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
            "The lacwm stage's checkpoint (unused by baseline)." + paths),
       Float("lambda_sem", 0.1, 0.0, 1e6, "", "Weight of the SLA loss L_sem."),
       Int("image_size", 0, 0, 512, "px",
-          "Frames are resized to this square size (a multiple of the 8 px patch); 0: the "
+          "Frames are resized to this square size (a multiple of patch); 0: the "
           "lacwm checkpoint's (baseline: 32). With LAC-WM it must equal the checkpoint's."),
+      Int("patch", 8, 1, 64, "px",
+          "Side of the VLM's patch tokens; image_size must be a multiple (64 px frames with "
+          "16 px patches give the token count of 32 px with 8 px)."),
+      Int("stem_stride", 1, 1, 2, "",
+          "Stride of the keypoint stem's first convolution; 2 reads every pixel of a 64 px "
+          "frame at the cost of a 32 px one (docs/gpm.md)."),
       Int("keypoints", 0, 0, 64, "",
           "Keypoints per camera of a convolutional stem with spatial softmax, fed to the VLM "
           "as one token per camera beside the patch tokens (docs/gpm.md); 0: patches only. "

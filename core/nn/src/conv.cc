@@ -45,16 +45,21 @@ Tensor SpatialSoftmax(const Tensor& features) {
 KeypointEncoder::KeypointEncoder(ParameterArena& arena, const std::string& prefix,
                                  const KeypointEncoderOptions& o)
     : options_(o) {
-  WLA3_CHECK(o.channels >= 1 && o.height >= 4 && o.width >= 4 && !o.widths.empty() &&
+  WLA3_CHECK(o.channels >= 1 && (o.first_stride == 1 || o.first_stride == 2) &&
+             o.height >= 4 * o.first_stride && o.width >= 4 * o.first_stride && !o.widths.empty() &&
              o.keypoints >= 1)
       << prefix << ": keypoint encoder of " << o.channels << "x" << o.height << "x" << o.width
-      << " to " << o.keypoints << " keypoints";
+      << " to " << o.keypoints << " keypoints, first stride " << o.first_stride;
   int64_t in = o.channels;
   for (size_t i = 0; i < o.widths.size(); ++i) {
-    convs_.emplace_back(
-        arena, prefix + ".conv." + std::to_string(i),
-        Conv2dOptions{
-            .in = in, .out = o.widths[i], .kernel = 3, .stride = i == 1 ? 2 : 1, .pad = 1});
+    convs_.emplace_back(arena, prefix + ".conv." + std::to_string(i),
+                        Conv2dOptions{.in = in,
+                                      .out = o.widths[i],
+                                      .kernel = 3,
+                                      .stride = i == 0   ? o.first_stride
+                                                : i == 1 ? 2
+                                                         : 1,
+                                      .pad = 1});
     in = o.widths[i];
   }
   score_ = Conv2d(arena, prefix + ".score",

@@ -45,6 +45,8 @@ class GpmMidStage final : public Stage {
     o.phase = gpm::Phase::kMid;
     if (so.GetInt("image_size") > 0) o.image_size = so.GetInt("image_size");
     o.keypoints = so.GetInt("keypoints");
+    o.patch = so.GetInt("patch");
+    o.stem_stride = so.GetInt("stem_stride");
     o.relative_actions = so.GetBool("relative_actions");
     const std::string lacwm_path = ResolvePath(dir, so.GetString("lacwm"));
     if (o.HasWorldModel()) {

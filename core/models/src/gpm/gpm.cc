@@ -96,7 +96,9 @@ Status GpmOptions::Validate() const {
     return fail("image_size must be a positive multiple of patch");
   }
   if (keypoints < 0 || keypoints > 64) return fail("keypoints must be in [0, 64]");
-  if (keypoints > 0 && image_size < 4) return fail("keypoints need image_size >= 4");
+  if (stem_stride != 1 && stem_stride != 2) return fail("stem_stride must be 1 or 2");
+  if (keypoints > 0 && image_size < 4 * stem_stride)
+    return fail("keypoints need image_size >= 4 * stem_stride");
   if (dim < 1 || num_heads < 1 || dim % num_heads != 0) return fail("dim % num_heads != 0");
   if (expert_dim < 1 || expert_dim % num_heads != 0) return fail("expert_dim % num_heads != 0");
   if (vlm_layers < 1 || expert_layers < 1) return fail("layers must be >= 1");
@@ -121,6 +123,7 @@ std::string GpmOptions::ConfigString() const {
     << " vocabulary=" << vocabulary;
   // Written only when set, so that checkpoints without a stem keep their config.
   if (keypoints > 0) s << " keypoints=" << keypoints;
+  if (keypoints > 0 && stem_stride != 1) s << " stem_stride=" << stem_stride;
   if (relative_actions) s << " relative_actions=1";
   if (HasWorldModel()) s << " || " << world_model.ConfigString();
   return s.str();
@@ -153,6 +156,8 @@ Expected<GpmOptions> GpmOptions::FromConfigString(const std::string& config) {
         o.patch = std::stoll(v);
       else if (k == "keypoints")
         o.keypoints = std::stoll(v);
+      else if (k == "stem_stride")
+        o.stem_stride = std::stoll(v);
       else if (k == "relative_actions")
         o.relative_actions = std::stoll(v) != 0;
       else if (k == "dim")
@@ -223,8 +228,11 @@ GpmModel::GpmModel(nn::ParameterArena& arena, const GpmOptions& o) : options_(o)
         {.channels = 3, .height = o.image_size, .width = o.image_size, .patch = o.patch, .dim = D});
     if (o.keypoints > 0) {
       const std::string prefix = "gpm.vlm.keypoints." + std::to_string(s);
-      keypoint_stem_[s] = nn::KeypointEncoder(
-          arena, prefix, {.height = o.image_size, .width = o.image_size, .keypoints = o.keypoints});
+      keypoint_stem_[s] = nn::KeypointEncoder(arena, prefix,
+                                              {.height = o.image_size,
+                                               .width = o.image_size,
+                                               .keypoints = o.keypoints,
+                                               .first_stride = static_cast<int>(o.stem_stride)});
       keypoint_token_[s] = nn::Linear(arena, prefix + ".token", 2 * o.keypoints, D);
     }
   }

@@ -215,6 +215,38 @@ TEST(Layers, KeypointEncoderShapesAndGradients) {
                    arena, [&](const Tensor& x) { return enc.Forward(x); }, img, 1e-3));
 }
 
+// first_stride 2: the parameters of the stride-1 encoder of a frame half the size, and
+// every pixel of the full frame still reaches the keypoints (3x3 windows at stride 2
+// overlap).
+TEST(Layers, KeypointEncoderWithAStridedFirstConvolutionReadsEveryPixel) {
+  ParameterArena half_arena(13), strided_arena(13);
+  KeypointEncoder half(half_arena, "kp",
+                       {.channels = 2, .height = 6, .width = 6, .widths = {3, 4}, .keypoints = 2});
+  KeypointEncoder strided(strided_arena, "kp",
+                          {.channels = 2,
+                           .height = 12,
+                           .width = 12,
+                           .widths = {3, 4},
+                           .keypoints = 2,
+                           .first_stride = 2});
+  EXPECT_EQ(half_arena.LayoutString(), strided_arena.LayoutString());
+  Tensor img = Random({1, 2, 12, 12}, 15);
+  const std::vector<float> before = strided.Forward(img).ToVector();
+  ASSERT_EQ(before.size(), 4u);
+  for (int y : {0, 1, 6, 11}) {
+    for (int x : {0, 3, 7, 11}) {
+      Tensor moved = Tensor::FromVector({1, 2, 12, 12}, img.ToVector());
+      moved.data()[y * 12 + x] += 5.0f;  // channel 0
+      const std::vector<float> after = strided.Forward(moved).ToVector();
+      double change = 0;
+      for (size_t i = 0; i < after.size(); ++i) change += std::fabs(after[i] - before[i]);
+      EXPECT_GT(change, 0.0) << "pixel (" << y << ", " << x << ") does not reach the keypoints";
+    }
+  }
+  EXPECT_EQ(0, CheckLayerGradients(
+                   strided_arena, [&](const Tensor& x) { return strided.Forward(x); }, img, 1e-3));
+}
+
 TEST(Layers, TimeEmbeddingFilmAndAdaNorm) {
   Tensor t = Tensor::FromVector({2}, {0.0f, 0.5f});
   Tensor e = SinusoidalTimeEmbedding(t, 8);

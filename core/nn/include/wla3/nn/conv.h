@@ -45,10 +45,14 @@ Tensor SpatialSoftmax(const Tensor& features);
 struct KeypointEncoderOptions {
   int64_t channels = 3;
   int64_t height = 0, width = 0;  // REQUIRES: >= 4
-  // Widths of the 3x3 convolutions; the first runs at full resolution, the second at
-  // stride 2, the rest at the halved resolution.
+  // Widths of the 3x3 convolutions; the first runs at stride `first_stride`, the second at
+  // stride 2, the rest at the resolution the second leaves.
   std::vector<int64_t> widths = {16, 32};
   int64_t keypoints = 16;  // REQUIRES: >= 1
+  // 2: the first convolution reads every pixel of a high-resolution frame but computes at
+  // half its resolution, so a 64 px frame costs what a 32 px one does at stride 1.
+  // REQUIRES: 1 or 2, and height, width >= 4 * first_stride.
+  int first_stride = 1;
 };
 
 // images [B, C, H, W] -> keypoints [B, K, 2] in [-1, 1]: ReLU 3x3 convolutions, a 1x1

@@ -267,6 +267,21 @@ TEST(GpmModel, KeypointStemAddsOneTokenPerCameraThatLearnsFromTheFrames) {
   GpmOptions bad = o;
   bad.keypoints = 65;
   EXPECT_FALSE(bad.Validate().ok());
+  // Frames and patches twice the size and a strided stem: the tokens of the original.
+  GpmOptions wide = o;
+  wide.image_size = 2 * o.image_size;
+  wide.patch = 2 * o.patch;
+  wide.stem_stride = 2;
+  ASSERT_TRUE(wide.Validate().ok()) << wide.Validate().ToString();
+  EXPECT_EQ(o.camera_tokens(), wide.camera_tokens());
+  Expected<GpmOptions> wide_back = GpmOptions::FromConfigString(wide.ConfigString());
+  ASSERT_TRUE(wide_back.ok()) << wide_back.status().ToString();
+  EXPECT_EQ(2, wide_back->stem_stride);
+  EXPECT_EQ(2 * o.patch, wide_back->patch);
+  EXPECT_EQ(std::string::npos, o.ConfigString().find("stem_stride"));  // old configs stay
+  bad = wide;
+  bad.stem_stride = 3;
+  EXPECT_FALSE(bad.Validate().ok());
 
   nn::ParameterArena arena(5);
   GpmModel model(arena, o);

@@ -99,6 +99,10 @@ struct GpmOptions {
   // Keypoints per camera of the convolutional stem; 0: patch tokens only.
   // REQUIRES: 0 <= keypoints <= 64, and image_size >= 4 when keypoints > 0.
   int64_t keypoints = 0;
+  // Stride of the stem's first convolution (nn::KeypointEncoderOptions::first_stride):
+  // 2 lets a 64 px frame feed the stem at the cost of a 32 px one.
+  // REQUIRES: 1 or 2; image_size >= 4 * stem_stride when keypoints > 0.
+  int64_t stem_stride = 1;
   // Robot actions relative to the state the chunk is requested at: the standardised
   // target of coordinate j at chunk step k is (a_{t+k,j} - s_{t,j} - mean_j) / std_j for
   // the coordinates IsRelativeActionCoordinate names, with mean and std of those
