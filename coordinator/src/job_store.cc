@@ -58,6 +58,12 @@ CREATE TABLE IF NOT EXISTS events(
 CREATE INDEX IF NOT EXISTS events_by_job ON events(job_id, seq);
 )sql";
 
+// "job store PATH", so that an error such as a full disk names the file it could not write.
+std::string StoreName(sqlite3* db) {
+  const char* path = sqlite3_db_filename(db, "main");
+  return path != nullptr && *path != '\0' ? std::string("job store ") + path : "job store";
+}
+
 // A prepared statement with positional binds; finalized on destruction.
 class Stmt {
  public:
@@ -95,7 +101,7 @@ class Stmt {
     if (rc == SQLITE_ROW) return true;
     if (rc == SQLITE_DONE) return false;
     return Status(rc == SQLITE_CONSTRAINT ? Code::kAlreadyExists : Code::kIoError,
-                  std::string("job store: ") + sqlite3_errmsg(db_));
+                  StoreName(db_) + ": " + sqlite3_errmsg(db_));
   }
   Status Run() {
     auto r = Step();
@@ -200,7 +206,7 @@ Status JobStore::ExecLocked(const char* sql) {
   if (rc == SQLITE_OK) return Status::Ok();
   std::string msg = err ? err : sqlite3_errmsg(db_);
   sqlite3_free(err);
-  return Status::IoError("job store: " + msg);
+  return Status::IoError(StoreName(db_) + ": " + msg);
 }
 
 Status JobStore::Transaction(const std::function<Status()>& fn) {

@@ -224,11 +224,29 @@ std::string Scheduler::StageDir(const std::string& job_id, int index,
       .string();
 }
 
+void Scheduler::RetryUncommittedEnds(int64_t now) {
+  std::vector<std::string> ended;
+  for (const auto& [id, r] : running_)
+    if (r.end) ended.push_back(id);
+  for (const auto& id : ended) {
+    const Running::End end = *running_.at(id).end;
+    Status s = EndAttempt(id, end.state, end.reason, end.counts, end.at_ms);
+    auto it = running_.find(id);
+    if (s.ok() || it == running_.end()) continue;
+    // A full disk fails every tick: say so every 10 s, not every 100 ms.
+    if (now - it->second.end->logged_ms >= 10000) {
+      it->second.end->logged_ms = now;
+      WLA3_LOG(kError, kLog) << s.ToString();
+    }
+  }
+}
+
 void Scheduler::TickLocked(int64_t now) {
+  RetryUncommittedEnds(now);
   // Attempts left over from before a restart that nobody claimed in time.
   std::vector<std::pair<std::string, std::string>> expired;
   for (auto& [id, r] : running_) {
-    if (!r.unclaimed.empty() && now >= r.adopt_deadline_ms) {
+    if (!r.end && !r.unclaimed.empty() && now >= r.adopt_deadline_ms) {
       int rank = *r.unclaimed.begin();
       expired.emplace_back(id, "no worker claimed rank " + std::to_string(rank) + " (" +
                                    r.rec.ranks[size_t(rank)].worker_id +
@@ -398,13 +416,20 @@ void Scheduler::SendCancel(const std::string& worker_id, const AttemptRecord& a)
   }
 }
 
-Status Scheduler::EndAttempt(const std::string& attempt_id, const std::string& state,
-                             const std::string& reason, bool counts, int64_t now) {
+Status Scheduler::EndAttempt(const std::string& attempt_id, const std::string& state_in,
+                             const std::string& reason_in, bool counts_in, int64_t now_in) {
   auto it = running_.find(attempt_id);
   if (it == running_.end()) return Status::Ok();
-  Running run = std::move(it->second);
-  running_.erase(it);
-  AttemptRecord& a = run.rec;
+  Running& live = it->second;
+  const bool first = !live.end.has_value();
+  if (first) live.end = Running::End{state_in, reason_in, counts_in, now_in};
+  const Running::End end = *live.end;
+  if (end.state == jobs::kReportSucceeded) return CompleteAttempt(attempt_id, now_in);
+  const std::string& state = end.state;
+  const std::string& reason = end.reason;
+  const bool counts = end.counts;
+  const int64_t now = end.at_ms;
+  AttemptRecord a = live.rec;
   a.state = state;
   a.message = reason;
   a.ended_ms = now;
@@ -414,7 +439,8 @@ Status Scheduler::EndAttempt(const std::string& attempt_id, const std::string& s
   // Ranks still running elsewhere must stop: the attempt is over for everyone.
   for (const auto& rk : a.ranks) {
     const WorkerInfo* w = members_.Find(rk.worker_id);
-    if (rk.state != jobs::kReportSucceeded && w != nullptr && w->alive) SendCancel(rk.worker_id, a);
+    if (first && rk.state != jobs::kReportSucceeded && w != nullptr && w->alive)
+      SendCancel(rk.worker_id, a);
   }
   WLA3_ASSIGN_OR_RETURN(JobRecord job, store_->GetJob(a.job_id));
   WLA3_ASSIGN_OR_RETURN(auto stages, store_->GetStages(a.job_id));
@@ -442,14 +468,19 @@ Status Scheduler::EndAttempt(const std::string& attempt_id, const std::string& s
             " attempts used)";
   }
   job.updated_ms = now;
-  WLA3_LOG(kWarning, kLog) << event;
-  WLA3_RETURN_IF_ERROR(store_->Transaction([&]() -> Status {
+  Status committed = store_->Transaction([&]() -> Status {
     WLA3_RETURN_IF_ERROR(store_->UpdateAttempt(a));
     WLA3_RETURN_IF_ERROR(store_->UpdateStage(st));
     WLA3_RETURN_IF_ERROR(store_->UpdateJob(job));
     return store_->AddEvent(a.job_id, job.state == kJobFailed ? "job_failed" : "attempt_ended",
                             event, now);
-  }));
+  });
+  if (!committed.ok()) {
+    return committed.WithContext("recording that attempt " + a.id + " " + state +
+                                 " (retried every tick)");
+  }
+  WLA3_LOG(kWarning, kLog) << event;
+  running_.erase(a.id);
   PublishJob(a.job_id);
   {
     std::lock_guard<std::mutex> lock(tick_mu_);
@@ -459,9 +490,13 @@ Status Scheduler::EndAttempt(const std::string& attempt_id, const std::string& s
   return Status::Ok();
 }
 
-Status Scheduler::CompleteAttempt(Running& run, int64_t now) {
-  AttemptRecord a = run.rec;
-  running_.erase(a.id);
+Status Scheduler::CompleteAttempt(const std::string& attempt_id, int64_t now_in) {
+  auto it = running_.find(attempt_id);
+  if (it == running_.end()) return Status::Ok();
+  Running& live = it->second;
+  if (!live.end) live.end = Running::End{jobs::kReportSucceeded, "", false, now_in};
+  const int64_t now = live.end->at_ms;
+  AttemptRecord a = live.rec;
   a.state = jobs::kReportSucceeded;
   a.ended_ms = now;
   // ordered_json keeps each stage's column order for the result table.
@@ -499,13 +534,18 @@ Status Scheduler::CompleteAttempt(Running& run, int64_t now) {
     event += "; job succeeded";
   }
   job.updated_ms = now;
-  WLA3_LOG(kInfo, kLog) << event;
-  WLA3_RETURN_IF_ERROR(store_->Transaction([&]() -> Status {
+  Status committed = store_->Transaction([&]() -> Status {
     WLA3_RETURN_IF_ERROR(store_->UpdateAttempt(a));
     WLA3_RETURN_IF_ERROR(store_->UpdateStage(st));
     WLA3_RETURN_IF_ERROR(store_->UpdateJob(job));
     return store_->AddEvent(a.job_id, last ? "job_succeeded" : "stage_succeeded", event, now);
-  }));
+  });
+  if (!committed.ok()) {
+    return committed.WithContext("recording that attempt " + a.id +
+                                 " succeeded (retried every tick)");
+  }
+  WLA3_LOG(kInfo, kLog) << event;
+  running_.erase(a.id);
   PublishJob(a.job_id);
   std::lock_guard<std::mutex> lock(tick_mu_);
   kick_ = true;
@@ -602,6 +642,7 @@ void Scheduler::HandleReport(const jobs::AttemptReportMsg& r) {
     return;
   }
   Running& run = it->second;
+  if (run.end) return;  // ended; only its record in the store is outstanding
   if (r.rank < 0 || size_t(r.rank) >= run.rec.ranks.size() ||
       run.rec.ranks[size_t(r.rank)].worker_id != r.worker_id) {
     WLA3_LOG(kWarning, kLog) << "dropping a report for " << r.attempt_id << " rank " << r.rank
@@ -682,7 +723,7 @@ void Scheduler::HandleReport(const jobs::AttemptReportMsg& r) {
     bool all = true;
     for (const auto& x : run.rec.ranks) all = all && x.state == jobs::kReportSucceeded;
     if (all) {
-      Status s = CompleteAttempt(run, now);
+      Status s = CompleteAttempt(r.attempt_id, now);
       if (!s.ok()) {
         WLA3_LOG(kError, kLog) << s.ToString();
       }

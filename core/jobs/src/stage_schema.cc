@@ -83,6 +83,14 @@ std::vector<OptionSchema> ScheduleOptions() {
   };
 }
 
+// When a training stage gives up on a diverged model (TrainingLoopOptions::max_skipped_steps).
+OptionSchema MaxSkippedStepsOption() {
+  return Int("max_skipped_steps", 10, 0, 100000000, "steps",
+             "The stage fails as diverged when more consecutive steps than this are skipped "
+             "for a non-finite gradient, or when no step updated the model; 0: at the "
+             "first skipped step.");
+}
+
 // WLAM pre-training, annotation and probe (docs/wlam.md, docs/job-spec.md).
 void AddWlamSchemas(std::vector<StageSchema>* all) {
   const std::string paths = " Relative paths are relative to the stage's artifact folder.";
@@ -129,6 +137,7 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
       Float("beta", 1e-4, 0.0, 1e6, "", "Weight of the KL term."),
       Int("max_episodes", 0, 0, 100000000, "episodes", "Use at most this many episodes; 0: all."),
       Int("hash_every", 10, 1, 1000000, "steps", "Steps between parameter-hash comparisons."),
+      MaxSkippedStepsOption(),
       Int("timeout_ms", 60000, 100, 3600000, "ms", "Bound of every collective wait."),
       Int("lease_ms", 3000, 100, 600000, "ms", "Liveliness lease of a training peer."),
       Int("min_world", 0, 0, 1024, "workers",
@@ -210,6 +219,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
         Int("test_seed_mod", 5, 0, 1000, "",
             "An episode is held out when seed % m == m - 1 (never trained on); 0: none."),
         Int("hash_every", 10, 1, 1000000, "steps", "Steps between parameter-hash comparisons."),
+        MaxSkippedStepsOption(),
         Int("timeout_ms", 60000, 100, 3600000, "ms", "Bound of every collective wait."),
         Int("lease_ms", 3000, 100, 600000, "ms", "Liveliness lease of a training peer."),
         Int("min_world", 0, 0, 1024, "workers",
@@ -487,6 +497,7 @@ void AddRegressSchema(std::vector<StageSchema>* all) {
       Float("learning_rate", 3e-3, 1e-8, 10.0, "", "AdamW learning rate."),
       Float("ema_rho", 0.9, 0.0, 0.999999, "", "EMA factor of the per-branch loss normalisers."),
       Int("hash_every", 10, 1, 1000000, "steps", "Steps between parameter-hash comparisons."),
+      MaxSkippedStepsOption(),
       Int("min_world", 1, 1, 1024, "workers",
           "Fewest members training may continue with after a loss."),
       Int("lease_ms", 1500, 200, 600000, "ms", "Liveliness lease of a training member."),

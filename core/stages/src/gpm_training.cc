@@ -94,6 +94,7 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
   lo.adamw.weight_decay = static_cast<float>(so.GetFloat("weight_decay"));
   lo.adamw.max_grad_norm = 1.0f;
   lo.hash_every = so.GetInt("hash_every");
+  lo.max_skipped_steps = so.GetInt("max_skipped_steps");
   lo.timeout_ms = so.GetInt("timeout_ms");
   if (so.Has("overlap_exchange")) {
     lo.overlap = ParseExchangeOverlap(so.GetString("overlap_exchange"));

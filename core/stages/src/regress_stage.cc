@@ -137,6 +137,7 @@ class RegressStage final : public Stage {
     to.learning_rate = static_cast<float>(get_float("learning_rate", 3e-3));
     to.ema_rho = static_cast<float>(get_float("ema_rho", 0.9));
     to.hash_every = get_int("hash_every", 10);
+    to.max_skipped_steps = get_int("max_skipped_steps", 10);
     to.timeout_ms = get_int("timeout_ms", 10000);
     to.bucket_floats = static_cast<size_t>(get_int("bucket_floats", int64_t{1} << 20));
     if (ctx.options.Has("overlap_exchange")) {

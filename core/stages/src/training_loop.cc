@@ -64,6 +64,8 @@ Status TrainingLoopOptions::Validate() const {
   }
   if (hash_every < 1)
     return Status::InvalidArgument("TrainingLoopOptions::hash_every must be >= 1");
+  if (max_skipped_steps < 0)
+    return Status::InvalidArgument("TrainingLoopOptions::max_skipped_steps must be >= 0");
   if (bucket_floats < 1)
     return Status::InvalidArgument("TrainingLoopOptions::bucket_floats must be >= 1");
   if (timeout_ms <= 0 || form_timeout_ms <= 0) {
@@ -365,7 +367,8 @@ struct TrainingLoop::Impl {
   }
 
   bool InjectNanHere() const {
-    return step == o.inject_nan_step && transport->member() == o.inject_nan_member && P > 0;
+    return step >= o.inject_nan_step && step < o.inject_nan_step + o.inject_nan_count &&
+           transport->member() == o.inject_nan_member && P > 0;
   }
 
   // The watch's callback (on this thread, during Backward) and the end-of-backward
@@ -544,6 +547,7 @@ struct TrainingLoop::Impl {
     }
     const int64_t t_start = MonotonicNanos();
     const int64_t first_step = step;
+    int64_t skipped_in_a_row = 0;  // the same on every rank: the decision is on reduced bits
     while (step < o.steps) {
       if (cancelled && cancelled()) {
         return Status::Cancelled("training cancelled at step " + std::to_string(step));
@@ -552,6 +556,14 @@ struct TrainingLoop::Impl {
       s = Step(&admit);
       if (s.ok()) {
         Commit();
+        skipped_in_a_row = report.skipped ? skipped_in_a_row + 1 : 0;
+        if (skipped_in_a_row > o.max_skipped_steps) {
+          return Status::OutOfRange(
+              "training diverged: steps " + std::to_string(report.step - skipped_in_a_row + 1) +
+              ".." + std::to_string(report.step) + " (" + std::to_string(skipped_in_a_row) +
+              " in a row) had a non-finite gradient; max_skipped_steps is " +
+              std::to_string(o.max_skipped_steps));
+        }
         result.compute_ms += report.compute_ms;
         result.comm_ms += report.comm_ms;
         result.comm_wait_ms += report.comm_wait_ms;
@@ -569,6 +581,10 @@ struct TrainingLoop::Impl {
       if (c != Code::kUnavailable && c != Code::kTimeout && c != Code::kFailedPrecondition)
         return s;
       WLA3_RETURN_IF_ERROR(recover(s));
+    }
+    if (step > 0 && skipped >= step) {
+      return Status::OutOfRange("training diverged: every one of its " + std::to_string(step) +
+                                " steps had a non-finite gradient; no step updated the model");
     }
     const double seconds = (MonotonicNanos() - t_start) / 1e9;
     result.steps = step;

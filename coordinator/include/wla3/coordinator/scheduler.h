@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <thread>
@@ -85,6 +86,18 @@ class Scheduler {
     // The stage's ranks split its units (StageSchema::ranks_share_work): its progress is
     // the sum of theirs, not rank 0's.
     bool shares_work = false;
+    // How the attempt ended, set when it ends and kept until the store has committed
+    // that: a failed write (a full disk) leaves the attempt here, as running as the store
+    // still says it is, and every tick retries the same end. The first end wins; reports
+    // that arrive meanwhile are ignored.
+    struct End {
+      std::string state;  // jobs::kReport* or kAttemptLost
+      std::string reason;
+      bool counts = false;
+      int64_t at_ms = 0;
+      int64_t logged_ms = 0;  // last time a failed commit was logged
+    };
+    std::optional<End> end;
   };
 
   jobs::ControlReplyMsg Submit(const jobs::ControlRequestMsg& r);
@@ -97,10 +110,16 @@ class Scheduler {
   // All below: mu_ held.
   void TickLocked(int64_t now);
   Status TrySchedule(const JobRecord& job, std::set<std::string>& free, int64_t now);
-  // Ends a running attempt. `counts` says whether it uses up one of max_attempts.
+  // Ends a running attempt. `counts` says whether it uses up one of max_attempts. The
+  // attempt leaves running_ only once the store has committed its end; until then it
+  // returns the store's error and TickLocked retries (Running::end).
   Status EndAttempt(const std::string& attempt_id, const std::string& state,
                     const std::string& reason, bool counts, int64_t now);
-  Status CompleteAttempt(Running& run, int64_t now);
+  // Every rank succeeded: the stage succeeds, and the job with its last stage. Committed
+  // like EndAttempt.
+  Status CompleteAttempt(const std::string& attempt_id, int64_t now);
+  // Retries the end of every attempt whose end the store has not committed.
+  void RetryUncommittedEnds(int64_t now);
   void SendCancel(const std::string& worker_id, const AttemptRecord& a);
   void PublishJob(const std::string& job_id);
   std::set<std::string> BusyWorkers() const;

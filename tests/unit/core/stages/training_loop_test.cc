@@ -169,6 +169,44 @@ TEST(TrainingLoop, NonFiniteGradientSkipsTheStepOnEveryRank) {
   ExpectANanStepSkippedOnEveryRank(FastOptions(3, 6));
 }
 
+// Divergence: max_skipped_steps skipped steps in a row are tolerated, one more fails the
+// run on every rank with the steps named; so does a run that never updated the model.
+TEST(TrainingLoop, MoreSkippedStepsInARowThanAllowedFailTheRunAsDiverged) {
+  RegressOptions ro{.seed = 9, .hidden = 8, .dataset_size = 256, .global_batch = 12};
+  auto make = [&] { return std::make_unique<RegressModel>(ro); };
+  TrainingLoopOptions o = FastOptions(2, 8);
+  o.max_skipped_steps = 2;
+  o.inject_nan_step = 1;
+  o.inject_nan_member = 1;
+  std::vector<std::vector<float>> params;
+  std::vector<Status> st;
+  o.inject_nan_count = 2;  // steps 1 and 2: tolerated
+  auto reports = RunThreads(2, o, make, &params, &st);
+  for (int r = 0; r < 2; ++r) {
+    ASSERT_TRUE(st[r].ok()) << st[r].ToString();
+    EXPECT_TRUE(reports[r][1].skipped && reports[r][2].skipped && !reports[r][3].skipped);
+  }
+  o.inject_nan_count = 3;  // steps 1..3: one too many
+  RunThreads(2, o, make, &params, &st);
+  for (int r = 0; r < 2; ++r) {
+    EXPECT_EQ(Code::kOutOfRange, st[r].code()) << st[r].ToString();
+    EXPECT_NE(st[r].message().find("steps 1..3 (3 in a row)"), std::string::npos)
+        << st[r].ToString();
+  }
+  o = FastOptions(2, 3);  // within the allowance, but no step ever updated the model
+  o.inject_nan_step = 0;
+  o.inject_nan_count = 3;
+  o.inject_nan_member = 0;
+  RunThreads(2, o, make, &params, &st);
+  for (int r = 0; r < 2; ++r) {
+    EXPECT_EQ(Code::kOutOfRange, st[r].code()) << st[r].ToString();
+    EXPECT_NE(st[r].message().find("every one of its 3 steps"), std::string::npos)
+        << st[r].ToString();
+  }
+  o.max_skipped_steps = -1;
+  EXPECT_FALSE(o.Validate().ok());
+}
+
 // Three branches with closed-form global losses at step s (B = 4, samples k = 0..3):
 //   b0: every sample, numerator s+1 each       -> L0 = s + 1
 //   b1: every sample, numerator 2(s+1) each    -> L1 = 2(s + 1)
@@ -809,6 +847,7 @@ StageRun RunRegressStageTraining(const std::string& dir, const std::string& resu
                                                               {"weight_decay", 0.01},
                                                               {"ema_rho", 0.9},
                                                               {"hash_every", int64_t{4}},
+                                                              {"max_skipped_steps", int64_t{10}},
                                                               {"timeout_ms", int64_t{5000}},
                                                               {"min_world", int64_t{0}}}) {
     ctx.options.Set(k, v);

@@ -21,6 +21,7 @@
 //      buckets, same reduction: the same bits as without overlap.
 //   5. NaN/Inf anywhere in the reduced gradient (identical bits on every rank) skips the
 //      step on every rank: no parameter, moment or EMA change; the batch is consumed.
+//      More than max_skipped_steps in a row fail the run as diverged.
 //   6. AdamW step; the state is committed in memory (params, moments, EMA, step).
 //   7. Every hash_every steps the parameter hashes of all ranks are compared; a mismatch
 //      fails the job with both hashes named.
@@ -151,8 +152,15 @@ struct TrainingLoopOptions {
   int64_t form_timeout_ms = 20000;
   // Membership changes after which the attempt gives up. Default: 16.
   int max_reforms = 16;
-  // Fault injection for tests: NaN into this member's local gradient at this step.
+  // Divergence: when more than this many consecutive steps are skipped for a non-finite
+  // gradient, Run fails with OutOfRange naming the steps; so does a run in which no step
+  // since step 0 has updated the parameters. Counted within one Run (a resumed attempt
+  // starts at 0). 0: the first skipped step fails. REQUIRES: >= 0. Default: 10.
+  int64_t max_skipped_steps = 10;
+  // Fault injection for tests: NaN into this member's local gradient at steps
+  // [inject_nan_step, inject_nan_step + inject_nan_count).
   int64_t inject_nan_step = -1;
+  int64_t inject_nan_count = 1;
   int inject_nan_member = -1;
 
   Status Validate() const;
