@@ -2,7 +2,7 @@
 # multi-host run in network namespaces (skipped where namespaces are not permitted).
 wla3_unit_test(wla3_spine_fault_test
   SOURCES ${CMAKE_CURRENT_LIST_DIR}/spine/spine_fault_test.cc
-  LIBS wla3_test_support nlohmann_json::nlohmann_json
+  LIBS wla3_test_support wla3_test_history nlohmann_json::nlohmann_json
   LABELS fault
   TIMEOUT 300)
 add_dependencies(wla3_spine_fault_test wla3 wla3-coordinator wla3-worker)
@@ -11,6 +11,6 @@ add_dependencies(wla3_spine_fault_test wla3 wla3-coordinator wla3-worker)
 # private namespace is not permitted).
 wla3_unit_test(wla3_full_disk_fault_test
   SOURCES ${CMAKE_CURRENT_LIST_DIR}/spine/full_disk_test.cc
-  LIBS wla3_test_cluster nlohmann_json::nlohmann_json
+  LIBS wla3_test_cluster wla3_test_history nlohmann_json::nlohmann_json
   LABELS fault
   TIMEOUT 120)

@@ -123,4 +123,15 @@ Expected<int> ParameterArena::CopyMatchingFrom(const ParameterArena& other,
   return int(pairs.size());
 }
 
+std::vector<std::string> ParameterArena::MissingFrom(const ParameterArena& other,
+                                                     std::string_view prefix) const {
+  std::vector<std::string> missing;
+  for (const ParamInfo& p : params_) {
+    const bool has_prefix = p.name.compare(0, prefix.size(), prefix) == 0;
+    if (!has_prefix || other.Find(std::string_view(p.name).substr(prefix.size())) < 0)
+      missing.push_back(p.name);
+  }
+  return missing;
+}
+
 }  // namespace wla3::nn

@@ -52,9 +52,19 @@ class GpmPostStage final : public Stage {
     o.phase = gpm::Phase::kPost;  // no q_sem, no SLA head, no L_sem
     nn::ParameterArena arena(ctx.attempt.seed);
     gpm::GpmModel model(arena, o);
-    // Everything but gpm.sem.* (and its standardisation tables) carries over.
+    // Everything but gpm.sem.* (and its standardisation tables) carries over; the
+    // post-training model has nothing of its own, so a parameter left at its
+    // initialisation is a broken checkpoint or model, and is refused by name.
     WLA3_ASSIGN_OR_RETURN(int copied, arena.CopyMatchingFrom(mid_arena));
-    (void)copied;
+    const std::vector<std::string> missing = arena.MissingFrom(mid_arena);
+    if (!missing.empty()) {
+      std::string names;
+      for (size_t i = 0; i < missing.size() && i < 5; ++i) names += (i ? ", " : "") + missing[i];
+      return Status::FailedPrecondition(
+          "gpm_post: init checkpoint " + init + " gave " + std::to_string(copied) + " of " +
+          std::to_string(arena.params().size()) + " parameters; " + std::to_string(missing.size()) +
+          " have no source in it (" + names + (missing.size() > 5 ? ", ..." : "") + ")");
+    }
 
     PolicyDataOptions dopt;
     dopt.image_size = static_cast<int>(o.image_size);

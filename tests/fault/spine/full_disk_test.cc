@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "wla3/testing/gate_stage.h"
+#include "wla3/testing/history_checker.h"
 #include "wla3/testing/in_process_cluster.h"
 #include "wla3/testing/support.h"
 
@@ -124,6 +125,15 @@ class FullDiskTest : public ::testing::Test {
     return *job;
   }
 
+  // The store's history holds every guarantee (history_checker.h).
+  void ExpectAGoodHistory(const std::string& job) {
+    auto history = ReadHistory(*cluster_->store());
+    ASSERT_TRUE(history.ok()) << history.status().ToString();
+    for (const auto& broken :
+         CheckHistory(*history, {.accepted_jobs = {job}, .job_bound_ms = 30000}))
+      ADD_FAILURE() << broken;
+  }
+
   // Fills the disk, then writes events until SQLite itself reports the disk full (the
   // WAL may have room left in its last page). Returns the error.
   Status FillUntilTheStoreRefuses(const std::string& job) {
@@ -160,6 +170,7 @@ TEST_F(FullDiskTest, ASucceededAttemptIsRecordedOnceSpaceReturns) {
   body = StatusBody(*cluster_, job);
   ASSERT_EQ(body["attempts"].size(), 1u);
   EXPECT_EQ(body["attempts"][0]["state"], "succeeded");
+  ExpectAGoodHistory(job);
 }
 
 TEST_F(FullDiskTest, AFailedAttemptIsRecordedAndRescheduledOnceSpaceReturns) {
@@ -183,6 +194,7 @@ TEST_F(FullDiskTest, AFailedAttemptIsRecordedAndRescheduledOnceSpaceReturns) {
   EXPECT_EQ(body["attempts"][1]["state"], "succeeded");
   ASSERT_EQ(gate_->Seen().size(), 2u);
   EXPECT_EQ(gate_->Seen()[1].resume_step, 3);  // from the checkpoint the store kept
+  ExpectAGoodHistory(job);
 }
 
 }  // namespace

@@ -4,8 +4,10 @@
 
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <thread>
 
+#include "wla3/testing/history_checker.h"
 #include "wla3/testing/process_cluster.h"
 
 namespace wla3 {
@@ -34,6 +36,16 @@ std::string SlowDoctor(const std::string& name, int world, int rounds, int inter
          "\n      gemm_n: 32\n      ping_count: 2\n"
          "      payload_bytes: 1024\n      bandwidth_messages: 1\n      round_interval_ms: " +
          std::to_string(interval_ms) + "\n";
+}
+
+// The store's history holds every guarantee (history_checker.h); read while the
+// coordinator runs.
+void ExpectAGoodHistory(ProcessCluster& c, const std::set<std::string>& accepted) {
+  auto history = testing::ReadHistory(c.dir() + "/jobs.db");
+  ASSERT_TRUE(history.ok()) << history.status().ToString();
+  for (const auto& broken :
+       testing::CheckHistory(*history, {.accepted_jobs = accepted, .job_bound_ms = 180000}))
+    ADD_FAILURE() << broken;
 }
 
 json Status(ProcessCluster& c, const std::string& id) {
@@ -80,6 +92,7 @@ TEST(SpineFault, CoordinatorKill9AndRestartLosesAndDuplicatesNothing) {
   const std::string final_list = c.CliJson({"status"}, &rc);
   list = J(final_list);
   EXPECT_EQ(list["jobs"].size(), 2u) << "exit " << rc << ": " << final_list;  // no duplicate
+  ExpectAGoodHistory(c, {"job-1", "job-2"});
 }
 
 TEST(SpineFault, Kill9OfABusyWorkerIsNoticedWithinTheLeaseAndRescheduled) {
@@ -108,6 +121,7 @@ TEST(SpineFault, Kill9OfABusyWorkerIsNoticedWithinTheLeaseAndRescheduled) {
   auto logs = c.Cli({"logs", "job-1"});
   EXPECT_NE(logs.output.find("resuming from step"), std::string::npos) << logs.output;
   EXPECT_LT(st["result"]["stages"][0]["result"]["ranks"][0]["rounds"].get<int>(), 40);
+  ExpectAGoodHistory(c, {"job-1"});
 }
 
 TEST(SpineFault, SigtermDrainsAWorkerAndItsAttemptMovesOn) {
@@ -130,6 +144,7 @@ TEST(SpineFault, SigtermDrainsAWorkerAndItsAttemptMovesOn) {
   ASSERT_EQ(st["attempts"].size(), 2u) << st.dump(2);
   EXPECT_EQ(st["attempts"][0]["state"], "handed_back");
   EXPECT_EQ(st["stages"][0]["attempts_used"], 0);  // a drain is not the stage's failure
+  ExpectAGoodHistory(c, {"job-1"});
 }
 
 // Coordinator, discovery server and two workers in four network namespaces (four

@@ -97,6 +97,10 @@ TEST(ParameterArena, HashAndCopyMatching) {
   auto bad = big.CopyMatchingFrom(wrong, "pre.");
   EXPECT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("pre.w"), std::string::npos);
+  // What the copy from `a` left alone: "other", which has no source.
+  EXPECT_EQ(std::vector<std::string>{"other"}, big.MissingFrom(a, "pre."));
+  EXPECT_EQ((std::vector<std::string>{"pre.w", "other"}), big.MissingFrom(a));
+  EXPECT_TRUE(a.MissingFrom(b).empty());
 }
 
 TEST(ParameterArena, AddAfterViewIsABrokenInvariant) {

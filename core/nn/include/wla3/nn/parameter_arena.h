@@ -111,6 +111,11 @@ class ParameterArena {
   // how many were copied, or InvalidArgument naming the first shape mismatch (nothing
   // is copied then).
   Expected<int> CopyMatchingFrom(const ParameterArena& other, std::string_view prefix = "");
+  // The names of this arena's parameters that have no source `n` in `other` (this name
+  // == prefix + n), in registration order: what CopyMatchingFrom would leave as
+  // initialised. Empty when the copy covers every parameter.
+  std::vector<std::string> MissingFrom(const ParameterArena& other,
+                                       std::string_view prefix = "") const;
 
  private:
   uint64_t seed_;

@@ -252,6 +252,60 @@ TEST(GpmModel, SlaTargetsAndPredictionsHaveTheSegmentFeatureShape) {
   EXPECT_FALSE(arena.info(arena.Find("gpm.wm.proj.weight")).frozen);
 }
 
+// The flow path of the expert's objective against values computed here from the batch:
+// the target X = [z_bar ; a] (full variant), X_tau = (1 - tau) eps + tau X and
+// V* = X - eps. At tau = 0 the expert sees the noise itself, so Forward's prediction is
+// the first Euler step of one-step sampling from that noise (X_1 = eps + v(eps, 0));
+// a path with tau and 1 - tau swapped would show it the target instead, and fails.
+TEST(GpmModel, FlowPathRunsFromNoiseAtTauZeroAndTargetsTheChunkMinusTheNoise) {
+  GpmOptions o = Tiny(Variant::kFull, Phase::kMid);
+  nn::ParameterArena arena(11);
+  GpmModel model(arena, o);
+  Tokenizer tok = Tokenizer::Parse(o.vocabulary).value();
+  PolicyEpisode ep = MakeEpisode("agibot_g1", 10, 9, 8);
+  GpmBatch b(o, 2);
+  FillGpmSample(model, tok, ep, 1, 1, &b, 0);
+  FillGpmSample(model, tok, ep, 5, 2, &b, 1);
+  const int W = static_cast<int>(o.chunk_width());
+  ASSERT_EQ(kLatentDim + kActionDim, W);
+  tensor::NoGradGuard no_grad;
+  const std::vector<float> v_star = model.Forward(b).v_star.ToVector();
+  ASSERT_EQ(size_t(2 * 30 * W), v_star.size());
+  float worst = 0;
+  for (int n = 0; n < 2; ++n) {
+    for (int t = 0; t < 30; ++t) {
+      for (int j = 0; j < W; ++j) {
+        const size_t row = size_t(n * 30 + t);
+        const float target = j < kLatentDim ? b.latents[row * kLatentDim + size_t(j)]
+                                            : b.actions[row * kActionDim + size_t(j - kLatentDim)];
+        const size_t i = row * size_t(W) + size_t(j);
+        worst = std::max(worst, std::fabs(v_star[i] - (target - b.noise[i])));
+      }
+    }
+  }
+  EXPECT_LT(worst, 1e-6f);
+
+  b.tau = {0.0f, 0.0f};
+  const std::vector<float> v0 = model.Forward(b).v_hat.ToVector();
+  const std::vector<float> x1 = model.SampleReference(b, 1).ToVector();
+  ASSERT_EQ(v0.size(), x1.size());
+  float step_error = 0, target_gap = 0;
+  for (size_t i = 0; i < v0.size(); ++i) {
+    step_error = std::max(step_error, std::fabs(x1[i] - b.noise[i] - v0[i]));
+    target_gap = std::max(target_gap, std::fabs(v_star[i]));
+  }
+  EXPECT_LT(step_error, 1e-5f);
+  ASSERT_GT(target_gap, 1e-2f);  // noise and target differ, so the check can tell them apart
+  // The same comparison with the target in place of the noise fails.
+  GpmBatch at_target = b;
+  for (size_t i = 0; i < v_star.size(); ++i) at_target.noise[i] = b.noise[i] + v_star[i];
+  const std::vector<float> x1_target = model.SampleReference(at_target, 1).ToVector();
+  float swapped_error = 0;
+  for (size_t i = 0; i < v0.size(); ++i)
+    swapped_error = std::max(swapped_error, std::fabs(x1_target[i] - at_target.noise[i] - v0[i]));
+  EXPECT_GT(swapped_error, 1e-3f);
+}
+
 // The convolutional stem adds one token per camera slot: its parameters learn from the
 // frames, sampling through the cached expert plan still agrees with the reference, and
 // an absent camera's keypoint token is blocked like its patches.

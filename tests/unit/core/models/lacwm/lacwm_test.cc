@@ -192,5 +192,45 @@ TEST(LacwmModel, VisualEncoderIsFrozenAndTrainingLowersTheLoss) {
             std::vector<float>(arena.data() + evis.offset, arena.data() + evis.offset + evis.size));
 }
 
+// The flow path of the paper's objective, checked against values computed here from the
+// batch: y = E_vis(future), x_tau = (1 - tau) eps + tau y, v* = y - eps. The model's
+// velocity at x_tau (Velocity) must be what Forward predicts, so a path with tau and
+// 1 - tau swapped, or a target of eps - y, fails.
+TEST(LacwmModel, FlowPathRunsFromNoiseAtTauZeroToTheFutureFeaturesAtTauOne) {
+  LacwmOptions o = Tiny();
+  nn::ParameterArena arena(7);
+  LacwmModel model(arena, o);
+  LacwmBatch b = RandomBatch(o, 3, 21);
+  b.tau = {0.0f, 0.25f, 1.0f};
+  const int64_t n = b.n, S = o.image_size, P = o.patches(), H = o.horizon, F = o.feature_dim;
+  tensor::NoGradGuard no_grad;
+  const std::vector<float> y =
+      model.VisualFeatures(Tensor::FromVector({n * H, 3, S, S}, b.future)).ToVector();
+  ASSERT_EQ(size_t(n * H * P * F), y.size());
+  std::vector<float> x_tau(y.size()), v_star(y.size());
+  const size_t per_sample = size_t(H * P * F);
+  for (size_t i = 0; i < y.size(); ++i) {
+    const float tau = b.tau[i / per_sample];
+    x_tau[i] = (1.0f - tau) * b.noise[i] + tau * y[i];
+    v_star[i] = y[i] - b.noise[i];
+  }
+  LacwmOutput out = model.Forward(b);
+  const std::vector<float> got_star = out.v_star.ToVector();
+  ASSERT_EQ(v_star.size(), got_star.size());
+  EXPECT_LT(MaxAbsDiff(v_star, got_star), 1e-6f);
+  const std::vector<float> at_x_tau =
+      model.Velocity(b, Tensor::FromVector({n, H * P, F}, x_tau)).ToVector();
+  EXPECT_LT(MaxAbsDiff(at_x_tau, out.v_hat.ToVector()), 1e-5f);
+  // The check can fail: the velocity at the swapped path differs.
+  std::vector<float> swapped(y.size());
+  for (size_t i = 0; i < y.size(); ++i) {
+    const float tau = b.tau[i / per_sample];
+    swapped[i] = tau * b.noise[i] + (1.0f - tau) * y[i];
+  }
+  const std::vector<float> at_swapped =
+      model.Velocity(b, Tensor::FromVector({n, H * P, F}, swapped)).ToVector();
+  EXPECT_GT(MaxAbsDiff(at_swapped, out.v_hat.ToVector()), 1e-3f);
+}
+
 }  // namespace
 }  // namespace wla3::models::lacwm
