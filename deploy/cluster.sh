@@ -52,6 +52,19 @@ export WLA3_DDS_PROFILE=$profile
 export WLA3_BIN_DIR=$bin
 ENV
     export WLA3_DOMAIN=$domain WLA3_DDS_PROFILE=$profile
+    # The domain is claimed in the host-wide registry that the test suite's allocator
+    # also uses (tests/support UniqueDomain): an flock on /tmp/wla3-test-domains/D.lock,
+    # held by the cluster's processes (they inherit the descriptor) while any runs.
+    # So no test's participants join this cluster's domain, and no second cluster starts
+    # on it: a status request would otherwise be answered by the other coordinator.
+    locks=/tmp/wla3-test-domains
+    mkdir -p "$locks" && chmod 0777 "$locks" 2>/dev/null || true
+    exec {lock_fd}>>"$locks/$domain.lock"
+    if ! flock -n "$lock_fd"; then
+      echo "cluster.sh: DDS domain $domain is in use by a running wla3 test or cluster" \
+           "($locks/$domain.lock is locked); choose another with --domain" >&2
+      exit 1
+    fi
     "$bin/wla3-coordinator" --db "$dir/jobs.db" --artifacts "$dir/artifacts" \
       >"$dir/logs/coordinator.log" 2>&1 &
     echo $! >"$dir/run/coordinator.pid"
@@ -63,6 +76,7 @@ ENV
       OMP_NUM_THREADS=$threads "$bin/wla3-worker" --name "w$i" >"$dir/logs/w$i.log" 2>&1 &
       echo $! >"$dir/run/w$i.pid"
     done
+    exec {lock_fd}>&-  # the processes keep the lock; this shell's copy goes
     echo "cluster: coordinator + $workers workers ($threads compute threads each) on DDS domain $domain ($profile profile); logs in $dir/logs"
     ;;
   wait)

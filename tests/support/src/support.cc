@@ -47,6 +47,8 @@ std::string RepoDir() {
 int UniqueDomain() {
   static std::mutex mu;
   std::lock_guard<std::mutex> lock(mu);
+  // Shared with deploy/cluster.sh, which locks its cluster's domain here for the
+  // cluster's lifetime, so that no test joins a running experiment's domain.
   const std::string dir = "/tmp/wla3-test-domains";
   ::mkdir(dir.c_str(), 0777);
   constexpr int kFirst = 100, kCount = 130;
