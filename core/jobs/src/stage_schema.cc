@@ -91,6 +91,13 @@ OptionSchema MaxSkippedStepsOption() {
              "first skipped step.");
 }
 
+// The metric history's sampling (stages/metrics_log.h).
+OptionSchema MetricsEveryOption() {
+  return Int("metrics_every", 1, 1, 1000000, "steps",
+             "Rank 0 appends a row of losses, EMA, learning rate, gradient norm and timings "
+             "to metrics.jsonl every this many steps, and at the last step.");
+}
+
 // WLAM pre-training, annotation and probe (docs/wlam.md, docs/job-spec.md).
 void AddWlamSchemas(std::vector<StageSchema>* all) {
   const std::string paths = " Relative paths are relative to the stage's artifact folder.";
@@ -138,6 +145,7 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
       Int("max_episodes", 0, 0, 100000000, "episodes", "Use at most this many episodes; 0: all."),
       Int("hash_every", 10, 1, 1000000, "steps", "Steps between parameter-hash comparisons."),
       MaxSkippedStepsOption(),
+      MetricsEveryOption(),
       Int("timeout_ms", 60000, 100, 3600000, "ms", "Bound of every collective wait."),
       Int("lease_ms", 3000, 100, 600000, "ms", "Liveliness lease of a training peer."),
       Int("min_world", 0, 0, 1024, "workers",
@@ -220,6 +228,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
             "An episode is held out when seed % m == m - 1 (never trained on); 0: none."),
         Int("hash_every", 10, 1, 1000000, "steps", "Steps between parameter-hash comparisons."),
         MaxSkippedStepsOption(),
+        MetricsEveryOption(),
         Int("timeout_ms", 60000, 100, 3600000, "ms", "Bound of every collective wait."),
         Int("lease_ms", 3000, 100, 600000, "ms", "Liveliness lease of a training peer."),
         Int("min_world", 0, 0, 1024, "workers",

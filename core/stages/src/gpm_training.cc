@@ -3,9 +3,12 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <optional>
 #include <sstream>
 
+#include "wla3/common/clock.h"
 #include "wla3/nn/checkpoint.h"
+#include "wla3/stages/metrics_log.h"
 #include "wla3/stages/wlam_stage.h"
 
 namespace wla3::stages {
@@ -136,11 +139,50 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
     out.result.branch_loss.assign(t.branch_names.size(), std::numeric_limits<float>::quiet_NaN());
   } else {
     Status checkpoint_error = Status::Ok();
+    // The metric history (rank 0). A file that cannot be written costs the history,
+    // not the training: the stage log says so once.
+    std::optional<MetricsLog> metrics;
+    if (ctx.attempt.rank == 0) {
+      const int64_t every = so.Has("metrics_every") ? so.GetInt("metrics_every") : 1;
+      Expected<MetricsLog> opened =
+          MetricsLog::Open(ctx.attempt.artifact_dir + "/metrics.jsonl", first, every);
+      if (opened.ok()) {
+        metrics.emplace(std::move(*opened));
+      } else {
+        ctx.reporter->Log(t.name + ": " + opened.status().ToString() +
+                          "; no metric history is written");
+      }
+    }
+    int64_t last_step_ns = MonotonicNanos();
     Expected<TrainingResult> r = loop.Run(
         [&] { return ctx.cancel->cancelled(); },
         [&](const StepReport& s) {
           const int64_t global_step = s.step + 1;
           if (out.first_loss.empty()) out.first_loss = s.branch_loss;
+          if (metrics) {
+            const int64_t now_ns = MonotonicNanos();
+            nlohmann::ordered_json row = {{"time_ms", WallMillis()},    {"world", s.world},
+                                          {"generation", s.generation}, {"skipped", s.skipped},
+                                          {"lr", s.learning_rate},      {"grad_norm", s.grad_norm}};
+            for (size_t b = 0; b < t.branch_names.size() && b < s.branch_loss.size(); ++b) {
+              row["loss_" + t.branch_names[b]] = s.branch_loss[b];
+              row["ema_" + t.branch_names[b]] = b < s.ema.size() ? s.ema[b] : NAN;
+            }
+            row["samples_per_s"] = now_ns > last_step_ns
+                                       ? double(global_batch) * 1e9 / double(now_ns - last_step_ns)
+                                       : NAN;
+            row["compute_ms"] = s.compute_ms;
+            row["comm_ms"] = s.comm_ms;
+            row["comm_wait_ms"] = s.comm_wait_ms;
+            row["wait_ms"] = s.wait_ms;
+            last_step_ns = now_ns;
+            Status written = metrics->Append(global_step, row, global_step == t.total_steps);
+            if (!written.ok()) {
+              ctx.reporter->Log(t.name + ": " + written.ToString() +
+                                "; the metric history stops here");
+              metrics.reset();
+            }
+          }
           Metrics m = {{"world", s.world},
                        {"lr", s.learning_rate},
                        {"compute_ms", s.compute_ms},

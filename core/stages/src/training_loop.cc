@@ -444,8 +444,9 @@ struct TrainingLoop::Impl {
     // The reduced gradient has the same bits on every rank, so this decision is too.
     const bool finite = nn::GradsFinite(arena);
     const float learning_rate = o.LearningRateAt(step);
+    report.grad_norm = std::numeric_limits<double>::quiet_NaN();
     if (finite) {
-      opt.Step(learning_rate);
+      report.grad_norm = opt.Step(learning_rate).grad_norm;
       for (int b = 0; b < nb; ++b) {
         if (small[b] > 0.0f) {
           ema[b] = new_ema[b];

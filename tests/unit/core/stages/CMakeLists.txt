@@ -15,3 +15,7 @@ wla3_unit_test(record_stage_test
 wla3_unit_test(gpm_dataset_test
   SOURCES gpm_dataset_test.cc
   LIBS wla3_stages)
+# The metric history of the training stages (metrics.jsonl).
+wla3_unit_test(metrics_log_test
+  SOURCES metrics_log_test.cc
+  LIBS wla3_stages wla3_test_support nlohmann_json::nlohmann_json)

@@ -1,12 +1,13 @@
 #include "wla3/stages/training_loop.h"
 
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <thread>
 
 #include "wla3/collective/transport/inproc.h"
@@ -874,10 +875,29 @@ StageRun RunRegressStageTraining(const std::string& dir, const std::string& resu
   return out;
 }
 
+// One parsed JSON object per line of `path`.
+std::vector<nlohmann::json> JsonLines(const std::string& path) {
+  std::vector<nlohmann::json> rows;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) rows.push_back(nlohmann::json::parse(line));
+  return rows;
+}
+
 TEST(StageTraining, AResumedAttemptEndsWithTheParametersOfAnUninterruptedOne) {
   const std::string base = TempPath("stage");
   const StageRun straight = RunRegressStageTraining(base + "/straight", "", 0, true);
   ASSERT_TRUE(straight.status.ok()) << straight.status.ToString();
+  // The metric history: one row per step, step first, every branch and timing.
+  const std::vector<nlohmann::json> rows = JsonLines(base + "/straight/metrics.jsonl");
+  ASSERT_EQ(12u, rows.size());
+  for (size_t i = 0; i < rows.size(); ++i) EXPECT_EQ(int64_t(i + 1), rows[i]["step"]);
+  for (const char* key : {"time_ms", "world", "generation", "skipped", "lr", "grad_norm",
+                          "loss_smooth", "loss_product", "ema_smooth", "ema_product",
+                          "samples_per_s", "compute_ms", "comm_ms", "comm_wait_ms", "wait_ms"})
+    EXPECT_TRUE(rows.back().contains(key)) << key << " in " << rows.back().dump();
+  EXPECT_GT(rows.back()["grad_norm"].get<double>(), 0.0);
+  EXPECT_GT(rows.back()["samples_per_s"].get<double>(), 0.0);
   const StageRun cut = RunRegressStageTraining(base + "/cut", "", 6, true);
   ASSERT_EQ(Code::kCancelled, cut.status.code()) << cut.status.ToString();
   ASSERT_EQ(1u, cut.checkpoints.count(6));
@@ -890,6 +910,10 @@ TEST(StageTraining, AResumedAttemptEndsWithTheParametersOfAnUninterruptedOne) {
   ASSERT_TRUE(resumed.status.ok()) << resumed.status.ToString();
   EXPECT_EQ(0, std::memcmp(straight.params.data(), resumed.params.data(),
                            straight.params.size() * sizeof(float)));
+  const std::vector<nlohmann::json> resumed_rows = JsonLines(base + "/resumed/metrics.jsonl");
+  ASSERT_EQ(6u, resumed_rows.size());  // steps 7..12: the resumed trajectory only
+  EXPECT_EQ(7, resumed_rows.front()["step"]);
+  EXPECT_EQ(rows.back()["loss_smooth"], resumed_rows.back()["loss_smooth"]);
   // The final checkpoint is the trained model: parameters and step, no resume state.
   Expected<nn::CheckpointInfo> final_info = nn::InspectCheckpoint(resumed.checkpoints.at(12));
   ASSERT_TRUE(final_info.ok()) << final_info.status().ToString();
@@ -922,6 +946,16 @@ TEST(StageTraining, AnAttemptResumedAtTheLastStepFinishesWithoutTraining) {
   const std::string base = TempPath("stage-done");
   const StageRun straight = RunRegressStageTraining(base + "/straight", "", 0, true);
   ASSERT_TRUE(straight.status.ok()) << straight.status.ToString();
+  // The metric history: one row per step, step first, every branch and timing.
+  const std::vector<nlohmann::json> rows = JsonLines(base + "/straight/metrics.jsonl");
+  ASSERT_EQ(12u, rows.size());
+  for (size_t i = 0; i < rows.size(); ++i) EXPECT_EQ(int64_t(i + 1), rows[i]["step"]);
+  for (const char* key : {"time_ms", "world", "generation", "skipped", "lr", "grad_norm",
+                          "loss_smooth", "loss_product", "ema_smooth", "ema_product",
+                          "samples_per_s", "compute_ms", "comm_ms", "comm_wait_ms", "wait_ms"})
+    EXPECT_TRUE(rows.back().contains(key)) << key << " in " << rows.back().dump();
+  EXPECT_GT(rows.back()["grad_norm"].get<double>(), 0.0);
+  EXPECT_GT(rows.back()["samples_per_s"].get<double>(), 0.0);
   ASSERT_EQ(1u, straight.checkpoints.count(12));
   const StageRun again =
       RunRegressStageTraining(base + "/again", straight.checkpoints.at(12), 0, true);

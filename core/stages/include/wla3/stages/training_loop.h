@@ -44,6 +44,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -193,6 +194,8 @@ struct StepReport {
   int rank = 0;
   bool skipped = false;            // non-finite gradient: no update
   float learning_rate = 0;         // of this step's update (TrainingLoopOptions::LearningRateAt)
+  // Global L2 norm of the reduced gradient before clipping; NaN on a skipped step.
+  double grad_norm = std::numeric_limits<double>::quiet_NaN();
   std::vector<float> branch_loss;  // global L_b (NaN where D_b == 0)
   std::vector<float> ema;          // m_b after the step
   double compute_ms = 0;           // forward + backward + optimizer

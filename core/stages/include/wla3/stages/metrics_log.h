@@ -1,0 +1,47 @@
+// metrics.jsonl: the metric history of a training stage, one JSON object per line in
+// the stage's artifact folder, written by rank 0 every `every` steps and at the last
+// step (RunStageTraining; docs/job-spec.md `metrics_every`). Each row carries `step`
+// (steps completed, 1-based) first; the rest is the caller's (losses, EMA, learning
+// rate, gradient norm, timings). Non-finite numbers are written as null.
+//
+//   WLA3_ASSIGN_OR_RETURN(MetricsLog log, MetricsLog::Open(dir + "/metrics.jsonl", resume, 10));
+//   log.Append(step, row, step == total);   // row: nlohmann::ordered_json object
+//
+// A resumed attempt opens the file with the step it resumes from: the rows after that
+// step, which a lost attempt wrote past its last checkpoint, are dropped (and a line torn
+// by a kill is dropped too), so the file is the history of the trajectory the
+// checkpoint continues and no step appears twice. The rewrite is atomic (a temporary
+// file renamed over the old one).
+#pragma once
+
+#include <cstdint>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "wla3/common/status.h"
+
+namespace wla3::stages {
+
+class MetricsLog {
+ public:
+  // REQUIRES: every >= 1. Errors: IoError naming the path (cannot read, write or rename).
+  static Expected<MetricsLog> Open(const std::string& path, int64_t resume_step, int64_t every);
+
+  // Writes the row when step % every == 0 or `last`; flushed, so a reader (or a kill)
+  // sees whole lines. Errors: IoError naming the path.
+  Status Append(int64_t step, const nlohmann::ordered_json& row, bool last);
+
+  const std::string& path() const { return path_; }
+  int64_t rows_kept() const { return rows_kept_; }  // from an earlier attempt
+
+ private:
+  MetricsLog() = default;
+  std::string path_;
+  int64_t every_ = 1;
+  int64_t rows_kept_ = 0;
+  std::unique_ptr<std::ofstream> out_;
+};
+
+}  // namespace wla3::stages
