@@ -394,6 +394,7 @@ std::unique_ptr<ClientTransport> InProcessBus::MakeClientTransport() {
 }
 
 void InProcessBus::KillWorker(const std::string& worker_id) {
+  uint64_t matched = 0;  // the coordinator that could see the worker die
   {
     std::lock_guard<std::mutex> d(impl_->delivery_mu);
     std::lock_guard<std::mutex> lock(impl_->mu);
@@ -402,12 +403,16 @@ void InProcessBus::KillWorker(const std::string& worker_id) {
     for (auto it = impl_->reports.begin(); it != impl_->reports.end();) {
       it = it->second.worker_id == worker_id ? impl_->reports.erase(it) : std::next(it);
     }
+    matched = impl_->coordinator_token;
   }
-  impl_->Enqueue("worker_lost", [bp = impl_.get(), worker_id] {
+  // As with DDS liveliness: only a coordinator that was running when the worker died
+  // hears it lost; one started later never matched the dead worker's writer (even if
+  // this delivery runs after it has started).
+  impl_->Enqueue("worker_lost", [bp = impl_.get(), worker_id, matched] {
     std::function<void(const std::string&)> f;
     {
       std::lock_guard<std::mutex> lock(bp->mu);
-      if (bp->coordinator_token) f = bp->coordinator.on_worker_lost;
+      if (matched != 0 && bp->coordinator_token == matched) f = bp->coordinator.on_worker_lost;
     }
     if (f) f(worker_id);
   });

@@ -74,9 +74,11 @@ TEST(QuickstartPipeline, EveryStageRunsOnTheLastOnesArtifactsAndTheEvalReportsSu
   for (const auto& e : std::filesystem::directory_iterator(a + "/0-record"))
     episodes += e.path().extension() == ".h5";
   EXPECT_EQ(episodes, 12);
-  for (const char* f : {"1-wlam/wlam.ckpt", "2-annotate/index.json", "3-probe/probe.md",
-                        "4-lacwm/lacwm.ckpt", "5-gpm_mid/gpm_mid.ckpt",
-                        "6-gpm_post/gpm_post.ckpt", "7-eval/report.md", "7-eval/report.png"})
+  for (const char* f :
+       {"1-wlam/wlam.ckpt", "2-annotate/index.json", "3-probe/probe.md", "4-lacwm/lacwm.ckpt",
+        "5-gpm_mid/gpm_mid.ckpt", "6-gpm_post/gpm_post.ckpt", "7-eval/report.md",
+        "7-eval/report.png", "1-wlam/metrics.jsonl", "4-lacwm/metrics.jsonl",
+        "5-gpm_mid/metrics.jsonl", "6-gpm_post/metrics.jsonl"})
     EXPECT_TRUE(std::filesystem::exists(a + "/" + f)) << f;
   // The open-loop check on the held-out demos scores the policy beside its baselines, in
   // native units on the G1's joints.
