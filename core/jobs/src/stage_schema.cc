@@ -213,7 +213,7 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
 // LAC-WM pre-training and GPM mid- and post-training (docs/gpm.md, docs/job-spec.md).
 void AddGpmSchemas(std::vector<StageSchema>* all) {
   const std::string paths = " Relative paths are relative to the stage's artifact folder.";
-  // Options every training stage of this family reads (gpm_training.cc).
+  // Options every training stage of this family reads (stage_training.cc).
   auto training = [&](int64_t steps, int64_t small_steps, int64_t batch, int64_t small_batch,
                       double lr) {
     std::vector<OptionSchema> out{

@@ -6,8 +6,7 @@
 #include "wla3/common/hash.h"
 #include "wla3/nn/checkpoint.h"
 #include "wla3/stages/gpm_dataset.h"
-#include "wla3/stages/gpm_training.h"
-#include "wla3/stages/wlam_stage.h"
+#include "wla3/stages/stage_training.h"
 
 namespace wla3::stages {
 

@@ -8,9 +8,8 @@
 #include "wla3/common/hash.h"
 #include "wla3/nn/checkpoint.h"
 #include "wla3/stages/gpm_dataset.h"
-#include "wla3/stages/gpm_training.h"
 #include "wla3/stages/open_loop_eval.h"
-#include "wla3/stages/wlam_stage.h"
+#include "wla3/stages/stage_training.h"
 
 namespace wla3::stages {
 namespace {

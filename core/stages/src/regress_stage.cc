@@ -3,11 +3,9 @@
 #include <cmath>
 #include <sstream>
 
-#include "wla3/collective/transport/dds.h"
-#include "wla3/collective/transport/shm.h"
 #include "wla3/common/hash.h"
 #include "wla3/common/log.h"
-#include "wla3/dds/participant.h"
+#include "wla3/stages/stage_training.h"
 #include "wla3/tensor/ops.h"
 #include "wla3/tensor/rng.h"
 #include "wla3/tensor/threading.h"
@@ -111,24 +109,8 @@ class RegressStage final : public Stage {
     ro.global_batch = get_int("global_batch", 64);
     RegressModel model(ro);
 
-    collective::DdsTransportOptions dto;
-    dto.job = Hash64(ctx.attempt.attempt_id);
-    dto.member = static_cast<uint16_t>(ctx.attempt.rank);
-    dto.lease_ms = get_int("lease_ms", 1500);
-    const bool network = ctx.dds != nullptr && ctx.dds->profile != "local";
-    if (ctx.dds != nullptr) {
-      dto.domain = ctx.dds->domain;
-      dto.interfaces = ctx.dds->interfaces;
-    }
-    Expected<std::unique_ptr<collective::Transport>> transport = Status::Internal("unset");
-    if (network) {
-      dto.mode = collective::DdsMode::kNetwork;
-      transport = collective::CreateDdsTransport(dto);
-    } else {
-      collective::ShmTransportOptions so;
-      so.dds = dto;
-      transport = collective::CreateShmTransport(so);
-    }
+    const int64_t lease_ms = get_int("lease_ms", 1500);
+    Expected<std::unique_ptr<collective::Transport>> transport = MakeStageTransport(ctx, lease_ms);
     if (!transport.ok()) return transport.status().WithContext("regress");
 
     TrainingLoopOptions to;
@@ -146,7 +128,7 @@ class RegressStage final : public Stage {
     to.membership.initial_world = ctx.attempt.world;
     to.membership.max_world = std::max(ctx.attempt.world, 1);
     to.membership.min_world = static_cast<int>(get_int("min_world", ctx.attempt.world));
-    to.membership.lease_ms = dto.lease_ms;
+    to.membership.lease_ms = lease_ms;
     TrainingLoop loop(&model, transport->get(), to);
     Expected<TrainingResult> r =
         loop.Run([&] { return ctx.cancel->cancelled(); },

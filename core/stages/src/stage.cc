@@ -127,4 +127,9 @@ Expected<std::string> ReadFile(const std::string& path) {
   return s.str();
 }
 
+std::string ResolvePath(const std::string& base, const std::string& path) {
+  if (path.empty() || path[0] == '/' || base.empty()) return path;
+  return (std::filesystem::path(base) / path).lexically_normal().string();
+}
+
 }  // namespace wla3::stages

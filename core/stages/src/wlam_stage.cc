@@ -4,13 +4,10 @@
 #include <filesystem>
 #include <sstream>
 
-#include "wla3/collective/transport/dds.h"
-#include "wla3/collective/transport/shm.h"
 #include "wla3/common/check.h"
 #include "wla3/common/hash.h"
-#include "wla3/dds/participant.h"
 #include "wla3/nn/checkpoint.h"
-#include "wla3/stages/gpm_training.h"
+#include "wla3/stages/stage_training.h"
 #include "wla3/tensor/rng.h"
 
 namespace wla3::stages {
@@ -175,31 +172,6 @@ void WlamTrainModel::Backward(const float* weights) {
   if (total.defined()) tape_->Backward(total);
   tape_.reset();
   for (Tensor& n : numerators_) n = Tensor();
-}
-
-Expected<std::unique_ptr<collective::Transport>> MakeStageTransport(const StageContext& ctx,
-                                                                    int64_t lease_ms) {
-  collective::DdsTransportOptions dto;
-  dto.job = Hash64(ctx.attempt.attempt_id);
-  dto.member = static_cast<uint16_t>(ctx.attempt.rank);
-  dto.lease_ms = lease_ms;
-  const bool network = ctx.dds != nullptr && ctx.dds->profile != "local";
-  if (ctx.dds != nullptr) {
-    dto.domain = ctx.dds->domain;
-    dto.interfaces = ctx.dds->interfaces;
-  }
-  if (network) {
-    dto.mode = collective::DdsMode::kNetwork;
-    return collective::CreateDdsTransport(dto);
-  }
-  collective::ShmTransportOptions so;
-  so.dds = dto;
-  return collective::CreateShmTransport(so);
-}
-
-std::string ResolvePath(const std::string& base, const std::string& path) {
-  if (path.empty() || path[0] == '/' || base.empty()) return path;
-  return (std::filesystem::path(base) / path).lexically_normal().string();
 }
 
 namespace {

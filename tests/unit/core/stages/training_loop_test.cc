@@ -13,8 +13,8 @@
 #include "wla3/collective/transport/inproc.h"
 #include "wla3/dds/participant.h"
 #include "wla3/nn/checkpoint.h"
-#include "wla3/stages/gpm_training.h"
 #include "wla3/stages/regress_stage.h"
+#include "wla3/stages/stage_training.h"
 #include "wla3/testing/support.h"
 
 // Options are spelled with designated initializers, the rest left at defaults on purpose.
@@ -528,7 +528,7 @@ std::string TempPath(const std::string& name) {
 TrainingLoopOptions ResumeOptions(int world, int64_t steps) {
   TrainingLoopOptions o = FastOptions(world, steps);
   o.hash_every = 3;
-  o.adamw.max_grad_norm = 1.0f;  // as the stages train (gpm_training.cc)
+  o.adamw.max_grad_norm = 1.0f;  // as the stages train (stage_training.cc)
   return o;
 }
 
@@ -568,7 +568,7 @@ std::vector<RankRun> RunRegress(int world, const RegressOptions& ro, TrainingLoo
   return out;
 }
 
-// What the exact checkpoints of gpm_training.cc hold.
+// What the exact checkpoints of stage_training.cc hold.
 Status SaveLoop(const std::string& path, RegressModel& model, const TrainingLoop& loop) {
   nn::TrainingState st;
   st.step = loop.state().step;

@@ -168,4 +168,8 @@ void RegisterBuiltinStages(StageRegistry& registry);
 Status WriteFileAtomic(const std::string& path, const std::string& data);
 Expected<std::string> ReadFile(const std::string& path);
 
+// Resolves a path option: absolute as given, relative against `base` (a stage's artifact
+// folder, so that "../0-record" names an earlier stage's output).
+std::string ResolvePath(const std::string& base, const std::string& path);
+
 }  // namespace wla3::stages

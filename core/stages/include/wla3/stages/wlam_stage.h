@@ -14,7 +14,7 @@
 // without EMA normalisation, so the update follows L_WLAM = L_rec + lambda_overlap L_overlap + beta
 // KL exactly. overlap_exchange (auto | on | off) is the loop's TrainingLoopOptions::overlap.
 //
-// Checkpoints (rank 0, RunStageTraining in gpm_training.h): <artifact_dir>/checkpoints/
+// Checkpoints (rank 0, RunStageTraining in stage_training.h): <artifact_dir>/checkpoints/
 // step-<s>/wlam.ckpt every checkpoint_interval steps (nn::SaveCheckpoint, model config =
 // WlamOptions; with the AdamW moments and the loop state: step, EMA), announced with
 // Reporter::Checkpoint; the final parameters go to <artifact_dir>/wlam.ckpt. A resumed
@@ -96,14 +96,6 @@ class WlamTrainModel final : public DataParallelModel {
   std::array<tensor::Tensor, wlam::kNumBranches> numerators_;
 };
 
-// A collective transport for a stage attempt: shared memory + DDS presence on one host
-// ("local" profile or no DDS settings), DDS streams otherwise.
-Expected<std::unique_ptr<collective::Transport>> MakeStageTransport(const StageContext& ctx,
-                                                                    int64_t lease_ms);
-
 std::unique_ptr<Stage> MakeWlamStage();
-
-// Resolves a path option: absolute as given, relative against `base`.
-std::string ResolvePath(const std::string& base, const std::string& path);
 
 }  // namespace wla3::stages

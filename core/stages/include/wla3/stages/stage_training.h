@@ -1,5 +1,7 @@
-// What the lacwm, gpm_mid and gpm_post stages share: the training-loop run with
-// progress reports, periodic checkpoints (rank 0) and resumption (docs/gpm.md).
+// The training harness of every training stage (wlam, lacwm, gpm_mid, gpm_post): the
+// collective transport of an attempt, and the training-loop run with progress reports,
+// the metric history (metrics.jsonl), periodic checkpoints (rank 0) and resumption
+// (docs/gpm.md "Checkpoints and resumption").
 //
 // Two ways to checkpoint:
 //   exact       set model_config and arena (gpm_mid, gpm_post). RunStageTraining resumes
@@ -25,6 +27,11 @@
 #include "wla3/stages/training_loop.h"
 
 namespace wla3::stages {
+
+// A collective transport for a stage attempt: shared memory + DDS presence on one host
+// ("local" profile or no DDS settings), DDS streams otherwise.
+Expected<std::unique_ptr<collective::Transport>> MakeStageTransport(const StageContext& ctx,
+                                                                    int64_t lease_ms);
 
 struct StageTraining {
   std::string name;                       // "lacwm", ... (messages, checkpoint file name)

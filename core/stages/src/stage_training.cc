@@ -1,4 +1,4 @@
-#include "wla3/stages/gpm_training.h"
+#include "wla3/stages/stage_training.h"
 
 #include <cmath>
 #include <filesystem>
@@ -6,12 +6,35 @@
 #include <optional>
 #include <sstream>
 
+#include "wla3/collective/transport/dds.h"
+#include "wla3/collective/transport/shm.h"
 #include "wla3/common/clock.h"
+#include "wla3/common/hash.h"
+#include "wla3/dds/participant.h"
 #include "wla3/nn/checkpoint.h"
 #include "wla3/stages/metrics_log.h"
-#include "wla3/stages/wlam_stage.h"
 
 namespace wla3::stages {
+
+Expected<std::unique_ptr<collective::Transport>> MakeStageTransport(const StageContext& ctx,
+                                                                    int64_t lease_ms) {
+  collective::DdsTransportOptions dto;
+  dto.job = Hash64(ctx.attempt.attempt_id);
+  dto.member = static_cast<uint16_t>(ctx.attempt.rank);
+  dto.lease_ms = lease_ms;
+  const bool network = ctx.dds != nullptr && ctx.dds->profile != "local";
+  if (ctx.dds != nullptr) {
+    dto.domain = ctx.dds->domain;
+    dto.interfaces = ctx.dds->interfaces;
+  }
+  if (network) {
+    dto.mode = collective::DdsMode::kNetwork;
+    return collective::CreateDdsTransport(dto);
+  }
+  collective::ShmTransportOptions so;
+  so.dds = dto;
+  return collective::CreateShmTransport(so);
+}
 
 std::string JsonValue(double v) {
   if (!std::isfinite(v)) return "null";
