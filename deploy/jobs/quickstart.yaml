@@ -12,7 +12,9 @@
 #   gpm_post  GPM post-training on the g1 demos      -> 6-gpm_post/gpm_post.ckpt
 #   eval      the policy drives the simulated G1 (64 px cameras, resized by the policy
 #             service) over DDS on seeds from 1000 (never trained on), 10 per task and
-#             setting, and on training seeds 0..2 for the fit -> 7-eval/report.{md,json,png}
+#             setting, and on training seeds 0..2 for the fit -> 7-eval/report.{md,json,png};
+#             in lockstep (each chunk applied one control step after its request), so
+#             the table repeats whatever else the machine is doing
 # The GPM variant is `baseline`: at this budget it succeeds about twice as often as the
 # full WLA3 GPM (LAC-WM context, latent branch, SLA; mid-training on every family), whose
 # runs reached 7-10 % on unseen standard seeds against 15-18 % (docs/results.md "First
@@ -103,3 +105,4 @@ pipeline:
       settings: all
       episodes: 10
       fit_episodes: 3
+      lockstep: true
