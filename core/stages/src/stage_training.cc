@@ -187,9 +187,12 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
             nlohmann::ordered_json row = {{"time_ms", WallMillis()},    {"world", s.world},
                                           {"generation", s.generation}, {"skipped", s.skipped},
                                           {"lr", s.learning_rate},      {"grad_norm", s.grad_norm}};
+            // An EMA that was never set (the branch has had no targets) is null, not 0.
+            const std::vector<bool> ema_set = loop.state().ema_valid;
             for (size_t b = 0; b < t.branch_names.size() && b < s.branch_loss.size(); ++b) {
               row["loss_" + t.branch_names[b]] = s.branch_loss[b];
-              row["ema_" + t.branch_names[b]] = b < s.ema.size() ? s.ema[b] : NAN;
+              const bool set = b < s.ema.size() && b < ema_set.size() && ema_set[b];
+              row["ema_" + t.branch_names[b]] = set ? s.ema[b] : NAN;
             }
             row["samples_per_s"] = now_ns > last_step_ns
                                        ? double(global_batch) * 1e9 / double(now_ns - last_step_ns)

@@ -80,6 +80,17 @@ TEST(QuickstartPipeline, EveryStageRunsOnTheLastOnesArtifactsAndTheEvalReportsSu
         "7-eval/report.png", "1-wlam/metrics.jsonl", "4-lacwm/metrics.jsonl",
         "5-gpm_mid/metrics.jsonl", "6-gpm_post/metrics.jsonl"})
     EXPECT_TRUE(std::filesystem::exists(a + "/" + f)) << f;
+  // The baseline GPM has no latent branch: its EMA was never set and is null in the
+  // metric history, while the robot branch's is a number.
+  {
+    std::ifstream rows(a + "/5-gpm_mid/metrics.jsonl");
+    std::string line, last;
+    while (std::getline(rows, line)) last = line;
+    const nlohmann::json row = nlohmann::json::parse(last, nullptr, false);
+    ASSERT_TRUE(row.is_object()) << last;
+    EXPECT_TRUE(row["ema_lat"].is_null()) << last;
+    EXPECT_TRUE(row["ema_rob"].is_number()) << last;
+  }
   // The open-loop check on the held-out demos scores the policy beside its baselines, in
   // native units on the G1's joints.
   std::ifstream open_loop_file(a + "/6-gpm_post/eval.json");

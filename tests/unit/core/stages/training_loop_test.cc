@@ -897,6 +897,7 @@ TEST(StageTraining, AResumedAttemptEndsWithTheParametersOfAnUninterruptedOne) {
                           "samples_per_s", "compute_ms", "comm_ms", "comm_wait_ms", "wait_ms"})
     EXPECT_TRUE(rows.back().contains(key)) << key << " in " << rows.back().dump();
   EXPECT_GT(rows.back()["grad_norm"].get<double>(), 0.0);
+  EXPECT_TRUE(rows.back()["ema_smooth"].is_number()) << rows.back().dump();  // set: targets
   EXPECT_GT(rows.back()["samples_per_s"].get<double>(), 0.0);
   const StageRun cut = RunRegressStageTraining(base + "/cut", "", 6, true);
   ASSERT_EQ(Code::kCancelled, cut.status.code()) << cut.status.ToString();
