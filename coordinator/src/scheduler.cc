@@ -468,25 +468,29 @@ Status Scheduler::EndAttempt(const std::string& attempt_id, const std::string& s
             " attempts used)";
   }
   job.updated_ms = now;
+  WLA3_RETURN_IF_ERROR(
+      CommitEnd(a, st, job, job.state == kJobFailed ? "job_failed" : "attempt_ended", event));
+  WLA3_LOG(kWarning, kLog) << event;
+  return Status::Ok();
+}
+
+Status Scheduler::CommitEnd(const AttemptRecord& a, const StageRecord& st, const JobRecord& job,
+                            const char* event_kind, const std::string& event) {
   Status committed = store_->Transaction([&]() -> Status {
     WLA3_RETURN_IF_ERROR(store_->UpdateAttempt(a));
     WLA3_RETURN_IF_ERROR(store_->UpdateStage(st));
     WLA3_RETURN_IF_ERROR(store_->UpdateJob(job));
-    return store_->AddEvent(a.job_id, job.state == kJobFailed ? "job_failed" : "attempt_ended",
-                            event, now);
+    return store_->AddEvent(a.job_id, event_kind, event, a.ended_ms);
   });
   if (!committed.ok()) {
-    return committed.WithContext("recording that attempt " + a.id + " " + state +
+    return committed.WithContext("recording that attempt " + a.id + " " + a.state +
                                  " (retried every tick)");
   }
-  WLA3_LOG(kWarning, kLog) << event;
   running_.erase(a.id);
   PublishJob(a.job_id);
-  {
-    std::lock_guard<std::mutex> lock(tick_mu_);
-    kick_ = true;
-    tick_cv_.notify_all();
-  }
+  std::lock_guard<std::mutex> lock(tick_mu_);
+  kick_ = true;
+  tick_cv_.notify_all();
   return Status::Ok();
 }
 
@@ -534,22 +538,8 @@ Status Scheduler::CompleteAttempt(const std::string& attempt_id, int64_t now_in)
     event += "; job succeeded";
   }
   job.updated_ms = now;
-  Status committed = store_->Transaction([&]() -> Status {
-    WLA3_RETURN_IF_ERROR(store_->UpdateAttempt(a));
-    WLA3_RETURN_IF_ERROR(store_->UpdateStage(st));
-    WLA3_RETURN_IF_ERROR(store_->UpdateJob(job));
-    return store_->AddEvent(a.job_id, last ? "job_succeeded" : "stage_succeeded", event, now);
-  });
-  if (!committed.ok()) {
-    return committed.WithContext("recording that attempt " + a.id +
-                                 " succeeded (retried every tick)");
-  }
+  WLA3_RETURN_IF_ERROR(CommitEnd(a, st, job, last ? "job_succeeded" : "stage_succeeded", event));
   WLA3_LOG(kInfo, kLog) << event;
-  running_.erase(a.id);
-  PublishJob(a.job_id);
-  std::lock_guard<std::mutex> lock(tick_mu_);
-  kick_ = true;
-  tick_cv_.notify_all();
   return Status::Ok();
 }
 

@@ -15,28 +15,33 @@ Expected<MetricsLog> MetricsLog::Open(const std::string& path, int64_t resume_st
   std::error_code ec;
   std::filesystem::create_directories(std::filesystem::path(path).parent_path(), ec);
   std::vector<std::string> kept;
+  size_t lines = 0;
   if (std::filesystem::exists(path, ec)) {
     std::ifstream in(path);
     if (!in)
       return Status::IoError("metrics log " + path + ": cannot read: " + std::strerror(errno));
     std::string line;
     while (std::getline(in, line)) {
+      ++lines;
       nlohmann::json row = nlohmann::json::parse(line, nullptr, false);
       if (!row.is_object() || !row.contains("step") || !row["step"].is_number_integer()) continue;
       if (row["step"].get<int64_t>() <= resume_step) kept.push_back(line);
     }
   }
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    for (const auto& line : kept) out << line << '\n';
-    out.flush();
-    if (!out)
-      return Status::IoError("metrics log " + tmp + ": cannot write: " + std::strerror(errno));
+  if (kept.size() < lines) {  // rows past the resume step, or a torn line: rewrite
+    const std::string tmp = path + ".tmp";
+    {
+      std::ofstream out(tmp, std::ios::trunc);
+      for (const auto& line : kept) out << line << '\n';
+      out.flush();
+      if (!out)
+        return Status::IoError("metrics log " + tmp + ": cannot write: " + std::strerror(errno));
+    }
+    std::filesystem::rename(tmp, path, ec);
+    if (ec)
+      return Status::IoError("metrics log " + path + ": cannot rename " + tmp + ": " +
+                             ec.message());
   }
-  std::filesystem::rename(tmp, path, ec);
-  if (ec)
-    return Status::IoError("metrics log " + path + ": cannot rename " + tmp + ": " + ec.message());
   log.rows_kept_ = static_cast<int64_t>(kept.size());
   log.out_ = std::make_unique<std::ofstream>(path, std::ios::app);
   if (!*log.out_)
@@ -45,7 +50,7 @@ Expected<MetricsLog> MetricsLog::Open(const std::string& path, int64_t resume_st
 }
 
 Status MetricsLog::Append(int64_t step, const nlohmann::ordered_json& row, bool last) {
-  if (step % every_ != 0 && !last) return Status::Ok();
+  if (!Due(step, last)) return Status::Ok();
   nlohmann::ordered_json line = {{"step", step}};
   for (auto it = row.begin(); it != row.end(); ++it) {
     if (it.key() != "step") line[it.key()] = it.value();

@@ -166,9 +166,8 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
     // not the training: the stage log says so once.
     std::optional<MetricsLog> metrics;
     if (ctx.attempt.rank == 0) {
-      const int64_t every = so.Has("metrics_every") ? so.GetInt("metrics_every") : 1;
-      Expected<MetricsLog> opened =
-          MetricsLog::Open(ctx.attempt.artifact_dir + "/metrics.jsonl", first, every);
+      Expected<MetricsLog> opened = MetricsLog::Open(ctx.attempt.artifact_dir + "/metrics.jsonl",
+                                                     first, so.GetInt("metrics_every"));
       if (opened.ok()) {
         metrics.emplace(std::move(*opened));
       } else {
@@ -182,8 +181,9 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
         [&](const StepReport& s) {
           const int64_t global_step = s.step + 1;
           if (out.first_loss.empty()) out.first_loss = s.branch_loss;
-          if (metrics) {
-            const int64_t now_ns = MonotonicNanos();
+          const int64_t now_ns = MonotonicNanos();
+          const bool last = global_step == t.total_steps;
+          if (metrics && metrics->Due(global_step, last)) {
             nlohmann::ordered_json row = {{"time_ms", WallMillis()},    {"world", s.world},
                                           {"generation", s.generation}, {"skipped", s.skipped},
                                           {"lr", s.learning_rate},      {"grad_norm", s.grad_norm}};
@@ -201,14 +201,14 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
             row["comm_ms"] = s.comm_ms;
             row["comm_wait_ms"] = s.comm_wait_ms;
             row["wait_ms"] = s.wait_ms;
-            last_step_ns = now_ns;
-            Status written = metrics->Append(global_step, row, global_step == t.total_steps);
+            Status written = metrics->Append(global_step, row, last);
             if (!written.ok()) {
               ctx.reporter->Log(t.name + ": " + written.ToString() +
                                 "; the metric history stops here");
               metrics.reset();
             }
           }
+          last_step_ns = now_ns;
           Metrics m = {{"world", s.world},
                        {"lr", s.learning_rate},
                        {"compute_ms", s.compute_ms},

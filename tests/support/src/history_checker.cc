@@ -1,7 +1,6 @@
 #include "wla3/testing/history_checker.h"
 
 #include <algorithm>
-#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 

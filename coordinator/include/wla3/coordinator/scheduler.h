@@ -118,6 +118,11 @@ class Scheduler {
   // Every rank succeeded: the stage succeeds, and the job with its last stage. Committed
   // like EndAttempt.
   Status CompleteAttempt(const std::string& attempt_id, int64_t now);
+  // Writes an attempt's end (attempt, stage, job and one event at a.ended_ms) in one
+  // transaction; only then forgets the attempt, republishes its job and wakes the
+  // scheduling thread. On a failed write, nothing in memory changes.
+  Status CommitEnd(const AttemptRecord& a, const StageRecord& st, const JobRecord& job,
+                   const char* event_kind, const std::string& event);
   // Retries the end of every attempt whose end the store has not committed.
   void RetryUncommittedEnds(int64_t now);
   void SendCancel(const std::string& worker_id, const AttemptRecord& a);

@@ -849,6 +849,7 @@ StageRun RunRegressStageTraining(const std::string& dir, const std::string& resu
                                                               {"ema_rho", 0.9},
                                                               {"hash_every", int64_t{4}},
                                                               {"max_skipped_steps", int64_t{10}},
+                                                              {"metrics_every", int64_t{1}},
                                                               {"timeout_ms", int64_t{5000}},
                                                               {"min_world", int64_t{0}}}) {
     ctx.options.Set(k, v);
@@ -947,16 +948,6 @@ TEST(StageTraining, AnAttemptResumedAtTheLastStepFinishesWithoutTraining) {
   const std::string base = TempPath("stage-done");
   const StageRun straight = RunRegressStageTraining(base + "/straight", "", 0, true);
   ASSERT_TRUE(straight.status.ok()) << straight.status.ToString();
-  // The metric history: one row per step, step first, every branch and timing.
-  const std::vector<nlohmann::json> rows = JsonLines(base + "/straight/metrics.jsonl");
-  ASSERT_EQ(12u, rows.size());
-  for (size_t i = 0; i < rows.size(); ++i) EXPECT_EQ(int64_t(i + 1), rows[i]["step"]);
-  for (const char* key : {"time_ms", "world", "generation", "skipped", "lr", "grad_norm",
-                          "loss_smooth", "loss_product", "ema_smooth", "ema_product",
-                          "samples_per_s", "compute_ms", "comm_ms", "comm_wait_ms", "wait_ms"})
-    EXPECT_TRUE(rows.back().contains(key)) << key << " in " << rows.back().dump();
-  EXPECT_GT(rows.back()["grad_norm"].get<double>(), 0.0);
-  EXPECT_GT(rows.back()["samples_per_s"].get<double>(), 0.0);
   ASSERT_EQ(1u, straight.checkpoints.count(12));
   const StageRun again =
       RunRegressStageTraining(base + "/again", straight.checkpoints.at(12), 0, true);

@@ -29,11 +29,13 @@ class MetricsLog {
   // REQUIRES: every >= 1. Errors: IoError naming the path (cannot read, write or rename).
   static Expected<MetricsLog> Open(const std::string& path, int64_t resume_step, int64_t every);
 
-  // Writes the row when step % every == 0 or `last`; flushed, so a reader (or a kill)
-  // sees whole lines. Errors: IoError naming the path.
+  // Whether `step` gets a row: step % every == 0, or the last step. Callers ask before
+  // assembling a row, so steps without one cost nothing.
+  bool Due(int64_t step, bool last) const { return last || step % every_ == 0; }
+  // Writes the row when Due(step, last); flushed, so a reader (or a kill) sees whole
+  // lines. Errors: IoError naming the path.
   Status Append(int64_t step, const nlohmann::ordered_json& row, bool last);
 
-  const std::string& path() const { return path_; }
   int64_t rows_kept() const { return rows_kept_; }  // from an earlier attempt
 
  private:
