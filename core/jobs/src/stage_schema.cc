@@ -267,6 +267,10 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
       Float("lambda_temporal", 0.5, 0.0, 1e6, "", "Weight of the temporal-difference term."),
       Int("image_size", 0, 0, 512, "px",
           "Frames are resized to this square size (a multiple of the 8 px patch); 0: 32."),
+      Text("head_crop", "",
+           "The part of the head camera's frame that is resized to image_size, as fractions "
+           "left,top,right,bottom (\"0.15,0.2,0.85,0.75\"); the wrist cameras are read whole. "
+           "Empty: the whole frame. docs/gpm.md \"Head crop\"."),
       Int("eval_stride", 4, 1, 100000, "steps", "Held-out evaluation: every k-th step."),
       Int("eval_flow_steps", 10, 1, 1000, "steps", "Euler steps of held-out sampling."),
   };
@@ -320,6 +324,12 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
       Int("image_size", 0, 0, 512, "px",
           "Frames are resized to this square size (a multiple of patch); 0: the "
           "lacwm checkpoint's (baseline: 32). With LAC-WM it must equal the checkpoint's."),
+      Text("head_crop", "",
+           "The part of the head camera's frame that is resized to image_size, as fractions "
+           "left,top,right,bottom (\"0.15,0.2,0.85,0.75\"); the wrist cameras are read whole. "
+           "Empty: the whole frame. docs/gpm.md \"Head crop\"; with LAC-WM it must equal the "
+           "checkpoint's, and empty "
+           "follows it. gpm_post and the policy service take it from the checkpoint."),
       Int("patch", 8, 1, 64, "px",
           "Side of the VLM's patch tokens; image_size must be a multiple (64 px frames with "
           "16 px patches give the token count of 32 px with 8 px)."),
@@ -745,7 +755,8 @@ Expected<StageOptions> StageOptions::FromJson(std::string_view json, const Stage
   for (const auto& o : schema.options) {
     auto it = j.find(o.name);
     if (it == j.end()) {
-      return Status::InvalidArgument("stage " + schema.kind + ": option " + o.name + " missing");
+      out.Set(o.name, o.default_value);
+      continue;
     }
     OptionValue v;
     if (it->is_boolean()) {

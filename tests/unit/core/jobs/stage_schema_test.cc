@@ -51,7 +51,19 @@ TEST(StageOptions, JsonRoundTripChecksAgainstTheSchema) {
   bad.replace(bad.find("\"gemm_n\":256"), 12, "\"gemm_n\":99999");
   EXPECT_EQ(StageOptions::FromJson(bad, s).status().code(), Code::kOutOfRange);
   EXPECT_FALSE(StageOptions::FromJson("[1,2]", s).ok());
-  EXPECT_FALSE(StageOptions::FromJson("{\"rounds\": 3}", s).ok());  // others missing
+}
+
+TEST(StageOptions, AnOptionTheStoredJobLacksTakesItsDefault) {
+  // Options stored for a job before the worker's schema gained some of them.
+  const StageSchema& s = *FindStageSchema("doctor");
+  auto back = StageOptions::FromJson("{\"rounds\": 5}", s);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->GetInt("rounds"), 5);
+  for (const auto& o : s.options) {
+    ASSERT_TRUE(back->Has(o.name)) << o.name;
+    if (o.name != "rounds") EXPECT_EQ(back->values().at(o.name), o.default_value) << o.name;
+  }
+  EXPECT_FALSE(StageOptions::FromJson("{\"rounds\": 5, \"roudns\": 1}", s).ok());
 }
 
 }  // namespace

@@ -89,7 +89,10 @@ class StageOptions {
   const std::string& GetString(std::string_view name) const;
   const std::map<std::string, OptionValue>& values() const { return values_; }
 
-  // A flat JSON object; FromJson checks the values against `schema` again.
+  // A flat JSON object; FromJson checks the values against `schema` again. An option
+  // `schema` has and the JSON lacks takes its default (OptionSchema::default_value, not a
+  // preset's): a job accepted before a newer worker's schema gained the option runs as
+  // it would have. A key `schema` does not know is refused (InvalidArgument).
   std::string ToJson() const;
   static Expected<StageOptions> FromJson(std::string_view json, const StageSchema& schema);
 
