@@ -84,9 +84,11 @@ ENV
     source "$dir/env"
     n=$(ls "$dir/run" | grep -c '^w.*\.pid$' || true)
     for ((i = 0; i < 120; i++)); do
-      idle=$("$WLA3_BIN_DIR/wla3" --json --timeout-ms 3000 workers 2>/dev/null |
-             grep -Eo '"state": *"idle"' | wc -l || true)
-      if [[ "$idle" -ge "$n" ]]; then echo "cluster: $n workers ready"; exit 0; fi
+      # Ready is registered: idle, or already busy with an attempt that a restarted
+      # cluster hands back to it.
+      up=$("$WLA3_BIN_DIR/wla3" --json --timeout-ms 3000 workers 2>/dev/null |
+           grep -Eo '"state": *"(idle|busy)"' | wc -l || true)
+      if [[ "$up" -ge "$n" ]]; then echo "cluster: $n workers ready"; exit 0; fi
       sleep 0.5
     done
     echo "cluster.sh: workers did not all come up within 60 s; see $dir/logs" >&2
