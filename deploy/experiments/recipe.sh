@@ -8,7 +8,7 @@
 #   deploy/experiments/recipe.sh out/rel absolute="relative_actions: false" \
 #                                        relative="relative_actions: true"
 #
-# OPTIONS is the inside of a YAML flow mapping ("keypoints: 0, relative_actions: true")
+# OPTIONS is the inside of a YAML flow mapping ("keypoints: 0, head_crop: \"0.1,0.3,0.9,0.75\"")
 # added to, or overriding, the base gpm_mid options: baseline variant, the keypoint stem
 # (16), g1 only, MID_STEPS at 32 per batch, cosine from 1e-3. One job records the
 # demonstrations (g1: DEMOS per task, seeds 0..DEMOS-1, RECORD_SIZE px, standard setting). Then one
@@ -89,12 +89,10 @@ for seed in $seeds; do
     base="variant: baseline, keypoints: 16, data: \"$data\", annotations: \"\", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001, family_weights: g1=1"
     mid=$(python3 - "$base" "$arm_options" <<'PY'
 import sys
+import re
 def items(s):
-    out = {}
-    for part in filter(None, (p.strip() for p in s.split(","))):
-        k, _, v = part.partition(":")
-        out[k.strip()] = v.strip()
-    return out
+    # key: value pairs of a flow mapping; a double-quoted value may hold commas.
+    return {k: v.strip() for k, v in re.findall(r'\s*(\w+)\s*:\s*("[^"]*"|[^,]*)\s*,?', s)}
 merged = items(sys.argv[1]) | items(sys.argv[2])
 print(", ".join(f"{k}: {v}" for k, v in merged.items()))
 PY

@@ -31,7 +31,8 @@ Status PutColumns(const data::Array<float>& a, int steps, size_t cols, int offse
   return Status::Ok();
 }
 
-Expected<gpm::PolicyEpisode> ReadPolicyEpisode(const std::string& path, int image_size) {
+Expected<gpm::PolicyEpisode> ReadPolicyEpisode(const std::string& path, int image_size,
+                                               const models::FrameCrop& head_crop) {
   WLA3_ASSIGN_OR_RETURN(data::EpisodeReader r, data::EpisodeReader::Open(path));
   gpm::PolicyEpisode ep;
   ep.path = path;
@@ -56,9 +57,10 @@ Expected<gpm::PolicyEpisode> ReadPolicyEpisode(const std::string& path, int imag
     const int h = static_cast<int>(im.dims[1]), w = static_cast<int>(im.dims[2]);
     std::vector<uint8_t>& dst = ep.images[static_cast<size_t>(slot)];
     dst.resize(frame * static_cast<size_t>(ep.steps));
+    const models::FrameCrop crop = slot == 0 ? head_crop : models::FrameCrop{};
     for (int t = 0; t < ep.steps; ++t) {
-      gpm::ResizeRgb(im.data.data() + static_cast<size_t>(t) * h * w * 3, h, w, image_size,
-                     dst.data() + static_cast<size_t>(t) * frame);
+      models::CropResizeRgb(im.data.data() + static_cast<size_t>(t) * h * w * 3, h, w, crop,
+                            image_size, dst.data() + static_cast<size_t>(t) * frame);
     }
   }
   const int ds = gpm::NativeStateDim(ep.embodiment);
@@ -106,7 +108,8 @@ Expected<std::vector<gpm::PolicyEpisode>> LoadPolicyEpisodes(const std::string& 
   int failed = 0;
   const std::set<std::string> tasks(options.tasks.begin(), options.tasks.end());
   for (const std::string& f : files) {
-    WLA3_ASSIGN_OR_RETURN(gpm::PolicyEpisode ep, ReadPolicyEpisode(f, options.image_size));
+    WLA3_ASSIGN_OR_RETURN(gpm::PolicyEpisode ep,
+                          ReadPolicyEpisode(f, options.image_size, options.head_crop));
     if (options.test_seed_mod > 0) {
       const bool held = ep.seed % options.test_seed_mod == options.test_seed_mod - 1;
       if (held != options.held_out) continue;

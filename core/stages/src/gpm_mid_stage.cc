@@ -47,6 +47,9 @@ class GpmMidStage final : public Stage {
     o.patch = so.GetInt("patch");
     o.stem_stride = so.GetInt("stem_stride");
     o.relative_actions = so.GetBool("relative_actions");
+    Expected<models::FrameCrop> crop = models::FrameCrop::Parse(so.GetString("head_crop"));
+    if (!crop.ok()) return crop.status().WithContext("gpm_mid option head_crop");
+    o.head_crop = *crop;
     const std::string lacwm_path = ResolvePath(dir, so.GetString("lacwm"));
     if (o.HasWorldModel()) {
       // Architecture and vocabulary come from the world model the policy reads.
@@ -66,9 +69,17 @@ class GpmMidStage final : public Stage {
             lacwm_path + "); set the lacwm stage's image_size too, or 0 to follow it");
       }
       o.image_size = wo->image_size;
+      if (!o.head_crop.IsWhole() && o.head_crop != wo->head_crop) {
+        return Status::InvalidArgument(
+            "gpm_mid: head_crop '" + o.head_crop.ToString() + "' differs from the lacwm " +
+            "checkpoint's '" + wo->head_crop.ToString() + "' (" + lacwm_path +
+            "); set the lacwm stage's head_crop too, or leave it empty to follow it");
+      }
+      o.head_crop = wo->head_crop;
     }
     PolicyDataOptions dopt;
     dopt.image_size = static_cast<int>(o.image_size);
+    dopt.head_crop = o.head_crop;
     dopt.max_episodes = static_cast<int>(so.GetInt("max_episodes"));
     dopt.test_seed_mod = static_cast<int>(so.GetInt("test_seed_mod"));
     dopt.successful_only = !so.GetBool("train_on_failed");

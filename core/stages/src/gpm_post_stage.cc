@@ -67,6 +67,7 @@ class GpmPostStage final : public Stage {
 
     PolicyDataOptions dopt;
     dopt.image_size = static_cast<int>(o.image_size);
+    dopt.head_crop = o.head_crop;
     dopt.max_episodes = static_cast<int>(so.GetInt("max_episodes"));
     dopt.test_seed_mod = static_cast<int>(so.GetInt("test_seed_mod"));
     dopt.successful_only = !so.GetBool("train_on_failed");

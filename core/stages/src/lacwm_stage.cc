@@ -28,8 +28,12 @@ class LacwmStage final : public Stage {
                                      " is not a multiple of the " + std::to_string(o.patch) +
                                      " px patch");
     }
+    Expected<models::FrameCrop> crop = models::FrameCrop::Parse(so.GetString("head_crop"));
+    if (!crop.ok()) return crop.status().WithContext("lacwm option head_crop");
+    o.head_crop = *crop;
     PolicyDataOptions dopt;
     dopt.image_size = static_cast<int>(o.image_size);
+    dopt.head_crop = o.head_crop;
     dopt.max_episodes = static_cast<int>(so.GetInt("max_episodes"));
     dopt.test_seed_mod = static_cast<int>(so.GetInt("test_seed_mod"));
     const std::string data_dir = ResolvePath(dir, so.GetString("data"));

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "wla3/common/check.h"
+#include "wla3/models/frame_crop.h"
 #include "wla3/tensor/rng.h"
 
 namespace wla3::models::gpm {
@@ -31,20 +32,7 @@ void DeriveInterfaces(PolicyEpisode* ep) {
 }
 
 void ResizeRgb(const uint8_t* src, int height, int width, int size, uint8_t* dst) {
-  for (int y = 0; y < size; ++y) {
-    const int y0 = y * height / size, y1 = std::max(y0 + 1, (y + 1) * height / size);
-    for (int x = 0; x < size; ++x) {
-      const int x0 = x * width / size, x1 = std::max(x0 + 1, (x + 1) * width / size);
-      for (int c = 0; c < 3; ++c) {
-        int sum = 0;
-        for (int yy = y0; yy < y1; ++yy) {
-          for (int xx = x0; xx < x1; ++xx) sum += src[(yy * width + xx) * 3 + c];
-        }
-        const int count = (y1 - y0) * (x1 - x0);
-        dst[(y * size + x) * 3 + c] = static_cast<uint8_t>((sum + count / 2) / count);
-      }
-    }
-  }
+  CropResizeRgb(src, height, width, FrameCrop{}, size, dst);
 }
 
 namespace {

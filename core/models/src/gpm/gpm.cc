@@ -95,6 +95,7 @@ Status GpmOptions::Validate() const {
   if (image_size < 1 || patch < 1 || image_size % patch != 0) {
     return fail("image_size must be a positive multiple of patch");
   }
+  if (Status c = head_crop.Validate(); !c.ok()) return fail("head_crop: " + c.message());
   if (keypoints < 0 || keypoints > 64) return fail("keypoints must be in [0, 64]");
   if (stem_stride != 1 && stem_stride != 2) return fail("stem_stride must be 1 or 2");
   if (keypoints > 0 && image_size < 4 * stem_stride)
@@ -109,6 +110,10 @@ Status GpmOptions::Validate() const {
     WLA3_RETURN_IF_ERROR(world_model.Validate());
     if (world_model.vocabulary != vocabulary) {
       return fail("the world model's vocabulary differs from the policy's");
+    }
+    if (world_model.head_crop != head_crop) {
+      return fail("head_crop '" + head_crop.ToString() + "' differs from the world model's '" +
+                  world_model.head_crop.ToString() + "' (H^wm reads the policy's frames)");
     }
   }
   return Status::Ok();
@@ -125,6 +130,7 @@ std::string GpmOptions::ConfigString() const {
   if (keypoints > 0) s << " keypoints=" << keypoints;
   if (keypoints > 0 && stem_stride != 1) s << " stem_stride=" << stem_stride;
   if (relative_actions) s << " relative_actions=1";
+  if (!head_crop.IsWhole()) s << " head_crop=" << head_crop.ToString();
   if (HasWorldModel()) s << " || " << world_model.ConfigString();
   return s.str();
 }
@@ -160,7 +166,9 @@ Expected<GpmOptions> GpmOptions::FromConfigString(const std::string& config) {
         o.stem_stride = std::stoll(v);
       else if (k == "relative_actions")
         o.relative_actions = std::stoll(v) != 0;
-      else if (k == "dim")
+      else if (k == "head_crop") {
+        WLA3_ASSIGN_OR_RETURN(o.head_crop, FrameCrop::Parse(v));
+      } else if (k == "dim")
         o.dim = std::stoll(v);
       else if (k == "num_heads")
         o.num_heads = std::stoi(v);

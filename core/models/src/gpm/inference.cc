@@ -73,6 +73,7 @@ Expected<std::unique_ptr<GpmPolicy>> GpmPolicy::Load(const std::string& path) {
   info.kind = kind;
   info.variant = VariantName(impl->options.variant);
   info.image_size = static_cast<int>(impl->options.image_size);
+  info.head_crop = impl->options.head_crop;
   for (int c = 0; c < kNumCameraSlots; ++c) info.cameras.push_back(kCameraSlotNames[c]);
   info.has_latents = impl->options.HasLatentBranch();
   info.vocabulary_size = static_cast<int>(impl->tokenizer.size());
@@ -117,7 +118,8 @@ Expected<PolicyChunk> GpmPolicy::Predict(const PolicyObservation& obs,
           " bytes for " + std::to_string(im.height) + "x" + std::to_string(im.width) + "x3");
     }
     ep.images[static_cast<size_t>(slot)].resize(static_cast<size_t>(S) * S * 3);
-    ResizeRgb(im.rgb.data(), im.height, im.width, S, ep.images[static_cast<size_t>(slot)].data());
+    CropResizeRgb(im.rgb.data(), im.height, im.width, slot == 0 ? o.head_crop : FrameCrop{}, S,
+                  ep.images[static_cast<size_t>(slot)].data());
   }
   const RtcGuidance& rtc = options.rtc;
   if (rtc.target.size() != rtc.weight.size() * static_cast<size_t>(da)) {

@@ -30,6 +30,7 @@ Status LacwmOptions::Validate() const {
   if (image_size < 1 || patch < 1 || image_size % patch != 0) {
     return fail("image_size must be a positive multiple of patch");
   }
+  if (Status c = head_crop.Validate(); !c.ok()) return fail("head_crop: " + c.message());
   if (feature_dim < 1) return fail("feature_dim must be >= 1");
   if (horizon < 2) return fail("horizon must be >= 2 (the temporal term needs two positions)");
   if (dim < 1 || num_heads < 1 || dim % num_heads != 0) {
@@ -54,6 +55,8 @@ std::string LacwmOptions::ConfigString() const {
   s << "lacwm image_size=" << image_size << " patch=" << patch << " feature_dim=" << feature_dim
     << " horizon=" << horizon << " dim=" << dim << " num_heads=" << num_heads
     << " layers=" << layers << " max_words=" << max_words << " vocabulary=" << vocabulary;
+  // Written only when set, so that the configs of uncropped checkpoints stay as they were.
+  if (!head_crop.IsWhole()) s << " head_crop=" << head_crop.ToString();
   return s.str();
 }
 
@@ -89,7 +92,9 @@ Expected<LacwmOptions> LacwmOptions::FromConfigString(const std::string& config)
         o.max_words = std::stoi(v);
       else if (k == "vocabulary")
         o.vocabulary = v;
-      else
+      else if (k == "head_crop") {
+        WLA3_ASSIGN_OR_RETURN(o.head_crop, FrameCrop::Parse(v));
+      } else
         return Status::InvalidArgument("lacwm config: unknown key " + k);
     } catch (const std::exception&) {
       return Status::InvalidArgument("lacwm config: bad value in " + kv);

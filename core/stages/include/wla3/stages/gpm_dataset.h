@@ -16,6 +16,7 @@
 
 #include "wla3/common/status.h"
 #include "wla3/jobs/stage_schema.h"
+#include "wla3/models/frame_crop.h"
 #include "wla3/models/gpm/data.h"
 #include "wla3/models/gpm/gpm.h"
 #include "wla3/models/gpm/tokenizer.h"
@@ -32,6 +33,9 @@ namespace lacwm = models::lacwm;
 struct PolicyDataOptions {
   // Frames are resized to image_size x image_size. Default: 32.
   int image_size = 32;
+  // The part of each head-camera frame that is resized (models/frame_crop.h); the other
+  // cameras move with the hands and are read whole. Default: the whole frame.
+  models::FrameCrop head_crop;
   // At most this many episodes (sorted by file name); 0: all.
   int max_episodes = 0;
   // An episode is held out when seed % test_seed_mod == test_seed_mod - 1; 0: none.

@@ -228,5 +228,91 @@ TEST_F(GpmRtc, RefusesMalformedGuidance) {
   refused(io, "max_guidance");
 }
 
+// A policy whose checkpoint crops the head camera: it reads the crop of whatever frame
+// the robot sends, the same pixels a policy without crop reads when the robot sends the
+// crop itself; the wrist cameras are read whole.
+class GpmHeadCrop : public ::testing::Test {
+ protected:
+  void SetUp() override { dir_ = TempDir("crop"); }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  std::unique_ptr<GpmPolicy> Save(const FrameCrop& crop, const std::string& name) {
+    GpmOptions o = Tiny(Variant::kLara, Phase::kPost);
+    o.head_crop = crop;
+    o.world_model.head_crop = crop;
+    o.keypoints = 4;
+    nn::ParameterArena arena(6);  // one seed: both policies hold the same parameters
+    GpmModel model(arena, o);
+    std::vector<float> mean(kActionDim, 0.3f), std_(kActionDim, 0.2f);
+    model.SetActionStatistics(EmbodimentIndex("agibot_g1"), mean.data(), std_.data());
+    const std::string path = dir_ + "/" + name + ".ckpt";
+    EXPECT_TRUE(nn::SaveCheckpoint(path, o.ConfigString(), arena, {}).ok());
+    Expected<std::unique_ptr<GpmPolicy>> p = GpmPolicy::Load(path);
+    EXPECT_TRUE(p.ok()) << p.status().ToString();
+    return p.ok() ? std::move(*p) : nullptr;
+  }
+
+  static PolicyImage Frame(const char* cam, int size) {
+    PolicyImage im{cam, size, size, std::vector<uint8_t>(static_cast<size_t>(size * size * 3))};
+    for (size_t i = 0; i < im.rgb.size(); ++i)
+      im.rgb[i] = static_cast<uint8_t>((i * 29 + i / 5 + cam[5]) % 256);
+    return im;
+  }
+
+  static PolicyObservation Observation(PolicyImage head) {
+    PolicyObservation obs;
+    obs.embodiment = "agibot_g1";
+    obs.instruction = "place the eraser on the shelf";
+    obs.state.assign(16, 0.1f);
+    obs.images = {std::move(head), Frame("hand_left", 16), Frame("hand_right", 16)};
+    return obs;
+  }
+
+  std::string dir_;
+};
+
+TEST_F(GpmHeadCrop, TheCheckpointsCropIsWhatTheHeadCameraGivesThePolicy) {
+  const FrameCrop crop{0.25f, 0.5f, 0.75f, 1.0f};
+  std::unique_ptr<GpmPolicy> cropped = Save(crop, "cropped");
+  std::unique_ptr<GpmPolicy> whole = Save(FrameCrop{}, "whole");
+  ASSERT_TRUE(cropped && whole);
+  EXPECT_EQ(cropped->info().head_crop, crop);
+  EXPECT_TRUE(whole->info().head_crop.IsWhole());
+  // A 32 px head frame; its crop is the 16 x 16 box at columns 8..23, rows 16..31, which
+  // the model (image_size 16) reads pixel for pixel.
+  const PolicyImage head = Frame("head", 32);
+  PolicyImage box{"head", 16, 16, std::vector<uint8_t>(16 * 16 * 3)};
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 16; ++x)
+      for (int c = 0; c < 3; ++c)
+        box.rgb[static_cast<size_t>((y * 16 + x) * 3 + c)] =
+            head.rgb[static_cast<size_t>(((y + 16) * 32 + x + 8) * 3 + c)];
+  const InferenceOptions io{.flow_steps = 4, .seed = 3};
+  Expected<PolicyChunk> a = cropped->Predict(Observation(head), io);
+  Expected<PolicyChunk> b = whole->Predict(Observation(box), io);
+  Expected<PolicyChunk> c = whole->Predict(Observation(head), io);
+  ASSERT_TRUE(a.ok() && b.ok() && c.ok()) << a.status().ToString();
+  EXPECT_LT(MaxDiff(a->native, b->native), 1e-4f);
+  // Without the crop the same frame is another image: the chunk differs.
+  EXPECT_GT(MaxDiff(a->native, c->native), 1e-3f);
+}
+
+TEST_F(GpmHeadCrop, TheCropTravelsInTheConfigAndMustMatchTheWorldModel) {
+  GpmOptions o = Tiny(Variant::kLara, Phase::kPost);
+  o.head_crop = o.world_model.head_crop = FrameCrop{0.1f, 0.2f, 0.9f, 0.8f};
+  ASSERT_TRUE(o.Validate().ok()) << o.Validate().ToString();
+  Expected<GpmOptions> back = GpmOptions::FromConfigString(o.ConfigString());
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->head_crop, o.head_crop);
+  EXPECT_EQ(back->world_model.head_crop, o.head_crop);
+  // Uncropped configs are written as they were before the option existed.
+  GpmOptions plain = Tiny(Variant::kLara, Phase::kPost);
+  EXPECT_EQ(plain.ConfigString().find("head_crop"), std::string::npos);
+  o.world_model.head_crop = FrameCrop{};
+  const Status s = o.Validate();
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("differs from the world model"), std::string::npos) << s.ToString();
+}
+
 }  // namespace
 }  // namespace wla3::models::gpm

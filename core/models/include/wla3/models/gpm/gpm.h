@@ -51,6 +51,7 @@
 #include <vector>
 
 #include "wla3/common/status.h"
+#include "wla3/models/frame_crop.h"
 #include "wla3/models/gpm/inference.h"
 #include "wla3/models/lacwm/lacwm.h"
 #include "wla3/nn/attention.h"
@@ -96,6 +97,10 @@ struct GpmOptions {
   // Camera frames are image_size x image_size. REQUIRES: divisible by patch.
   int64_t image_size = 32;
   int64_t patch = 8;
+  // The part of the head camera's frame that is resized to image_size (frame_crop.h), in
+  // training and at inference alike. REQUIRES: equal to world_model.head_crop when the
+  // variant has a world model. Default: the whole frame.
+  FrameCrop head_crop;
   // Keypoints per camera of the convolutional stem; 0: patch tokens only.
   // REQUIRES: 0 <= keypoints <= 64, and image_size >= 4 when keypoints > 0.
   int64_t keypoints = 0;

@@ -62,6 +62,7 @@
 #include <vector>
 
 #include "wla3/common/status.h"
+#include "wla3/models/frame_crop.h"
 
 namespace wla3::models::gpm {
 
@@ -144,6 +145,7 @@ struct PolicyInfo {
   std::string kind;                  // "gpm_post" or "gpm_mid"
   std::string variant;               // "baseline", "lacwm", "lara" or "full"
   int image_size = 0;                // frames are resized to image_size x image_size
+  FrameCrop head_crop;               // after the head camera's frame is cropped to this
   std::vector<std::string> cameras;  // the camera slots the VLM reads
   bool has_latents = false;          // the variant predicts the latent branch
   int vocabulary_size = 0;           // instruction words, pad and unknown included

@@ -45,6 +45,7 @@
 #include <vector>
 
 #include "wla3/common/status.h"
+#include "wla3/models/frame_crop.h"
 #include "wla3/nn/attention.h"
 #include "wla3/nn/layers.h"
 #include "wla3/nn/parameter_arena.h"
@@ -60,6 +61,9 @@ struct LacwmOptions {
   // Frames are image_size x image_size RGB. REQUIRES: divisible by patch.
   int64_t image_size = 32;
   int64_t patch = 8;
+  // The part of the head camera's frame that is resized to image_size (frame_crop.h);
+  // the policy built on this world model reads the same. Default: the whole frame.
+  FrameCrop head_crop;
   // F: width of the frozen visual feature per patch. REQUIRES: >= 1.
   int64_t feature_dim = 32;
   // H_v: future frames predicted (and latent actions conditioned on). REQUIRES: >= 2
