@@ -11,4 +11,11 @@ if(TARGET wla3-g1sim)
   set_tests_properties(g1sim_fault_chunks PROPERTIES
     LABELS fault TIMEOUT 180
     ENVIRONMENT "WLA3_BIN_DIR=${CMAKE_BINARY_DIR}/bin;WLA3_TEST_BIN_DIR=${CMAKE_BINARY_DIR}/tests;WLA3_REPO_DIR=${WLA3_REPO_DIR}")
+  # The policy killed (kill -9) mid-episode and another started: the robot holds still,
+  # resumes within a bound and ends in the state of an uninterrupted episode.
+  add_test(NAME g1sim_fault_policy_kill
+    COMMAND ${CMAKE_CURRENT_LIST_DIR}/g1sim/policy_kill_test.sh)
+  set_tests_properties(g1sim_fault_policy_kill PROPERTIES
+    LABELS fault TIMEOUT 180
+    ENVIRONMENT "WLA3_BIN_DIR=${CMAKE_BINARY_DIR}/bin;WLA3_REPO_DIR=${WLA3_REPO_DIR}")
 endif()
