@@ -209,8 +209,11 @@ Expected<Generation> Membership::Form(uint32_t last_generation, Deadline deadlin
       alive |= uint64_t{1} << p.member;
     }
     if (proposed_with_me > target) target = proposed_with_me;
-    const bool wait_for_invitation =
-        last_generation == 0 && highest_active > 0 && proposed_with_me == 0;
+    // Others already train in a generation newer than this member's without it: a new
+    // process, or a member that was fenced (stopped or cut off past the lease). It asks
+    // to join, as a new member would, and takes the running state when it is invited;
+    // proposing instead would wait for members that are busy without it.
+    const bool wait_for_invitation = highest_active > 0 && proposed_with_me == 0;
     // Keep at most max_world members: those with state first, then the lowest ids.
     view = alive;
     while (std::popcount(view) > options_.max_world) {

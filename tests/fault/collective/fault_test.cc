@@ -3,6 +3,7 @@
 // workers left, and NaN in one rank's gradients.
 #include <gtest/gtest.h>
 
+#include <csignal>
 #include <thread>
 
 #include "../../integration/collective/regress_runs.h"
@@ -81,6 +82,62 @@ TEST(CollectiveFaults, KillNineOfOneWorkerOfThreeTrainingContinuesOnTwo) {
   // Rolled back to the last commit and replayed the same global batches: the result is
   // the uninterrupted single-worker run's, up to round-off.
   EXPECT_LE(RelativeDifference(reference.params[0], p0), 1e-5);
+}
+
+// A straggler: one member of three is stopped (SIGSTOP) for three leases, then continued.
+// The two others re-form without it within a lease. The stopped member, fenced, finds
+// its gradients refused by generation, asks to join as a new member would, is invited,
+// takes the running state and ends with the same parameters as the others; all of them
+// equal the uninterrupted single-worker run's.
+TEST(CollectiveFaults, AStoppedWorkerIsFencedAndNeverAddsIntoAnotherGeneration) {
+  const int steps = 300;
+  RegressRun reference = RunRegress({.name = "stopref", .world = 1, .steps = steps});
+  ASSERT_EQ(0, reference.exit_codes[0]) << reference.logs[0];
+  Cluster c({.name = "straggler",
+             .world = 3,
+             .steps = steps,
+             .flags = SlowSteps({"--min-world", "2", "--max-world", "3"})});
+  for (int m = 0; m < 3; ++m) c.Start(m);
+  ASSERT_TRUE(WaitForStep(c.Log(2), 15, std::chrono::seconds(30))) << ReadAll(c.Log(2));
+  ASSERT_EQ(0, ::kill(c.pids[2], SIGSTOP));
+  const int64_t stopped_ms = NowMs();
+  std::this_thread::sleep_for(std::chrono::milliseconds(3 * kLeaseMs));
+  ASSERT_EQ(0, ::kill(c.pids[2], SIGCONT));
+  for (int m = 0; m < 2; ++m) {
+    const int rc = c.Wait(m, 60);
+    const std::string log = ReadAll(c.Log(m));
+    ASSERT_EQ(0, rc) << log;
+    auto lines = Lines(log, "step=");
+    ASSERT_FALSE(lines.empty());
+    EXPECT_EQ(std::to_string(steps - 1), lines.back().at("step"));
+    int64_t on_two_ms = -1;
+    for (const auto& l : lines) {
+      if (l.at("world") == "2") {
+        on_two_ms = std::stoll(l.at("t_ms"));
+        break;
+      }
+    }
+    ASSERT_GT(on_two_ms, 0) << "member " << m << " never stepped without the stopped one\n" << log;
+    std::printf("member %d: first step on two workers %lld ms after SIGSTOP (lease %d ms)\n", m,
+                static_cast<long long>(on_two_ms - stopped_ms), kLeaseMs);
+    EXPECT_LT(on_two_ms - stopped_ms, kLeaseMs + 1500) << log;
+  }
+  const int rc2 = c.Wait(2, 60);
+  const std::string log2 = ReadAll(c.Log(2));
+  ASSERT_EQ(0, rc2) << log2;
+  EXPECT_NE(log2.find("peer is in a newer generation"), std::string::npos) << log2;
+  auto back = Lines(log2, "step=");
+  ASSERT_FALSE(back.empty());
+  EXPECT_EQ("3", back.back().at("world")) << log2;  // rejoined
+  EXPECT_EQ(std::to_string(steps - 1), back.back().at("step"));
+  const auto p0 = ReadFloats(c.dir + "/m0.params"), p1 = ReadFloats(c.dir + "/m1.params"),
+             p2 = ReadFloats(c.dir + "/m2.params");
+  ASSERT_EQ(p0.size(), p1.size());
+  ASSERT_EQ(p0.size(), p2.size());
+  EXPECT_EQ(0, std::memcmp(p0.data(), p1.data(), p0.size() * sizeof(float)));
+  EXPECT_EQ(0, std::memcmp(p0.data(), p2.data(), p0.size() * sizeof(float)));
+  // Round-off of 300 steps summed over 1, 2 and 3 workers.
+  EXPECT_LE(RelativeDifference(reference.params[0], p0), 3e-5);
 }
 
 TEST(CollectiveFaults, WorkerJoiningMidRunReceivesTheStateAndTakesPart) {
