@@ -63,6 +63,9 @@ int main(int argc, char** argv) {
   app.add_option("--embodiment", embodiment, "embodiment served")->capture_default_str();
   app.add_option("--max-robots", so.engine.max_robots, "robots served at once")
       ->capture_default_str();
+  app.add_option("--idle-forget-s", so.engine.idle_forget_s,
+                 "a robot silent this long gives its slot to a new one, s")
+      ->capture_default_str();
   app.add_option("--max-jump", so.engine.max_jump,
                  "largest |first action - current state| of a joint, rad")
       ->capture_default_str();
@@ -135,6 +138,7 @@ int main(int argc, char** argv) {
   const auto& s = c->snapshot;
   std::cout << "wla3-policy stopped: observations " << s.observations << " chunks "
             << s.chunks_published << " rejected " << s.chunks_rejected << " bad_observations "
-            << s.bad_observations << " robots " << s.robots.size() << std::endl;
+            << s.bad_observations << " robots " << s.robots.size() << " robots_refused "
+            << s.robots_refused << std::endl;
   return 0;
 }

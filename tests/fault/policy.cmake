@@ -12,3 +12,12 @@ if(TARGET wla3-policy)
   endif()
   add_dependencies(wla3_policy_fault_test wla3-policy)
 endif()
+# A robot client killed (kill -9) mid-episode: the other robot is served without a stall
+# and the killed robot's slot goes to a new robot once it has been silent.
+if(TARGET wla3-policy AND TARGET wla3-g1sim)
+  add_test(NAME policy_fault_client_kill
+    COMMAND ${CMAKE_CURRENT_LIST_DIR}/policy/client_kill_test.sh)
+  set_tests_properties(policy_fault_client_kill PROPERTIES
+    LABELS fault TIMEOUT 180
+    ENVIRONMENT "WLA3_BIN_DIR=${CMAKE_BINARY_DIR}/bin;WLA3_REPO_DIR=${WLA3_REPO_DIR}")
+endif()

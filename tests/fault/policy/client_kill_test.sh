@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Fault test: a robot client killed (kill -9) while the policy service serves it and
+# another robot. Separate processes on a private DDS domain: `wla3-policy --policy zero`
+# (answers each observation with a chunk that holds the state: the service's whole loop,
+# no model) with room for two robots, and three `wla3-g1sim run` robots A, B, C.
+# A and B run; A is killed; C starts at once. Asserts:
+#  - B is served without a stall: it runs its whole episode and waits no longer for
+#    chunks than a robot alone does, plus a bound;
+#  - A's slot is freed for C once A has been silent for --idle-forget-s: C runs its
+#    whole episode, and waited no longer than that plus a bound;
+#  - the service stays up and says it refused C while A held the slot.
+set -uo pipefail
+bin="${WLA3_BIN_DIR:?}"
+dir="$(mktemp -d)"
+source "${WLA3_REPO_DIR:?}/clients/g1sim/scripts/private_domain.sh"
+take_private_domain || exit 1
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -9 "$p" 2> /dev/null; done
+  wait 2> /dev/null
+  rm -rf "$dir"
+}
+trap cleanup EXIT
+fail() { echo "FAIL: $*"; for f in "$dir"/*.log; do echo "== $f"; tail -15 "$f"; done; exit 1; }
+wait_for() {  # wait_for FILE TEXT SECONDS
+  for _ in $(seq $(( $3 * 10 ))); do grep -q "$2" "$1" 2> /dev/null && return 0; sleep 0.1; done
+  return 1
+}
+count() { grep -o "$1=[0-9]*" "$2" | tail -1 | cut -d= -f2; }
+steps_of() { grep -o "steps [0-9]*" "$1" | head -1 | cut -d' ' -f2; }
+cd "$dir"  # MuJoCo writes its warning log to the working directory
+forget_s=4
+robot() {  # robot ID STEPS: one episode at 30 Hz that runs to its step limit
+  exec "$bin/wla3-g1sim" --domain $domain run --robot-id "$1" --task eraser --episodes 1 \
+    --seed 2 --rate-hz 30 --max-steps "$2" --policy-timeout-ms 15000 > "$1.log" 2>&1
+}
+
+"$bin/wla3-policy" --domain $domain --policy zero --max-robots 2 --idle-forget-s $forget_s \
+  --status-period-ms 200 > policy.log 2>&1 & service=$!; pids+=($service)
+wait_for policy.log "wla3-policy ready" 20 || fail "wla3-policy did not start"
+
+# A robot alone: how long it waits for chunks when nothing goes wrong.
+(robot solo 90) || fail "the robot alone failed"
+solo_wait=$(count wait_ms solo.log)
+sleep $(( forget_s + 1 ))  # its slot is free again
+
+robot B 240 & b=$!; pids+=($b)
+robot A 240 & a=$!; pids+=($a)
+sleep 3
+kill -9 $a
+wait $a 2> /dev/null
+robot C 90 & c=$!; pids+=($c)
+wait $b || fail "robot B exited $?"
+wait $c || fail "robot C exited $?"
+kill -0 $service 2> /dev/null || fail "the policy service is gone"
+[[ $(steps_of B.log) == 240 ]] || fail "robot B did not run its whole episode"
+[[ $(steps_of C.log) == 90 ]] || fail "robot C did not run its whole episode"
+b_wait=$(count wait_ms B.log)
+c_wait=$(count wait_ms C.log)
+(( b_wait <= solo_wait + 1500 )) ||
+  fail "robot B stalled: waited $b_wait ms (a robot alone: $solo_wait ms)"
+(( c_wait <= forget_s * 1000 + 3000 )) ||
+  fail "robot C waited $c_wait ms for the killed robot's slot (forget after $forget_s s)"
+kill -TERM $service
+wait $service
+grep -Eq "robots_refused[= ][1-9]" policy.log ||
+  fail "the service never refused C while A held the slot"
+echo "robot client killed: B waited $b_wait ms (alone $solo_wait ms), C $c_wait ms (forget after ${forget_s} s)"
