@@ -10,6 +10,7 @@
 #include <iomanip>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -210,24 +211,76 @@ int Cli::Workers() {
   return kExitOk;
 }
 
-int Cli::Submit(const std::string& path) {
+namespace {
+
+// The spec file's text and its parse, or the exit code after the error was printed.
+struct ReadSpec {
+  std::string text;
+  std::optional<jobs::JobSpec> spec;
+  int code = kExitOk;
+};
+
+ReadSpec ReadAndParseSpec(const std::string& path, std::ostream& err) {
+  ReadSpec r;
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    err_ << "wla3: " << path << ": cannot open the job spec\n";
-    return kExitRefused;
+    err << "wla3: " << path << ": cannot open the job spec\n";
+    r.code = kExitRefused;
+    return r;
   }
   std::ostringstream text;
   text << in.rdbuf();
-  // Refuse a bad spec here with its location, before any round trip.
-  auto spec = jobs::ParseJobSpec(text.str(), path);
+  r.text = text.str();
+  auto spec = jobs::ParseJobSpec(r.text, path);
   if (!spec.ok()) {
-    err_ << "wla3: " << spec.status().message() << "\n";
-    return ExitCodeFor(spec.status());
+    err << "wla3: " << spec.status().message() << "\n";
+    r.code = ExitCodeFor(spec.status());
+    return r;
   }
+  r.spec = std::move(*spec);
+  return r;
+}
+
+}  // namespace
+
+int Validate(const std::string& path, bool as_json, std::ostream& out, std::ostream& err) {
+  ReadSpec r = ReadAndParseSpec(path, err);
+  if (!r.spec) return r.code;
+  const jobs::JobSpec& s = *r.spec;
+  if (as_json) {
+    json stages = json::array();
+    for (const jobs::StageSpec& st : s.pipeline)
+      stages.push_back({{"name", st.name},
+                        {"kind", st.kind},
+                        {"world_size", {{"min", st.world.min}, {"max", st.world.max}}},
+                        {"max_attempts", st.max_attempts}});
+    out << json{{"valid", true},      {"file", path},   {"name", s.name},
+                {"preset", s.preset}, {"seed", s.seed}, {"stages", stages}}
+               .dump()
+        << "\n";
+    return kExitOk;
+  }
+  out << path << ": valid job '" << s.name << "', preset " << s.preset << ", seed " << s.seed
+      << ", " << s.pipeline.size() << (s.pipeline.size() == 1 ? " stage" : " stages") << "\n";
+  std::vector<std::vector<std::string>> rows;
+  for (size_t i = 0; i < s.pipeline.size(); ++i) {
+    const jobs::StageSpec& st = s.pipeline[i];
+    rows.push_back({std::to_string(i), st.name, st.kind,
+                    std::to_string(st.world.min) + ".." + std::to_string(st.world.max),
+                    std::to_string(st.max_attempts)});
+  }
+  out << RenderTable({"#", "STAGE", "KIND", "WORLD", "ATTEMPTS"}, rows);
+  return kExitOk;
+}
+
+int Cli::Submit(const std::string& path) {
+  // Refuse a bad spec here with its location, before any round trip.
+  ReadSpec spec = ReadAndParseSpec(path, err_);
+  if (!spec.spec) return spec.code;
   jobs::ControlRequestMsg req;
   req.op = jobs::kOpSubmit;
   req.spec_name = path;
-  req.spec_text = text.str();
+  req.spec_text = spec.text;
   // Unique per submit, the same for its retry (see below).
   req.args_json = json{{"submit_key", client_id_ + "-" + std::to_string(++submits_)}}.dump();
   req.client_id = client_id_;

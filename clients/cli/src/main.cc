@@ -3,6 +3,7 @@
 //   wla3 submit deploy/jobs/doctor.yaml      -> job-1
 //   wla3 watch job-1                         progress, then the result; exit code = outcome
 //   wla3 status [job-1] | workers | logs job-1 | cancel job-1     (--json on each)
+//   wla3 validate deploy/jobs/quickstart.yaml   the submit checks, offline
 #include <unistd.h>
 
 #include <iostream>
@@ -39,7 +40,10 @@ int main(int argc, char** argv) {
   cancel->add_option("job", job, "job id")->required();
   auto* logs = app.add_subcommand("logs", "a job's events");
   logs->add_option("job", job, "job id")->required();
-  for (auto* sub : {workers, submit, status, watch, cancel, logs}) {
+  auto* validate = app.add_subcommand(
+      "validate", "check a job spec as submit does, without a coordinator; prints its stages");
+  validate->add_option("file", file, "job spec file")->required();
+  for (auto* sub : {workers, submit, status, watch, cancel, logs, validate}) {
     sub->add_flag("--json", opts.json, "machine-readable output");
   }
   try {
@@ -49,6 +53,8 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : cli::kExitRefused;
   }
   opts.watch_timeout_ms = watch_timeout_s * 1000;
+  // Offline: no DDS participant, no coordinator.
+  if (*validate) return cli::Validate(file, opts.json, std::cout, std::cerr);
   auto dds_opts = flags.Resolve();
   if (!dds_opts.ok()) {
     std::cerr << "wla3: " << dds_opts.status().message() << "\n";

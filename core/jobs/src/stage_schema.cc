@@ -1,6 +1,7 @@
 #include "wla3/jobs/stage_schema.h"
 
 #include <cmath>
+#include <regex>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -43,6 +44,16 @@ OptionSchema Text(std::string name, std::string def, std::string description) {
   o.type = OptionType::kString;
   o.default_value = std::move(def);
   o.description = std::move(description);
+  return o;
+}
+
+// `head_crop` of lacwm and gpm_mid: empty, or four fractions (models/frame_crop.h; the
+// stage checks their order).
+OptionSchema HeadCrop(std::string description) {
+  OptionSchema o = Text("head_crop", "", std::move(description));
+  const std::string f = R"(\s*(0(\.\d*)?|1(\.0*)?|\.\d+)\s*)";
+  o.pattern = "(" + f + "," + f + "," + f + "," + f + ")?";
+  o.form = "empty, or left,top,right,bottom fractions in [0, 1]";
   return o;
 }
 
@@ -267,10 +278,9 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
       Float("lambda_temporal", 0.5, 0.0, 1e6, "", "Weight of the temporal-difference term."),
       Int("image_size", 0, 0, 512, "px",
           "Frames are resized to this square size (a multiple of the 8 px patch); 0: 32."),
-      Text("head_crop", "",
-           "The part of the head camera's frame that is resized to image_size, as fractions "
-           "left,top,right,bottom (\"0.15,0.2,0.85,0.75\"); the wrist cameras are read whole. "
-           "Empty: the whole frame. docs/gpm.md \"Head crop\"."),
+      HeadCrop("The part of the head camera's frame that is resized to image_size, as fractions "
+               "left,top,right,bottom (\"0.15,0.2,0.85,0.75\"); the wrist cameras are read whole. "
+               "Empty: the whole frame. docs/gpm.md \"Head crop\"."),
       Int("eval_stride", 4, 1, 100000, "steps", "Held-out evaluation: every k-th step."),
       Int("eval_flow_steps", 10, 1, 1000, "steps", "Euler steps of held-out sampling."),
   };
@@ -324,12 +334,11 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
       Int("image_size", 0, 0, 512, "px",
           "Frames are resized to this square size (a multiple of patch); 0: the "
           "lacwm checkpoint's (baseline: 32). With LAC-WM it must equal the checkpoint's."),
-      Text("head_crop", "",
-           "The part of the head camera's frame that is resized to image_size, as fractions "
-           "left,top,right,bottom (\"0.15,0.2,0.85,0.75\"); the wrist cameras are read whole. "
-           "Empty: the whole frame. docs/gpm.md \"Head crop\"; with LAC-WM it must equal the "
-           "checkpoint's, and empty "
-           "follows it. gpm_post and the policy service take it from the checkpoint."),
+      HeadCrop("The part of the head camera's frame that is resized to image_size, as fractions "
+               "left,top,right,bottom (\"0.15,0.2,0.85,0.75\"); the wrist cameras are read whole. "
+               "Empty: the whole frame. docs/gpm.md \"Head crop\"; with LAC-WM it must equal the "
+               "checkpoint's, and empty "
+               "follows it. gpm_post and the policy service take it from the checkpoint."),
       Int("patch", 8, 1, 64, "px",
           "Side of the VLM's patch tokens; image_size must be a multiple (64 px frames with "
           "16 px patches give the token count of 32 px with 8 px)."),
@@ -633,7 +642,7 @@ std::string OptionSchema::Rule() const {
       s << "true or false";
       break;
     case OptionType::kString:
-      s << "any string";
+      s << (pattern.empty() ? "any string" : form);
       break;
   }
   return s.str();
@@ -669,6 +678,9 @@ Status OptionSchema::Check(const OptionValue& v) const {
     case OptionType::kString:
       if (!std::holds_alternative<std::string>(v))
         return Status::InvalidArgument(name + " must be a string");
+      if (!pattern.empty() && !std::regex_match(std::get<std::string>(v), std::regex(pattern)))
+        return Status::InvalidArgument("'" + std::get<std::string>(v) +
+                                       "' is not allowed (rule: " + Rule() + ")");
       return Status::Ok();
     case OptionType::kEnum: {
       const std::string* s = std::get_if<std::string>(&v);

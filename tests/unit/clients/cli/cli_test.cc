@@ -35,6 +35,35 @@ TEST(ExitCodeFor, SaysHowACommandEnded) {
   EXPECT_EQ(ExitCodeFor(Status::Internal("x")), kExitInternal);
 }
 
+TEST(Validate, SaysWhatTheSpecRunsOrWhereItIsWrongWithoutACoordinator) {
+  testing::TempDir dir;
+  const std::string good = dir.File("good.yaml"), bad = dir.File("bad.yaml");
+  std::ofstream(good) << "version: 1\nname: crop\nseed: 7\npipeline:\n"
+                         "  - stage: gpm_mid\n    world_size: {min: 1, max: 2}\n"
+                         "    options: {variant: baseline, head_crop: \"0.1,0.3,0.9,0.75\"}\n";
+  std::ofstream(bad) << "version: 1\nname: crop\npipeline:\n"
+                        "  - stage: gpm_mid\n    options: {head_crop: \"0.1,0.3,1.5\"}\n";
+  std::ostringstream out, err;
+  EXPECT_EQ(Validate(good, /*json=*/false, out, err), kExitOk) << err.str();
+  EXPECT_NE(out.str().find("valid job 'crop', preset tiny, seed 7, 1 stage"), std::string::npos)
+      << out.str();
+  EXPECT_NE(out.str().find("gpm_mid  gpm_mid  1..2"), std::string::npos) << out.str();
+  out.str("");
+  EXPECT_EQ(Validate(good, /*json=*/true, out, err), kExitOk);
+  const auto j = nlohmann::json::parse(out.str());
+  EXPECT_TRUE(j.at("valid").get<bool>());
+  EXPECT_EQ(j.at("stages").at(0).at("world_size").at("max"), 2);
+  // The error submit would give, with the file, line and column, and exit code 4.
+  err.str("");
+  EXPECT_EQ(Validate(bad, false, out, err), kExitRefused);
+  EXPECT_NE(err.str().find("bad.yaml:5:"), std::string::npos) << err.str();
+  EXPECT_NE(err.str().find("head_crop: '0.1,0.3,1.5' is not allowed"), std::string::npos)
+      << err.str();
+  err.str("");
+  EXPECT_EQ(Validate(dir.File("missing.yaml"), false, out, err), kExitRefused);
+  EXPECT_NE(err.str().find("cannot open the job spec"), std::string::npos);
+}
+
 class CliTest : public ::testing::Test {
  protected:
   void SetUp() override {

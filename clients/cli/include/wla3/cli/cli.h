@@ -70,6 +70,12 @@ class Cli {
   int submits_ = 0;
 };
 
+// `wla3 validate FILE`: the checks `submit` makes before it sends anything (YAML syntax,
+// keys, types, every option's rule, stage kinds), with the same file:line:column errors
+// and exit code, and no coordinator needed. On success prints the job's name, preset,
+// seed and stages (kind, world size), or {"valid": true, ...} with `json`.
+int Validate(const std::string& path, bool json, std::ostream& out, std::ostream& err);
+
 // Renders rows under a header as aligned columns (two spaces apart).
 std::string RenderTable(const std::vector<std::string>& header,
                         const std::vector<std::vector<std::string>>& rows);

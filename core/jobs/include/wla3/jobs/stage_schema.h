@@ -41,6 +41,11 @@ struct OptionSchema {
   std::optional<double> max;
   // Allowed values for kEnum.
   std::vector<std::string> choices;
+  // kString: when set, a value must match this ECMAScript regex; `form` says it for a
+  // person ("left,top,right,bottom fractions"). Checks the stage makes on the numbers
+  // themselves come later, with the option named.
+  std::string pattern;
+  std::string form;
   std::string description;
 
   // The rule as a person reads it: "16 <= gemm_n <= 4096", "one of: a, b", "any".
