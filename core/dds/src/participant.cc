@@ -8,7 +8,9 @@
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/transport/TCPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastrtps/attributes/LibrarySettingsAttributes.h>
 #include <fastrtps/utils/IPLocator.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/log/Log.hpp>
@@ -110,6 +112,22 @@ ParticipantOptions ParticipantOptionsFromEnv() {
   return o;
 }
 
+// Participants of one process talk through their transports (shared memory, loopback),
+// never by Fast DDS's intraprocess shortcut. A worker holds two participants (control
+// and the collective group's), and in Fast DDS 2.9 the shortcut makes one participant's
+// event thread, asserting liveliness, deliver into the other's reader under its locks
+// while the training thread deletes that reader: an ABBA deadlock in which the reader's
+// destructor waits forever for the event thread (eProsima/Fast-DDS#6193, #3115). A worker
+// stuck there stops asserting liveliness, is declared lost, and never comes back.
+void DisableIntraprocessDelivery() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    eprosima::fastrtps::LibrarySettingsAttributes settings;
+    settings.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+    eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(settings);
+  });
+}
+
 // Fast DDS's own log is silent unless WLA3_DDS_LOG is error, warning or info.
 void ConfigureFastDdsLog() {
   static std::once_flag once;
@@ -125,6 +143,7 @@ void ConfigureFastDdsLog() {
 Expected<std::unique_ptr<Participant>> Participant::Create(const ParticipantOptions& options) {
   WLA3_RETURN_IF_ERROR(options.Validate());
   ConfigureFastDdsLog();
+  DisableIntraprocessDelivery();
   // Before this process maps a segment of its own: the RAM that dead ones hold.
   RemoveDeadFastDdsFilesOnce();
   const std::string dir =
