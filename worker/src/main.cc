@@ -5,6 +5,8 @@
 // SIGTERM/SIGINT drain it: it takes no new work, finishes the running attempt within
 // --drain-timeout-ms or hands it back to the coordinator, then exits 0.
 #include <csignal>
+#include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <thread>
 
@@ -58,7 +60,13 @@ int main(int argc, char** argv) {
   std::signal(SIGTERM, OnSignal);
   while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   bool clean = w.Drain(Deadline::InMillis(drain_ms));
-  w.Stop();
+  if (!w.Stop()) {
+    // Its thread is stuck where no token reaches: leave now, bounded, rather than wait
+    // forever; the coordinator reschedules the attempt from its checkpoint.
+    WLA3_LOG(kError, "worker") << "stopped with an attempt still running; exiting";
+    std::fflush(nullptr);
+    std::_Exit(3);
+  }
   WLA3_LOG(kInfo, "worker") << "stopped" << (clean ? "" : " (handed an attempt back)");
   return 0;
 }

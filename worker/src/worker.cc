@@ -27,6 +27,8 @@ Status WorkerOptions::Validate() const {
                                      "' breaks the rule [A-Za-z0-9_.-]{1,128}");
   if (progress_interval_ms < 0)
     return Status::InvalidArgument("Violated constraint: progress_interval_ms >= 0");
+  if (cancel_grace_ms < 0)
+    return Status::InvalidArgument("Violated constraint: cancel_grace_ms >= 0");
   return Status::Ok();
 }
 
@@ -106,7 +108,11 @@ Worker::Worker(WorkerOptions options, jobs::WorkerTransport* transport,
   if (options_.cores == 0) options_.cores = std::max(1u, std::thread::hardware_concurrency());
 }
 
-Worker::~Worker() { Stop(); }
+Worker::~Worker() {
+  // A thread that outlives its cancellation cannot be joined: std::thread's destructor
+  // then ends the process, which is what an in-process owner needs to hear.
+  if (!Stop()) WLA3_LOG(kError, kLog) << "destroying a worker whose attempt is still running";
+}
 
 Status Worker::Start() {
   WLA3_RETURN_IF_ERROR(options_.Validate());
@@ -286,25 +292,32 @@ bool Worker::Drain(Deadline deadline) {
   cancel_reason_ = jobs::kReportHandedBack;
   if (cancel_) cancel_->Cancel();
   // A stage checks its token between units of work; give it a bounded time to stop.
-  idle_cv_.wait_for(lock, std::chrono::seconds(30), [&] { return current_attempt_.empty(); });
+  idle_cv_.wait_for(lock, std::chrono::milliseconds(options_.cancel_grace_ms),
+                    [&] { return current_attempt_.empty(); });
   return false;
 }
 
-void Worker::Stop() {
+bool Worker::Stop() {
   std::thread runner;
   {
     std::unique_lock<std::mutex> lock(mu_);
-    if (stopped_) return;
+    if (stopped_) return true;
     if (cancel_) {
       cancel_reason_ = jobs::kReportCancelled;
       cancel_->Cancel();
     }
-    idle_cv_.wait_for(lock, std::chrono::seconds(30), [&] { return current_attempt_.empty(); });
+    if (!idle_cv_.wait_for(lock, std::chrono::milliseconds(options_.cancel_grace_ms),
+                           [&] { return current_attempt_.empty(); })) {
+      WLA3_LOG(kError, kLog) << "attempt " << current_attempt_ << " did not stop within "
+                             << options_.cancel_grace_ms << " ms of its cancellation";
+      return false;
+    }
     stopped_ = true;
     runner = std::move(runner_);
   }
   if (runner.joinable()) runner.join();
   transport_->Stop();
+  return true;
 }
 
 std::string Worker::state() const {

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "wla3/common/clock.h"
 #include "wla3/jobs/in_process_transport.h"
 #include "wla3/stages/doctor.h"
 #include "wla3/testing/gate_stage.h"
@@ -191,6 +192,32 @@ TEST(Worker, DrainHandsTheAttemptBackAfterItsDeadline) {
   ASSERT_TRUE(r);
   EXPECT_EQ(r->state, jobs::kReportHandedBack);
   EXPECT_EQ(gate->started.load(), 1);
+}
+
+TEST(Worker, StopIsBoundedWhenAStageIgnoresItsCancellation) {
+  testing::TempDir dir;
+  jobs::InProcessBus bus;
+  FakeCoordinator coord(bus);
+  auto gate = std::make_shared<testing::GateState>();
+  gate->deaf = true;
+  stages::StageRegistry reg;
+  testing::RegisterGateStage(reg, "doctor", gate);
+  auto t = bus.MakeWorkerTransport();
+  WorkerOptions o = Opts();
+  o.cancel_grace_ms = 300;
+  Worker w(o, t.get(), &reg);
+  ASSERT_TRUE(w.Start().ok());
+  ASSERT_TRUE(coord.t->SendAssignment(Assign("d1", dir.path(), DoctorOptions(1))).ok());
+  ASSERT_TRUE(bus.Flush(Deadline::InMillis(2000)));
+  const Deadline started = Deadline::InMillis(5000);
+  while (gate->started.load() == 0 && !started.Expired())
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  const int64_t t0 = MonotonicNanos();
+  EXPECT_FALSE(w.Stop());  // the thread is still in the stage: said, not waited for
+  EXPECT_LT(MonotonicNanos() - t0, int64_t{3'000'000'000});
+  // Once the stage returns, stopping completes.
+  gate->Release();
+  EXPECT_TRUE(w.Stop());
 }
 
 TEST(StageRegistry, EveryScheduledKindHasAnImplementationAndViceVersa) {

@@ -32,6 +32,9 @@ struct WorkerOptions {
   // Least time between two progress reports of a running attempt. Unit: ms.
   // Default: 200. REQUIRES: >= 0.
   int64_t progress_interval_ms = 200;
+  // How long a cancelled attempt's thread may take to stop, in Drain() and Stop().
+  // Unit: ms. Default: 30000. REQUIRES: >= 0.
+  int64_t cancel_grace_ms = 30000;
   // The worker's DDS settings, handed to stages (nullptr: no DDS). Not owned.
   const dds::ParticipantOptions* dds = nullptr;
 
@@ -51,8 +54,11 @@ class Worker {
   // Stops taking work and waits until the running attempt ends or `deadline` passes;
   // then cancels it and reports it handed back. Returns true if nothing was handed back.
   bool Drain(Deadline deadline);
-  // Cancels any running attempt (reported cancelled) and stops the transport.
-  void Stop();
+  // Cancels any running attempt (reported cancelled) and stops the transport. Waits at
+  // most cancel_grace_ms for the attempt's thread; false when it is still running then (a stage
+  // that ignores its token, or a library call that never returns): the worker is left
+  // as it is, and the caller must end the process rather than destroy it.
+  bool Stop();
 
   // "idle", "busy" or "draining".
   std::string state() const;

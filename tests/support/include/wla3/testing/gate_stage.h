@@ -23,6 +23,7 @@ namespace wla3::testing {
 struct GateState {
   std::atomic<bool> released{false};
   std::atomic<bool> fail{false};  // finish with an error instead of a result
+  std::atomic<bool> deaf{false};  // ignore the token: a stage stuck in a call that never returns
   std::atomic<int> started{0};    // attempts that began Run()
   std::atomic<int> cancelled{0};  // attempts that saw their token
   int64_t total = 10;
@@ -55,7 +56,7 @@ class GateStage final : public stages::Stage {
       ctx.reporter->Checkpoint(step, *dir);
     }
     while (!s_->released) {
-      if (ctx.cancel->cancelled()) {
+      if (!s_->deaf && ctx.cancel->cancelled()) {
         ++s_->cancelled;
         return Status::Cancelled("gate cancelled");
       }
