@@ -27,7 +27,9 @@
 # KEYPOINTS (16: the gpm_mid keypoint stem; 0 for patch tokens only), MID_STEPS (6000),
 # POST_STEPS (3000), MID_FAMILIES (the gpm_mid family_weights; g1=1 for baseline, whose
 # loss has no term for human demos, else g1=1,human=1), EVAL_EPISODES (10),
-# FIT_EPISODES (5), SELECT_EPISODES (3; 0: evaluate the final checkpoint), CURVE_EPISODES
+# FIT_EPISODES (5), HEAD_CROP ("": the whole frame; e.g. "0.1,0.3,0.9,0.75", the
+# head_crop of lacwm and gpm_mid, docs/gpm.md), SELECT_EPISODES (3; 0: evaluate the final
+# checkpoint), CURVE_EPISODES
 # (10, standard setting), LOCKSTEP (1: every eval applies each chunk one control step
 # after its request, a 30 Hz robot whose policy answers within a period, so results
 # repeat whatever the load; 0: real time, unpaced), SEED (1), CURVES (1; 0 skips the
@@ -54,6 +56,7 @@ lockstep=true
 [[ ${LOCKSTEP:-1} == 0 ]] && lockstep=false
 curve_episodes=${CURVE_EPISODES:-10}
 seed=${SEED:-1}
+head_crop=${HEAD_CROP:-}
 # UMI's wrist camera shares the G1's hand_left patch embedding; with UMI in mid-training
 # the G1 policy succeeded half as often (docs/gpm.md "Training recipe").
 default_families=g1=1,human=1
@@ -92,7 +95,7 @@ policy_stages() {
   - stage: gpm_mid
     world_size: {min: 1, max: 2}
     max_attempts: 3
-    options: {variant: $variant, keypoints: $keypoints, data: "$data", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001, family_weights: "$mid_families"}
+    options: {variant: $variant, keypoints: $keypoints, data: "$data", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001, family_weights: "$mid_families", head_crop: "$head_crop"}
   - stage: gpm_post
     world_size: {min: 1, max: 2}
     max_attempts: 3
@@ -130,7 +133,7 @@ pipeline:
   - stage: lacwm
     world_size: {min: 1, max: 2}
     max_attempts: 3
-    options: {data: ../0-record, annotations: ../2-annotate, test_seed_mod: 10, steps: 600}
+    options: {data: ../0-record, annotations: ../2-annotate, test_seed_mod: 10, steps: 600, head_crop: "$head_crop"}
 SPEC
   policy_stages ../0-record all "$eval_episodes" "$fit_episodes" 4
 } >"$out/specs/main.yaml"
@@ -181,9 +184,10 @@ wall=$(($(date +%s) - started))
 echo "total_s $wall" >>"$out/wall.txt"
 
 python3 - "$out" "$main" "$wall" "$demos" "$other" "$variant" "$keypoints" "$lockstep" \
-  "$mid_steps" "$post_steps" "$eval_episodes" "$fit_episodes" "$seed" "${curve_rows[@]}" <<'PY'
+  "$mid_steps" "$post_steps" "$eval_episodes" "$fit_episodes" "$seed" "$head_crop" \
+  "${curve_rows[@]}" <<'PY'
 import json, sys
-out, main, wall, demos, other, variant, keypoints, lockstep, mid, post, ep, fit, seed, *curves = sys.argv[1:]
+out, main, wall, demos, other, variant, keypoints, lockstep, mid, post, ep, fit, seed, head_crop, *curves = sys.argv[1:]
 r = json.load(open(f"{main}/6-eval/report.json"))
 ol = json.load(open(f"{main}/5-gpm_post/eval.json"))
 settings = ["standard", "spatial", "illumination", "background"]
@@ -192,7 +196,7 @@ headline = [per[k] for k in settings[1:] if per[k] is not None]
 res = {
     "command": "deploy/experiments/policy.sh OUT",
     "knobs": {"DEMOS": int(demos), "OTHER": int(other), "VARIANT": variant, "KEYPOINTS": int(keypoints),
-              "LOCKSTEP": lockstep,
+              "LOCKSTEP": lockstep, "HEAD_CROP": head_crop,
               "MID_STEPS": int(mid), "POST_STEPS": int(post), "SEED": int(seed)},
     "training_data": f"g1 standard-setting demonstrations, scene seeds 0..{int(demos) - 1} per task "
                      f"(seed % 10 == 9 held out for the open-loop check), {other} human and {other} "
