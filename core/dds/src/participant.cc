@@ -112,16 +112,22 @@ ParticipantOptions ParticipantOptionsFromEnv() {
   return o;
 }
 
-// Participants of one process talk through their transports (shared memory, loopback),
-// never by Fast DDS's intraprocess shortcut. A worker holds two participants (control
-// and the collective group's), and in Fast DDS 2.9 the shortcut makes one participant's
-// event thread, asserting liveliness, deliver into the other's reader under its locks
-// while the training thread deletes that reader: an ABBA deadlock in which the reader's
-// destructor waits forever for the event thread (eProsima/Fast-DDS#6193, #3115). A worker
-// stuck there stops asserting liveliness, is declared lost, and never comes back.
-void DisableIntraprocessDelivery() {
+// Participants of one process talk through their transports (shared memory, loopback
+// UDP), never by Fast DDS's intraprocess shortcut. A worker holds two participants
+// (control and the training group's), and in Fast DDS 2.9 the shortcut makes one
+// participant's event thread, asserting liveliness, deliver into the other's reader under
+// its locks while the training thread deletes that reader: an ABBA deadlock in which the
+// reader's destructor waits forever for the event thread (eProsima/Fast-DDS#6193, #3115).
+// A worker stuck there stops asserting liveliness, is declared lost, and never comes back.
+// The tcp profile keeps the shortcut: there, two participants of one process did not get
+// a sample across through their TCP transports within 15 s in 4 of 5 tries
+// (DiscoveryServer.TcpProfileParticipantsMatchThroughATcpServer), so the deadlock stays
+// possible for a tcp worker. The setting is process-wide, taken from the first
+// participant's profile.
+void SetIntraprocessDelivery(const std::string& profile) {
   static std::once_flag once;
-  std::call_once(once, [] {
+  std::call_once(once, [&] {
+    if (profile == "tcp") return;
     eprosima::fastrtps::LibrarySettingsAttributes settings;
     settings.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
     eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(settings);
@@ -143,7 +149,7 @@ void ConfigureFastDdsLog() {
 Expected<std::unique_ptr<Participant>> Participant::Create(const ParticipantOptions& options) {
   WLA3_RETURN_IF_ERROR(options.Validate());
   ConfigureFastDdsLog();
-  DisableIntraprocessDelivery();
+  SetIntraprocessDelivery(options.profile);
   // Before this process maps a segment of its own: the RAM that dead ones hold.
   RemoveDeadFastDdsFilesOnce();
   const std::string dir =
