@@ -29,7 +29,7 @@ wait_for() {  # wait_for FILE TEXT SECONDS
 count() { grep -o "$1=[0-9]*" "$2" | tail -1 | cut -d= -f2; }
 steps_of() { grep -o "steps [0-9]*" "$1" | head -1 | cut -d' ' -f2; }
 cd "$dir"  # MuJoCo writes its warning log to the working directory
-forget_s=4
+forget_s=8  # longer than a robot takes to start on a loaded host, so A still holds the slot when C asks
 robot() {  # robot ID STEPS: one episode at 30 Hz that runs to its step limit
   exec "$bin/wla3-g1sim" --domain $domain run --robot-id "$1" --task eraser --episodes 1 \
     --seed 2 --rate-hz 30 --max-steps "$2" --policy-timeout-ms 15000 > "$1.log" 2>&1
