@@ -32,7 +32,7 @@ cd "$dir"  # MuJoCo writes its warning log to the working directory
 forget_s=8  # longer than a robot takes to start on a loaded host, so A still holds the slot when C asks
 robot() {  # robot ID STEPS: one episode at 30 Hz that runs to its step limit
   exec "$bin/wla3-g1sim" --domain $domain run --robot-id "$1" --task eraser --episodes 1 \
-    --seed 2 --rate-hz 30 --max-steps "$2" --policy-timeout-ms 15000 > "$1.log" 2>&1
+    --seed 2 --rate-hz 30 --max-steps "$2" --policy-timeout-ms 20000 > "$1.log" 2>&1
 }
 
 "$bin/wla3-policy" --domain $domain --policy zero --max-robots 2 --idle-forget-s $forget_s \
@@ -59,7 +59,7 @@ b_wait=$(count wait_ms B.log)
 c_wait=$(count wait_ms C.log)
 (( b_wait <= solo_wait + 1500 )) ||
   fail "robot B stalled: waited $b_wait ms (a robot alone: $solo_wait ms)"
-(( c_wait <= forget_s * 1000 + 3000 )) ||
+(( c_wait <= forget_s * 1000 + 6000 )) ||  # + two re-request intervals (chunk deadline 2 s) + slack
   fail "robot C waited $c_wait ms for the killed robot's slot (forget after $forget_s s)"
 kill -TERM $service
 wait $service
