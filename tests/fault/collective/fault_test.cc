@@ -41,6 +41,15 @@ std::vector<std::string> SlowSteps(std::vector<std::string> extra = {}) {
   return f;
 }
 
+// The wall time (t_ms) of the first logged step run by a world of `world` members; -1
+// when none was.
+int64_t FirstStepOnWorld(const std::vector<std::map<std::string, std::string>>& lines,
+                         const std::string& world) {
+  for (const auto& l : lines)
+    if (l.at("world") == world) return std::stoll(l.at("t_ms"));
+  return -1;
+}
+
 TEST(CollectiveFaults, KillNineOfOneWorkerOfThreeTrainingContinuesOnTwo) {
   const int steps = 60;
   RegressRun reference = RunRegress({.name = "killref", .world = 1, .steps = steps});
@@ -64,13 +73,7 @@ TEST(CollectiveFaults, KillNineOfOneWorkerOfThreeTrainingContinuesOnTwo) {
     EXPECT_EQ(std::to_string(steps - 1), lines.back().at("step"));
     // The first step completed by the world of two: within the lease plus a step (plus
     // slack for forming the generation on a busy machine).
-    int64_t resumed_ms = -1;
-    for (const auto& l : lines) {
-      if (l.at("world") == "2") {
-        resumed_ms = std::stoll(l.at("t_ms"));
-        break;
-      }
-    }
+    const int64_t resumed_ms = FirstStepOnWorld(lines, "2");
     ASSERT_GT(resumed_ms, 0) << log;
     std::printf("member %d: first step on two workers %lld ms after kill -9 (lease %d ms)\n", m,
                 static_cast<long long>(resumed_ms - killed_ms), kLeaseMs);
@@ -110,13 +113,7 @@ TEST(CollectiveFaults, AStoppedWorkerIsFencedAndNeverAddsIntoAnotherGeneration) 
     auto lines = Lines(log, "step=");
     ASSERT_FALSE(lines.empty());
     EXPECT_EQ(std::to_string(steps - 1), lines.back().at("step"));
-    int64_t on_two_ms = -1;
-    for (const auto& l : lines) {
-      if (l.at("world") == "2") {
-        on_two_ms = std::stoll(l.at("t_ms"));
-        break;
-      }
-    }
+    const int64_t on_two_ms = FirstStepOnWorld(lines, "2");
     ASSERT_GT(on_two_ms, 0) << "member " << m << " never stepped without the stopped one\n" << log;
     std::printf("member %d: first step on two workers %lld ms after SIGSTOP (lease %d ms)\n", m,
                 static_cast<long long>(on_two_ms - stopped_ms), kLeaseMs);

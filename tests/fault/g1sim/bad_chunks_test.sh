@@ -11,23 +11,7 @@
 set -uo pipefail
 bin="${WLA3_BIN_DIR:?}/wla3-g1sim"
 bad="${WLA3_TEST_BIN_DIR:?}/g1sim_bad_policy"
-dir="$(mktemp -d)"
-source "${WLA3_REPO_DIR:?}/clients/g1sim/scripts/private_domain.sh"
-take_private_domain || exit 1
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill -9 "$p" 2> /dev/null; done
-  wait 2> /dev/null
-  rm -rf "$dir"
-}
-trap cleanup EXIT
-fail() { echo "FAIL: $*"; for f in "$dir"/*.log; do echo "== $f"; tail -20 "$f"; done; exit 1; }
-wait_for() {  # wait_for FILE TEXT SECONDS
-  for _ in $(seq $(( $3 * 10 ))); do grep -q "$2" "$1" 2> /dev/null && return 0; sleep 0.1; done
-  return 1
-}
-count() { grep -o "$1=[0-9]*" "$2" | tail -1 | cut -d= -f2; }
-cd "$dir"  # MuJoCo writes its warning log to the working directory
+source "${WLA3_REPO_DIR:?}/tests/fault/process_harness.sh"
 
 "$bin" --domain $domain expert-serve > serve.log 2>&1 & pids+=($!)
 "$bad" --domain $domain --mode flood > bad.log 2>&1 & pids+=($!)

@@ -12,25 +12,9 @@
 #    deadlines (the re-request interval).
 set -uo pipefail
 bin="${WLA3_BIN_DIR:?}/wla3-g1sim"
-dir="$(mktemp -d)"
-source "${WLA3_REPO_DIR:?}/clients/g1sim/scripts/private_domain.sh"
-take_private_domain || exit 1
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill -9 "$p" 2> /dev/null; done
-  wait 2> /dev/null
-  rm -rf "$dir"
-}
-trap cleanup EXIT
-fail() { echo "FAIL: $*"; for f in "$dir"/*.log; do echo "== $f"; tail -20 "$f"; done; exit 1; }
-wait_for() {  # wait_for FILE TEXT SECONDS
-  for _ in $(seq $(( $3 * 10 ))); do grep -q "$2" "$1" 2> /dev/null && return 0; sleep 0.1; done
-  return 1
-}
+source "${WLA3_REPO_DIR:?}/tests/fault/process_harness.sh"
 field() { grep -o "$1 [^ ]*" "$2" | tail -1 | cut -d' ' -f2; }
-count() { grep -o "$1=[0-9]*" "$2" | tail -1 | cut -d= -f2; }
 now_ms() { date +%s%3N; }
-cd "$dir"  # MuJoCo writes its warning log to the working directory
 episode=(--task eraser --episodes 1 --seed 4 --chunk-deadline-ms 1000 --policy-timeout-ms 20000)
 
 # The uninterrupted episode.

@@ -11,24 +11,8 @@
 #  - the service stays up and says it refused C while A held the slot.
 set -uo pipefail
 bin="${WLA3_BIN_DIR:?}"
-dir="$(mktemp -d)"
-source "${WLA3_REPO_DIR:?}/clients/g1sim/scripts/private_domain.sh"
-take_private_domain || exit 1
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill -9 "$p" 2> /dev/null; done
-  wait 2> /dev/null
-  rm -rf "$dir"
-}
-trap cleanup EXIT
-fail() { echo "FAIL: $*"; for f in "$dir"/*.log; do echo "== $f"; tail -15 "$f"; done; exit 1; }
-wait_for() {  # wait_for FILE TEXT SECONDS
-  for _ in $(seq $(( $3 * 10 ))); do grep -q "$2" "$1" 2> /dev/null && return 0; sleep 0.1; done
-  return 1
-}
-count() { grep -o "$1=[0-9]*" "$2" | tail -1 | cut -d= -f2; }
+source "${WLA3_REPO_DIR:?}/tests/fault/process_harness.sh"
 steps_of() { grep -o "steps [0-9]*" "$1" | head -1 | cut -d' ' -f2; }
-cd "$dir"  # MuJoCo writes its warning log to the working directory
 forget_s=8  # longer than a robot takes to start on a loaded host, so A still holds the slot when C asks
 robot() {  # robot ID STEPS: one episode at 30 Hz that runs to its step limit
   exec "$bin/wla3-g1sim" --domain $domain run --robot-id "$1" --task eraser --episodes 1 \
