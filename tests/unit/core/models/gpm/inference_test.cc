@@ -6,6 +6,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
+#include <string_view>
 
 #include "wla3/models/gpm/data.h"
 #include "wla3/models/gpm/gpm.h"
@@ -254,8 +256,10 @@ class GpmHeadCrop : public ::testing::Test {
 
   static PolicyImage Frame(const char* cam, int size) {
     PolicyImage im{cam, size, size, std::vector<uint8_t>(static_cast<size_t>(size * size * 3))};
+    // Each camera gets its own pattern, seeded by its name.
+    const size_t seed = std::hash<std::string_view>{}(cam);
     for (size_t i = 0; i < im.rgb.size(); ++i)
-      im.rgb[i] = static_cast<uint8_t>((i * 29 + i / 5 + cam[5]) % 256);
+      im.rgb[i] = static_cast<uint8_t>((i * 29 + i / 5 + seed) % 256);
     return im;
   }
 
