@@ -8,7 +8,9 @@
 # Knobs (environment): SETTINGS (standard), EPISODES (10 per task and setting, seeds
 # from 1000), FIT_EPISODES (3 per task on training seeds 0..), LOCKSTEP (0; 1: the
 # robot applies each chunk LATENCY steps after its request, docs/job-spec.md "eval"),
-# LATENCY (1), REPEAT (1: evaluate every checkpoint this many times, as NAME.r<i>).
+# LATENCY (1), REFILL (0.5: the robot asks for a chunk once fewer than REFILL x 30
+# actions remain; 1: at every step), BLEND (latest, or average: overlapping chunks are
+# averaged), REPEAT (1: evaluate every checkpoint this many times, as NAME.r<i>).
 # Prints, and writes to OUT/report.md, one row per evaluation. Binaries: WLA3_BIN_DIR
 # (default build/bin).
 set -euo pipefail
@@ -25,6 +27,8 @@ episodes=${EPISODES:-10}
 fit_episodes=${FIT_EPISODES:-3}
 lockstep=${LOCKSTEP:-0}
 latency=${LATENCY:-1}
+refill=${REFILL:-0.5}
+blend=${BLEND:-latest}
 repeat=${REPEAT:-1}
 lockstep_yaml=false
 [[ $lockstep == 1 ]] && lockstep_yaml=true
@@ -49,7 +53,7 @@ seed: 1
 pipeline:
   - stage: eval
     world_size: {min: 1, max: 1}
-    options: {policy: gpm, checkpoint: "$(realpath "${arg#*=}")", settings: "$settings", episodes: $episodes, fit_episodes: $fit_episodes, lockstep: $lockstep_yaml, lockstep_latency_steps: $latency}
+    options: {policy: gpm, checkpoint: "$(realpath "${arg#*=}")", settings: "$settings", episodes: $episodes, fit_episodes: $fit_episodes, lockstep: $lockstep_yaml, lockstep_latency_steps: $latency, refill: $refill, blend: $blend}
 SPEC
     [[ -f "$out/specs/$name.job" ]] || "$wla3" submit "$out/specs/$name.yaml" >"$out/specs/$name.job"
   done
@@ -58,11 +62,12 @@ for name in "${names[@]}"; do
   "$wla3" watch --no-tty "$(cat "$out/specs/$name.job")" >"$out/$name.watch.log" 2>&1 ||
     { echo "eval-checkpoints.sh: $name failed; see $out/$name.watch.log" >&2; exit 1; }
 done
-python3 - "$out" "$cluster/artifacts" "$lockstep" "$latency" "${names[@]}" <<'PY' | tee "$out/report.md"
+python3 - "$out" "$cluster/artifacts" "$lockstep" "$latency" "$refill" "$blend" "${names[@]}" <<'PY' | tee "$out/report.md"
 import json, sys
-out, artifacts, lockstep, latency, names = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5:]
+out, artifacts, lockstep, latency, refill, blend = sys.argv[1:7]
+names = sys.argv[7:]
 mode = f"lockstep, latency {latency} step(s)" if lockstep == "1" else "real time (unpaced)"
-print(f"Evaluation: {mode}\n")
+print(f"Evaluation: {mode}; refill {refill}, blend {blend}\n")
 print("| checkpoint | unseen % | successes | fit % | chunks rejected |")
 print("|---|---|---|---|---|")
 for name in names:

@@ -57,6 +57,18 @@ OptionSchema HeadCrop(std::string description) {
   return o;
 }
 
+// `blend` of eval: how the robot merges a new chunk's actions for steps already queued
+// (g1sim/action_queue.h MakeBlendRule).
+OptionSchema Blend() {
+  OptionSchema o = Text("blend", "latest",
+                        "How a new chunk's actions for steps already queued combine with the "
+                        "queued ones: latest (replace) or average (the mean of the two, a "
+                        "temporal ensemble that weights newer chunks more).");
+  o.pattern = "latest|average";
+  o.form = "latest or average";
+  return o;
+}
+
 OptionSchema Flag(std::string name, bool def, std::string description) {
   OptionSchema o;
   o.name = std::move(name);
@@ -487,6 +499,11 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
       Int("lockstep_latency_steps", 1, 0, 29, "steps",
           "Simulated latency of a chunk in lockstep; 1: a 30 Hz robot whose policy answers "
           "within one control period."),
+      Float("refill", 0.5, 0, 1, "",
+            "The robot asks for a new chunk once fewer than refill x the chunk's length "
+            "actions remain queued: 0.5 executes about half of each 30-step chunk, 1 asks at "
+            "every step (receding horizon); 0 only when the queue is empty."),
+      Blend(),
       Int("image_size", 64, 8, 2048, "px",
           "Camera width and height of the simulated robot (the policy resizes frames to its "
           "checkpoint's size)."),

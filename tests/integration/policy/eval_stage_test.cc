@@ -204,6 +204,40 @@ Expected<std::string> RunEval(const std::string& dir, const jobs::StageOptions& 
   return (*stage)->Run(ctx);
 }
 
+// The observations the robot of an eval sent: its run log's counter line.
+int64_t RobotObservations(const std::string& dir) {
+  std::ifstream f(dir + "/rank-0/run-0-eraser-standard.log");
+  const std::string log((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const size_t at = log.find("observations=");
+  return at == std::string::npos ? -1 : std::stoll(log.substr(at + 13));
+}
+
+// `refill` and `blend` reach the robot: in lockstep, refill 1 asks for a chunk at every
+// control step, the default 0.5 about once per half chunk; an unknown blend is refused by
+// the schema before anything runs.
+TEST(EvalStage, RefillSetsHowOftenTheRobotAsksForAChunk) {
+  testing::TempDir half("eval-refill-half"), every("eval-refill-every");
+  jobs::StageOptions o = ShortEval();
+  o.Set("policy", std::string("zero"));
+  o.Set("lockstep", true);
+  o.Set("max_steps", int64_t{40});
+  testing::RecordingReporter r1, r2;
+  ASSERT_TRUE(RunEval(half.path(), o, &r1).ok());
+  o.Set("refill", 1.0);
+  o.Set("blend", std::string("average"));
+  ASSERT_TRUE(RunEval(every.path(), o, &r2).ok());
+  // 40 steps of 30-row chunks, a request below 15 queued rows: steps 0, 16 and 32.
+  EXPECT_EQ(RobotObservations(half.path()), 3);
+  // One request per step, answered one step later: steps 0, 1, ... 39.
+  EXPECT_EQ(RobotObservations(every.path()), 40);
+  const jobs::StageSchema* schema = jobs::FindStageSchema("eval");
+  for (const jobs::OptionSchema& opt : schema->options)
+    if (opt.name == "blend") {
+      EXPECT_FALSE(opt.Check(std::string("averaged")).ok());
+      EXPECT_TRUE(opt.Check(std::string("latest")).ok());
+    }
+}
+
 // Checkpoint selection with real gpm_post checkpoints (untrained, so every candidate
 // scores 0 and the tie goes to the final one): every candidate runs on the validation
 // seeds through its own policy service, and the report names the selected checkpoint.
