@@ -141,11 +141,10 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
         "--size",
         std::to_string(so.GetInt("image_size")),
         "--policy-timeout-ms",
-        std::to_string(so.GetInt("policy_timeout_ms")),
-        "--refill",
-        std::to_string(so.GetFloat("refill")),
-        "--blend",
-        so.GetString("blend")};
+        std::to_string(so.GetInt("policy_timeout_ms"))};
+    // How often the robot asks, and how overlapping chunks combine (eval refill, blend).
+    robot_args.insert(robot_args.end(), {"--refill", std::to_string(so.GetFloat("refill")),
+                                         "--blend", so.GetString("blend")});
     if (so.GetBool("lockstep")) {
       robot_args.insert(robot_args.end(),
                         {"--lockstep", "--lockstep-latency",
