@@ -117,31 +117,13 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
     const std::string log = rank_dir + "/" + tag + "run-" + std::to_string(cell_index++) + "-" +
                             c.task + "-" + c.setting + ".log";
     std::vector<std::string> robot_args = {
-        "--domain",
-        d,
-        "--profile",
-        "local",
-        "run",
-        "--task",
-        c.task,
-        "--setting",
-        c.setting,
-        "--episodes",
-        std::to_string(c.episodes),
-        "--seed",
-        std::to_string(c.seed),
-        "--robot-id",
-        "eval-" + ctx.attempt.attempt_id + "-r" + std::to_string(ctx.attempt.rank),
-        "--rate-hz",
-        std::to_string(so.GetFloat("rate_hz")),
-        "--max-steps",
-        std::to_string(so.GetInt("max_steps")),
-        "--episode-timeout-s",
-        std::to_string(episode_timeout_s),
-        "--size",
-        std::to_string(so.GetInt("image_size")),
-        "--policy-timeout-ms",
-        std::to_string(so.GetInt("policy_timeout_ms"))};
+        "--domain", d, "--profile", "local", "run", "--task", c.task, "--setting", c.setting,
+        "--episodes", std::to_string(c.episodes), "--seed", std::to_string(c.seed),
+        "--robot-id", "eval-" + ctx.attempt.attempt_id + "-r" + std::to_string(ctx.attempt.rank),
+        "--rate-hz", std::to_string(so.GetFloat("rate_hz")), "--max-steps",
+        std::to_string(so.GetInt("max_steps")), "--episode-timeout-s",
+        std::to_string(episode_timeout_s), "--size", std::to_string(so.GetInt("image_size")),
+        "--policy-timeout-ms", std::to_string(so.GetInt("policy_timeout_ms"))};
     // How often the robot asks, and how overlapping chunks combine (eval refill, blend).
     robot_args.insert(robot_args.end(), {"--refill", std::to_string(so.GetFloat("refill")),
                                          "--blend", so.GetString("blend")});
