@@ -56,6 +56,10 @@ CREATE TABLE IF NOT EXISTS events(
   seq INTEGER PRIMARY KEY AUTOINCREMENT, job_id TEXT NOT NULL, time_ms INTEGER NOT NULL,
   kind TEXT NOT NULL, message TEXT NOT NULL);
 CREATE INDEX IF NOT EXISTS events_by_job ON events(job_id, seq);
+CREATE TABLE IF NOT EXISTS metrics(
+  job_id TEXT NOT NULL, stage_idx INTEGER NOT NULL, step INTEGER NOT NULL,
+  time_ms INTEGER NOT NULL, metrics_json TEXT NOT NULL,
+  PRIMARY KEY(job_id, stage_idx, step));
 )sql";
 
 // "job store PATH", so that an error such as a full disk names the file it could not write.
@@ -624,6 +628,61 @@ Expected<std::vector<EventRecord>> JobStore::EventsOf(const std::string& job_id,
     e.kind = q.Text(3);
     e.message = q.Text(4);
     out.push_back(std::move(e));
+  }
+  return out;
+}
+
+Expected<bool> JobStore::AddMetricRow(const std::string& job_id, const MetricRow& row, int max_rows,
+                                      bool keep) {
+  WLA3_CHECK(max_rows >= 4) << "AddMetricRow: max_rows " << max_rows;
+  std::lock_guard<std::recursive_mutex> lock(mu_);
+  Stmt span(db_,
+            "SELECT COUNT(*), COALESCE(MIN(step), 0), COALESCE(MAX(step), 0) FROM metrics "
+            "WHERE job_id = ? AND stage_idx = ?");
+  WLA3_RETURN_IF_ERROR(span.Prepared());
+  span.Bind(job_id).Bind(row.stage_index);
+  WLA3_ASSIGN_OR_RETURN(bool got, span.Step());
+  const int64_t count = got ? span.Int(0) : 0;
+  const int64_t first = got ? span.Int(1) : 0, last = got ? span.Int(2) : 0;
+  // Past half the budget, rows come no closer together than those already kept, so
+  // that a long stage's history stays even rather than crowding its last minutes.
+  if (!keep && count >= max_rows / 2 && row.step > last && (row.step - last) * count < last - first)
+    return false;
+  Stmt put(db_,
+           "INSERT OR REPLACE INTO metrics(job_id, stage_idx, step, time_ms, metrics_json) "
+           "VALUES(?,?,?,?,?)");
+  WLA3_RETURN_IF_ERROR(put.Prepared());
+  put.Bind(job_id).Bind(row.stage_index).Bind(row.step).Bind(row.time_ms).Bind(row.metrics_json);
+  WLA3_RETURN_IF_ERROR(put.Run());
+  if (count + 1 > max_rows) {
+    Stmt thin(db_,
+              "DELETE FROM metrics WHERE rowid IN (SELECT rowid FROM (SELECT rowid, "
+              "ROW_NUMBER() OVER (ORDER BY step) AS n, COUNT(*) OVER () AS c FROM metrics "
+              "WHERE job_id = ? AND stage_idx = ?) WHERE n % 2 = 0 AND n < c)");
+    WLA3_RETURN_IF_ERROR(thin.Prepared());
+    thin.Bind(job_id).Bind(row.stage_index);
+    WLA3_RETURN_IF_ERROR(thin.Run());
+  }
+  return true;
+}
+
+Expected<std::vector<MetricRow>> JobStore::MetricsOf(const std::string& job_id, int stage_index) {
+  std::lock_guard<std::recursive_mutex> lock(mu_);
+  Stmt q(db_,
+         "SELECT stage_idx, step, time_ms, metrics_json FROM metrics WHERE job_id = ? AND "
+         "(? < 0 OR stage_idx = ?) ORDER BY stage_idx, step");
+  WLA3_RETURN_IF_ERROR(q.Prepared());
+  q.Bind(job_id).Bind(stage_index).Bind(stage_index);
+  std::vector<MetricRow> out;
+  for (;;) {
+    WLA3_ASSIGN_OR_RETURN(bool row, q.Step());
+    if (!row) break;
+    MetricRow m;
+    m.stage_index = int(q.Int(0));
+    m.step = q.Int(1);
+    m.time_ms = q.Int(2);
+    m.metrics_json = q.Text(3);
+    out.push_back(std::move(m));
   }
   return out;
 }

@@ -118,6 +118,9 @@ Status SchedulerOptions::Validate() const {
   if (finishing_grace_ms < 0 || finishing_grace_ms > 60000)
     return Status::InvalidArgument(
         "Violated constraint: SchedulerOptions::finishing_grace_ms in [0, 60000]");
+  if (metric_rows_per_stage < 4 || metric_rows_per_stage > 1000000)
+    return Status::InvalidArgument(
+        "Violated constraint: SchedulerOptions::metric_rows_per_stage in [4, 1000000]");
   if (tick_ms < 10 || tick_ms > 10000)
     return Status::InvalidArgument("Violated constraint: SchedulerOptions::tick_ms in [10, 10000]");
   if (progress_persist_ms < 0)
@@ -656,6 +659,15 @@ void Scheduler::HandleReport(const jobs::AttemptReportMsg& r) {
   rk.total = r.total;
   rk.metrics_json = r.metrics_json;
   rk.message = r.message;
+  if (r.rank == 0 && !r.metrics_json.empty() && r.metrics_json != "{}") {
+    // The stage's metric history (`wla3 metrics`), bounded per stage.
+    MetricRow row{run.rec.stage_index, r.step, now, r.metrics_json.substr(0, 64 * 1024)};
+    auto added = store_->AddMetricRow(r.job_id, row, options_.metric_rows_per_stage,
+                                      /*keep=*/r.state != jobs::kReportRunning);
+    if (!added.ok()) {
+      WLA3_LOG(kError, kLog) << added.status().ToString();
+    }
+  }
 
   const bool progress = r.rank == 0 || run.shares_work;
   if (progress || r.state != jobs::kReportRunning || !r.checkpoint_path.empty()) {
@@ -819,6 +831,7 @@ jobs::ControlReplyMsg Scheduler::HandleRequest(const jobs::ControlRequestMsg& r)
     if (r.op == jobs::kOpList) return List(r);
     if (r.op == jobs::kOpLogs) return Logs(r);
     if (r.op == jobs::kOpWorkers) return Workers(r);
+    if (r.op == jobs::kOpMetrics) return Metrics(r);
   } catch (const std::exception& e) {
     // JSON of odd content (invalid UTF-8 in a stored string) must not take us down.
     return Reply(r, Status::Internal(std::string("request failed: ") + e.what()));
@@ -991,6 +1004,58 @@ jobs::ControlReplyMsg Scheduler::Logs(const jobs::ControlRequestMsg& r) {
     body.push_back(
         {{"seq", e.seq}, {"time_ms", e.time_ms}, {"kind", e.kind}, {"message", e.message}});
   return Reply(r, Status::Ok(), {{"job_id", r.job_id}, {"events", body}});
+}
+
+jobs::ControlReplyMsg Scheduler::Metrics(const jobs::ControlRequestMsg& r) {
+  // args: {"stage": index (optional; all stages), "limit": rows per stage (optional)}.
+  const json args = ParseOr(r.args_json, json::object());
+  int stage = -1;
+  size_t limit = 1000;
+  if (args.is_object() && args.contains("stage")) {
+    if (!args["stage"].is_number_integer() || args["stage"].get<int64_t>() < 0)
+      return Reply(r, Status::InvalidArgument("metrics: 'stage' must be a stage index >= 0"));
+    stage = int(std::min<int64_t>(args["stage"].get<int64_t>(), 1 << 20));
+  }
+  if (args.is_object() && args.contains("limit")) {
+    if (!args["limit"].is_number_integer() || args["limit"].get<int64_t>() < 2 ||
+        args["limit"].get<int64_t>() > 100000)
+      return Reply(r, Status::InvalidArgument("metrics: 'limit' must be within 2..100000"));
+    limit = size_t(args["limit"].get<int64_t>());
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  auto job = store_->GetJob(r.job_id);
+  if (!job.ok()) return Reply(r, job.status());
+  auto stages = store_->GetStages(r.job_id);
+  if (!stages.ok()) return Reply(r, stages.status());
+  if (stage >= int(stages->size()))
+    return Reply(r, Status::NotFound(r.job_id + " has no stage " + std::to_string(stage) +
+                                     " (it has " + std::to_string(stages->size()) + ")"));
+  auto rows = store_->MetricsOf(r.job_id, stage);
+  if (!rows.ok()) return Reply(r, rows.status());
+  json out = json::array();
+  for (const StageRecord& st : *stages) {
+    if (stage >= 0 && st.index != stage) continue;
+    std::vector<const MetricRow*> mine;
+    for (const MetricRow& m : *rows)
+      if (m.stage_index == st.index) mine.push_back(&m);
+    // Evenly thinned to `limit`, the first and the last row kept.
+    json list = json::array();
+    const size_t n = mine.size(), keep = std::min(n, limit);
+    for (size_t i = 0; i < keep; ++i) {
+      const MetricRow& m = *mine[keep == 1 ? n - 1 : i * (n - 1) / (keep - 1)];
+      list.push_back({{"step", m.step},
+                      {"time_ms", m.time_ms},
+                      {"metrics", ParseOr(m.metrics_json, json::object())}});
+    }
+    out.push_back({{"index", st.index},
+                   {"name", st.name},
+                   {"kind", st.kind},
+                   {"state", st.state},
+                   {"unit", st.unit},
+                   {"rows_kept", n},
+                   {"rows", list}});
+  }
+  return Reply(r, Status::Ok(), {{"job_id", r.job_id}, {"stages", out}});
 }
 
 jobs::ControlReplyMsg Scheduler::Workers(const jobs::ControlRequestMsg& r) {

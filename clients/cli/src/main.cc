@@ -3,6 +3,7 @@
 //   wla3 submit deploy/jobs/doctor.yaml      -> job-1
 //   wla3 watch job-1                         progress, then the result; exit code = outcome
 //   wla3 status [job-1] | workers | logs job-1 | cancel job-1     (--json on each)
+//   wla3 metrics job-1 [--stage gpm_mid] [--csv]   metric history per stage
 //   wla3 validate deploy/jobs/quickstart.yaml   the submit checks, offline
 #include <unistd.h>
 
@@ -40,10 +41,20 @@ int main(int argc, char** argv) {
   cancel->add_option("job", job, "job id")->required();
   auto* logs = app.add_subcommand("logs", "a job's events");
   logs->add_option("job", job, "job id")->required();
+  auto* metrics = app.add_subcommand("metrics", "a job's metric history per stage");
+  metrics->add_option("job", job, "job id")->required();
+  std::string metrics_stage;
+  bool metrics_csv = false;
+  int metrics_limit = 1000;
+  metrics->add_option("--stage", metrics_stage, "only this stage: its name or index");
+  metrics->add_flag("--csv", metrics_csv, "CSV: stage,step,time_ms, then every metric");
+  metrics->add_option("--limit", metrics_limit, "most rows per stage, thinned evenly")
+      ->check(CLI::Range(2, 100000))
+      ->capture_default_str();
   auto* validate = app.add_subcommand(
       "validate", "check a job spec as submit does, without a coordinator; prints its stages");
   validate->add_option("file", file, "job spec file")->required();
-  for (auto* sub : {workers, submit, status, watch, cancel, logs, validate}) {
+  for (auto* sub : {workers, submit, status, watch, cancel, logs, metrics, validate}) {
     sub->add_flag("--json", opts.json, "machine-readable output");
   }
   try {
@@ -73,5 +84,6 @@ int main(int argc, char** argv) {
   if (*watch) return c.Watch(job);
   if (*cancel) return c.Cancel(job);
   if (*logs) return c.Logs(job);
+  if (*metrics) return c.Metrics(job, metrics_stage, metrics_csv, metrics_limit);
   return cli::kExitRefused;
 }

@@ -78,6 +78,20 @@ TEST(SpineCli, DoctorJobRunsOnBothWorkersAndReportsATable) {
   EXPECT_EQ(logs.exit_code, 0);
   EXPECT_NE(logs.output.find("attempt_started"), std::string::npos) << logs.output;
   EXPECT_NE(logs.output.find("job_succeeded"), std::string::npos) << logs.output;
+  // The coordinator kept rank 0's reported metrics over the 12 rounds (3 s): several rows,
+  // in round order, the final round among them.
+  json history = J(c.CliJson({"metrics", id}, &rc));
+  ASSERT_EQ(rc, 0);
+  const json& rows = history["stages"][0]["rows"];
+  ASSERT_GE(rows.size(), 3u) << history.dump();
+  EXPECT_EQ(rows.back()["step"], 12) << history.dump();
+  for (size_t i = 1; i < rows.size(); ++i) EXPECT_GT(rows[i]["step"], rows[i - 1]["step"]);
+  EXPECT_GT(rows.back()["metrics"]["gflops"].get<double>(), 0) << history.dump();
+  auto csv = c.Cli({"metrics", id, "--stage", "doctor", "--csv"});
+  EXPECT_EQ(csv.exit_code, 0) << csv.output;
+  EXPECT_EQ(csv.output.substr(0, csv.output.find('\n')),
+            "stage,step,time_ms,bandwidth_MBps,gflops,rtt_us_p50")
+      << csv.output;
   // A watcher that comes after the end sees the final state at once.
   auto late = c.Cli({"watch", "--no-tty", id}, 20000);
   EXPECT_EQ(late.exit_code, 0) << late.output;

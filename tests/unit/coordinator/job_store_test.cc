@@ -124,6 +124,47 @@ TEST(JobStore, AttemptsRanksArtifactsRoundTrip) {
 }
 
 // A process killed with SIGKILL right after a submit returned loses nothing.
+// A long stage's history stays within its bound and spread over the whole run: one row
+// every step for 20 000 steps into a 100-row budget keeps the first step, the final one
+// (kept whatever its spacing) and rows whose gaps differ at most 4-fold.
+TEST(JobStore, MetricHistoryIsBoundedAndEvenOverTheWholeStage) {
+  testing::TempDir dir;
+  auto store = JobStore::Open(dir.File("jobs.db"));
+  ASSERT_TRUE(store.ok());
+  auto job = (*store)->CreateJob(Spec("m", 2), "m.yaml", "y", "", 1);
+  ASSERT_TRUE(job.ok());
+  int stored = 0;
+  for (int64_t step = 1; step <= 20000; ++step) {
+    MetricRow row{1, step, 1000 + step, "{\"loss\":" + std::to_string(1.0 / double(step)) + "}"};
+    auto added = (*store)->AddMetricRow(job->id, row, 100, /*keep=*/false);
+    ASSERT_TRUE(added.ok()) << added.status().ToString();
+    stored += *added ? 1 : 0;
+  }
+  ASSERT_TRUE((*store)->AddMetricRow(job->id, {1, 20001, 99, "{\"loss\":0}"}, 100, true).ok());
+  // A repeated step (a resumed attempt) replaces its row.
+  ASSERT_TRUE((*store)->AddMetricRow(job->id, {1, 1, 5, "{\"loss\":7}"}, 100, true).ok());
+  ASSERT_TRUE((*store)->AddMetricRow(job->id, {0, 3, 7, "{\"a\":1}"}, 100, false).ok());
+  auto all = (*store)->MetricsOf(job->id, -1);
+  auto one = (*store)->MetricsOf(job->id, 1);
+  ASSERT_TRUE(all.ok() && one.ok());
+  EXPECT_EQ(all->size(), one->size() + 1);
+  EXPECT_EQ(all->front().stage_index, 0);  // by stage, then step
+  const std::vector<MetricRow>& h = *one;
+  EXPECT_LE(h.size(), 100u);
+  EXPECT_GE(h.size(), 50u);
+  EXPECT_LT(stored, 20000);  // most rows were refused at once, not written then thinned
+  EXPECT_EQ(h.front().step, 1);
+  EXPECT_EQ(h.front().metrics_json, "{\"loss\":7}");
+  EXPECT_EQ(h.back().step, 20001);
+  int64_t lo = INT64_MAX, hi = 0;
+  for (size_t i = 1; i + 1 < h.size(); ++i) {
+    ASSERT_GT(h[i].step, h[i - 1].step);
+    lo = std::min(lo, h[i].step - h[i - 1].step);
+    hi = std::max(hi, h[i].step - h[i - 1].step);
+  }
+  EXPECT_LE(hi, 4 * lo) << "gaps from " << lo << " to " << hi;
+}
+
 TEST(JobStore, CommittedJobsSurviveKill9) {
   testing::TempDir dir;
   std::string path = dir.File("jobs.db");

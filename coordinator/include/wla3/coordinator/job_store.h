@@ -122,6 +122,14 @@ struct EventRecord {
   std::string message;
 };
 
+// One row of a stage's metric history: rank 0's metrics as reported at `step`.
+struct MetricRow {
+  int stage_index = 0;
+  int64_t step = 0;
+  int64_t time_ms = 0;  // coordinator wall clock when the report arrived
+  std::string metrics_json = "{}";
+};
+
 class JobStore {
  public:
   // Opens or creates the database at `path` (":memory:" for tests). Errors: IoError
@@ -162,6 +170,17 @@ class JobStore {
   // Events with seq > after_seq in order; `limit` 0 means all.
   Expected<std::vector<EventRecord>> EventsOf(const std::string& job_id, int64_t after_seq,
                                               int limit);
+
+  // Appends to a stage's metric history, bounded: a row at a step the history already
+  // holds replaces it (a resumed attempt repeats steps); once the stage holds max_rows / 2
+  // rows, a row closer to the last one than their mean spacing is dropped (returns false)
+  // unless `keep` (a final report); past max_rows every second row is deleted, the first
+  // and last kept. So a stage never holds more than max_rows rows, spread over its whole
+  // run. REQUIRES: max_rows >= 4.
+  Expected<bool> AddMetricRow(const std::string& job_id, const MetricRow& row, int max_rows,
+                              bool keep);
+  // A stage's history by step (stage_index -1: every stage's, by stage then step).
+  Expected<std::vector<MetricRow>> MetricsOf(const std::string& job_id, int stage_index);
 
  private:
   explicit JobStore(sqlite3* db) : db_(db) {}

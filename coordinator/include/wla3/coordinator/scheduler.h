@@ -47,6 +47,9 @@ struct SchedulerOptions {
   int64_t finishing_grace_ms = 1000;
   // Largest accepted request field (spec text, ids). Unit: bytes. Default: 1 MiB.
   size_t max_request_bytes = 1 << 20;
+  // Most rows of metric history kept per stage (JobStore::AddMetricRow thins past it).
+  // Default: 2000. REQUIRES: 4..1000000.
+  int metric_rows_per_stage = 2000;
 
   Status Validate() const;
 };
@@ -106,6 +109,8 @@ class Scheduler {
   jobs::ControlReplyMsg List(const jobs::ControlRequestMsg& r);
   jobs::ControlReplyMsg Logs(const jobs::ControlRequestMsg& r);
   jobs::ControlReplyMsg Workers(const jobs::ControlRequestMsg& r);
+  // A job's metric history per stage (docs/cli.md `wla3 metrics`).
+  jobs::ControlReplyMsg Metrics(const jobs::ControlRequestMsg& r);
 
   // All below: mu_ held.
   void TickLocked(int64_t now);

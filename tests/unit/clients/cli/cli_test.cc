@@ -183,6 +183,51 @@ TEST_F(CliTest, JsonOutputsParse) {
   EXPECT_EQ(nlohmann::json::parse(last)["state"], "succeeded");
 }
 
+// The metric history the coordinator kept from rank 0's reports: the gate stage reports
+// {"step": k} for its first 3 rounds and then waits, so the history holds round 3's row.
+TEST_F(CliTest, MetricsShowsTheHistoryAsATableCsvOrJson) {
+  Cli cli(cluster_->client(), {}, out_, err_);
+  ASSERT_EQ(cli.Submit(WriteSpec("version: 1\nname: m\npipeline:\n  - stage: doctor\n"
+                                 "    name: probe\n")),
+            kExitOk);
+  out_.str("");
+  // Reports travel every 200 ms: wait (bounded) until round 3's has been kept.
+  const Deadline bound = Deadline::InMillis(10000);
+  while (out_.str().find("\n3  ") == std::string::npos && !bound.Expired()) {
+    out_.str("");
+    ASSERT_EQ(cli.Metrics("job-1", "", /*csv=*/false, 1000), kExitOk) << err_.str();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  const std::string table = out_.str();
+  EXPECT_NE(table.find("stage 0 probe (doctor, running): "), std::string::npos) << table;
+  EXPECT_NE(table.find("ROUND  ELAPSED_S  STEP\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("\n3  "), std::string::npos) << table;
+  gate_->Release();
+  ASSERT_TRUE(cluster_->WaitForJobState("job-1", "succeeded", Deadline::InMillis(5000)));
+  out_.str("");
+  ASSERT_EQ(cli.Metrics("job-1", "probe", /*csv=*/true, 1000), kExitOk) << err_.str();
+  const std::string csv = out_.str();
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "stage,step,time_ms,step");
+  EXPECT_NE(csv.find("\nprobe,3,"), std::string::npos) << csv;
+  EXPECT_EQ(csv.substr(csv.size() - 2), "3\n") << csv;  // the metric column: 3
+  out_.str("");
+  CliOptions o;
+  o.json = true;
+  Cli json_cli(cluster_->client(), o, out_, err_);
+  ASSERT_EQ(json_cli.Metrics("job-1", "0", false, 1000), kExitOk);
+  const auto j = nlohmann::json::parse(out_.str());
+  ASSERT_EQ(j["stages"].size(), 1u);
+  EXPECT_EQ(j["stages"][0]["state"], "succeeded");
+  EXPECT_EQ(j["stages"][0]["rows"].back()["metrics"]["step"], 3);
+  // A stage the job does not have, by name or index, and a job that does not exist.
+  err_.str("");
+  EXPECT_EQ(cli.Metrics("job-1", "train", false, 1000), kExitRefused);
+  EXPECT_NE(err_.str().find("has no stage named 'train' (its stages: probe)"), std::string::npos)
+      << err_.str();
+  EXPECT_EQ(cli.Metrics("job-1", "4", false, 1000), kExitRefused);
+  EXPECT_EQ(cli.Metrics("job-9", "", false, 1000), kExitRefused);
+}
+
 TEST_F(CliTest, NoCoordinatorIsExitThreeWithAClearMessage) {
   cluster_->StopCoordinator();
   Cli cli(cluster_->client(), {}, out_, err_);

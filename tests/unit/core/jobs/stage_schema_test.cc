@@ -61,7 +61,9 @@ TEST(StageOptions, AnOptionTheStoredJobLacksTakesItsDefault) {
   EXPECT_EQ(back->GetInt("rounds"), 5);
   for (const auto& o : s.options) {
     ASSERT_TRUE(back->Has(o.name)) << o.name;
-    if (o.name != "rounds") EXPECT_EQ(back->values().at(o.name), o.default_value) << o.name;
+    if (o.name != "rounds") {
+      EXPECT_EQ(back->values().at(o.name), o.default_value) << o.name;
+    }
   }
   EXPECT_FALSE(StageOptions::FromJson("{\"rounds\": 5, \"roudns\": 1}", s).ok());
 }

@@ -57,6 +57,12 @@ class Cli {
   int Watch(const std::string& job_id);
   int Cancel(const std::string& job_id);
   int Logs(const std::string& job_id);
+  // A job's metric history per stage: one table per stage (its step unit, seconds since its
+  // first row, then each metric to 4 significant digits), or CSV (stage,step,time_ms, then
+  // every metric name, full precision), or the reply's JSON. `stage`: empty for all, an
+  // index, or a stage name (refused, exit 4, naming the job's stages, when none has it).
+  // `limit`: most rows per stage, thinned evenly (the first and last kept).
+  int Metrics(const std::string& job_id, const std::string& stage, bool csv, int limit);
 
  private:
   // Sends a request; on failure prints the error and returns its exit code in `code`.

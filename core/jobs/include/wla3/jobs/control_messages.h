@@ -30,6 +30,7 @@ inline constexpr const char* kOpStatus = "status";
 inline constexpr const char* kOpList = "list";
 inline constexpr const char* kOpLogs = "logs";
 inline constexpr const char* kOpWorkers = "workers";
+inline constexpr const char* kOpMetrics = "metrics";  // a job's metric history per stage
 
 // Must equal wla3::control::kControlVersion in idl/control.idl.
 inline constexpr uint32_t kControlVersion = 1;
