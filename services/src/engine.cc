@@ -14,13 +14,16 @@ double Ms(int64_t ns) { return static_cast<double>(ns) / 1e6; }
 
 // Seeds are a pure function of (service seed, robot, episode, observation) so that the
 // same observation always gets the same chunk, whatever else the service is doing.
-uint64_t ChunkSeed(uint64_t seed, const Observation& obs) {
+uint64_t ChunkSeed(uint64_t seed, const Observation& obs, uint32_t asks_again) {
   // A simulated episode (scene id set) draws its noise by scene and step, so that an
   // evaluation repeats exactly whichever robot, rank or run asks; a real robot's by
-  // robot, episode and request.
+  // robot, episode and request. A simulated robot that asks for the same step again
+  // (its last chunk was refused, and a robot in lockstep waits at that step) gets new
+  // noise, counted from the first ask: the same noise would be refused again forever.
   if (!obs.scene_id.empty()) {
     const uint64_t step = obs.step;
-    return Hash64(&step, sizeof(step), Hash64(obs.scene_id, seed));
+    uint64_t h = Hash64(&step, sizeof(step), Hash64(obs.scene_id, seed));
+    return asks_again == 0 ? h : Hash64(&asks_again, sizeof(asks_again), h);
   }
   uint64_t h = Hash64(obs.robot_id, seed);
   h = Hash64(&obs.episode_id, sizeof(obs.episode_id), h);
@@ -183,7 +186,14 @@ bool PolicyEngine::ProcessOne(Deadline deadline) {
   }
   out_ = ChunkOut{};
   bool guided = false;
-  Status st = policy_.Infer(obs, ChunkSeed(options_.seed, obs), guide_ptr, &out_, &guided);
+  if (int64_t{obs.step} == rs.asked_step) {
+    ++rs.asks_again;
+  } else {
+    rs.asked_step = obs.step;
+    rs.asks_again = 0;
+  }
+  Status st = policy_.Infer(obs, ChunkSeed(options_.seed, obs, rs.asks_again), guide_ptr, &out_,
+                            &guided);
   if (st.ok() && guide_ptr != nullptr && !guided) {
     BlendGuide(*guide_ptr, &out_);
     guided = true;

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <limits>
+#include <set>
 #include <vector>
 
 #include "test_util.h"
@@ -230,6 +231,47 @@ TEST(PolicyEngine, ASimulatedEpisodeIsSeededByItsSceneAndStep) {
   engine.Submit(b, 0);
   Drain(engine);
   EXPECT_NE(policy.last_seed, s1);
+}
+
+// A simulated robot asking for the same step again (its chunk was refused) draws new
+// noise each time, while the first ask of a step keeps the scene-and-step seed, so an
+// evaluation still repeats.
+TEST(PolicyEngine, ASimulatedStepAskedAgainDrawsNewNoise) {
+  FnPolicy policy(nullptr);
+  RecordingSink sink;
+  EngineOptions o;
+  o.seed = 5;
+  PolicyEngine engine(policy, o, &sink);
+  Observation a = GoodObservation("a", 1);
+  a.scene_id = "eraser/standard/1000";
+  a.step = 15;
+  std::set<uint64_t> seeds;
+  for (uint64_t seq = 1; seq <= 3; ++seq) {
+    a.seq = seq;
+    engine.Submit(a, 0);
+    Drain(engine);
+    seeds.insert(policy.last_seed);
+  }
+  EXPECT_EQ(seeds.size(), 3u);
+  // The next step's first ask, then step 15's first ask on another robot: the seeds of
+  // a run that never had to ask again.
+  a.seq = 4;
+  a.step = 16;
+  engine.Submit(a, 0);
+  Drain(engine);
+  const uint64_t step16 = policy.last_seed;
+  FnPolicy fresh_policy(nullptr);
+  PolicyEngine fresh(fresh_policy, o, &sink);
+  Observation b = GoodObservation("b", 1);
+  b.scene_id = a.scene_id;
+  b.step = 16;
+  fresh.Submit(b, 0);
+  Drain(fresh);
+  EXPECT_EQ(fresh_policy.last_seed, step16);
+  b.step = 15;
+  fresh.Submit(b, 0);
+  Drain(fresh);
+  EXPECT_TRUE(seeds.count(fresh_policy.last_seed));
 }
 
 TEST(PolicyEngine, RealTimeChunkingGuidesTheNextChunkOfAnEpisode) {

@@ -133,6 +133,9 @@ class PolicyEngine {
     bool has_prev = false;
     uint32_t prev_obs_step = 0;
     ChunkOut prev;
+    // How often this episode's latest step has been asked for again (ChunkSeed).
+    int64_t asked_step = -1;
+    uint32_t asks_again = 0;
   };
   void SetError(const std::string& robot, const Problem& p, bool bad_input);
   void SetOk(const std::string& robot);
