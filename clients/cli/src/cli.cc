@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <sstream>
@@ -397,14 +398,25 @@ int Cli::Logs(const std::string& job_id) {
 }
 
 int Cli::Watch(const std::string& job_id) {
-  std::mutex mu;
-  std::condition_variable cv;
-  std::deque<jobs::JobStateMsg> updates;
-  wla3::Status sub = transport_->SubscribeJobStates([&](const jobs::JobStateMsg& s) {
-    if (s.job_id != job_id) return;
-    std::lock_guard<std::mutex> lock(mu);
-    updates.push_back(s);
-    cv.notify_all();
+  // The subscription outlives this call (a transport has one, which a later Watch
+  // replaces, and a delivery may be under way when it returns), so its callback owns
+  // everything it touches.
+  struct Inbox {
+    std::mutex mu;
+    std::condition_variable cv;
+    std::deque<jobs::JobStateMsg> updates;
+    std::string job_id;
+  };
+  auto inbox = std::make_shared<Inbox>();
+  inbox->job_id = job_id;
+  std::mutex& mu = inbox->mu;
+  std::condition_variable& cv = inbox->cv;
+  std::deque<jobs::JobStateMsg>& updates = inbox->updates;
+  wla3::Status sub = transport_->SubscribeJobStates([inbox](const jobs::JobStateMsg& s) {
+    if (s.job_id != inbox->job_id) return;
+    std::lock_guard<std::mutex> lock(inbox->mu);
+    inbox->updates.push_back(s);
+    inbox->cv.notify_all();
   });
   if (!sub.ok()) {
     err_ << "wla3: " << sub.message() << "\n";

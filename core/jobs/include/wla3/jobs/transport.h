@@ -67,7 +67,9 @@ class ClientTransport {
   virtual ~ClientTransport() = default;
   // Errors: Unavailable ("no coordinator reachable ..."), Timeout.
   virtual Expected<ControlReplyMsg> Call(const ControlRequestMsg& request, Deadline deadline) = 0;
-  // Every job state (the current one of every job first, then updates). Called once.
+  // Every job state (the current one of every job first, then updates). A later call
+  // replaces the subscription, but a delivery to the earlier callback may still be under
+  // way: a callback must own (or outlive) what it touches.
   virtual Status SubscribeJobStates(std::function<void(const JobStateMsg&)> on_state) = 0;
   // Worker statuses as they change (current ones first). Called at most once.
   virtual Status SubscribeWorkerStatus(std::function<void(const WorkerStatusMsg&)> on_status) = 0;
