@@ -201,6 +201,22 @@ TEST(PolicyEngine, SeedsArePureFunctionsOfTheObservation) {
   EXPECT_EQ(policy.last_seed, s1);
 }
 
+// An observation of simulated scene `scene` at `step`.
+Observation SceneObservation(const std::string& robot, uint64_t seq, const std::string& scene,
+                             uint32_t step) {
+  Observation o = GoodObservation(robot, seq);
+  o.scene_id = scene;
+  o.step = step;
+  return o;
+}
+
+// The seed the engine drew for `obs`.
+uint64_t SeedOf(PolicyEngine& engine, const FnPolicy& policy, const Observation& obs) {
+  engine.Submit(obs, 0);
+  Drain(engine);
+  return policy.last_seed;
+}
+
 TEST(PolicyEngine, ASimulatedEpisodeIsSeededByItsSceneAndStep) {
   // Another robot id, episode id and request number: the same scene and step draw the
   // same noise, so an evaluation repeats whichever robot, rank or run asks.
@@ -209,28 +225,15 @@ TEST(PolicyEngine, ASimulatedEpisodeIsSeededByItsSceneAndStep) {
   EngineOptions o;
   o.seed = 5;
   PolicyEngine engine(policy, o, &sink);
-  Observation a = GoodObservation("a", 1);
-  a.scene_id = "eraser/standard/1000";
-  a.step = 15;
-  engine.Submit(a, 0);
-  Drain(engine);
-  const uint64_t s1 = policy.last_seed;
-  Observation b = GoodObservation("b", 7);
-  b.episode_id = a.episode_id + 1;
-  b.scene_id = a.scene_id;
-  b.step = a.step;
-  engine.Submit(b, 0);
-  Drain(engine);
-  EXPECT_EQ(policy.last_seed, s1);
+  const uint64_t s1 = SeedOf(engine, policy, SceneObservation("a", 1, "eraser/standard/1000", 15));
+  Observation b = SceneObservation("b", 7, "eraser/standard/1000", 15);
+  b.episode_id += 1;
+  EXPECT_EQ(SeedOf(engine, policy, b), s1);
   b.step = 16;
-  engine.Submit(b, 0);
-  Drain(engine);
-  EXPECT_NE(policy.last_seed, s1);
+  EXPECT_NE(SeedOf(engine, policy, b), s1);
   b.step = 15;
   b.scene_id = "eraser/standard/1001";
-  engine.Submit(b, 0);
-  Drain(engine);
-  EXPECT_NE(policy.last_seed, s1);
+  EXPECT_NE(SeedOf(engine, policy, b), s1);
 }
 
 // A simulated robot asking for the same step again (its chunk was refused) draws new
@@ -242,36 +245,20 @@ TEST(PolicyEngine, ASimulatedStepAskedAgainDrawsNewNoise) {
   EngineOptions o;
   o.seed = 5;
   PolicyEngine engine(policy, o, &sink);
-  Observation a = GoodObservation("a", 1);
-  a.scene_id = "eraser/standard/1000";
-  a.step = 15;
   std::set<uint64_t> seeds;
-  for (uint64_t seq = 1; seq <= 3; ++seq) {
-    a.seq = seq;
-    engine.Submit(a, 0);
-    Drain(engine);
-    seeds.insert(policy.last_seed);
-  }
+  for (uint64_t seq = 1; seq <= 3; ++seq)
+    seeds.insert(SeedOf(engine, policy, SceneObservation("a", seq, "eraser/standard/1000", 15)));
   EXPECT_EQ(seeds.size(), 3u);
   // The next step's first ask, then step 15's first ask on another robot: the seeds of
   // a run that never had to ask again.
-  a.seq = 4;
-  a.step = 16;
-  engine.Submit(a, 0);
-  Drain(engine);
-  const uint64_t step16 = policy.last_seed;
+  const uint64_t step16 =
+      SeedOf(engine, policy, SceneObservation("a", 4, "eraser/standard/1000", 16));
   FnPolicy fresh_policy(nullptr);
   PolicyEngine fresh(fresh_policy, o, &sink);
-  Observation b = GoodObservation("b", 1);
-  b.scene_id = a.scene_id;
-  b.step = 16;
-  fresh.Submit(b, 0);
-  Drain(fresh);
-  EXPECT_EQ(fresh_policy.last_seed, step16);
-  b.step = 15;
-  fresh.Submit(b, 0);
-  Drain(fresh);
-  EXPECT_TRUE(seeds.count(fresh_policy.last_seed));
+  EXPECT_EQ(SeedOf(fresh, fresh_policy, SceneObservation("b", 1, "eraser/standard/1000", 16)),
+            step16);
+  EXPECT_TRUE(seeds.count(
+      SeedOf(fresh, fresh_policy, SceneObservation("b", 2, "eraser/standard/1000", 15))));
 }
 
 TEST(PolicyEngine, RealTimeChunkingGuidesTheNextChunkOfAnEpisode) {
