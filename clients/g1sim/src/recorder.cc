@@ -59,7 +59,8 @@ Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& o, data::Episode
     cams = {umi_cam};
   const bool depth = o.render.depth && o.family == Family::kG1;
 
-  data::Array<float> joint, effector, lift, head, end_pos, end_quat, act_joint, act_eff, stamp;
+  data::Array<float> joint, effector, lift, head, end_pos, end_quat, act_joint, act_eff, stamp,
+      object;
   std::vector<uint8_t> labels;
   std::map<std::string, data::Array<uint8_t>> images;
   std::map<std::string, data::Array<uint16_t>> depths;
@@ -80,6 +81,8 @@ Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& o, data::Episode
       const NativeVector s = sim->State();
       const auto extra = sim->ExtraState();
       Push(&stamp, {t * sim->control_dt()});
+      const Vec3 obj = sim->ObjectPos();
+      Push(&object, {obj[0], obj[1], obj[2]});
       labels.push_back(static_cast<uint8_t>(step.label));
       if (o.family == Family::kG1) {
         for (int i = 0; i < 14; ++i) joint.data.push_back(static_cast<float>(s[i]));
@@ -135,6 +138,7 @@ Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& o, data::Episode
     ep.arrays[key] = std::move(arr);
   };
   put(data::kTimestamp, stamp, {});
+  put(data::kObjectPosition, object, {3});
   if (o.family == Family::kG1) {
     put(data::kStateJointPosition, joint, {14});
     put(data::kStateEffectorPosition, effector, {2});

@@ -4,10 +4,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <deque>
 #include <iomanip>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <sstream>
@@ -114,6 +116,19 @@ dds::TopicQos ResultQos() {
 // The expert only reacts to results of live episodes; it does not want a robot's history.
 dds::TopicQos LiveResultQos() {
   return {.reliable = true, .transient_local = false, .history_depth = 16};
+}
+
+// Lowers e->reach_error_m to the distance of the nearer hand from the object now.
+void ObserveReach(const Sim& sim, RobotEpisode* e) {
+  const Vec3 o = sim.ObjectPos();
+  for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+    Vec3 p;
+    Quat q;
+    sim.EndPose(arm, &p, &q);
+    const double d = std::sqrt((p[0] - o[0]) * (p[0] - o[0]) + (p[1] - o[1]) * (p[1] - o[1]) +
+                               (p[2] - o[2]) * (p[2] - o[2]));
+    if (d < e->reach_error_m) e->reach_error_m = d, e->reach_arm = arm;
+  }
 }
 
 }  // namespace
@@ -272,8 +287,9 @@ class Robot {
           std::cout << "episode robot " << o_.robot_id << " task " << TaskName(t) << " setting "
                     << SettingName(s) << " seed " << e.seed << " success " << (e.success ? 1 : 0)
                     << " steps " << e.steps << " reason " << e.reason << " grasp_step "
-                    << e.grasp_step << " state_hash " << std::hex << e.state_hash << std::dec
-                    << std::endl;
+                    << e.grasp_step << " reach_m " << e.reach_error_m << " reach_arm "
+                    << ArmName(e.reach_arm) << " scene_arm " << ArmName(e.scene_arm)
+                    << " state_hash " << std::hex << e.state_hash << std::dec << std::endl;
           report.episodes.push_back(e);
         }
     counters_.inbox_overflow = inbox_.overflow();
@@ -431,6 +447,9 @@ class Robot {
     WLA3_ASSIGN_OR_RETURN(auto sim,
                           Sim::Create(MakeScene(e->task, e->setting, Family::kG1, e->seed), so));
     Settle(*sim);
+    e->scene_arm = sim->scene().arm;
+    e->reach_error_m = std::numeric_limits<double>::infinity();
+    ObserveReach(*sim, e);
     WLA3_ASSIGN_OR_RETURN(auto renderer, Renderer::Create(*sim, o_.render));
     WLA3_ASSIGN_OR_RETURN(auto blend, MakeBlendRule(o_.blend));
     ActionQueue queue(kNativeDim, std::move(blend));
@@ -519,6 +538,7 @@ class Robot {
       ++t;
       if (e->grasp_step < 0 && (sim->Grasped(Arm::kLeft) || sim->Grasped(Arm::kRight)))
         e->grasp_step = static_cast<int>(t);
+      if (e->grasp_step < 0) ObserveReach(*sim, e);
       if (success.Observe(sim->TaskSuccess())) {
         e->success = true;
         e->reason = "success";

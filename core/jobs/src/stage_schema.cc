@@ -308,6 +308,9 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
                         "EMA factor rho of the branch-loss normalisers."),
                   Float("lambda_lat", 1.0, 0.0, 1e6, "", "Weight of the normalised latent branch."),
                   Float("lambda_rob", 1.0, 0.0, 1e6, "", "Weight of the normalised robot branch."),
+                  Float("lambda_obj", 1.0, 0.0, 1e6, "",
+                        "Weight of the normalised object-position branch (models with "
+                        "locate_object; others have none)."),
                   Text("family_weights", "",
                        "Share of each batch per embodiment family, as g1=W,human=W,umi=W "
                        "(unnamed families 0; shares are W over the sum of the families with "
@@ -366,6 +369,11 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
            "chunk is requested at, standardised by the statistics of those changes; gripper "
            "widths stay absolute (docs/gpm.md). gpm_post and the policy service take it "
            "from the checkpoint."),
+      Flag("locate_object", false,
+           "Train an auxiliary head that regresses the object's world position from the "
+           "VLM's head keypoint token (branch obj, weight lambda_obj), on recordings that "
+           "carry object/position; needs keypoints > 0. The policy never reads the head "
+           "(docs/gpm.md). gpm_post takes it from the checkpoint."),
   };
   policy(&m);
   append(&m, training(300, 2000, 16, 32, 1e-3));

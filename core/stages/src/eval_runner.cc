@@ -201,7 +201,8 @@ json EpisodesJson(const std::vector<EvalEpisode>& episodes) {
                     {"steps", e.steps},
                     {"reason", e.reason},
                     {"fit", e.fit},
-                    {"grasp_step", e.grasp_step}});
+                    {"grasp_step", e.grasp_step},
+                    {"reach_m", e.reach_m}});
   }
   return rows;
 }
@@ -212,7 +213,7 @@ std::vector<EvalEpisode> EpisodesFromJson(const json& episodes) {
   for (const json& e : episodes) {
     out.push_back({e.value("task", ""), e.value("setting", ""), e.value("seed", uint64_t{0}),
                    e.value("success", false), e.value("steps", 0), e.value("reason", ""),
-                   e.value("fit", false), e.value("grasp_step", -1)});
+                   e.value("fit", false), e.value("grasp_step", -1), e.value("reach_m", -1.0)});
   }
   return out;
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <iomanip>
 #include <map>
@@ -68,6 +69,7 @@ bool ParseEpisodeLine(const std::string& line, EvalEpisode* e) {
     e->steps = std::stoi(kv["steps"]);
     e->reason = kv["reason"];
     e->grasp_step = kv.count("grasp_step") ? std::stoi(kv["grasp_step"]) : -1;
+    e->reach_m = kv.count("reach_m") ? std::stod(kv["reach_m"]) : -1;
   } catch (...) {
     return false;
   }
@@ -109,6 +111,14 @@ EvalSummary SummariseEval(const std::vector<EvalEpisode>& episodes) {
     s.successes += e.success;
     s.grasped += e.grasp_step >= 0;
     s.failed_after_grasp += e.grasp_step >= 0 && !e.success;
+  }
+  std::vector<double> misses;
+  for (const auto& e : episodes)
+    if (!e.success && e.grasp_step < 0 && e.reach_m >= 0) misses.push_back(e.reach_m);
+  if (!misses.empty()) {
+    std::sort(misses.begin(), misses.end());
+    const size_t h = misses.size() / 2;
+    s.never_held_median_reach_m = misses.size() % 2 ? misses[h] : 0.5 * (misses[h - 1] + misses[h]);
   }
   s.cell_rate.assign(s.tasks.size(), std::vector<double>(s.settings.size(), -1));
   s.task_rate.assign(s.tasks.size(), 0);
@@ -155,7 +165,13 @@ std::string EvalMarkdown(const EvalSummary& s) {
   const int failures = s.episodes - s.successes;
   m << "\nA hand held the object in " << s.grasped << " of " << s.episodes << " episodes; of the "
     << failures << " failures, " << failures - s.failed_after_grasp << " never held it and "
-    << s.failed_after_grasp << " held it and still failed.\n";
+    << s.failed_after_grasp << " held it and still failed.";
+  if (s.never_held_median_reach_m >= 0) {
+    char cm[32];
+    std::snprintf(cm, sizeof cm, "%.1f", 100 * s.never_held_median_reach_m);
+    m << " Those that never held it came within a median " << cm << " cm of the object's centre.";
+  }
+  m << "\n";
   return m.str();
 }
 
@@ -362,6 +378,7 @@ class EvalStage final : public Stage {
                    {"successes", s.successes},
                    {"grasped", s.grasped},
                    {"failed_after_grasp", s.failed_after_grasp},
+                   {"never_held_median_reach_m", s.never_held_median_reach_m},
                    {"macro", s.macro},
                    // Chunks the policy service refused to publish (output checks), over
                    // every rank; null when a service did not say.
@@ -392,6 +409,7 @@ class EvalStage final : public Stage {
                        {"successes", f.successes},
                        {"grasped", f.grasped},
                        {"failed_after_grasp", f.failed_after_grasp},
+                       {"never_held_median_reach_m", f.never_held_median_reach_m},
                        {"macro", f.macro},
                        {"per_task", fit_task}};
       std::ostringstream fm;

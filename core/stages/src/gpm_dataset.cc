@@ -85,6 +85,12 @@ Expected<gpm::PolicyEpisode> ReadPolicyEpisode(const std::string& path, int imag
     WLA3_RETURN_IF_ERROR(PutColumns(p, ep.steps, 3, 1, ds, &ep.state, path + " tool position"));
     WLA3_RETURN_IF_ERROR(PutColumns(o, ep.steps, 4, 4, ds, &ep.state, path + " tool orientation"));
   }
+  if (r.Has(data::kObjectPosition)) {
+    WLA3_ASSIGN_OR_RETURN(data::Array<float> o, r.ReadFloat(data::kObjectPosition));
+    ep.object_position.assign(static_cast<size_t>(ep.steps * 3), 0.0f);
+    WLA3_RETURN_IF_ERROR(
+        PutColumns(o, ep.steps, 3, 0, 3, &ep.object_position, path + " object position"));
+  }
   gpm::DeriveInterfaces(&ep);
   return ep;
 }

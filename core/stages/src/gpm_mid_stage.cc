@@ -47,6 +47,7 @@ class GpmMidStage final : public Stage {
     o.patch = so.GetInt("patch");
     o.stem_stride = so.GetInt("stem_stride");
     o.relative_actions = so.GetBool("relative_actions");
+    o.locate_object = so.GetBool("locate_object");
     Expected<models::FrameCrop> crop = models::FrameCrop::Parse(so.GetString("head_crop"));
     if (!crop.ok()) return crop.status().WithContext("gpm_mid option head_crop");
     o.head_crop = *crop;
@@ -113,13 +114,14 @@ class GpmMidStage final : public Stage {
     GpmTrainModel trainer(&*train, &model, &arena, ctx.attempt.seed, global_batch, sampling);
     StageTraining t;
     t.name = "gpm_mid";
-    t.branch_names = {"lat", "rob", "sem"};
+    t.branch_names = {"lat", "rob", "sem", "obj"};
     t.branch_weights = {static_cast<float>(so.GetFloat("lambda_lat")),
                         static_cast<float>(so.GetFloat("lambda_rob")),
-                        static_cast<float>(so.GetFloat("lambda_sem"))};
-    // The EMA normalises the flow-matching branches only: L_sem enters plain (paper
-    // 3.2: L = lambda_lat L~_lat + lambda_rob L~_rob + lambda_sem L_sem).
-    t.branch_normalise = {true, true, false};
+                        static_cast<float>(so.GetFloat("lambda_sem")),
+                        static_cast<float>(so.GetFloat("lambda_obj"))};
+    // The EMA normalises the flow-matching branches and the object regression: L_sem
+    // enters plain (paper 3.2: L = lambda_lat L~_lat + lambda_rob L~_rob + lambda_sem L_sem).
+    t.branch_normalise = {true, true, false, true};
     t.total_steps = so.GetInt("steps");
     t.model_config = config;
     t.arena = &arena;

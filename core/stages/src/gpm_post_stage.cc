@@ -83,12 +83,12 @@ class GpmPostStage final : public Stage {
     GpmTrainModel trainer(&*train, &model, &arena, ctx.attempt.seed, global_batch, sampling);
     StageTraining t;
     t.name = "gpm_post";
-    t.branch_names = {"lat", "rob", "sem"};
+    t.branch_names = {"lat", "rob", "sem", "obj"};
     t.branch_weights = {static_cast<float>(so.GetFloat("lambda_lat")),
-                        static_cast<float>(so.GetFloat("lambda_rob")), 0.0f};
-    // As in gpm_mid, the EMA normalises the flow-matching branches only (L_sem has no
-    // target and weight 0 here).
-    t.branch_normalise = {true, true, false};
+                        static_cast<float>(so.GetFloat("lambda_rob")), 0.0f,
+                        static_cast<float>(so.GetFloat("lambda_obj"))};
+    // As in gpm_mid (L_sem has no target and weight 0 here).
+    t.branch_normalise = {true, true, false, true};
     t.total_steps = so.GetInt("steps");
     t.model_config = config;
     t.arena = &arena;
@@ -99,6 +99,7 @@ class GpmPostStage final : public Stage {
         << ", \"episodes\": " << train->size()
         << ", \"loss_lat\": " << JsonValue(r.result.branch_loss[gpm::kBranchLatent])
         << ", \"loss_rob\": " << JsonValue(r.result.branch_loss[gpm::kBranchRobot])
+        << ", \"loss_obj\": " << JsonValue(r.result.branch_loss[gpm::kBranchObject])
         << ", \"param_hash\": \"" << Hex64(r.result.param_hash)
         << "\", \"samples_per_s\": " << r.result.samples_per_s;
     if (ctx.attempt.rank == 0 && dopt.test_seed_mod > 0) {

@@ -37,6 +37,11 @@ for f in a.log b.log; do
   grep "^episode robot" $f | awk '{ g = -1; for (i = 1; i < NF; ++i) { if ($i == "steps") s = $(i + 1);
       if ($i == "grasp_step") g = $(i + 1) } if (g < 1 || g > s) bad = 1 } END { exit bad }' ||
     fail "$f: an episode reports no grasp step within it"
+  # The expert's hand reaches the object: within 5 cm of its centre (the book is grasped
+  # 4.5 cm above it, every other object within a few millimetres).
+  grep "^episode robot" $f | awk '{ r = 1; for (i = 1; i < NF; ++i) if ($i == "reach_m") r = $(i + 1);
+      if (!(r >= 0 && r < 0.05)) bad = 1 } END { exit bad }' ||
+    fail "$f: an expert episode reports no reach within 5 cm of the object"
 done
 # Both robots share the chunk topic: each saw (and ignored) the other's chunks.
 [[ $(count other_robot a.log) -gt 0 && $(count other_robot b.log) -gt 0 ]] ||

@@ -52,11 +52,33 @@ TEST(EvalSummary, RatesPerTaskPerSettingAndTheMacroAverageOverTasks) {
       << md;
 }
 
+TEST(EvalSummary, TheMissOfFailuresThatNeverHeldTheObjectIsTheirMedianReach) {
+  auto episode = [](bool ok, int grasp, double reach) {
+    EvalEpisode e{"trash", "standard", 0, ok, 10, "", false, grasp};
+    e.reach_m = reach;
+    return e;
+  };
+  // Only failures that never held the object count: not the success, not the failure
+  // that held it, not the episode whose simulator did not report a reach.
+  EvalSummary s =
+      SummariseEval({episode(true, -1, 0.30), episode(false, 40, 0.20), episode(false, -1, 0.08),
+                     episode(false, -1, 0.02), episode(false, -1, 0.05), episode(false, -1, -1)});
+  EXPECT_DOUBLE_EQ(s.never_held_median_reach_m, 0.05);
+  EXPECT_NE(EvalMarkdown(s).find("came within a median 5.0 cm of the object's centre"),
+            std::string::npos)
+      << EvalMarkdown(s);
+  s = SummariseEval({episode(false, -1, 0.02), episode(false, -1, 0.06)});
+  EXPECT_DOUBLE_EQ(s.never_held_median_reach_m, 0.04);  // an even count: the middle two
+  s = SummariseEval({episode(true, 50, 0.01)});
+  EXPECT_EQ(s.never_held_median_reach_m, -1);
+  EXPECT_EQ(EvalMarkdown(s).find("came within"), std::string::npos);
+}
+
 TEST(EvalSummary, ParsesTheSimulatorsEpisodeLines) {
   EvalEpisode e;
   ASSERT_TRUE(ParseEpisodeLine(
       "episode robot r1 task pencil_case setting background seed 1003 success 1 steps 212 "
-      "reason success grasp_step 88 state_hash 3fa2",
+      "reason success grasp_step 88 reach_m 0.0123 reach_arm left scene_arm left state_hash 3fa2",
       &e));
   EXPECT_EQ(e.task, "pencil_case");
   EXPECT_EQ(e.setting, "background");
@@ -64,10 +86,12 @@ TEST(EvalSummary, ParsesTheSimulatorsEpisodeLines) {
   EXPECT_TRUE(e.success);
   EXPECT_EQ(e.steps, 212);
   EXPECT_EQ(e.grasp_step, 88);
+  EXPECT_DOUBLE_EQ(e.reach_m, 0.0123);
   ASSERT_TRUE(ParseEpisodeLine(
       "episode robot r1 task book setting standard seed 4 success 0 steps 9 reason step_limit",
       &e));
   EXPECT_EQ(e.grasp_step, -1);  // a simulator that does not say
+  EXPECT_EQ(e.reach_m, -1);
   EXPECT_FALSE(ParseEpisodeLine("episode robot r1 task eraser", &e));
   EXPECT_FALSE(
       ParseEpisodeLine("result robot r1 task eraser setting a seed 1 success 1 steps 2 "

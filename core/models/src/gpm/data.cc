@@ -120,6 +120,15 @@ void SetStatistics(const std::vector<PolicyEpisode>& episodes, GpmModel* model) 
   std::vector<float> mean, sd;
   LatentMoments(episodes, &mean, &sd);
   model->SetLatentStatistics(mean.data(), sd.data());
+  if (o.locate_object) {
+    Moments obj(3);
+    for (const PolicyEpisode& ep : episodes) {
+      if (ep.object_position.empty()) continue;
+      for (int t = 0; t < ep.steps; ++t) obj.Add(ep.object_position.data() + t * 3, 3);
+    }
+    obj.Finish(3, &mean, &sd);
+    model->SetObjectStatistics(mean.data(), sd.data());
+  }
 }
 
 void SetLatentStatistics(const std::vector<PolicyEpisode>& episodes, lacwm::LacwmModel* model) {
@@ -201,6 +210,16 @@ void FillGpmSample(const GpmModel& model, const Tokenizer& tok, const PolicyEpis
   b->sla_mask[static_cast<size_t>(i)] = has_c ? 1.0f : 0.0f;
   for (int64_t j = 0; j < o.sla_dim; ++j) {
     c[j] = has_c ? ep.c_seg[static_cast<size_t>(t * o.sla_dim + j)] : 0.0f;
+  }
+  if (o.locate_object) {
+    const bool has_o = !ep.object_position.empty();
+    b->object_mask[static_cast<size_t>(i)] = has_o ? 1.0f : 0.0f;
+    const float* om = model.object_mean();
+    const float* os = model.object_std();
+    for (int j = 0; j < 3; ++j) {
+      b->object_position[static_cast<size_t>(i * 3 + j)] =
+          has_o ? (ep.object_position[static_cast<size_t>(t * 3 + j)] - om[j]) / os[j] : 0.0f;
+    }
   }
   b->tau[static_cast<size_t>(i)] = tensor::CounterUniform(seed ^ 0x746175ULL, 0);
   const int64_t nw = kChunkSteps * o.chunk_width();

@@ -100,6 +100,8 @@ Status GpmOptions::Validate() const {
   if (stem_stride != 1 && stem_stride != 2) return fail("stem_stride must be 1 or 2");
   if (keypoints > 0 && image_size < 4 * stem_stride)
     return fail("keypoints need image_size >= 4 * stem_stride");
+  if (locate_object && keypoints == 0)
+    return fail("locate_object reads the head camera's keypoint token: set keypoints > 0");
   if (dim < 1 || num_heads < 1 || dim % num_heads != 0) return fail("dim % num_heads != 0");
   if (expert_dim < 1 || expert_dim % num_heads != 0) return fail("expert_dim % num_heads != 0");
   if (vlm_layers < 1 || expert_layers < 1) return fail("layers must be >= 1");
@@ -130,6 +132,7 @@ std::string GpmOptions::ConfigString() const {
   if (keypoints > 0) s << " keypoints=" << keypoints;
   if (keypoints > 0 && stem_stride != 1) s << " stem_stride=" << stem_stride;
   if (relative_actions) s << " relative_actions=1";
+  if (locate_object) s << " locate_object=1";
   if (!head_crop.IsWhole()) s << " head_crop=" << head_crop.ToString();
   if (HasWorldModel()) s << " || " << world_model.ConfigString();
   return s.str();
@@ -166,6 +169,8 @@ Expected<GpmOptions> GpmOptions::FromConfigString(const std::string& config) {
         o.stem_stride = std::stoll(v);
       else if (k == "relative_actions")
         o.relative_actions = std::stoll(v) != 0;
+      else if (k == "locate_object")
+        o.locate_object = std::stoll(v) != 0;
       else if (k == "head_crop") {
         WLA3_ASSIGN_OR_RETURN(o.head_crop, FrameCrop::Parse(v));
       } else if (k == "dim")
@@ -215,6 +220,10 @@ GpmBatch::GpmBatch(const GpmOptions& o, int64_t n_) : n(n_) {
   action_mask.assign(nn * kChunkSteps * kActionDim, 0.0f);
   c_seg.assign(nn * static_cast<size_t>(o.sla_dim), 0.0f);
   sla_mask.assign(nn, 0.0f);
+  if (o.locate_object) {
+    object_position.assign(nn * 3, 0.0f);
+    object_mask.assign(nn, 0.0f);
+  }
   tau.assign(nn, 0.5f);
   noise.assign(nn * kChunkSteps * static_cast<size_t>(o.chunk_width()), 0.0f);
 }
@@ -255,6 +264,7 @@ GpmModel::GpmModel(nn::ParameterArena& arena, const GpmOptions& o) : options_(o)
     q_sem_ = arena.Add("gpm.sem.query", {1, D}, nn::Init::Normal(0.0f, 0.02f));
     sem_head_ = nn::Linear(arena, "gpm.sem.head", D, o.sla_dim);
   }
+  if (o.locate_object) object_head_ = nn::Linear(arena, "gpm.locate.head", D, 3);
   if (o.HasWorldModel()) {
     wm_proj_ = nn::Linear(arena, "gpm.wm.proj", o.world_model.dim, D);
     wm_norm_ = nn::LayerNorm(arena, "gpm.wm.norm", D);
@@ -281,6 +291,10 @@ GpmModel::GpmModel(nn::ParameterArena& arena, const GpmOptions& o) : options_(o)
       arena.Add("gpm.norm.action_std", {kNumEmbodiments, kActionDim}, nn::Init::Ones(), false);
   latent_mean_ = arena.Add("gpm.norm.latent_mean", {1, kLatentDim}, nn::Init::Zeros(), false);
   latent_std_ = arena.Add("gpm.norm.latent_std", {1, kLatentDim}, nn::Init::Ones(), false);
+  if (o.locate_object) {
+    object_mean_ = arena.Add("gpm.norm.object_mean", {1, 3}, nn::Init::Zeros(), false);
+    object_std_ = arena.Add("gpm.norm.object_std", {1, 3}, nn::Init::Ones(), false);
+  }
   arena.SetFrozen("gpm.norm.");
   // LAC-WM is trained in its own stage and frozen here (paper §3.2).
   if (o.HasWorldModel()) arena.SetFrozen("lacwm.");
@@ -300,6 +314,8 @@ const float* GpmModel::action_mean(int e) const { return Row(action_mean_, e); }
 const float* GpmModel::action_std(int e) const { return Row(action_std_, e); }
 const float* GpmModel::latent_mean() const { return Row(latent_mean_, 0); }
 const float* GpmModel::latent_std() const { return Row(latent_std_, 0); }
+const float* GpmModel::object_mean() const { return Row(object_mean_, 0); }
+const float* GpmModel::object_std() const { return Row(object_std_, 0); }
 
 namespace {
 void CopyStats(float* m, float* s, const float* mean, const float* std, int n) {
@@ -319,6 +335,9 @@ void GpmModel::SetActionStatistics(int e, const float* mean, const float* std) {
 }
 void GpmModel::SetLatentStatistics(const float* mean, const float* std) {
   CopyStats(Row(latent_mean_, 0), Row(latent_std_, 0), mean, std, kLatentDim);
+}
+void GpmModel::SetObjectStatistics(const float* mean, const float* std) {
+  CopyStats(Row(object_mean_, 0), Row(object_std_, 0), mean, std, 3);
 }
 
 GpmModel::Context GpmModel::Encode(const GpmBatch& b) const {
@@ -367,6 +386,12 @@ GpmModel::Context GpmModel::Encode(const GpmBatch& b) const {
   Context ctx;
   if (sem)
     ctx.c_hat = tensor::Reshape(sem_head_.Forward(tensor::Slice(h, 1, L - 1, 1)), {n, o.sla_dim});
+  if (o.locate_object) {
+    // The head camera's (slot 0) keypoint token follows every slot's patches.
+    const int64_t head_keypoint = kNumCameraSlots * P;
+    ctx.object_hat =
+        tensor::Reshape(object_head_.Forward(tensor::Slice(h, 1, head_keypoint, 1)), {n, 3});
+  }
   std::vector<Tensor> ctx_parts = {h};
   std::vector<Tensor> keep_parts = {vlm_keep};
   if (wm_) {
@@ -431,6 +456,7 @@ GpmForward GpmModel::Forward(const GpmBatch& b) const {
   f.v_star = tensor::Sub(target, eps).Detach();
   f.v_hat = Velocity(ctx, x.Detach(), b.tau);
   f.c_hat = ctx.c_hat;
+  f.object_hat = ctx.object_hat;
   return f;
 }
 
@@ -637,6 +663,12 @@ GpmLossSums GpmLosses(const GpmOptions& o, const GpmBatch& b, const GpmForward& 
     Tensor c = Tensor::FromVector({n, o.sla_dim}, b.c_seg);
     l.branch[kBranchSemantic].numerator = tensor::MaskedSquaredErrorSum(f.c_hat, c, mask);
     l.branch[kBranchSemantic].count = tensor::MaskCount(mask, {n, 1});
+  }
+  if (o.locate_object) {
+    Tensor mask = Tensor::FromVector({n, 1}, b.object_mask);
+    Tensor target = Tensor::FromVector({n, 3}, b.object_position);
+    l.branch[kBranchObject].numerator = tensor::MaskedSquaredErrorSum(f.object_hat, target, mask);
+    l.branch[kBranchObject].count = tensor::MaskCount(mask, {n, 3});
   }
   return l;
 }

@@ -58,6 +58,15 @@ TEST_P(ExpertEpisode, SucceedsAndLabelsEveryPrimitive) {
   for (int p = 0; p < kNumPrimitives; ++p) EXPECT_GT(seen[p], 0) << PrimitiveNames()[p];
   EXPECT_EQ(ep.images.size(), 3u);
   EXPECT_EQ(ep.arrays.at(data::kStateJointPosition).dims[0], static_cast<size_t>(r->steps));
+  // Where the object is at every step: still on the table at the start, on its target
+  // at the end (a training target; docs/data-format.md).
+  const data::Array<float>& obj = ep.arrays.at(data::kObjectPosition);
+  ASSERT_EQ(obj.dims, (std::vector<size_t>{static_cast<size_t>(r->steps), 3}));
+  const SceneSpec scene = MakeScene(o.task, o.setting, o.family, o.seed);
+  for (int j = 0; j < 2; ++j) {
+    EXPECT_NEAR(obj.data[j], scene.object_pos[j], 0.01) << "start, axis " << j;
+    EXPECT_NEAR(obj.data[obj.data.size() - 3 + j], scene.target_pos[j], 0.05) << "end, axis " << j;
+  }
 }
 INSTANTIATE_TEST_SUITE_P(Tasks, ExpertEpisode,
                          ::testing::Values(Task::kPencilCase, Task::kBook, Task::kTrash));

@@ -119,6 +119,14 @@ struct RobotEpisode {
   // The first step after which either hand held the object, -1 if none did: tells a
   // failure that never reached the object from one that lost it on the way.
   int grasp_step = -1;
+  // How close a hand came to the object before the first grasp (the whole episode when
+  // none): the smallest distance in metres between either hand's tool centre point and
+  // the object's centre, and the arm that came closest. A failure that missed by a
+  // centimetre is imprecise; one that missed by ten did not find the object. The
+  // expert's own reaches end within a few millimetres.
+  double reach_error_m = 0;
+  Arm reach_arm = Arm::kLeft;
+  Arm scene_arm = Arm::kLeft;  // the arm the scene's expert uses
   // Hash64 of the robot's native state (bytes of the doubles) when the episode ended: two
   // runs that executed the same actions report the same value.
   uint64_t state_hash = 0;

@@ -40,6 +40,9 @@ inline constexpr const char* kStateLiftPosition = "state/lift/position";        
 inline constexpr const char* kStateHeadPosition = "state/head/position";            // T×2 rad
 inline constexpr const char* kActionJointPosition = "action/joint/position";        // T×14 rad
 inline constexpr const char* kActionEffectorPosition = "action/effector/position";  // T×2 m
+// The manipulated object's centre in the world frame, as the simulator knows it: a
+// training-only target (GPM `locate_object`), never a policy input. Optional.
+inline constexpr const char* kObjectPosition = "object/position";                   // T×3 m
 inline constexpr const char* kTimestamp = "timestamp";                              // T s
 inline constexpr const char* kPrimitiveLabel = "primitive/label";                   // T uint8
 inline constexpr const char* kImagesGroup = "observations/images";  // /<camera>: T×H×W×3

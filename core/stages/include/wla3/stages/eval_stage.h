@@ -50,6 +50,9 @@ struct EvalEpisode {
   std::string reason;
   bool fit = false;  // run on a training seed (fit_episodes), not an unseen one
   int grasp_step = -1;  // first step the object was held; -1 never (or not reported)
+  // How near a hand came to the object's centre before the first grasp, in metres
+  // (RobotEpisode::reach_error_m); -1 when not reported.
+  double reach_m = -1;
 };
 
 // Per-task, per-setting and macro success rates in [0, 1] from episodes of any ranks.
@@ -62,13 +65,16 @@ struct EvalSummary {
   // Episodes in which a hand held the object at some step, and failures among them:
   // failures - failed_after_grasp never got hold of the object.
   int grasped = 0, failed_after_grasp = 0;
+  // Median reach_m of the failures that never held the object (-1: none reported): a
+  // few centimetres is an imprecise reach, ten a policy that did not find the object.
+  double never_held_median_reach_m = -1;
 };
 EvalSummary SummariseEval(const std::vector<EvalEpisode>& episodes);
 std::string EvalMarkdown(const EvalSummary& s);
 // A PNG bar chart (self-contained encoder). Errors: IoError.
 Status WriteEvalChart(const EvalSummary& s, const std::string& path);
 // Parses one "episode robot .. task T setting S seed K success B steps N reason R
-// [grasp_step G]" line printed by wla3-g1sim run. False when the line is not one.
+// [grasp_step G] [reach_m D]" line printed by wla3-g1sim run. False when the line is not one.
 bool ParseEpisodeLine(const std::string& line, EvalEpisode* e);
 // The chunks a policy service refused (its output checks), from the "wla3-policy
 // stopped: ... rejected N ..." line it prints on exit; -1 without that line.

@@ -133,7 +133,7 @@ TEST(GpmLosses, MaskedBranchSumsMatchHandComputedValues) {
     for (size_t i = 0; i < c_hat.size(); ++i) c_hat[i] = 0.1f * float(i);
     GpmForward f{Tensor::FromVector({n, kChunkSteps, 64}, hat),
                  Tensor::FromVector({n, kChunkSteps, 64}, star),
-                 Tensor::FromVector({n, o.sla_dim}, c_hat)};
+                 Tensor::FromVector({n, o.sla_dim}, c_hat), Tensor()};
     GpmLossSums l = GpmLosses(o, b, f);
     double lat = 0, lat_count = 0, rob = 0, rob_count = 0, sem = 0, sem_count = 0;
     for (int64_t i = 0; i < n; ++i) {
@@ -385,6 +385,89 @@ TEST(GpmModel, KeypointStemAddsOneTokenPerCameraThatLearnsFromTheFrames) {
   EXPECT_GT(max_change(0, 0), 1e-3f);
 }
 
+// locate_object: an auxiliary regression of the object's position that trains the visual
+// path and that the policy never reads.
+TEST(GpmModel, LocateObjectRegressesTheObjectFromTheHeadKeypointTokenOnly) {
+  GpmOptions o = Tiny(Variant::kBaseline, Phase::kMid);
+  o.locate_object = true;
+  EXPECT_FALSE(o.Validate().ok());  // it reads the keypoint token: no stem, no head
+  o.keypoints = 4;
+  ASSERT_TRUE(o.Validate().ok()) << o.Validate().ToString();
+  Expected<GpmOptions> back = GpmOptions::FromConfigString(o.ConfigString());
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_TRUE(back->locate_object);
+  GpmOptions off = o;
+  off.locate_object = false;
+  EXPECT_EQ(std::string::npos, off.ConfigString().find("locate_object"));  // old configs stay
+
+  nn::ParameterArena arena(6);
+  GpmModel model(arena, o);
+  ASSERT_GE(arena.Find("gpm.locate.head.weight"), 0);
+  ASSERT_GE(arena.Find("gpm.norm.object_mean"), 0);
+  {
+    nn::ParameterArena plain_arena(6);
+    GpmModel plain(plain_arena, off);
+    EXPECT_LT(plain_arena.Find("gpm.locate.head.weight"), 0);
+    EXPECT_LT(plain_arena.Find("gpm.norm.object_mean"), 0);
+  }
+  PolicyEpisode seen = MakeEpisode("agibot_g1", 10, 7, 8);
+  for (int t = 0; t < seen.steps; ++t)
+    seen.object_position.insert(seen.object_position.end(), {0.4f + 0.01f * t, -0.1f, 0.8f});
+  const PolicyEpisode unseen = MakeEpisode("agibot_g1", 10, 9, 8);  // recorded without it
+  SetStatistics({seen, unseen}, &model);
+  EXPECT_NEAR(model.object_mean()[0], 0.445f, 1e-5f);  // over the steps that have it
+  EXPECT_NEAR(model.object_mean()[2], 0.8f, 1e-5f);
+  EXPECT_NEAR(model.object_std()[0], 0.01f * std::sqrt(8.25f), 1e-5f);
+  EXPECT_FLOAT_EQ(model.object_std()[1], 1e-3f);  // a constant coordinate: the floor
+
+  Tokenizer tok = Tokenizer::Parse(o.vocabulary).value();
+  GpmBatch b(o, 2);
+  FillGpmSample(model, tok, seen, 9, 1, &b, 0);
+  FillGpmSample(model, tok, unseen, 3, 2, &b, 1);
+  EXPECT_EQ(1.0f, b.object_mask[0]);
+  EXPECT_EQ(0.0f, b.object_mask[1]);
+  EXPECT_NEAR(b.object_position[0], (0.49f - 0.445f) / model.object_std()[0], 1e-4f);
+
+  arena.ZeroGrad();
+  GpmForward f;
+  GpmLossSums l;
+  {
+    tensor::Tape tape;
+    f = model.Forward(b);
+    l = GpmLosses(o, b, f);
+    ASSERT_TRUE(l.branch[kBranchObject].numerator.defined());
+    tape.Backward(l.branch[kBranchObject].numerator);
+  }
+  EXPECT_EQ(3.0, l.branch[kBranchObject].count);  // the one sample that has a target
+  const std::vector<float> hat = f.object_hat.ToVector();
+  ASSERT_EQ(6u, hat.size());
+  double want = 0;
+  for (int j = 0; j < 3; ++j) want += std::pow(hat[j] - b.object_position[j], 2);
+  EXPECT_NEAR(want, l.branch[kBranchObject].numerator.item(), 1e-4 * (1 + want));
+  auto grad_of = [&](const char* name) {
+    const nn::ParamInfo& p = arena.info(arena.Find(name));
+    double g = 0;
+    for (size_t i = 0; i < p.size; ++i) g += std::fabs(arena.grads()[p.offset + i]);
+    return g;
+  };
+  EXPECT_GT(grad_of("gpm.vlm.keypoints.0.conv.0.weight"), 0.0) << "the head camera's stem";
+  EXPECT_GT(grad_of("gpm.locate.head.weight"), 0.0);
+  EXPECT_EQ(grad_of("gpm.expert.out.weight"), 0.0) << "the action expert is not the target";
+
+  // The chunk does not depend on the head's weights.
+  tensor::NoGradGuard no_grad;
+  const std::vector<float> before = model.Forward(b).v_hat.ToVector();
+  const nn::ParamInfo& head = arena.info(arena.Find("gpm.locate.head.weight"));
+  for (size_t i = 0; i < head.size; ++i) arena.data()[head.offset + i] += 0.1f * float(i % 7);
+  const std::vector<float> after = model.Forward(b).v_hat.ToVector();
+  ASSERT_EQ(before.size(), after.size());
+  for (size_t i = 0; i < before.size(); ++i) ASSERT_NEAR(before[i], after[i], 1e-5f) << i;
+  const std::vector<float> moved = model.Forward(b).object_hat.ToVector();
+  double change = 0;
+  for (size_t i = 0; i < hat.size(); ++i) change += std::fabs(moved[i] - hat[i]);
+  EXPECT_GT(change, 0.1);
+}
+
 // The loop reduces the model's counts and numerators; its branch losses and EMA must
 // follow the appendix equations from those global values, the same on 1 and 2 workers.
 TEST(GpmTraining, EmaFollowsGlobalBranchLossesAndIsIdenticalAcrossRanks) {
@@ -396,7 +479,7 @@ TEST(GpmTraining, EmaFollowsGlobalBranchLossesAndIsIdenticalAcrossRanks) {
   auto run = [&](int world) {
     collective::InprocHub hub;
     std::vector<std::vector<stages::StepReport>> reports(static_cast<size_t>(world));
-    std::vector<float> first_counts(3), first_numerators(3);
+    std::vector<float> first_counts(kNumBranches), first_numerators(kNumBranches);
     std::vector<std::thread> threads;
     for (int r = 0; r < world; ++r) {
       threads.emplace_back([&, r] {
@@ -407,13 +490,13 @@ TEST(GpmTraining, EmaFollowsGlobalBranchLossesAndIsIdenticalAcrossRanks) {
         stages::GpmTrainModel trainer(&eps, &model, &arena, 9, 4);
         if (world == 1 && r == 0) {
           trainer.Forward(0, 0, 4, first_counts.data(), first_numerators.data());
-          trainer.Backward(std::vector<float>(3, 0.0f).data());
+          trainer.Backward(std::vector<float>(kNumBranches, 0.0f).data());
         }
         stages::TrainingLoopOptions lo;
         lo.steps = 3;
         lo.global_batch = 4;
         lo.ema_rho = rho;
-        lo.branch_weights = {1.0f, 1.0f, 0.1f};
+        lo.branch_weights = {1.0f, 1.0f, 0.1f, 1.0f};
         lo.timeout_ms = 20000;
         lo.membership.initial_world = world;
         lo.membership.max_world = world;
@@ -634,6 +717,7 @@ TEST(GpmDataset, LoadsEpisodesWithAnnotationsIntoTheInterfaces) {
       ep.arrays[data::kStateEffectorPosition] = {{size_t(T), 2}, std::vector<float>(T * 2, 0.04f)};
       ep.arrays[data::kActionJointPosition] = {{size_t(T), 14}, std::vector<float>(T * 14, 0.6f)};
       ep.arrays[data::kActionEffectorPosition] = {{size_t(T), 2}, std::vector<float>(T * 2, 0.02f)};
+      ep.arrays[data::kObjectPosition] = {{size_t(T), 3}, std::vector<float>(T * 3, 0.45f)};
     }
     ASSERT_TRUE(data::WriteEpisode(dir + "/" + name + ".h5", ep).ok());
     stages::EpisodeAnnotation a;
@@ -662,8 +746,10 @@ TEST(GpmDataset, LoadsEpisodesWithAnnotationsIntoTheInterfaces) {
   EXPECT_EQ(size_t((T - 1) * 12), g1.c_seg.size());
   EXPECT_EQ(size_t(T * 16 * 16 * 3), g1.images[0].size());
   EXPECT_EQ(100, g1.images[0][0]);
+  EXPECT_EQ(std::vector<float>(T * 3, 0.45f), g1.object_position);
   const PolicyEpisode& human = (*eps)[1];
   EXPECT_TRUE(human.state.empty());
+  EXPECT_TRUE(human.object_position.empty());  // not recorded: no target
   EXPECT_EQ(0, human.action_steps);
   EXPECT_EQ(size_t((T - 1) * 32), human.latents.size());
   std::filesystem::remove_all(dir);

@@ -39,6 +39,9 @@ struct PolicyEpisode {
   std::vector<float> state;    // steps x NativeStateDim, native units (empty: none)
   std::vector<float> actions;  // steps x NativeActionDim (UMI: steps - 1 valid rows)
   int action_steps = 0;        // rows of `actions` that exist
+  // steps x 3: the object's world position (m) where the recording has it, else empty;
+  // the target of GpmOptions::locate_object.
+  std::vector<float> object_position;
   // From the annotation: transitions x 32 z_bar and transitions x sla_dim c_seg
   // (empty when not annotated).
   std::vector<float> latents;
@@ -69,17 +72,18 @@ float ActionOrigin(const GpmOptions& options, int embodiment, const float* state
 
 // Per-embodiment state/action and latent statistics over every step of `episodes`,
 // written into the model's frozen standardisation tables (std floor 1e-3; dims an
-// embodiment lacks keep mean 0, std 1). With relative_actions, the action statistics are
-// over every (t, k) pair a chunk trains on: of a_{t+k} - s_t for a relative coordinate, of
-// a_{t+k} for an absolute one.
+// embodiment lacks keep mean 0, std 1); with locate_object, the object position's too. With
+// relative_actions, the action statistics are over every (t, k) pair a chunk trains on: of a_{t+k}
+// - s_t for a relative coordinate, of a_{t+k} for an absolute one.
 void SetStatistics(const std::vector<PolicyEpisode>& episodes, GpmModel* model);
 // Latent statistics for LAC-WM, the same way.
 void SetLatentStatistics(const std::vector<PolicyEpisode>& episodes, lacwm::LacwmModel* model);
 
 // Row i of `batch` for step t of `ep`: images, words, standardised r_pol (zero for
 // human), the 30-step latent and robot chunks from t with their masks (steps past the
-// episode or the annotation are masked out), the SLA target c_seg[t], and tau and
-// noise from `seed`. REQUIRES: 0 <= t < ep.steps.
+// episode or the annotation are masked out), the SLA target c_seg[t], the standardised
+// object position at t (locate_object; masked where not recorded), and tau and noise
+// from `seed`. REQUIRES: 0 <= t < ep.steps.
 void FillGpmSample(const GpmModel& model, const Tokenizer& tokenizer, const PolicyEpisode& ep,
                    int t, uint64_t seed, GpmBatch* batch, int64_t i);
 

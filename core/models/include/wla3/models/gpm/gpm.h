@@ -82,7 +82,8 @@ bool IsRelativeActionCoordinate(int embodiment, int j);
 inline constexpr int kBranchLatent = 0;
 inline constexpr int kBranchRobot = 1;
 inline constexpr int kBranchSemantic = 2;
-inline constexpr int kNumBranches = 3;
+inline constexpr int kBranchObject = 3;  // locate_object's auxiliary regression
+inline constexpr int kNumBranches = 4;
 
 enum class Variant { kBaseline, kLacwm, kLara, kFull };
 std::string VariantName(Variant v);
@@ -113,6 +114,13 @@ struct GpmOptions {
   // the coordinates IsRelativeActionCoordinate names, with mean and std of those
   // differences; the others stay absolute. false: every coordinate absolute.
   bool relative_actions = false;
+  // An auxiliary head that regresses the manipulated object's world position (3-D,
+  // standardised by frozen "gpm.norm.object_*" statistics) from the VLM's output at
+  // the head camera's keypoint token, trained as branch kBranchObject on recordings
+  // that carry data::kObjectPosition. It supervises the visual path with where the
+  // object is, which the action loss teaches only weakly from a few scenes; the policy
+  // never reads the head, so inference is unchanged. REQUIRES: keypoints > 0.
+  bool locate_object = false;
   int64_t dim = 64;  // VLM width. REQUIRES: divisible by num_heads.
   int num_heads = 4;
   int vlm_layers = 2;
@@ -157,6 +165,8 @@ struct GpmBatch {
   std::vector<float> action_mask;     // [n, 30, 32] m_rob (valid coordinates and steps)
   std::vector<float> c_seg;           // [n, sla_dim] SLA target
   std::vector<float> sla_mask;        // [n] 1 where c_seg exists
+  std::vector<float> object_position;  // [n, 3] standardised; locate_object only
+  std::vector<float> object_mask;      // [n] 1 where the sample has it
   std::vector<float> tau;             // [n]
   std::vector<float> noise;           // [n, 30, W] epsilon
   int primary_slot(int64_t i) const;  // head when present, else the first present slot
@@ -182,6 +192,7 @@ struct GpmForward {
   Tensor v_hat;   // [n, 30, W]
   Tensor v_star;  // [n, 30, W], no gradient
   Tensor c_hat;   // [n, sla_dim]; undefined without the semantic head
+  Tensor object_hat;  // [n, 3]; undefined without locate_object
 };
 
 // Sums of one branch: numerator sum_n ||M_n (.) (V_hat_n - V*_n)||_F^2, count
@@ -196,7 +207,8 @@ struct GpmLossSums {
 };
 // lat: mask latent_mask broadcast over the 32 latent dims; rob: action_mask; sem:
 // sla_mask per sample, numerator sum_n sla_n ||c_hat_n - c_n||^2, count sum_n sla_n (so
-// L_sem is the per-sample squared norm of the paper, averaged over samples).
+// L_sem is the per-sample squared norm of the paper, averaged over samples); obj:
+// object_mask per sample over the 3 coordinates (locate_object only).
 GpmLossSums GpmLosses(const GpmOptions& options, const GpmBatch& batch, const GpmForward& f);
 
 class GpmModel {
@@ -233,15 +245,20 @@ class GpmModel {
   const float* action_std(int embodiment) const;
   const float* latent_mean() const;
   const float* latent_std() const;
+  // locate_object only.
+  const float* object_mean() const;
+  const float* object_std() const;
   void SetStateStatistics(int embodiment, const float* mean, const float* std);
   void SetActionStatistics(int embodiment, const float* mean, const float* std);
   void SetLatentStatistics(const float* mean, const float* std);
+  void SetObjectStatistics(const float* mean, const float* std);  // locate_object only
 
  private:
   struct Context {
     Tensor tokens;  // [n, S, dim]
     Tensor keep;    // [n, 1, S]
     Tensor c_hat;   // [n, sla_dim] or undefined
+    Tensor object_hat;  // [n, 3] or undefined
   };
   Context Encode(const GpmBatch& batch) const;
   Tensor Velocity(const Context& ctx, const Tensor& x, const std::vector<float>& tau) const;
@@ -264,6 +281,7 @@ class GpmModel {
   std::vector<nn::TransformerBlock> vlm_blocks_;
   nn::LayerNorm vlm_norm_;
   nn::Linear sem_head_;
+  nn::Linear object_head_;  // locate_object
   // Context fusion.
   nn::Linear wm_proj_, state_proj_;
   nn::LayerNorm wm_norm_;
@@ -274,7 +292,7 @@ class GpmModel {
   nn::LayerNorm out_norm_;
   // Standardisation.
   nn::ParamId state_mean_ = -1, state_std_ = -1, action_mean_ = -1, action_std_ = -1,
-              latent_mean_ = -1, latent_std_ = -1;
+              latent_mean_ = -1, latent_std_ = -1, object_mean_ = -1, object_std_ = -1;
 };
 
 }  // namespace wla3::models::gpm
