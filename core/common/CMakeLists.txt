@@ -1,6 +1,8 @@
-# wla3_common: Status/Expected, CHECK, logging, clocks, hashing, build info.
+# wla3_common: Status/Expected, CHECK, logging, clocks, hashing, build info, child
+# processes.
 wla3_library(wla3_common
   SOURCES src/status.cc src/log.cc src/clock.cc src/hash.cc src/build_info.cc
+          src/child_process.cc
   PUBLIC_LIBS Threads::Threads)
 target_compile_definitions(wla3_common PRIVATE
   WLA3_VERSION="${PROJECT_VERSION}"

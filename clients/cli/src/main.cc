@@ -4,6 +4,7 @@
 //   wla3 watch job-1                         progress, then the result; exit code = outcome
 //   wla3 status [job-1] | workers | logs job-1 | cancel job-1     (--json on each)
 //   wla3 metrics job-1 [--stage gpm_mid] [--csv]   metric history per stage
+//   wla3 plot job-1 --out curves/            the same history as labelled PNG curves
 //   wla3 validate deploy/jobs/quickstart.yaml   the submit checks, offline
 #include <unistd.h>
 
@@ -51,10 +52,20 @@ int main(int argc, char** argv) {
   metrics->add_option("--limit", metrics_limit, "most rows per stage, thinned evenly")
       ->check(CLI::Range(2, 100000))
       ->capture_default_str();
+  auto* plot = app.add_subcommand("plot", "a job's metric history as PNG curves (gnuplot)");
+  plot->add_option("job", job, "job id")->required();
+  std::string plot_stage, plot_out;
+  int plot_limit = 2000;
+  plot->add_option("--stage", plot_stage, "only this stage: its name or index");
+  plot->add_option("--out", plot_out, "folder for <index>-<stage>.png, .dat and .gp")->required();
+  plot->add_option("--limit", plot_limit, "most rows per stage, thinned evenly")
+      ->check(CLI::Range(2, 100000))
+      ->capture_default_str();
+  plot->footer("example: wla3 plot job-3 --stage gpm_mid --out curves/");
   auto* validate = app.add_subcommand(
       "validate", "check a job spec as submit does, without a coordinator; prints its stages");
   validate->add_option("file", file, "job spec file")->required();
-  for (auto* sub : {workers, submit, status, watch, cancel, logs, metrics, validate}) {
+  for (auto* sub : {workers, submit, status, watch, cancel, logs, metrics, plot, validate}) {
     sub->add_flag("--json", opts.json, "machine-readable output");
   }
   try {
@@ -85,5 +96,6 @@ int main(int argc, char** argv) {
   if (*cancel) return c.Cancel(job);
   if (*logs) return c.Logs(job);
   if (*metrics) return c.Metrics(job, metrics_stage, metrics_csv, metrics_limit);
+  if (*plot) return c.Plot(job, plot_stage, plot_out, plot_limit);
   return cli::kExitRefused;
 }

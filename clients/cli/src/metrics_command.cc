@@ -49,7 +49,8 @@ std::vector<std::string> Keys(const json& stages) {
 
 }  // namespace
 
-int Cli::Metrics(const std::string& job_id, const std::string& stage, bool csv, int limit) {
+bool Cli::FetchMetrics(const std::string& job_id, const std::string& stage, int limit,
+                       std::string* body_text, int* code) {
   jobs::ControlRequestMsg req;
   req.op = jobs::kOpMetrics;
   req.job_id = job_id;
@@ -58,12 +59,12 @@ int Cli::Metrics(const std::string& job_id, const std::string& stage, bool csv, 
   if (AllDigits(stage)) args["stage"] = std::stoi(stage);
   req.args_json = args.dump();
   jobs::ControlReplyMsg rep;
-  int code = 0;
-  if (!Request(req, &rep, &code)) return code;
+  if (!Request(req, &rep, code)) return false;
   json body = json::parse(rep.body_json, nullptr, false);
   if (body.is_discarded() || !body.contains("stages") || !body["stages"].is_array()) {
     err_ << "wla3: the coordinator's metrics reply is not the expected JSON\n";
-    return kExitInternal;
+    *code = kExitInternal;
+    return false;
   }
   json stages = json::array();
   std::string names;
@@ -75,10 +76,21 @@ int Cli::Metrics(const std::string& job_id, const std::string& stage, bool csv, 
   if (stages.empty()) {
     err_ << "wla3: " << job_id << " has no stage named '" << stage << "' (its stages: " << names
          << ")\n";
-    return kExitRefused;
+    *code = kExitRefused;
+    return false;
   }
+  body["stages"] = stages;
+  *body_text = body.dump();
+  return true;
+}
+
+int Cli::Metrics(const std::string& job_id, const std::string& stage, bool csv, int limit) {
+  std::string text;
+  int code = 0;
+  if (!FetchMetrics(job_id, stage, limit, &text, &code)) return code;
+  const json body = json::parse(text);
+  const json& stages = body["stages"];
   if (options_.json) {
-    body["stages"] = stages;
     out_ << body.dump(2) << "\n";
     return kExitOk;
   }

@@ -26,6 +26,22 @@ TEST(ProgressBar, FillsInProportion) {
   EXPECT_EQ(ProgressBar(3, 0, 4), "[----]");
 }
 
+TEST(PlanPlotPanels, GroupsLossesTimingsAndRatesAndDrawsEveryOtherMetricAlone) {
+  const std::vector<PlotPanel> p =
+      PlanPlotPanels({"comm_ms", "compute_ms", "ema_rob", "episodes", "grad_norm", "loss_obj",
+                      "loss_rob", "lr", "samples_per_s", "skipped", "time_ms", "world"});
+  std::vector<std::string> titles;
+  for (const PlotPanel& panel : p) titles.push_back(panel.title);
+  EXPECT_EQ(titles,
+            (std::vector<std::string>{"losses", "EMA normalisers", "learning rate", "gradient norm",
+                                      "time per step", "throughput", "membership", "episodes"}));
+  EXPECT_EQ(p[0].metrics, (std::vector<std::string>{"loss_obj", "loss_rob"}));
+  EXPECT_TRUE(p[0].log_candidate);
+  EXPECT_EQ(p[4].metrics, (std::vector<std::string>{"comm_ms", "compute_ms"}));
+  EXPECT_EQ(p[4].ylabel, "ms");
+  EXPECT_TRUE(PlanPlotPanels({"skipped", "time_ms"}).empty());
+}
+
 TEST(ExitCodeFor, SaysHowACommandEnded) {
   EXPECT_EQ(ExitCodeFor(Status::Ok()), kExitOk);
   EXPECT_EQ(ExitCodeFor(Status::Unavailable("x")), kExitUnavailable);
@@ -226,6 +242,47 @@ TEST_F(CliTest, MetricsShowsTheHistoryAsATableCsvOrJson) {
       << err_.str();
   EXPECT_EQ(cli.Metrics("job-1", "4", false, 1000), kExitRefused);
   EXPECT_EQ(cli.Metrics("job-9", "", false, 1000), kExitRefused);
+}
+
+TEST_F(CliTest, PlotDrawsEachStagesHistoryAsAPngWithGnuplot) {
+  Cli cli(cluster_->client(), {}, out_, err_);
+  ASSERT_EQ(cli.Submit(WriteSpec("version: 1\nname: m\npipeline:\n  - stage: doctor\n"
+                                 "    name: probe\n")),
+            kExitOk);
+  testing::TempDir dir("plot");
+  // Reports travel every 200 ms: wait (bounded) until two rows exist to draw.
+  const Deadline bound = Deadline::InMillis(10000);
+  int rc = kExitRefused;
+  while (rc != kExitOk && !bound.Expired()) {
+    out_.str("");
+    err_.str("");
+    rc = cli.Plot("job-1", "probe", dir.path() + "/curves", 1000);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_EQ(rc, kExitOk) << err_.str();
+  const std::string png = dir.path() + "/curves/0-probe.png";
+  EXPECT_NE(out_.str().find(png + ": "), std::string::npos) << out_.str();
+  std::ifstream f(png, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  ASSERT_GT(bytes.size(), 2000u) << "a drawn figure, not an empty image";
+  EXPECT_EQ(bytes.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  // The script labels the axes with the stage's unit and names the curve.
+  std::ifstream gp(dir.path() + "/curves/0-probe.gp");
+  const std::string script((std::istreambuf_iterator<char>(gp)), std::istreambuf_iterator<char>());
+  EXPECT_NE(script.find("set xlabel 'round'"), std::string::npos) << script;
+  EXPECT_NE(script.find("title 'step'"), std::string::npos) << script;
+  EXPECT_NE(script.find("job-1  stage 0 probe (doctor, running)"), std::string::npos) << script;
+  gate_->Release();
+  ASSERT_TRUE(cluster_->WaitForJobState("job-1", "succeeded", Deadline::InMillis(5000)));
+  // A stage the job does not have; and no gnuplot on PATH says what to install.
+  EXPECT_EQ(cli.Plot("job-1", "train", dir.path(), 1000), kExitRefused);
+  const char* path = std::getenv("PATH");
+  const std::string saved = path ? path : "";
+  ::setenv("PATH", dir.path().c_str(), 1);
+  err_.str("");
+  EXPECT_EQ(cli.Plot("job-1", "", dir.path(), 1000), kExitInternal);
+  ::setenv("PATH", saved.c_str(), 1);
+  EXPECT_NE(err_.str().find("apt-get install gnuplot-nox"), std::string::npos) << err_.str();
 }
 
 TEST_F(CliTest, NoCoordinatorIsExitThreeWithAClearMessage) {

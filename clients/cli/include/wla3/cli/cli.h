@@ -63,8 +63,19 @@ class Cli {
   // index, or a stage name (refused, exit 4, naming the job's stages, when none has it).
   // `limit`: most rows per stage, thinned evenly (the first and last kept).
   int Metrics(const std::string& job_id, const std::string& stage, bool csv, int limit);
+  // The same history drawn: per stage with at least two rows, `out_dir`/<index>-<name>.png
+  // (panels from PlanPlotPanels, raw and smoothed curves, log axes where values span more
+  // than a factor 20), beside its data (.dat) and gnuplot script (.gp). Needs gnuplot on
+  // PATH (exit 5 saying so otherwise); each drawing is bounded to 60 s. Prints one line
+  // per stage; exit 4 when no stage could be drawn.
+  int Plot(const std::string& job_id, const std::string& stage, const std::string& out_dir,
+           int limit);
 
  private:
+  // The kOpMetrics reply (JSON text) with its "stages" filtered to `stage` (as Metrics
+  // documents); on failure prints the error and returns its exit code in `code`.
+  bool FetchMetrics(const std::string& job_id, const std::string& stage, int limit,
+                    std::string* body, int* code);
   // Sends a request; on failure prints the error and returns its exit code in `code`.
   bool Request(jobs::ControlRequestMsg req, jobs::ControlReplyMsg* reply, int* code);
 
@@ -81,6 +92,18 @@ class Cli {
 // and exit code, and no coordinator needed. On success prints the job's name, preset,
 // seed and stages (kind, world size), or {"valid": true, ...} with `json`.
 int Validate(const std::string& path, bool json, std::ostream& out, std::ostream& err);
+
+// One panel of `wla3 plot`: the metrics drawn on one pair of axes.
+struct PlotPanel {
+  std::string title;
+  std::string ylabel;
+  bool log_candidate = false;  // drawn on a log axis when its values span a factor 20
+  std::vector<std::string> metrics;
+};
+// Groups metric names into panels: the losses, the EMA normalisers, the learning rate,
+// the gradient norm, the *_ms timings, the *_per_s rates, world size and generation, then
+// one panel for each other metric; "skipped" and "time_ms" are not drawn.
+std::vector<PlotPanel> PlanPlotPanels(const std::vector<std::string>& metrics);
 
 // Renders rows under a header as aligned columns (two spaces apart).
 std::string RenderTable(const std::vector<std::string>& header,

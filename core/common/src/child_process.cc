@@ -1,4 +1,4 @@
-#include "child_process.h"
+#include "wla3/common/child_process.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -6,12 +6,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
-namespace wla3::stages {
+namespace wla3 {
 
 Expected<std::unique_ptr<Child>> Child::Spawn(const std::string& program,
                                               const std::vector<std::string>& args,
@@ -79,12 +81,25 @@ std::string Child::Tail(size_t n) const {
   return o.size() > n ? o.substr(o.size() - n) : o;
 }
 
-std::string BinDir(const std::string& option) {
-  if (!option.empty()) return option;
-  if (const char* env = std::getenv("WLA3_BIN_DIR"); env != nullptr && *env) return env;
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  return ec ? std::string(".") : exe.parent_path().string();
+std::optional<int> WaitFor(Child& child, Deadline deadline) {
+  for (;;) {
+    if (std::optional<int> rc = child.Poll()) return rc;
+    if (deadline.Expired()) return std::nullopt;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
 }
 
-}  // namespace wla3::stages
+std::string FindOnPath(const std::string& name) {
+  const char* path = std::getenv("PATH");
+  std::stringstream dirs(path != nullptr ? path : "/usr/bin:/bin");
+  std::string dir;
+  while (std::getline(dirs, dir, ':')) {
+    if (dir.empty()) continue;
+    const std::string p = dir + "/" + name;
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(p, ec) && ::access(p.c_str(), X_OK) == 0) return p;
+  }
+  return "";
+}
+
+}  // namespace wla3
