@@ -12,16 +12,31 @@
 # pipeline, then the live episodes at 30 Hz), plus apt on a fresh machine.
 #   deploy/quickstart.sh                 the pipeline above
 #   deploy/quickstart.sh --doctor        only the doctor job (cluster health, ~1 minute)
-# WLA3_KEEP=1 keeps the cluster folder (database, artifacts, logs) for inspection.
+#   deploy/quickstart.sh --out DIR       outputs in DIR instead of ./wla3-quickstart
+# Everything stays in the output folder: the cluster (job store, logs, every stage's
+# artifacts) under cluster/, the loss curves (`wla3 plot`) under curves/, and links to the
+# eval report and the trained checkpoint; a second run replaces the folder.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+usage="usage: deploy/quickstart.sh [--doctor] [--out DIR]"
 job_file=deploy/jobs/quickstart.yaml
-case "${1:-}" in
-  "") ;;
-  --doctor) job_file=deploy/jobs/doctor.yaml ;;
-  *) echo "usage: deploy/quickstart.sh [--doctor]" >&2; exit 2 ;;
-esac
+out=wla3-quickstart
+while (($# > 0)); do
+  case "$1" in
+    --doctor) job_file=deploy/jobs/doctor.yaml ;;
+    --out) out=${2:?$usage}; shift ;;
+    -h | --help) echo "$usage"; exit 0 ;;
+    *) echo "$usage" >&2; exit 2 ;;
+  esac
+  shift
+done
+out=$(realpath -m "$out")
+cd "$(dirname "$0")/.."
 started=$SECONDS
+# A second run replaces the folder, but only one this script made.
+if [[ -e $out && ! -f $out/.wla3-quickstart ]] && [[ -n $(ls -A "$out" 2>/dev/null) ]]; then
+  echo "quickstart: $out exists and is not a quickstart folder; choose another with --out" >&2
+  exit 2
+fi
 
 deploy/install-deps.sh
 echo "== building (preset dev) =="
@@ -33,14 +48,17 @@ export WLA3_BIN_DIR=$PWD/build/bin
 # Training threads sleep when idle instead of spinning: the two workers, the policy
 # service and the simulator share the machine's cores.
 export OMP_WAIT_POLICY=passive
-dir=$(mktemp -d /tmp/wla3-quickstart-XXXXXX)
+[[ -f $out/cluster/env ]] && deploy/cluster.sh stop "$out/cluster" >/dev/null 2>&1 || true
+rm -rf "$out"
+mkdir -p "$out"
+touch "$out/.wla3-quickstart"
+dir=$out/cluster
 # A private domain, so a cluster someone else runs here is not disturbed.
 domain=${WLA3_DOMAIN:-$((100 + $$ % 100))}
 policy_pid=""
 cleanup() {
   if [[ -n "$policy_pid" ]]; then kill "$policy_pid" 2>/dev/null || true; wait "$policy_pid" 2>/dev/null || true; fi
   deploy/cluster.sh stop "$dir" || true
-  if [[ -n "${WLA3_KEEP:-}" ]]; then echo "cluster folder kept: $dir"; else rm -rf "$dir"; fi
 }
 trap cleanup EXIT
 
@@ -71,6 +89,10 @@ echo
 echo "== closed-loop success, eval stage ($artifacts/7-eval/report.md) =="
 cat "$artifacts/7-eval/report.md"
 echo
+echo "== loss curves ($out/curves) =="
+"$wla3" plot "$job" --out "$out/curves" || echo "(wla3 plot ended with exit code $?)"
+ln -sfn "cluster/artifacts/$job/7-eval" "$out/eval"
+ln -sfn "cluster/artifacts/$job/6-gpm_post/gpm_post.ckpt" "$out/gpm_post.ckpt"
 
 echo "== live: wla3-policy serving the trained policy, a simulated G1 driven over DDS =="
 live=$dir/live
@@ -88,5 +110,9 @@ grep -q "wla3-policy ready" "$live/policy.log" || { echo "wla3-policy was not re
 # requested and executed over DDS; the simulator prints every episode and the table.
 build/bin/wla3-g1sim run --task all --setting standard --episodes 1 --seed 2000 \
   --rate-hz 30 --robot-id quickstart-g1 || echo "(the live run ended with exit code $?)"
-echo "== done in $((SECONDS - started)) s; artifacts of $job were in $artifacts =="
+echo "== done in $((SECONDS - started)) s; in $out: =="
+echo "  eval report     $out/eval/report.md (and report.json, report.png)"
+echo "  loss curves     $out/curves/<stage>.png (wla3 plot; data and gnuplot scripts beside)"
+echo "  checkpoint      $out/gpm_post.ckpt (serve it: build/bin/wla3-policy --checkpoint $out/gpm_post.ckpt)"
+echo "  every stage     $artifacts (metrics.jsonl, checkpoints, logs)"
 exit "$rc"
