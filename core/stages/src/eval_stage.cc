@@ -10,9 +10,9 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "child_process.h"
 #include "eval_runner.h"
 #include "g1_catalogue.h"
-#include "png_encoder.h"
 #include "wla3/common/check.h"
 
 namespace wla3::stages {
@@ -32,10 +32,6 @@ std::string Pct(double r) {
   s << std::fixed << std::setprecision(1) << 100.0 * r;
   return s.str();
 }
-
-// Setting colours of the chart (listed in report.md).
-constexpr uint8_t kColours[4][3] = {{66, 133, 244}, {219, 68, 55}, {244, 180, 0}, {15, 157, 88}};
-const char* kColourNames[4] = {"blue", "red", "yellow", "green"};
 
 }  // namespace
 
@@ -176,40 +172,63 @@ std::string EvalMarkdown(const EvalSummary& s) {
 }
 
 Status WriteEvalChart(const EvalSummary& s, const std::string& path) {
-  // Groups: one per task and one for the macro-average; a bar per setting (the macro
-  // group shows the per-setting rates). Grid lines every 25%.
-  const int groups = static_cast<int>(s.tasks.size()) + 1;
-  const int bars = std::max<int>(1, static_cast<int>(s.settings.size()));
-  const int bar_w = 14, gap = 18, margin = 30, plot_h = 240;
-  const int w = margin * 2 + groups * (bars * bar_w + gap);
-  const int h = plot_h + margin * 2;
-  std::vector<uint8_t> img(static_cast<size_t>(w) * h * 3, 255);
-  auto fill = [&](int x0, int y0, int x1, int y1, const uint8_t* c) {
-    for (int y = std::max(0, y0); y < std::min(h, y1); ++y)
-      for (int x = std::max(0, x0); x < std::min(w, x1); ++x)
-        for (int k = 0; k < 3; ++k) img[(static_cast<size_t>(y) * w + x) * 3 + k] = c[k];
-  };
-  const uint8_t grid[3] = {220, 220, 220}, axis[3] = {60, 60, 60};
-  for (int q = 0; q <= 4; ++q) {
-    const int y = margin + plot_h - q * plot_h / 4;
-    fill(margin, y, w - margin, y + 1, q == 0 ? axis : grid);
-  }
-  for (int g = 0; g < groups; ++g) {
-    const bool macro = g == groups - 1;
-    for (int b = 0; b < static_cast<int>(s.settings.size()); ++b) {
-      const double r = macro ? s.setting_rate[b] : s.cell_rate[g][b];
-      if (r < 0) continue;
-      const int x0 = margin + g * (bars * bar_w + gap) + gap / 2 + b * bar_w;
-      const int top = margin + plot_h - static_cast<int>(std::lround(r * plot_h));
-      fill(x0, top, x0 + bar_w - 2, margin + plot_h, kColours[b % 4]);
+  const std::string gnuplot = FindOnPath("gnuplot");
+  if (gnuplot.empty())
+    return Status::Unavailable(
+        "the chart draws with gnuplot, which is not on PATH (Debian: "
+        "apt-get install gnuplot-nox)");
+  const std::string stem = path.substr(0, path.rfind('.'));
+  // One row per task and one for the macro-average over tasks; a column per setting, in
+  // percent ("-" where a cell has no episodes).
+  std::ostringstream dat;
+  dat << "task";
+  for (const std::string& st : s.settings) dat << " " << st;
+  dat << "\n";
+  for (size_t t = 0; t <= s.tasks.size(); ++t) {
+    const bool macro = t == s.tasks.size();
+    dat << (macro ? std::string("macro") : s.tasks[t]);
+    for (size_t k = 0; k < s.settings.size(); ++k) {
+      const double r = macro ? s.setting_rate[k] : s.cell_rate[t][k];
+      char buf[32];
+      std::snprintf(buf, sizeof buf, " %.1f", 100 * r);
+      dat << (r < 0 ? std::string(" -") : std::string(buf));
     }
-    if (macro) {  // the macro-average as a black line across its group
-      const int x0 = margin + g * (bars * bar_w + gap) + gap / 2;
-      const int y = margin + plot_h - static_cast<int>(std::lround(s.macro * plot_h));
-      fill(x0 - 3, y - 1, x0 + bars * bar_w + 3, y + 2, axis);
-    }
+    dat << "\n";
   }
-  return WriteFileAtomic(path, EncodePng(w, h, img));
+  WLA3_RETURN_IF_ERROR(WriteFileAtomic(stem + ".dat", dat.str()));
+  const int n = std::max<int>(1, static_cast<int>(s.settings.size()));
+  char macro[32];
+  std::snprintf(macro, sizeof macro, "%.1f", 100 * s.macro);
+  std::ostringstream gp;
+  gp << "set terminal pngcairo noenhanced size " << 160 + 110 * (s.tasks.size() + 1)
+     << ",420 font 'sans,9'\n"
+     << "set output '" << path << "'\n"
+     << "set datafile missing '-'\n"
+     << "set title 'Closed-loop success per task and setting, " << s.episodes
+     << " episodes; macro over tasks " << macro << " %' font ',11'\n"
+     << "set ylabel 'success (%)'\nset yrange [0:115]\nset ytics 0,25,100\n"
+     << "set grid ytics lc rgb '#dddddd'\nset key top left horizontal\n"
+     << "set style data histograms\nset style histogram clustered gap 1\n"
+     << "set style fill solid 0.85 border -1\nset boxwidth 0.9\n"
+     << "set xrange [-0.6:" << s.tasks.size() + 0.6 << "]\n"
+     << "plot for [i=2:" << n + 1 << "] '" << stem
+     << ".dat' using i:xtic(1) title columnheader(i), \\\n"
+     // A value over each bar: row 0 of the file is the header, so data row r is $0 - 1.
+     << "     for [i=2:" << n + 1 << "] '' using ($0 - 1 + (i - 2 - " << (n - 1) / 2.0 << ") / "
+     << n + 1 << ".0):(column(i) + 3):(sprintf('%.0f', column(i))) with labels font ',7' "
+     << "notitle\n";
+  WLA3_RETURN_IF_ERROR(WriteFileAtomic(stem + ".gp", gp.str()));
+  std::error_code ec;
+  std::filesystem::remove(path, ec);
+  WLA3_ASSIGN_OR_RETURN(std::unique_ptr<Child> child,
+                        Child::Spawn(gnuplot, {stem + ".gp"}, stem + ".gnuplot.log"));
+  const std::optional<int> rc = WaitFor(*child, Deadline::InMillis(60000));
+  if (rc != 0 || !std::filesystem::exists(path))
+    return Status::Internal("gnuplot " +
+                            (rc ? "exited " + std::to_string(*rc) : std::string("ran past 60 s")) +
+                            " drawing " + path + ": " + child->Tail(600));
+  std::filesystem::remove(stem + ".gnuplot.log", ec);
+  return Status::Ok();
 }
 
 size_t BestCandidate(const std::vector<double>& macro) {
@@ -424,15 +443,14 @@ class EvalStage final : public Stage {
     std::ostringstream legend;
     legend << "\nSuccess rate (%) of `" << policy << "` over " << episodes
            << " seeded episodes per cell (seeds " << SeedRange(seed, episodes)
-           << "); macro = mean over tasks. report.png bars per setting:";
-    for (size_t k = 0; k < s.settings.size(); ++k)
-      legend << " " << s.settings[k] << " = " << kColourNames[k % 4]
-             << (k + 1 < s.settings.size() ? "," : ";");
-    legend << " black line = macro-average.\n";
+           << "); macro = mean over tasks. report.png draws the table: a labelled bar per "
+              "setting for each task and for the macro-average.\n";
     if (!selection.is_null()) legend << SelectionMarkdown(selection);
     WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/report.json", report.dump(1)));
     WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/report.md", md + legend.str() + fit_md));
-    WLA3_RETURN_IF_ERROR(WriteEvalChart(s, dir + "/report.png"));
+    // The chart is a picture of report.json: without it the evaluation still stands.
+    if (Status chart = WriteEvalChart(s, dir + "/report.png"); !chart.ok())
+      ctx.reporter->Log("eval: report.png not drawn: " + chart.message());
     std::istringstream lines(md);
     for (std::string line; std::getline(lines, line);) ctx.reporter->Log(line);
     if (!fit_md.empty()) ctx.reporter->Log(fit_md);

@@ -130,6 +130,15 @@ TEST(EvalSummary, WritesAPngBarChart) {
   EXPECT_EQ(bytes.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
   EXPECT_NE(bytes.find("IHDR"), std::string::npos);
   EXPECT_EQ(bytes.substr(bytes.size() - 8, 4), "IEND");
+  // Drawn by gnuplot from the table: the tasks name the groups, the values label the bars.
+  std::ifstream dat(dir.File("c.dat"));
+  const std::string table((std::istreambuf_iterator<char>(dat)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(table, "task standard\nbook 100.0\ntrash 0.0\nmacro 50.0\n");
+  std::ifstream gp(dir.File("c.gp"));
+  const std::string script((std::istreambuf_iterator<char>(gp)), std::istreambuf_iterator<char>());
+  EXPECT_NE(script.find("xtic(1)"), std::string::npos) << script;
+  EXPECT_NE(script.find("with labels"), std::string::npos) << script;
+  EXPECT_NE(script.find("macro over tasks 50.0 %"), std::string::npos) << script;
 }
 
 TEST(EvalStage, RunsSeededEpisodesThroughTheDdsLoopAndWritesTheReport) {

@@ -71,7 +71,10 @@ struct EvalSummary {
 };
 EvalSummary SummariseEval(const std::vector<EvalEpisode>& episodes);
 std::string EvalMarkdown(const EvalSummary& s);
-// A PNG bar chart (self-contained encoder). Errors: IoError.
+// A PNG bar chart drawn by gnuplot: success (%) per task and for the macro-average, a
+// labelled bar per setting, with the data (.dat) and script (.gp) beside `path`.
+// Errors: Unavailable without gnuplot on PATH, IoError, Internal when gnuplot fails
+// (bounded to 60 s).
 Status WriteEvalChart(const EvalSummary& s, const std::string& path);
 // Parses one "episode robot .. task T setting S seed K success B steps N reason R
 // [grasp_step G] [reach_m D]" line printed by wla3-g1sim run. False when the line is not one.
