@@ -29,7 +29,8 @@
 # loss has no term for human demos, else g1=1,human=1), EVAL_EPISODES (10),
 # FIT_EPISODES (5), HEAD_CROP ("": the whole frame; e.g. "0.1,0.3,0.9,0.75", the
 # head_crop of lacwm and gpm_mid, docs/gpm.md), SELECT_EPISODES (3; 0: evaluate the final
-# checkpoint), CURVE_EPISODES
+# checkpoint), LOCATE (1: gpm_mid's locate_object, an auxiliary head that regresses the
+# object's position from the head keypoint token, docs/gpm.md; 0: none), CURVE_EPISODES
 # (10, standard setting), LOCKSTEP (1: every eval applies each chunk one control step
 # after its request, a 30 Hz robot whose policy answers within a period, so results
 # repeat whatever the load; 0: real time, unpaced), SEED (1), CURVES (1; 0 skips the
@@ -57,6 +58,8 @@ lockstep=true
 curve_episodes=${CURVE_EPISODES:-10}
 seed=${SEED:-1}
 head_crop=${HEAD_CROP:-}
+locate=false
+[[ ${LOCATE:-1} == 1 && $keypoints != 0 ]] && locate=true
 # UMI's wrist camera shares the G1's hand_left patch embedding; with UMI in mid-training
 # the G1 policy succeeded half as often (docs/gpm.md "Training recipe").
 default_families=g1=1,human=1
@@ -95,7 +98,7 @@ policy_stages() {
   - stage: gpm_mid
     world_size: {min: 1, max: 2}
     max_attempts: 3
-    options: {variant: $variant, keypoints: $keypoints, data: "$data", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001, family_weights: "$mid_families", head_crop: "$head_crop"}
+    options: {variant: $variant, keypoints: $keypoints, data: "$data", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001, family_weights: "$mid_families", head_crop: "$head_crop", locate_object: $locate}
   - stage: gpm_post
     world_size: {min: 1, max: 2}
     max_attempts: 3
@@ -184,10 +187,10 @@ wall=$(($(date +%s) - started))
 echo "total_s $wall" >>"$out/wall.txt"
 
 python3 - "$out" "$main" "$wall" "$demos" "$other" "$variant" "$keypoints" "$lockstep" \
-  "$mid_steps" "$post_steps" "$eval_episodes" "$fit_episodes" "$seed" "$head_crop" \
+  "$mid_steps" "$post_steps" "$eval_episodes" "$fit_episodes" "$seed" "$head_crop" "$locate" \
   "${curve_rows[@]}" <<'PY'
 import json, sys
-out, main, wall, demos, other, variant, keypoints, lockstep, mid, post, ep, fit, seed, head_crop, *curves = sys.argv[1:]
+out, main, wall, demos, other, variant, keypoints, lockstep, mid, post, ep, fit, seed, head_crop, locate, *curves = sys.argv[1:]
 r = json.load(open(f"{main}/6-eval/report.json"))
 ol = json.load(open(f"{main}/5-gpm_post/eval.json"))
 settings = ["standard", "spatial", "illumination", "background"]
@@ -196,7 +199,7 @@ headline = [per[k] for k in settings[1:] if per[k] is not None]
 res = {
     "command": "deploy/experiments/policy.sh OUT",
     "knobs": {"DEMOS": int(demos), "OTHER": int(other), "VARIANT": variant, "KEYPOINTS": int(keypoints),
-              "LOCKSTEP": lockstep, "HEAD_CROP": head_crop,
+              "LOCKSTEP": lockstep, "HEAD_CROP": head_crop, "LOCATE": locate == "true",
               "MID_STEPS": int(mid), "POST_STEPS": int(post), "SEED": int(seed)},
     "training_data": f"g1 standard-setting demonstrations, scene seeds 0..{int(demos) - 1} per task "
                      f"(seed % 10 == 9 held out for the open-loop check), {other} human and {other} "

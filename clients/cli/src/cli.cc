@@ -1,4 +1,5 @@
 #include "wla3/cli/cli.h"
+#include "wla3/jobs/spec_overrides.h"
 
 #include <unistd.h>
 
@@ -221,7 +222,8 @@ struct ReadSpec {
   int code = kExitOk;
 };
 
-ReadSpec ReadAndParseSpec(const std::string& path, std::ostream& err) {
+ReadSpec ReadAndParseSpec(const std::string& path, const std::vector<std::string>& overrides,
+                          std::ostream& err) {
   ReadSpec r;
   std::ifstream in(path, std::ios::binary);
   if (!in) {
@@ -232,7 +234,17 @@ ReadSpec ReadAndParseSpec(const std::string& path, std::ostream& err) {
   std::ostringstream text;
   text << in.rdbuf();
   r.text = text.str();
-  auto spec = jobs::ParseJobSpec(r.text, path);
+  if (!overrides.empty()) {
+    auto applied = jobs::ApplySpecOverrides(r.text, overrides);
+    if (!applied.ok()) {
+      err << "wla3: " << path << ": " << applied.status().message() << "\n";
+      r.code = kExitRefused;
+      return r;
+    }
+    r.text = *applied;
+  }
+  // Errors after overrides point into the rewritten spec, so say so.
+  auto spec = jobs::ParseJobSpec(r.text, overrides.empty() ? path : path + " with --set");
   if (!spec.ok()) {
     err << "wla3: " << spec.status().message() << "\n";
     r.code = ExitCodeFor(spec.status());
@@ -244,8 +256,9 @@ ReadSpec ReadAndParseSpec(const std::string& path, std::ostream& err) {
 
 }  // namespace
 
-int Validate(const std::string& path, bool as_json, std::ostream& out, std::ostream& err) {
-  ReadSpec r = ReadAndParseSpec(path, err);
+int Validate(const std::string& path, const std::vector<std::string>& overrides, bool as_json,
+             std::ostream& out, std::ostream& err) {
+  ReadSpec r = ReadAndParseSpec(path, overrides, err);
   if (!r.spec) return r.code;
   const jobs::JobSpec& s = *r.spec;
   if (as_json) {
@@ -274,9 +287,9 @@ int Validate(const std::string& path, bool as_json, std::ostream& out, std::ostr
   return kExitOk;
 }
 
-int Cli::Submit(const std::string& path) {
+int Cli::Submit(const std::string& path, const std::vector<std::string>& overrides, bool wait) {
   // Refuse a bad spec here with its location, before any round trip.
-  ReadSpec spec = ReadAndParseSpec(path, err_);
+  ReadSpec spec = ReadAndParseSpec(path, overrides, err_);
   if (!spec.spec) return spec.code;
   jobs::ControlRequestMsg req;
   req.op = jobs::kOpSubmit;
@@ -306,7 +319,7 @@ int Cli::Submit(const std::string& path) {
   } else {
     out_ << Str(body, "job_id") << "\n";
   }
-  return kExitOk;
+  return wait ? Watch(Str(body, "job_id")) : kExitOk;
 }
 
 int Cli::Status(const std::string& job_id) {

@@ -1,6 +1,6 @@
 // wla3: the command-line client. See docs/cli.md.
 //
-//   wla3 submit deploy/jobs/doctor.yaml      -> job-1
+//   wla3 submit deploy/jobs/doctor.yaml      -> job-1  (--set KEY=VALUE, --wait)
 //   wla3 watch job-1                         progress, then the result; exit code = outcome
 //   wla3 status [job-1] | workers | logs job-1 | cancel job-1     (--json on each)
 //   wla3 metrics job-1 [--stage gpm_mid] [--csv]   metric history per stage
@@ -31,6 +31,14 @@ int main(int argc, char** argv) {
   auto* workers = app.add_subcommand("workers", "list the workers the coordinator knows");
   auto* submit = app.add_subcommand("submit", "submit a job spec (YAML); prints the job id");
   submit->add_option("file", file, "job spec file")->required();
+  std::vector<std::string> overrides;
+  bool submit_wait = false;
+  auto set_help = "override a key before submitting: KEY=VALUE or STAGE.KEY=VALUE (repeatable)";
+  submit->add_option("--set", overrides, set_help)->allow_extra_args(false);
+  submit->add_flag("--wait", submit_wait, "then follow the job; exit code: how it ended");
+  submit->footer(
+      "examples:\n  wla3 submit deploy/jobs/quickstart.yaml --wait\n"
+      "  wla3 submit deploy/jobs/quickstart.yaml --set gpm_mid.steps=600 --set seed=3");
   auto* status = app.add_subcommand("status", "a job in detail, or the recent jobs");
   status->add_option("job", job, "job id");
   auto* watch = app.add_subcommand("watch", "follow a job until it ends");
@@ -65,6 +73,7 @@ int main(int argc, char** argv) {
   auto* validate = app.add_subcommand(
       "validate", "check a job spec as submit does, without a coordinator; prints its stages");
   validate->add_option("file", file, "job spec file")->required();
+  validate->add_option("--set", overrides, set_help)->allow_extra_args(false);
   for (auto* sub : {workers, submit, status, watch, cancel, logs, metrics, plot, validate}) {
     sub->add_flag("--json", opts.json, "machine-readable output");
   }
@@ -76,7 +85,7 @@ int main(int argc, char** argv) {
   }
   opts.watch_timeout_ms = watch_timeout_s * 1000;
   // Offline: no DDS participant, no coordinator.
-  if (*validate) return cli::Validate(file, opts.json, std::cout, std::cerr);
+  if (*validate) return cli::Validate(file, overrides, opts.json, std::cout, std::cerr);
   auto dds_opts = flags.Resolve();
   if (!dds_opts.ok()) {
     std::cerr << "wla3: " << dds_opts.status().message() << "\n";
@@ -90,7 +99,7 @@ int main(int argc, char** argv) {
   }
   cli::Cli c(transport->get(), opts, std::cout, std::cerr);
   if (*workers) return c.Workers();
-  if (*submit) return c.Submit(file);
+  if (*submit) return c.Submit(file, overrides, submit_wait);
   if (*status) return c.Status(job);
   if (*watch) return c.Watch(job);
   if (*cancel) return c.Cancel(job);

@@ -60,23 +60,23 @@ TEST(Validate, SaysWhatTheSpecRunsOrWhereItIsWrongWithoutACoordinator) {
   std::ofstream(bad) << "version: 1\nname: crop\npipeline:\n"
                         "  - stage: gpm_mid\n    options: {head_crop: \"0.1,0.3,1.5\"}\n";
   std::ostringstream out, err;
-  EXPECT_EQ(Validate(good, /*json=*/false, out, err), kExitOk) << err.str();
+  EXPECT_EQ(Validate(good, {}, /*json=*/false, out, err), kExitOk) << err.str();
   EXPECT_NE(out.str().find("valid job 'crop', preset tiny, seed 7, 1 stage"), std::string::npos)
       << out.str();
   EXPECT_NE(out.str().find("gpm_mid  gpm_mid  1..2"), std::string::npos) << out.str();
   out.str("");
-  EXPECT_EQ(Validate(good, /*json=*/true, out, err), kExitOk);
+  EXPECT_EQ(Validate(good, {}, /*json=*/true, out, err), kExitOk);
   const auto j = nlohmann::json::parse(out.str());
   EXPECT_TRUE(j.at("valid").get<bool>());
   EXPECT_EQ(j.at("stages").at(0).at("world_size").at("max"), 2);
   // The error submit would give, with the file, line and column, and exit code 4.
   err.str("");
-  EXPECT_EQ(Validate(bad, false, out, err), kExitRefused);
+  EXPECT_EQ(Validate(bad, {}, false, out, err), kExitRefused);
   EXPECT_NE(err.str().find("bad.yaml:5:"), std::string::npos) << err.str();
   EXPECT_NE(err.str().find("head_crop: '0.1,0.3,1.5' is not allowed"), std::string::npos)
       << err.str();
   err.str("");
-  EXPECT_EQ(Validate(dir.File("missing.yaml"), false, out, err), kExitRefused);
+  EXPECT_EQ(Validate(dir.File("missing.yaml"), {}, false, out, err), kExitRefused);
   EXPECT_NE(err.str().find("cannot open the job spec"), std::string::npos);
 }
 
@@ -126,6 +126,37 @@ TEST_F(CliTest, SubmitPrintsTheIdAndWatchExitsZeroWithTheResult) {
   EXPECT_NE(o.find("/10 round"), std::string::npos) << o;
   EXPECT_NE(o.find("job-1 succeeded"), std::string::npos) << o;
   EXPECT_NE(o.find("RANK  WORKER  RESUMED_FROM"), std::string::npos) << o;
+}
+
+TEST_F(CliTest, SetOverridesAreCheckedLikeTheSpecAndWaitEndsWithTheJobsOutcome) {
+  const std::string spec =
+      WriteSpec("version: 1\nname: t\nseed: 1\npipeline:\n  - stage: doctor\n");
+  // Offline first: the override is in the job validate reads, and a bad one is refused
+  // with the same exit code as a bad spec.
+  ASSERT_EQ(Validate(spec, {"seed=9", "doctor.rounds=4"}, /*json=*/true, out_, err_), kExitOk)
+      << err_.str();
+  EXPECT_EQ(nlohmann::json::parse(out_.str()).at("seed"), 9);
+  EXPECT_EQ(Validate(spec, {"doctor.rounds=0"}, false, out_, err_), kExitRefused);
+  EXPECT_NE(err_.str().find("spec.yaml with --set"), std::string::npos) << err_.str();
+  EXPECT_NE(err_.str().find("rounds"), std::string::npos) << err_.str();
+  err_.str("");
+  Cli cli(cluster_->client(), {}, out_, err_);
+  EXPECT_EQ(cli.Submit(spec, {"train.steps=3"}), kExitRefused);
+  EXPECT_NE(err_.str().find("no stage 'train' (its stages: 0 doctor)"), std::string::npos)
+      << err_.str();
+  // --wait: the job id, then the watch, and the exit code is the job's.
+  out_.str("");
+  std::thread release([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    gate_->Release();
+  });
+  const int rc = cli.Submit(spec, {"doctor.rounds=4"}, /*wait=*/true);
+  release.join();
+  EXPECT_EQ(rc, kExitOk) << err_.str();
+  EXPECT_EQ(out_.str().substr(0, 6), "job-1\n");
+  EXPECT_NE(out_.str().find("job-1 succeeded"), std::string::npos) << out_.str();
+  gate_->fail = true;
+  EXPECT_EQ(cli.Submit(spec, {"max_attempts=1"}, /*wait=*/true), kExitJobFailed);
 }
 
 TEST_F(CliTest, WatchExitCodeSaysFailedOrCancelled) {

@@ -47,9 +47,12 @@ class Cli {
   Cli(jobs::ClientTransport* transport, CliOptions options, std::ostream& out, std::ostream& err);
 
   int Workers();
-  // Validates the file locally (file:line:column errors without a round trip), then
-  // submits it; prints the job id (or {"job_id": ...} with --json).
-  int Submit(const std::string& path);
+  // Applies `overrides` (--set, jobs/spec_overrides.h) and validates the result locally
+  // (file:line:column errors without a round trip), then submits it; prints the job id
+  // (or {"job_id": ...} with --json). `wait`: then follows it as Watch does, and the exit
+  // code is how the job ended.
+  int Submit(const std::string& path, const std::vector<std::string>& overrides = {},
+             bool wait = false);
   // One job in detail, or (empty id) the list of recent jobs.
   int Status(const std::string& job_id);
   // Follows the job until it ends: a progress bar for the running stage (step/total,
@@ -91,7 +94,9 @@ class Cli {
 // keys, types, every option's rule, stage kinds), with the same file:line:column errors
 // and exit code, and no coordinator needed. On success prints the job's name, preset,
 // seed and stages (kind, world size), or {"valid": true, ...} with `json`.
-int Validate(const std::string& path, bool json, std::ostream& out, std::ostream& err);
+// `overrides` as Submit's.
+int Validate(const std::string& path, const std::vector<std::string>& overrides, bool json,
+             std::ostream& out, std::ostream& err);
 
 // One panel of `wla3 plot`: the metrics drawn on one pair of axes.
 struct PlotPanel {
