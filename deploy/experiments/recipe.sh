@@ -19,7 +19,8 @@
 # run two jobs at a time (world size 1 each). Prints, and writes to OUT/report.md, one row
 # per job and the mean and spread per arm.
 #
-# Knobs (environment): DEMOS (20), RECORD_SIZE (32; 64 where an arm sets image_size 64), SEEDS ("1 2 3"), MID_STEPS (6000), POST_STEPS (2000),
+# Knobs (environment): DEMOS (20), HUMAN (0: human-hand demos per task recorded beside
+# the g1 ones, seeds 0..HUMAN-1, for arms whose family_weights name human), RECORD_SIZE (32; 64 where an arm sets image_size 64), SEEDS ("1 2 3"), MID_STEPS (6000), POST_STEPS (2000),
 # EVAL_EPISODES (10), FIT_EPISODES (3), LOCKSTEP (1). Binaries: WLA3_BIN_DIR (default
 # build/bin). A rerun on the same OUT follows the jobs already submitted.
 set -euo pipefail
@@ -37,6 +38,9 @@ for b in wla3 wla3-coordinator wla3-worker wla3-policy wla3-g1sim; do
   [[ -x "$bin/$b" ]] || { echo "recipe.sh: $bin/$b is missing: cmake --build --preset dev" >&2; exit 1; }
 done
 demos=${DEMOS:-20}
+human=${HUMAN:-0}
+families=g1 family_episodes=""
+((human > 0)) && families=g1,human family_episodes="g1=$demos,human=$human"
 record_size=${RECORD_SIZE:-32}
 seeds=${SEEDS:-1 2 3}
 mid_steps=${MID_STEPS:-6000}
@@ -71,7 +75,7 @@ seed: 1
 pipeline:
   - stage: record
     world_size: {min: 1, max: 2}
-    options: {families: g1, tasks: all, settings: standard, episodes: $demos, image_size: $record_size}
+    options: {families: "$families", tasks: all, settings: standard, episodes: $demos, family_episodes: "$family_episodes", image_size: $record_size}
 SPEC
 submit record
 follow record

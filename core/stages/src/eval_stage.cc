@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "child_process.h"
+#include "bar_chart.h"
 #include "eval_runner.h"
 #include "g1_catalogue.h"
 #include "wla3/common/check.h"
@@ -172,63 +172,25 @@ std::string EvalMarkdown(const EvalSummary& s) {
 }
 
 Status WriteEvalChart(const EvalSummary& s, const std::string& path) {
-  const std::string gnuplot = FindOnPath("gnuplot");
-  if (gnuplot.empty())
-    return Status::Unavailable(
-        "the chart draws with gnuplot, which is not on PATH (Debian: "
-        "apt-get install gnuplot-nox)");
-  const std::string stem = path.substr(0, path.rfind('.'));
-  // One row per task and one for the macro-average over tasks; a column per setting, in
-  // percent ("-" where a cell has no episodes).
-  std::ostringstream dat;
-  dat << "task";
-  for (const std::string& st : s.settings) dat << " " << st;
-  dat << "\n";
-  for (size_t t = 0; t <= s.tasks.size(); ++t) {
-    const bool macro = t == s.tasks.size();
-    dat << (macro ? std::string("macro") : s.tasks[t]);
-    for (size_t k = 0; k < s.settings.size(); ++k) {
-      const double r = macro ? s.setting_rate[k] : s.cell_rate[t][k];
-      char buf[32];
-      std::snprintf(buf, sizeof buf, " %.1f", 100 * r);
-      dat << (r < 0 ? std::string(" -") : std::string(buf));
-    }
-    dat << "\n";
-  }
-  WLA3_RETURN_IF_ERROR(WriteFileAtomic(stem + ".dat", dat.str()));
-  const int n = std::max<int>(1, static_cast<int>(s.settings.size()));
+  BarChart c;
   char macro[32];
   std::snprintf(macro, sizeof macro, "%.1f", 100 * s.macro);
-  std::ostringstream gp;
-  gp << "set terminal pngcairo noenhanced size " << 160 + 110 * (s.tasks.size() + 1)
-     << ",420 font 'sans,9'\n"
-     << "set output '" << path << "'\n"
-     << "set datafile missing '-'\n"
-     << "set title 'Closed-loop success per task and setting, " << s.episodes
-     << " episodes; macro over tasks " << macro << " %' font ',11'\n"
-     << "set ylabel 'success (%)'\nset yrange [0:115]\nset ytics 0,25,100\n"
-     << "set grid ytics lc rgb '#dddddd'\nset key top left horizontal\n"
-     << "set style data histograms\nset style histogram clustered gap 1\n"
-     << "set style fill solid 0.85 border -1\nset boxwidth 0.9\n"
-     << "set xrange [-0.6:" << s.tasks.size() + 0.6 << "]\n"
-     << "plot for [i=2:" << n + 1 << "] '" << stem
-     << ".dat' using i:xtic(1) title columnheader(i), \\\n"
-     // A value over each bar: row 0 of the file is the header, so data row r is $0 - 1.
-     << "     for [i=2:" << n + 1 << "] '' using ($0 - 1 + (i - 2 - " << (n - 1) / 2.0 << ") / "
-     << n + 1 << ".0):(column(i) + 3):(sprintf('%.0f', column(i))) with labels font ',7' "
-     << "notitle\n";
-  WLA3_RETURN_IF_ERROR(WriteFileAtomic(stem + ".gp", gp.str()));
-  std::error_code ec;
-  std::filesystem::remove(path, ec);
-  WLA3_ASSIGN_OR_RETURN(std::unique_ptr<Child> child,
-                        Child::Spawn(gnuplot, {stem + ".gp"}, stem + ".gnuplot.log"));
-  const std::optional<int> rc = WaitFor(*child, Deadline::InMillis(60000));
-  if (rc != 0 || !std::filesystem::exists(path))
-    return Status::Internal("gnuplot " +
-                            (rc ? "exited " + std::to_string(*rc) : std::string("ran past 60 s")) +
-                            " drawing " + path + ": " + child->Tail(600));
-  std::filesystem::remove(stem + ".gnuplot.log", ec);
-  return Status::Ok();
+  c.title = "Closed-loop success per task and setting, " + std::to_string(s.episodes) +
+            " episodes; macro over tasks " + macro + " %";
+  c.ylabel = "success (%)";
+  c.series = s.settings;
+  // One group per task and one for the macro-average over tasks.
+  for (size_t t = 0; t <= s.tasks.size(); ++t) {
+    const bool macro_row = t == s.tasks.size();
+    c.groups.push_back(macro_row ? std::string("macro") : s.tasks[t]);
+    std::vector<double> row;
+    for (size_t k = 0; k < s.settings.size(); ++k) {
+      const double r = macro_row ? s.setting_rate[k] : s.cell_rate[t][k];
+      row.push_back(r < 0 ? NAN : 100 * r);
+    }
+    c.values.push_back(std::move(row));
+  }
+  return WriteBarChart(c, path);
 }
 
 size_t BestCandidate(const std::vector<double>& macro) {

@@ -132,6 +132,8 @@ class GpmPostStage final : public Stage {
             {"mean_action", score(ev.mean_action)},
             {"hold_state", score(ev.hold_state)},
             {"nearest_demo", score(ev.nearest_demo)},
+            {"object_rmse_m", ev.object_rmse_m},
+            {"object_rmse_m_mean", ev.object_rmse_m_mean},
         };
         WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/eval.json", j.dump()));
         ctx.reporter->Log("gpm_post: open-loop evaluation " + j.dump());

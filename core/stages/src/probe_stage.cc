@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bar_chart.h"
 #include "wla3/common/check.h"
 #include "wla3/stages/annotate_stage.h"
 #include "wla3/stages/wlam_stage.h"
@@ -424,6 +425,20 @@ nlohmann::json RenderTable(const std::vector<Row>& rows, std::ostringstream* md)
   return table;
 }
 
+// The table's accuracies as grouped bars, one group per feature.
+BarChart ProbeChart(const std::vector<Row>& rows) {
+  BarChart c;
+  c.title = "Latent-action probes: top-1 accuracy of a linear probe per feature";
+  c.ylabel = "top-1 accuracy (%)";
+  c.series = {"human", "robot", "human->robot", "robot->human"};
+  for (const Row& r : rows) {
+    c.groups.push_back(r.name.substr(0, r.name.find(" (")));
+    c.values.push_back(
+        {100 * r.human, 100 * r.robot, 100 * r.human_to_robot, 100 * r.robot_to_human});
+  }
+  return c;
+}
+
 class ProbeStage final : public Stage {
  public:
   Expected<std::string> Run(StageContext& ctx) override {
@@ -540,6 +555,9 @@ class ProbeStage final : public Stage {
       std::filesystem::create_directories(dir, ec);
       WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/probe.md", md.str()));
       WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/probe.json", result.dump(1)));
+      // The chart is a picture of probe.json: without it the table still stands.
+      if (Status chart = WriteBarChart(ProbeChart(rows), dir + "/probe.png"); !chart.ok())
+        ctx.reporter->Log("probe: probe.png not drawn: " + chart.message());
     }
     ctx.reporter->Log("probe:\n" + md.str());
     return result.dump();

@@ -77,7 +77,7 @@ TEST(QuickstartPipeline, EveryStageRunsOnTheLastOnesArtifactsAndTheEvalReportsSu
   for (const char* f :
        {"1-wlam/wlam.ckpt", "2-annotate/index.json", "3-probe/probe.md", "4-lacwm/lacwm.ckpt",
         "5-gpm_mid/gpm_mid.ckpt", "6-gpm_post/gpm_post.ckpt", "7-eval/report.md",
-        "7-eval/report.png", "1-wlam/metrics.jsonl", "4-lacwm/metrics.jsonl",
+        "7-eval/report.png", "3-probe/probe.png", "1-wlam/metrics.jsonl", "4-lacwm/metrics.jsonl",
         "5-gpm_mid/metrics.jsonl", "6-gpm_post/metrics.jsonl"})
     EXPECT_TRUE(std::filesystem::exists(a + "/" + f)) << f;
   // The baseline GPM has no latent branch: its EMA was never set and is null in the

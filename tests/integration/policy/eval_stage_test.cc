@@ -133,7 +133,7 @@ TEST(EvalSummary, WritesAPngBarChart) {
   // Drawn by gnuplot from the table: the tasks name the groups, the values label the bars.
   std::ifstream dat(dir.File("c.dat"));
   const std::string table((std::istreambuf_iterator<char>(dat)), std::istreambuf_iterator<char>());
-  EXPECT_EQ(table, "task standard\nbook 100.0\ntrash 0.0\nmacro 50.0\n");
+  EXPECT_EQ(table, "group standard\nbook 100\ntrash 0\nmacro 50\n");
   std::ifstream gp(dir.File("c.gp"));
   const std::string script((std::istreambuf_iterator<char>(gp)), std::istreambuf_iterator<char>());
   EXPECT_NE(script.find("xtic(1)"), std::string::npos) << script;

@@ -43,6 +43,11 @@ struct OpenLoopEvaluation {
   // The first row of each chunk only (what the robot executes first), standardised.
   double mse_first_step = 0;
   double mse_first_step_mean_action = 0;
+  // locate_object models: the object head's error on the held-out samples that record
+  // the object, as the root mean squared 3-D distance in metres, beside that of always
+  // answering the training mean (the head's standardisation); NaN otherwise.
+  double object_rmse_m = 0;
+  double object_rmse_m_mean = 0;
 };
 
 struct OpenLoopOptions {

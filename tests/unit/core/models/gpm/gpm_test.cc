@@ -14,6 +14,7 @@
 #include "wla3/nn/checkpoint.h"
 #include "wla3/stages/annotate_stage.h"
 #include "wla3/stages/gpm_dataset.h"
+#include "wla3/stages/open_loop_eval.h"
 #include "wla3/stages/training_loop.h"
 #include "wla3/tensor/rng.h"
 
@@ -427,6 +428,21 @@ TEST(GpmModel, LocateObjectRegressesTheObjectFromTheHeadKeypointTokenOnly) {
   EXPECT_EQ(1.0f, b.object_mask[0]);
   EXPECT_EQ(0.0f, b.object_mask[1]);
   EXPECT_NEAR(b.object_position[0], (0.49f - 0.445f) / model.object_std()[0], 1e-4f);
+
+  // The open-loop evaluation scores the head in metres beside the training mean's error:
+  // steps 0 and 5 sit 4.5 and 0.5 cm from the mean along x.
+  const stages::OpenLoopEvaluation ev =
+      stages::EvaluateOpenLoop(model, {seen, unseen}, {}, {.stride = 5, .flow_steps = 1});
+  EXPECT_NEAR(ev.object_rmse_m_mean, std::sqrt((0.045 * 0.045 + 0.005 * 0.005) / 2), 1e-5);
+  EXPECT_TRUE(std::isfinite(ev.object_rmse_m));
+  EXPECT_GT(ev.object_rmse_m, 0.0);
+  {
+    nn::ParameterArena plain_arena(6);
+    GpmModel plain(plain_arena, off);
+    SetStatistics({seen}, &plain);
+    EXPECT_TRUE(std::isnan(
+        stages::EvaluateOpenLoop(plain, {seen}, {}, {.stride = 5, .flow_steps = 1}).object_rmse_m));
+  }
 
   arena.ZeroGrad();
   GpmForward f;
