@@ -29,8 +29,8 @@
 # loss has no term for human demos, else g1=1,human=1), EVAL_EPISODES (10),
 # FIT_EPISODES (5), HEAD_CROP ("": the whole frame; e.g. "0.1,0.3,0.9,0.75", the
 # head_crop of lacwm and gpm_mid, docs/gpm.md), SELECT_EPISODES (3; 0: evaluate the final
-# checkpoint), LOCATE (1: gpm_mid's locate_object, an auxiliary head that regresses the
-# object's position from the head keypoint token, docs/gpm.md; 0: none), CURVE_EPISODES
+# checkpoint), LOCATE (0; 1: gpm_mid's locate_object, an auxiliary head that regresses the
+# object's position from the head keypoint token, docs/gpm.md), CURVE_EPISODES
 # (10, standard setting), LOCKSTEP (1: every eval applies each chunk one control step
 # after its request, a 30 Hz robot whose policy answers within a period, so results
 # repeat whatever the load; 0: real time, unpaced), SEED (1), CURVES (1; 0 skips the
@@ -59,7 +59,7 @@ curve_episodes=${CURVE_EPISODES:-10}
 seed=${SEED:-1}
 head_crop=${HEAD_CROP:-}
 locate=false
-[[ ${LOCATE:-1} == 1 && $keypoints != 0 ]] && locate=true
+[[ ${LOCATE:-0} == 1 && $keypoints != 0 ]] && locate=true
 # UMI's wrist camera shares the G1's hand_left patch embedding; with UMI in mid-training
 # the G1 policy succeeded half as often (docs/gpm.md "Training recipe").
 default_families=g1=1,human=1
