@@ -14,7 +14,6 @@
 
 #include "wla3/cli/cli.h"
 #include "wla3/common/child_process.h"
-#include "wla3/common/clock.h"
 
 namespace wla3::cli {
 namespace {
@@ -243,18 +242,15 @@ int Cli::Plot(const std::string& job_id, const std::string& stage, const std::st
       }
     }
     std::filesystem::remove(base + ".png", ec);
-    auto child = Child::Spawn(gnuplot, {base + ".gp"}, base + ".gnuplot.log");
-    if (!child.ok()) {
-      err_ << "wla3: " << child.status().message() << "\n";
+    const wla3::Status drawn_ok =
+        RunToCompletion(gnuplot, {base + ".gp"}, base + ".gnuplot.log", 60000);
+    if (!drawn_ok.ok() || !std::filesystem::exists(base + ".png")) {
+      err_ << "wla3: drawing " << base << ".png: "
+           << (drawn_ok.ok() ? std::string("gnuplot exited 0 without drawing it")
+                             : drawn_ok.message())
+           << "\n";
       return kExitInternal;
     }
-    const std::optional<int> rc = WaitFor(**child, Deadline::InMillis(60000));
-    if (rc != 0 || !std::filesystem::exists(base + ".png")) {
-      err_ << "wla3: gnuplot " << (rc ? "exited " + std::to_string(*rc) : "ran past 60 s")
-           << " drawing " << base << ".png: " << (*child)->Tail(600) << "\n";
-      return kExitInternal;
-    }
-    std::filesystem::remove(base + ".gnuplot.log", ec);
     std::string titles;
     for (const PlotPanel& p : panels) titles += (titles.empty() ? "" : ", ") + p.title;
     out_ << base << ".png: " << rows.size() << " rows; " << titles

@@ -89,6 +89,20 @@ std::optional<int> WaitFor(Child& child, Deadline deadline) {
   }
 }
 
+Status RunToCompletion(const std::string& program, const std::vector<std::string>& args,
+                       const std::string& log, int64_t timeout_ms) {
+  WLA3_ASSIGN_OR_RETURN(std::unique_ptr<Child> child, Child::Spawn(program, args, log));
+  const std::optional<int> rc = WaitFor(*child, Deadline::InMillis(timeout_ms));
+  if (rc != 0)
+    return Status::Internal(
+        program + " " +
+        (rc ? "exited " + std::to_string(*rc) : "ran past " + std::to_string(timeout_ms) + " ms") +
+        ": " + child->Tail(600));
+  std::error_code ec;
+  std::filesystem::remove(log, ec);
+  return Status::Ok();
+}
+
 std::string FindOnPath(const std::string& name) {
   const char* path = std::getenv("PATH");
   std::stringstream dirs(path != nullptr ? path : "/usr/bin:/bin");

@@ -77,14 +77,10 @@ Status WriteBarChart(const BarChart& c, const std::string& path) {
   WLA3_RETURN_IF_ERROR(WriteFileAtomic(stem + ".gp", gp.str()));
   std::error_code ec;
   std::filesystem::remove(path, ec);
-  WLA3_ASSIGN_OR_RETURN(std::unique_ptr<Child> child,
-                        Child::Spawn(gnuplot, {stem + ".gp"}, stem + ".gnuplot.log"));
-  const std::optional<int> rc = WaitFor(*child, Deadline::InMillis(60000));
-  if (rc != 0 || !std::filesystem::exists(path))
-    return Status::Internal("gnuplot " +
-                            (rc ? "exited " + std::to_string(*rc) : std::string("ran past 60 s")) +
-                            " drawing " + path + ": " + child->Tail(600));
-  std::filesystem::remove(stem + ".gnuplot.log", ec);
+  WLA3_RETURN_IF_ERROR(
+      RunToCompletion(gnuplot, {stem + ".gp"}, stem + ".gnuplot.log", 60000).WithContext(path));
+  if (!std::filesystem::exists(path))
+    return Status::Internal("gnuplot exited 0 without drawing " + path);
   return Status::Ok();
 }
 

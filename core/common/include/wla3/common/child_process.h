@@ -47,6 +47,12 @@ class Child {
 // deadline (the child is left running; its destructor kills it).
 std::optional<int> WaitFor(Child& child, Deadline deadline);
 
+// Runs `program` with `args` to its end, output to `log`, bounded by `timeout_ms`: Ok
+// when it exits 0 (the log is then removed); else Internal naming the exit status, or
+// the timeout, and the output's tail. Errors of Spawn pass through.
+Status RunToCompletion(const std::string& program, const std::vector<std::string>& args,
+                       const std::string& log, int64_t timeout_ms);
+
 // The path of `name` on $PATH (an executable regular file), or "" when none is.
 std::string FindOnPath(const std::string& name);
 
