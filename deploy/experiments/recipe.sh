@@ -21,7 +21,9 @@
 #
 # Knobs (environment): DEMOS (20), HUMAN (0: human-hand demos per task recorded beside
 # the g1 ones, seeds 0..HUMAN-1, for arms whose family_weights name human), RECORD_SIZE (32; 64 where an arm sets image_size 64), SEEDS ("1 2 3"), MID_STEPS (6000), POST_STEPS (2000),
-# EVAL_EPISODES (10), FIT_EPISODES (3), LOCKSTEP (1). Binaries: WLA3_BIN_DIR (default
+# EVAL_EPISODES (10), FIT_EPISODES (3), LOCKSTEP (1), DATA (an existing folder of
+# recordings to train on instead of recording one), POST_OPTIONS (extra gpm_post options,
+# the inside of a YAML flow mapping, for every arm). Binaries: WLA3_BIN_DIR (default
 # build/bin). A rerun on the same OUT follows the jobs already submitted.
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/../.." && pwd)
@@ -67,6 +69,9 @@ follow() {
     { echo "recipe.sh: job $name failed; see $out/$name.watch.log" >&2; exit 1; }
 }
 
+if [[ -n ${DATA:-} ]]; then
+  data=$(realpath "$DATA")
+else
 cat >"$out/specs/record.yaml" <<SPEC
 version: 1
 name: recipe-record
@@ -80,6 +85,8 @@ SPEC
 submit record
 follow record
 data=$cluster/artifacts/$(cat "$out/specs/record.job")/0-record
+fi
+post_options=${POST_OPTIONS:+, $POST_OPTIONS}
 
 names=()
 # Seed-major order, so that the first pair of jobs to finish compares arms.
@@ -112,7 +119,7 @@ pipeline:
     options: {$mid}
   - stage: gpm_post
     world_size: {min: 1, max: 1}
-    options: {init: ../0-gpm_mid/gpm_mid.ckpt, data: "$data", annotations: "", test_seed_mod: 10, steps: $post_steps, global_batch: 32, learning_rate: 0.0003, lr_schedule: cosine, warmup_steps: 100, family_weights: g1=1}
+    options: {init: ../0-gpm_mid/gpm_mid.ckpt, data: "$data", annotations: "", test_seed_mod: 10, steps: $post_steps, global_batch: 32, learning_rate: 0.0003, lr_schedule: cosine, warmup_steps: 100, family_weights: g1=1$post_options}
   - stage: eval
     world_size: {min: 1, max: 1}
     options: {policy: gpm, checkpoint: ../1-gpm_post/gpm_post.ckpt, settings: standard, episodes: $eval_episodes, fit_episodes: $fit_episodes, lockstep: $lockstep}

@@ -39,7 +39,7 @@ int Fail(const Status& s) {
 
 struct RecordArgs {
   std::string task = "eraser", setting = "standard", family = "g1", out = "episodes";
-  int episodes = 1, jobs = 1, size = 64, max_steps = 450;
+  int episodes = 1, jobs = 1, size = 64, max_steps = 450, partial_steps = 0;
   double expert_noise = 1.0;
   uint64_t seed = 0;
   bool no_depth = false;
@@ -67,6 +67,7 @@ int Record(const RecordArgs& a) {
         o.render.width = o.render.height = a.size;
         o.render.depth = !a.no_depth;
         o.max_steps = a.max_steps;
+        o.partial_steps = a.partial_steps;
         o.expert_noise = a.expert_noise;
         if (auto st = o.Validate(); !st.ok()) return Fail(st);
         all.push_back(o);
@@ -98,7 +99,8 @@ int Record(const RecordArgs& a) {
       }
       std::cout << "episode " << path << " task " << TaskName(all[i].task) << " setting "
                 << SettingName(all[i].setting) << " seed " << all[i].seed << " success "
-                << (r->success ? 1 : 0) << " steps " << r->steps << std::endl;
+                << (r->success ? 1 : 0) << " steps " << r->steps << (r->partial ? " partial 1" : "")
+                << std::endl;
     }
     return failures;
   };
@@ -173,7 +175,8 @@ int Inspect(const std::vector<std::string>& files) {
       std::cout << f << ": family " << a.family << " embodiment " << a.embodiment << " task "
                 << a.task << " setting " << a.setting << " seed " << a.seed << " arm " << a.arm
                 << " steps " << r->num_steps() << " fps " << a.fps << " success "
-                << (a.success ? 1 : 0) << "\n  instruction: " << a.instruction << "\n";
+                << (a.success ? 1 : 0) << (a.partial ? " partial 1" : "")
+                << "\n  instruction: " << a.instruction << "\n";
     }
     for (const auto& line : rep.summary) std::cout << "  " << line << "\n";
     if (rep.ok()) {
@@ -296,6 +299,10 @@ int main(int argc, char** argv) {
   rec->add_option("--jobs", ra.jobs, "parallel worker processes")->capture_default_str();
   rec->add_option("--size", ra.size, "camera width and height, px")->capture_default_str();
   rec->add_option("--max-steps", ra.max_steps, "episode timeout, steps")->capture_default_str();
+  rec->add_option("--partial-steps", ra.partial_steps,
+                  "record only each episode's first N steps, marked partial (reach and grasp "
+                  "end near step 110); 0: whole episodes")
+      ->capture_default_str();
   rec->add_option("--expert-noise", ra.expert_noise,
                   "scale of the expert's noise (timing, positions; 0: the nominal plan, max 3)")
       ->capture_default_str();

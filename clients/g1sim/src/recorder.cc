@@ -21,6 +21,9 @@ Status EpisodeOptions::Validate() const {
   if (success_hold < 1) return Status::InvalidArgument("EpisodeOptions: success_hold must be >= 1");
   if (!(expert_noise >= 0 && expert_noise <= 3))
     return Status::InvalidArgument("EpisodeOptions: expert_noise must be within 0..3");
+  if (partial_steps < 0 || partial_steps > max_steps)
+    return Status::InvalidArgument("EpisodeOptions: partial_steps must be within 0..max_steps (" +
+                                   std::to_string(max_steps) + ")");
   return Status::Ok();
 }
 
@@ -66,7 +69,8 @@ Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& o, data::Episode
   std::map<std::string, data::Array<uint16_t>> depths;
   CameraFrame frame;
   SuccessHold success(o.success_hold);
-  for (int t = 0; t < o.max_steps; ++t) {
+  const int last_step = o.partial_steps > 0 ? o.partial_steps : o.max_steps;
+  for (int t = 0; t < last_step; ++t) {
     const ExpertStep& step = expert->At(t);
     if (rec) {
       for (const auto& c : cams) {
@@ -116,6 +120,7 @@ Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& o, data::Episode
       break;
     }
   }
+  out.partial = !out.success && o.partial_steps > 0;
   if (!rec) return out;
 
   const size_t T = static_cast<size_t>(out.steps);
@@ -131,6 +136,7 @@ Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& o, data::Episode
   ep.attrs.arm = std::string(ArmName(out.arm));
   ep.attrs.fps = 1.0 / sim->control_dt();
   ep.attrs.success = out.success;
+  ep.attrs.partial = out.partial;
   ep.attrs.seed = static_cast<int64_t>(o.seed);
   auto put = [&](const char* key, data::Array<float>& arr, std::vector<size_t> tail) {
     arr.dims = {T};

@@ -208,6 +208,7 @@ Status WriteEpisode(const std::string& path, const Episode& ep, const WriteOptio
     WLA3_RETURN_IF_ERROR(WriteStringAttr(f, "arm", a.arm));
     WLA3_RETURN_IF_ERROR(WriteScalarAttr(f, "fps", H5T_NATIVE_DOUBLE, a.fps));
     WLA3_RETURN_IF_ERROR(WriteScalarAttr<int8_t>(f, "success", H5T_NATIVE_INT8, a.success ? 1 : 0));
+    WLA3_RETURN_IF_ERROR(WriteScalarAttr<int8_t>(f, "partial", H5T_NATIVE_INT8, a.partial ? 1 : 0));
     WLA3_RETURN_IF_ERROR(WriteScalarAttr(f, "seed", H5T_NATIVE_INT64, a.seed));
     WLA3_RETURN_IF_ERROR(WriteScalarAttr<int32_t>(f, "num_steps", H5T_NATIVE_INT32, ep.num_steps));
     WLA3_RETURN_IF_ERROR(
@@ -268,6 +269,11 @@ Expected<EpisodeReader> EpisodeReader::Open(const std::string& path) {
   auto success = ReadScalarAttr<int8_t>(f, "success", H5T_NATIVE_INT8);
   if (!success.ok()) return success.status().WithContext(path);
   r.attrs_.success = *success != 0;
+  if (H5Aexists(f, "partial") > 0) {
+    auto partial = ReadScalarAttr<int8_t>(f, "partial", H5T_NATIVE_INT8);
+    if (!partial.ok()) return partial.status().WithContext(path);
+    r.attrs_.partial = *partial != 0;
+  }
   auto seed = ReadScalarAttr<int64_t>(f, "seed", H5T_NATIVE_INT64);
   if (!seed.ok()) return seed.status().WithContext(path);
   r.attrs_.seed = *seed;

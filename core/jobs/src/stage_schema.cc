@@ -426,6 +426,13 @@ void AddRecordSchema(std::vector<StageSchema>* all) {
       Text("family_episodes", "",
            "Episodes per task and setting for the families named, as g1=N,human=N,umi=N; "
            "families not named record `episodes`."),
+      Text("partial_episodes", "",
+           "Partial recordings per task and setting for the families named, as "
+           "g1=N,human=N,umi=N: the first partial_steps steps of a demonstration, on the N "
+           "scene seeds after the family's whole episodes, marked partial (the policy stages "
+           "train on them although they do not reach the goal)."),
+      Int("partial_steps", 110, 1, 100000, "steps",
+          "Steps of each partial recording (reach and grasp end near step 110)."),
       Int("seed", 0, 0, 1000000000, "", "First scene seed; episode i uses seed + i."),
       Int("image_size", 32, 8, 2048, "px", "Camera width and height.",
           {{"small", int64_t{64}}, {"paper", int64_t{128}}}),

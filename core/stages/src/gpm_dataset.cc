@@ -42,6 +42,7 @@ Expected<gpm::PolicyEpisode> ReadPolicyEpisode(const std::string& path, int imag
   ep.task = a.task;
   ep.seed = a.seed;
   ep.success = a.success;
+  ep.partial = a.partial;
   ep.steps = r.num_steps();
   ep.image_size = image_size;
   const int e = ep.embodiment_index();
@@ -121,7 +122,7 @@ Expected<std::vector<gpm::PolicyEpisode>> LoadPolicyEpisodes(const std::string& 
       if (held != options.held_out) continue;
     }
     if (!tasks.empty() && tasks.count(ep.task) == 0) continue;
-    if (options.successful_only && !ep.success) {
+    if (options.successful_only && !ep.success && !ep.partial) {
       WLA3_LOG(kInfo, "data") << f << ": a failed demonstration (success 0), not trained on";
       ++failed;
       continue;

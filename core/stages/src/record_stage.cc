@@ -45,10 +45,21 @@ LogCounts CountEpisodes(const std::string& log) {
       continue;
     }
     ++c.episodes;
-    if (line.find(" success 0") != std::string::npos) ++c.expert_failures;
+    if (line.find(" success 0") != std::string::npos &&
+        line.find(" partial 1") == std::string::npos)
+      ++c.expert_failures;
   }
   return c;
 }
+
+// One wla3-g1sim record run: a unit's whole episodes, or its partial ones.
+struct Batch {
+  RecordUnit unit;
+  std::string name;  // the unit's name, "-partial" for partial recordings; names its marker
+  int episodes = 0;
+  int64_t first_seed = 0;
+  int64_t partial_steps = 0;  // 0: whole episodes
+};
 
 class RecordStage final : public Stage {
  public:
@@ -59,17 +70,36 @@ class RecordStage final : public Stage {
         const std::vector<RecordUnit> units,
         RecordUnitsForRank(so.GetString("families"), so.GetString("tasks"),
                            so.GetString("settings"), ctx.attempt.rank, ctx.attempt.world));
-    WLA3_ASSIGN_OR_RETURN(const FamilyValues per_family,
+    WLA3_ASSIGN_OR_RETURN(const FamilyValues whole_counts,
                           ParseFamilyValues(so.GetString("family_episodes"), "family_episodes"));
-    // Episodes of a unit: its family's count when family_episodes names it, else `episodes`.
-    auto episodes_of = [&](const RecordUnit& unit) {
+    WLA3_ASSIGN_OR_RETURN(const FamilyValues partial_counts,
+                          ParseFamilyValues(so.GetString("partial_episodes"), "partial_episodes"));
+    auto family_count = [](const FamilyValues& counts, const RecordUnit& unit,
+                           int64_t unnamed) -> int {
       const size_t f = static_cast<size_t>(
           std::find(kAllFamilies.begin(), kAllFamilies.end(), unit.family) - kAllFamilies.begin());
-      const std::optional<double>& n = per_family[f];
-      return n ? static_cast<int>(std::lround(*n)) : static_cast<int>(so.GetInt("episodes"));
+      const std::optional<double>& n = counts[f];
+      return n ? static_cast<int>(std::lround(*n)) : static_cast<int>(unnamed);
     };
+    // A unit's whole episodes take seeds seed .. seed + whole - 1 and its partial ones the
+    // seeds after them, so that no scene is recorded twice.
+    std::vector<Batch> batches;
+    for (const RecordUnit& unit : units) {
+      const int whole = family_count(whole_counts, unit, so.GetInt("episodes"));
+      const int prefixes = family_count(partial_counts, unit, 0);
+      if (whole > 0) batches.push_back({unit, unit.Name(), whole, so.GetInt("seed"), 0});
+      if (prefixes > 0)
+        batches.push_back({unit, unit.Name() + "-partial", prefixes, so.GetInt("seed") + whole,
+                           so.GetInt("partial_steps")});
+    }
+    const bool any_partial = std::any_of(batches.begin(), batches.end(),
+                                         [](const Batch& b) { return b.partial_steps > 0; });
+    if (any_partial && so.GetInt("partial_steps") > so.GetInt("max_steps"))
+      return Status::InvalidArgument(
+          "record: partial_steps (" + std::to_string(so.GetInt("partial_steps")) +
+          ") exceeds max_steps (" + std::to_string(so.GetInt("max_steps")) + ")");
     int64_t total = 0;
-    for (const RecordUnit& unit : units) total += episodes_of(unit);
+    for (const Batch& b : batches) total += b.episodes;
     const std::string bin = BinDir(so.GetString("bin_dir"));
     WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
     const std::string done_dir = dir + "/.recorded";
@@ -81,63 +111,78 @@ class RecordStage final : public Stage {
     auto seconds = [&] {
       return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     };
-    int64_t finished = 0;  // episodes of this rank done, skipped units included
-    int recorded = 0, expert_failures = 0, skipped_units = 0;
-    for (const RecordUnit& unit : units) {
-      const int episodes = episodes_of(unit);
-      if (episodes == 0) continue;
-      const std::string marker = done_dir + "/" + unit.Name() + ".done";
+    int64_t finished = 0;  // episodes of this rank done, skipped batches included
+    int recorded = 0, partial = 0, expert_failures = 0, skipped_batches = 0;
+    for (const Batch& b : batches) {
+      const RecordUnit& unit = b.unit;
+      const int episodes = b.episodes;
+      const std::string marker = done_dir + "/" + b.name + ".done";
       if (std::filesystem::exists(marker)) {
         finished += episodes;
-        ++skipped_units;
+        ++skipped_batches;
         ctx.reporter->Progress(finished, total, {});
         continue;
       }
-      const std::string log = rank_dir + "/record-" + unit.Name() + ".log";
+      const std::string log = rank_dir + "/record-" + b.name + ".log";
       std::filesystem::remove(log, ec);
-      WLA3_ASSIGN_OR_RETURN(
-          auto child,
-          Child::Spawn(bin + "/wla3-g1sim",
-                       {"record", "--family", unit.family, "--task", unit.task, "--setting",
-                        unit.setting, "--episodes", std::to_string(episodes), "--seed",
-                        std::to_string(so.GetInt("seed")), "--size",
-                        std::to_string(so.GetInt("image_size")), "--max-steps",
-                        std::to_string(so.GetInt("max_steps")), "--jobs", "1", "--out", dir},
-                       log));
+      WLA3_ASSIGN_OR_RETURN(auto child, Child::Spawn(bin + "/wla3-g1sim",
+                                                     {"record",
+                                                      "--family",
+                                                      unit.family,
+                                                      "--task",
+                                                      unit.task,
+                                                      "--setting",
+                                                      unit.setting,
+                                                      "--episodes",
+                                                      std::to_string(episodes),
+                                                      "--seed",
+                                                      std::to_string(b.first_seed),
+                                                      "--size",
+                                                      std::to_string(so.GetInt("image_size")),
+                                                      "--max-steps",
+                                                      std::to_string(so.GetInt("max_steps")),
+                                                      "--partial-steps",
+                                                      std::to_string(b.partial_steps),
+                                                      "--jobs",
+                                                      "1",
+                                                      "--out",
+                                                      dir},
+                                                     log));
       const auto bound_ms = static_cast<int64_t>(so.GetFloat("episode_timeout_s") * 1000.0) *
                             static_cast<int64_t>(episodes);
       const Deadline deadline = Deadline::InMillis(bound_ms);
       LogCounts counts;
       while (!child->Poll()) {
         if (deadline.Expired())
-          return Status::Timeout("record: " + unit.Name() + " did not finish within " +
+          return Status::Timeout("record: " + b.name + " did not finish within " +
                                  std::to_string(bound_ms / 1000) + " s (episode_timeout_s x " +
                                  std::to_string(episodes) + " episodes); log " + log + ":\n" +
                                  child->Tail());
         if (!ctx.cancel->SleepFor(std::chrono::milliseconds(200)))
-          return Status::Cancelled("record: cancelled while recording " + unit.Name());
+          return Status::Cancelled("record: cancelled while recording " + b.name);
         counts = CountEpisodes(child->Output());
         ctx.reporter->Progress(finished + counts.episodes, total,
                                {{"episodes_per_s", (recorded + counts.episodes) / seconds()}});
       }
       counts = CountEpisodes(child->Output());
       if (*child->Poll() != 0 || counts.errors > 0 || counts.episodes != episodes)
-        return Status::Internal("record: wla3-g1sim record for " + unit.Name() + " exited with " +
-                                std::to_string(*child->Poll()) + " after " +
-                                std::to_string(counts.episodes) + " of " +
-                                std::to_string(episodes) + " episodes; log " + log + ":\n" +
-                                child->Tail());
+        return Status::Internal(
+            "record: wla3-g1sim record for " + b.name + " exited with " +
+            std::to_string(*child->Poll()) + " after " + std::to_string(counts.episodes) + " of " +
+            std::to_string(episodes) + " episodes; log " + log + ":\n" + child->Tail());
       WLA3_RETURN_IF_ERROR(WriteFileAtomic(marker, std::to_string(counts.episodes) + "\n"));
       finished += episodes;
       recorded += counts.episodes;
+      if (b.partial_steps > 0) partial += counts.episodes;
       expert_failures += counts.expert_failures;
       ctx.reporter->Progress(finished, total, {{"episodes_per_s", recorded / seconds()}});
     }
     ctx.reporter->Log("record rank " + std::to_string(ctx.attempt.rank) + ": " +
-                      std::to_string(recorded) + " episodes in " + std::to_string(units.size()) +
-                      " units (" + std::to_string(skipped_units) +
+                      std::to_string(recorded) + " episodes in " + std::to_string(batches.size()) +
+                      " batches (" + std::to_string(skipped_batches) +
                       " already recorded by an earlier attempt) into " + dir);
     json row = {{"episodes", recorded},
+                {"partial_episodes", partial},
                 {"units", static_cast<int>(units.size())},
                 {"expert_failures", expert_failures},
                 {"seconds", std::round(seconds() * 10) / 10}};

@@ -108,6 +108,53 @@ TEST(RecordStage, FamilyEpisodesGivesEachFamilyItsOwnCount) {
       << bad.row.status().ToString();
 }
 
+// Partial recordings come after a unit's whole episodes, on the next seeds, marked
+// partial; a later attempt skips them like whole ones, and partial_steps over max_steps
+// is refused before anything runs.
+TEST(RecordStage, PartialEpisodesTakeTheSeedsAfterTheWholeOnesAndAreMarked) {
+  testing::TempDir dir("record-stage-partial");
+  auto partial = [](jobs::StageOptions* o) {
+    o->Set("tasks", std::string("eraser"));
+    o->Set("family_episodes", std::string("g1=1"));
+    o->Set("partial_episodes", std::string("g1=2"));
+    o->Set("partial_steps", int64_t{10});
+  };
+  RecordRun run;
+  RunRecord(dir.path(), testing::BinDir(), &run, partial);
+  ASSERT_TRUE(run.row.ok()) << run.row.status().ToString();
+  const nlohmann::json r = nlohmann::json::parse(*run.row);
+  EXPECT_EQ(r["episodes"], 3);
+  EXPECT_EQ(r["partial_episodes"], 2);
+  EXPECT_EQ(r["expert_failures"], 1);  // the whole episode, cut by max_steps 25
+  EXPECT_EQ(run.reporter.last_total, 3);
+  auto whole = data::EpisodeReader::Open(dir.File("eraser_standard_g1_0.h5"));
+  ASSERT_TRUE(whole.ok()) << whole.status().ToString();
+  EXPECT_FALSE(whole->attributes().partial);
+  EXPECT_EQ(whole->num_steps(), 25);
+  for (int seed : {1, 2}) {
+    const std::string name = "eraser_standard_g1_" + std::to_string(seed) + ".h5";
+    auto ep = data::EpisodeReader::Open(dir.File(name));
+    ASSERT_TRUE(ep.ok()) << name << ": " << ep.status().ToString();
+    EXPECT_TRUE(ep->attributes().partial) << name;
+    EXPECT_EQ(ep->attributes().seed, seed);
+    EXPECT_EQ(ep->num_steps(), 10) << name;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.File("eraser_standard_g1_3.h5")));
+  RecordRun again;
+  RunRecord(dir.path(), testing::BinDir(), &again, partial);
+  ASSERT_TRUE(again.row.ok()) << again.row.status().ToString();
+  EXPECT_EQ(nlohmann::json::parse(*again.row)["episodes"], 0);
+  RecordRun bad;
+  RunRecord(dir.path(), testing::BinDir(), &bad, [&](jobs::StageOptions* o) {
+    partial(o);
+    o->Set("partial_steps", int64_t{26});
+  });
+  ASSERT_FALSE(bad.row.ok());
+  EXPECT_NE(bad.row.status().message().find("partial_steps (26) exceeds max_steps (25)"),
+            std::string::npos)
+      << bad.row.status().ToString();
+}
+
 TEST(RecordStage, AMissingSimulatorFailsTheAttemptWithTheExitStatus) {
   testing::TempDir dir("record-stage-nobin");
   RecordRun run;

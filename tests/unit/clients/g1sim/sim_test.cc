@@ -91,6 +91,42 @@ TEST(Recorder, FamiliesRecordOnlyTheirModalities) {
   EXPECT_EQ(umi.num_steps, 20);
 }
 
+// A partial recording is the demonstration's first steps, step for step, marked partial;
+// it cannot be longer than the episode's bound.
+TEST(Recorder, PartialStepsRecordTheDemonstrationsFirstStepsMarkedPartial) {
+  EpisodeOptions o;
+  o.task = Task::kEraser;
+  o.seed = 3;
+  o.render.width = o.render.height = 16;
+  o.max_steps = 40;
+  data::Episode whole, prefix;
+  auto w = RunExpertEpisode(o, &whole);
+  ASSERT_TRUE(w.ok()) << w.status().ToString();
+  EXPECT_FALSE(w->partial);
+  EXPECT_FALSE(whole.attrs.partial);
+  o.partial_steps = 12;
+  auto p = RunExpertEpisode(o, &prefix);
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  EXPECT_TRUE(p->partial);
+  EXPECT_FALSE(p->success);
+  EXPECT_EQ(p->steps, 12);
+  EXPECT_TRUE(prefix.attrs.partial);
+  EXPECT_FALSE(prefix.attrs.success);
+  ASSERT_EQ(prefix.num_steps, 12);
+  const auto& a = prefix.arrays.at(data::kActionJointPosition).data;
+  const auto& b = whole.arrays.at(data::kActionJointPosition).data;
+  ASSERT_EQ(a.size(), 12u * 14u);
+  EXPECT_TRUE(std::equal(a.begin(), a.end(), b.begin()));
+  EXPECT_EQ(prefix.images.at("head").data,
+            std::vector<uint8_t>(whole.images.at("head").data.begin(),
+                                 whole.images.at("head").data.begin() + 12 * 16 * 16 * 3));
+  o.partial_steps = 41;
+  auto bad = RunExpertEpisode(o, &prefix);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("partial_steps"), std::string::npos)
+      << bad.status().ToString();
+}
+
 TEST(Renderer, CamerasSeeDifferentThingsAndDepthIsMetric) {
   auto sim = Sim::Create(MakeScene(Task::kBook, Setting::kStandard, Family::kG1, 0), {});
   ASSERT_TRUE(sim.ok());

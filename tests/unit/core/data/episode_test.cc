@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <hdf5.h>
+
 #include <filesystem>
 #include <fstream>
 #include <unistd.h>
@@ -48,6 +50,7 @@ TEST(Episode, RoundTripsEveryStreamAndAttribute) {
   EXPECT_EQ(back->attrs.instruction, ep.attrs.instruction);
   EXPECT_EQ(back->attrs.seed, 7);
   EXPECT_TRUE(back->attrs.success);
+  EXPECT_FALSE(back->attrs.partial);
   EXPECT_EQ(back->num_steps, 5);
   EXPECT_EQ(back->arrays.at(kStateJointPosition).data, ep.arrays.at(kStateJointPosition).data);
   EXPECT_EQ(back->images.at("head").data, ep.images.at("head").data);
@@ -60,6 +63,30 @@ TEST(Episode, RoundTripsEveryStreamAndAttribute) {
   EXPECT_EQ(frame->dims, (std::vector<size_t>{8, 8, 3}));
   EXPECT_EQ(frame->data[0], ep.images.at("head").data[2 * 192]);
   EXPECT_TRUE(ValidateEpisodeFile(path).ok());
+  std::filesystem::remove(path);
+}
+
+// A partial recording keeps its mark; files written before the attribute existed have
+// none and read as whole.
+TEST(Episode, PartialMarkRoundTripsAndIsAbsentFromOlderFiles) {
+  const std::string path = TempPath("partial.h5");
+  Episode ep = MakeG1(4);
+  ep.attrs.success = false;
+  ep.attrs.partial = true;
+  ASSERT_TRUE(WriteEpisode(path, ep).ok());
+  auto back = ReadEpisode(path);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_TRUE(back->attrs.partial);
+  EXPECT_FALSE(back->attrs.success);
+  {
+    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    ASSERT_GE(H5Adelete(f, "partial"), 0);
+    H5Fclose(f);
+  }
+  auto older = ReadEpisode(path);
+  ASSERT_TRUE(older.ok()) << older.status().ToString();
+  EXPECT_FALSE(older->attrs.partial);
   std::filesystem::remove(path);
 }
 

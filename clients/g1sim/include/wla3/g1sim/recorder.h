@@ -26,11 +26,15 @@ struct EpisodeOptions {
   int max_steps = 450;        // episode timeout in control steps; Default: 450 (15 s)
   int success_hold = 5;       // steps the goal must hold after the plan ends; Default: 5
   double expert_noise = 1.0;  // Default: 1
+  // > 0: stop after this many steps and mark the recording partial (a prefix of the
+  // demonstration; reach and grasp end near step 110). 0: the whole episode. Default: 0
+  int partial_steps = 0;
   Status Validate() const;
 };
 
 struct EpisodeOutcome {
   bool success = false;
+  bool partial = false;  // stopped at EpisodeOptions::partial_steps before the goal
   int steps = 0;
   Arm arm = Arm::kLeft;
   ExpertStats expert;

@@ -59,6 +59,11 @@ struct EpisodeAttributes {
   std::string arm;          // acting arm ("left"/"right"), empty if not applicable
   double fps = 30;          // control and camera rate, Hz
   bool success = false;     // the episode reached its goal
+  // The recording stops, by request, after a fixed number of steps and before the task's
+  // end (a prefix such as reach and grasp). Its steps are demonstration steps; its
+  // `success` is false and says nothing about the demonstrator. Optional in files
+  // (absent: false).
+  bool partial = false;
   int64_t seed = 0;         // scene seed (reproduces the episode in the simulator)
   int format_version = kFormatVersion;
 };

@@ -46,7 +46,8 @@ struct PolicyDataOptions {
   std::vector<std::string> tasks;
   // Skip episodes whose recording did not reach its goal: a policy imitating a failed
   // demonstration learns the failure. The policy stages set it; LAC-WM, which learns how
-  // scenes evolve, keeps every episode.
+  // scenes evolve, keeps every episode. A partial recording (a demonstration's first
+  // steps, stopped by request) is kept: its steps are the demonstrator's.
   bool successful_only = false;
 };
 

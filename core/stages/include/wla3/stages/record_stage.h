@@ -8,18 +8,25 @@
 // many robot demonstrations beside few human and UMI ones; seeds seed .. seed +
 // episodes - 1, `image_size` px cameras; a unit with 0 episodes is skipped)
 // writing into the stage's artifact folder, which later stages name as their `data`
-// (`data: ../0-record`). Every child has a wall-clock bound (episodes x
+// (`data: ../0-record`). A family named in `partial_episodes` ("g1=40") gets a second
+// child per unit that records that many partial episodes, the first `partial_steps`
+// steps of the demonstration, on the seeds after the whole ones (marked `partial` in
+// the file; docs/data-format.md): cheap scenes for the reach, which the policy stages
+// train on although they do not reach the goal. Every child has a wall-clock bound (episodes x
 // episode_timeout_s), is killed and reaped on timeout, cancellation or error, and its
 // output goes to rank-<r>/record-<unit>.log. Progress counts finished episodes.
 //
-// Resumption: a unit whose child exited 0 leaves .recorded/<unit>.done; a later attempt
+// Resumption: a child that exited 0 leaves .recorded/<unit>.done (<unit>-partial.done
+// for the partial run); a later attempt
 // (after a worker died) skips those units and records the rest again (episode files are
 // written atomically, so a killed child leaves none half-written under its final name).
 //
-// Result row per rank: `episodes` recorded, `units`, `expert_failures` (episodes the
-// scripted expert did not finish; they are kept: they are real, if imperfect, data),
+// Result row per rank: `episodes` recorded, `partial_episodes` among them, `units`,
+// `expert_failures` (whole episodes the scripted expert did not finish; they are kept:
+// they are real, if imperfect, data),
 // `seconds`. Errors: an unknown family, task or setting (InvalidArgument, naming it), a
-// child that exits non-zero or overruns its bound (with the tail of its log).
+// child that exits non-zero or overruns its bound (with the tail of its log),
+// partial_steps over max_steps.
 #pragma once
 
 #include <memory>

@@ -714,36 +714,46 @@ TEST(GpmData, RelativeActionsAreChangesFromTheRequestStateAndInferenceAddsItBack
   std::filesystem::remove_all(dir);
 }
 
+// Writes DIR/NAME.h5 (T steps of the family's streams, 32 px head frames) and its
+// DIR/NAME.wlam annotation.
+void WriteDatasetEpisode(const std::string& dir, const std::string& family,
+                         const std::string& embodiment, const std::string& name, int T,
+                         bool success = true, bool partial = false) {
+  data::Episode ep;
+  ep.attrs.embodiment = embodiment;
+  ep.attrs.family = family;
+  ep.attrs.instruction = "place the eraser on the shelf";
+  ep.attrs.task = "eraser";
+  ep.attrs.success = success;
+  ep.attrs.partial = partial;
+  ep.num_steps = T;
+  ep.images["head"] = {{size_t(T), 32, 32, 3}, std::vector<uint8_t>(T * 32 * 32 * 3, 100)};
+  ep.arrays[data::kTimestamp] = {{size_t(T)}, std::vector<float>(T, 0.0f)};
+  if (family == "g1") {
+    ep.arrays[data::kStateJointPosition] = {{size_t(T), 14}, std::vector<float>(T * 14, 0.5f)};
+    ep.arrays[data::kStateEffectorPosition] = {{size_t(T), 2}, std::vector<float>(T * 2, 0.04f)};
+    ep.arrays[data::kActionJointPosition] = {{size_t(T), 14}, std::vector<float>(T * 14, 0.6f)};
+    ep.arrays[data::kActionEffectorPosition] = {{size_t(T), 2}, std::vector<float>(T * 2, 0.02f)};
+    ep.arrays[data::kObjectPosition] = {{size_t(T), 3}, std::vector<float>(T * 3, 0.45f)};
+  }
+  ASSERT_TRUE(data::WriteEpisode(dir + "/" + name + ".h5", ep).ok());
+  stages::EpisodeAnnotation a;
+  a.episode = name;
+  a.transitions = T - 1;
+  a.feature_dim = 12;
+  a.z_bar.assign((T - 1) * 32, 0.25f);
+  a.g.assign((T - 1) * 12, 1.0f);
+  a.c_seg.assign((T - 1) * 12, 2.0f);
+  ASSERT_TRUE(stages::WriteAnnotation(dir + "/" + name + ".wlam", a).ok());
+}
+
 // Episode and annotation files on disk to PolicyEpisode: interfaces and SLA target shapes.
 TEST(GpmDataset, LoadsEpisodesWithAnnotationsIntoTheInterfaces) {
   const std::string dir = TempDir("data");
   const int T = 6;
   auto write = [&](const std::string& family, const std::string& embodiment,
                    const std::string& name) {
-    data::Episode ep;
-    ep.attrs.embodiment = embodiment;
-    ep.attrs.family = family;
-    ep.attrs.instruction = "place the eraser on the shelf";
-    ep.attrs.task = "eraser";
-    ep.num_steps = T;
-    ep.images["head"] = {{size_t(T), 32, 32, 3}, std::vector<uint8_t>(T * 32 * 32 * 3, 100)};
-    ep.arrays[data::kTimestamp] = {{size_t(T)}, std::vector<float>(T, 0.0f)};
-    if (family == "g1") {
-      ep.arrays[data::kStateJointPosition] = {{size_t(T), 14}, std::vector<float>(T * 14, 0.5f)};
-      ep.arrays[data::kStateEffectorPosition] = {{size_t(T), 2}, std::vector<float>(T * 2, 0.04f)};
-      ep.arrays[data::kActionJointPosition] = {{size_t(T), 14}, std::vector<float>(T * 14, 0.6f)};
-      ep.arrays[data::kActionEffectorPosition] = {{size_t(T), 2}, std::vector<float>(T * 2, 0.02f)};
-      ep.arrays[data::kObjectPosition] = {{size_t(T), 3}, std::vector<float>(T * 3, 0.45f)};
-    }
-    ASSERT_TRUE(data::WriteEpisode(dir + "/" + name + ".h5", ep).ok());
-    stages::EpisodeAnnotation a;
-    a.episode = name;
-    a.transitions = T - 1;
-    a.feature_dim = 12;
-    a.z_bar.assign((T - 1) * 32, 0.25f);
-    a.g.assign((T - 1) * 12, 1.0f);
-    a.c_seg.assign((T - 1) * 12, 2.0f);
-    ASSERT_TRUE(stages::WriteAnnotation(dir + "/" + name + ".wlam", a).ok());
+    WriteDatasetEpisode(dir, family, embodiment, name, T);
   };
   write("g1", "agibot_g1", "a");
   write("human", "human_hand", "b");
@@ -768,6 +778,32 @@ TEST(GpmDataset, LoadsEpisodesWithAnnotationsIntoTheInterfaces) {
   EXPECT_TRUE(human.object_position.empty());  // not recorded: no target
   EXPECT_EQ(0, human.action_steps);
   EXPECT_EQ(size_t((T - 1) * 32), human.latents.size());
+  std::filesystem::remove_all(dir);
+}
+
+// The policy stages skip failed demonstrations but keep partial ones: a partial
+// recording's steps are the demonstrator's, stopped by request before the goal.
+TEST(GpmDataset, SuccessfulOnlySkipsFailedDemonstrationsAndKeepsPartialOnes) {
+  const std::string dir = TempDir("data-partial");
+  WriteDatasetEpisode(dir, "g1", "agibot_g1", "a-whole", 6, /*success=*/true);
+  WriteDatasetEpisode(dir, "g1", "agibot_g1", "b-failed", 6, /*success=*/false);
+  WriteDatasetEpisode(dir, "g1", "agibot_g1", "c-partial", 4, /*success=*/false,
+                      /*partial=*/true);
+  stages::PolicyDataOptions opt;
+  opt.image_size = 16;
+  opt.successful_only = true;
+  Expected<std::vector<PolicyEpisode>> eps = stages::LoadPolicyEpisodes(dir, dir, opt);
+  ASSERT_TRUE(eps.ok()) << eps.status().ToString();
+  ASSERT_EQ(2u, eps->size());
+  EXPECT_NE((*eps)[0].path.find("a-whole"), std::string::npos);
+  EXPECT_FALSE((*eps)[0].partial);
+  EXPECT_NE((*eps)[1].path.find("c-partial"), std::string::npos);
+  EXPECT_TRUE((*eps)[1].partial);
+  EXPECT_EQ(4, (*eps)[1].steps);
+  opt.successful_only = false;
+  eps = stages::LoadPolicyEpisodes(dir, dir, opt);
+  ASSERT_TRUE(eps.ok()) << eps.status().ToString();
+  EXPECT_EQ(3u, eps->size());
   std::filesystem::remove_all(dir);
 }
 

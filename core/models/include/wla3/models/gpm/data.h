@@ -32,6 +32,7 @@ struct PolicyEpisode {
   std::string task;
   int64_t seed = 0;     // the episode's scene seed (held-out splits use it)
   bool success = true;  // the recording reached its goal
+  bool partial = false;  // the recording is a demonstration's first steps (stopped by request)
   int steps = 0;
   int image_size = 0;  // frames below are image_size x image_size
   // Per camera slot: steps x S x S x 3 RGB (empty where not recorded).
