@@ -6,8 +6,9 @@
 #
 #   deploy/experiments/policy.sh OUT
 #
-# One job records the demonstrations (g1: DEMOS per task, seeds 0..DEMOS-1; human and
-# UMI: OTHER per task, for WLAM and the latent branch), then runs WLAM -> annotate ->
+# One job records the demonstrations (g1: DEMOS per task, seeds 0..DEMOS-1, and PARTIAL
+# partial ones per task, the first 110 steps of the demonstration on seeds DEMOS..; human
+# and UMI: OTHER per task, for WLAM and the latent branch), then runs WLAM -> annotate ->
 # LAC-WM -> GPM mid-training -> GPM post-training -> closed-loop eval on every setting
 # (EVAL_EPISODES per task x setting, seeds from 1000: never trained on, never used for
 # selection) with FIT_EPISODES per task on the training seeds beside them. The eval
@@ -18,19 +19,21 @@
 #   success against training steps: the gpm_post checkpoints at 1/4 and 1/2 of its steps
 #     and the final one, evaluated on the standard setting (no selection);
 #   success against demonstrations per task: gpm_mid + gpm_post + eval on the first 1/4
-#     and 1/2 of the g1 demonstrations (same schedule), and the main run.
+#     and 1/2 of the whole g1 demonstrations (the partial ones all kept; same schedule),
+#     and the main run.
 # Writes OUT/report.md, OUT/closed-loop.json (copied to docs/results/closed-loop.json by
 # hand when it is the figure of record) and OUT/wall.txt.
 #
-# Knobs (environment), defaults the recipe docs/gpm.md chose: DEMOS (40), OTHER (3),
+# Knobs (environment), defaults the recipe docs/gpm.md chose: DEMOS (40), PARTIAL (80),
+# OTHER (3),
 # VARIANT (baseline: at this budget the WLA3 additions cost success, docs/results.md),
 # KEYPOINTS (16: the gpm_mid keypoint stem; 0 for patch tokens only), MID_STEPS (6000),
 # POST_STEPS (3000), MID_FAMILIES (the gpm_mid family_weights; g1=1 for baseline, whose
 # loss has no term for human demos, else g1=1,human=1), EVAL_EPISODES (10),
 # FIT_EPISODES (5), HEAD_CROP ("": the whole frame; e.g. "0.1,0.3,0.9,0.75", the
 # head_crop of lacwm and gpm_mid, docs/gpm.md), SELECT_EPISODES (3; 0: evaluate the final
-# checkpoint), LOCATE (0; 1: gpm_mid's locate_object, an auxiliary head that regresses the
-# object's position from the head keypoint token, docs/gpm.md), CURVE_EPISODES
+# checkpoint), LOCATE (1: gpm_mid's locate_object, an auxiliary head that regresses the
+# object's position from the head keypoint token, docs/gpm.md; 0: none), CURVE_EPISODES
 # (10, standard setting), LOCKSTEP (1: every eval applies each chunk one control step
 # after its request, a 30 Hz robot whose policy answers within a period, so results
 # repeat whatever the load; 0: real time, unpaced), SEED (1), CURVES (1; 0 skips the
@@ -45,6 +48,7 @@ for b in wla3 wla3-coordinator wla3-worker wla3-policy wla3-g1sim; do
   [[ -x "$bin/$b" ]] || { echo "policy.sh: $bin/$b is missing: cmake --build --preset dev" >&2; exit 1; }
 done
 demos=${DEMOS:-40}
+partial=${PARTIAL:-80}
 other=${OTHER:-3}
 variant=${VARIANT:-baseline}
 keypoints=${KEYPOINTS:-16}
@@ -59,7 +63,7 @@ curve_episodes=${CURVE_EPISODES:-10}
 seed=${SEED:-1}
 head_crop=${HEAD_CROP:-}
 locate=false
-[[ ${LOCATE:-0} == 1 && $keypoints != 0 ]] && locate=true
+[[ ${LOCATE:-1} == 1 && $keypoints != 0 ]] && locate=true
 # UMI's wrist camera shares the G1's hand_left patch embedding; with UMI in mid-training
 # the G1 policy succeeded half as often (docs/gpm.md "Training recipe").
 default_families=g1=1,human=1
@@ -124,7 +128,7 @@ pipeline:
   - stage: record
     world_size: {min: 1, max: 2}
     max_attempts: 3
-    options: {families: "g1,human,umi", tasks: all, settings: standard, episodes: $other, family_episodes: "g1=$demos", image_size: 64}
+    options: {families: "g1,human,umi", tasks: all, settings: standard, episodes: $other, family_episodes: "g1=$demos", partial_episodes: "g1=$partial", image_size: 64}
   - stage: wlam
     world_size: {min: 1, max: 2}
     max_attempts: 3
@@ -173,7 +177,7 @@ SPEC
     mkdir -p "$sub"
     for f in "$main"/0-record/*.h5; do
       stem=$(basename "$f" .h5) s=${stem##*_}
-      [[ $stem == *_g1_* && $s -ge $n ]] || ln -sf "$f" "$sub/"
+      [[ $stem == *_g1_* && $s -ge $n && $s -lt $demos ]] || ln -sf "$f" "$sub/"
     done
     annotations=$main/2-annotate lacwm=$main/3-lacwm/lacwm.ckpt
     { printf 'version: 1\nname: policy-demos-%s\npreset: tiny\nseed: %s\npipeline:\n' "$n" "$seed"
@@ -186,11 +190,11 @@ fi
 wall=$(($(date +%s) - started))
 echo "total_s $wall" >>"$out/wall.txt"
 
-python3 - "$out" "$main" "$wall" "$demos" "$other" "$variant" "$keypoints" "$lockstep" \
+python3 - "$out" "$main" "$wall" "$demos" "$partial" "$other" "$variant" "$keypoints" "$lockstep" \
   "$mid_steps" "$post_steps" "$eval_episodes" "$fit_episodes" "$seed" "$head_crop" "$locate" \
   "${curve_rows[@]}" <<'PY'
 import json, sys
-out, main, wall, demos, other, variant, keypoints, lockstep, mid, post, ep, fit, seed, head_crop, locate, *curves = sys.argv[1:]
+out, main, wall, demos, partial, other, variant, keypoints, lockstep, mid, post, ep, fit, seed, head_crop, locate, *curves = sys.argv[1:]
 r = json.load(open(f"{main}/6-eval/report.json"))
 ol = json.load(open(f"{main}/5-gpm_post/eval.json"))
 settings = ["standard", "spatial", "illumination", "background"]
@@ -198,11 +202,13 @@ per = {k: r["per_setting"].get(k) for k in settings}
 headline = [per[k] for k in settings[1:] if per[k] is not None]
 res = {
     "command": "deploy/experiments/policy.sh OUT",
-    "knobs": {"DEMOS": int(demos), "OTHER": int(other), "VARIANT": variant, "KEYPOINTS": int(keypoints),
+    "knobs": {"DEMOS": int(demos), "PARTIAL": int(partial), "OTHER": int(other), "VARIANT": variant, "KEYPOINTS": int(keypoints),
               "LOCKSTEP": lockstep, "HEAD_CROP": head_crop, "LOCATE": locate == "true",
               "MID_STEPS": int(mid), "POST_STEPS": int(post), "SEED": int(seed)},
     "training_data": f"g1 standard-setting demonstrations, scene seeds 0..{int(demos) - 1} per task "
-                     f"(seed % 10 == 9 held out for the open-loop check), {other} human and {other} "
+                     + (f"and the first 110 steps of demonstrations on seeds {demos}..{int(demos) + int(partial) - 1} "
+                        "(partial recordings) " if int(partial) > 0 else "")
+                     + f"(seed % 10 == 9 held out for the open-loop check), {other} human and {other} "
                      "UMI per task; failed demonstrations are not trained on",
     "eval_seeds": r["seeds"], "episodes_per_cell": r["episodes_per_cell"],
     "success": per, "per_task": r["per_task"],

@@ -374,6 +374,10 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
            "VLM's head keypoint token (branch obj, weight lambda_obj), on recordings that "
            "carry object/position; needs keypoints > 0. The policy never reads the head "
            "(docs/gpm.md). gpm_post takes it from the checkpoint."),
+      Flag("locate_at_rest", false,
+           "locate_object trains only on steps where the object still rests where the "
+           "episode found it (within 1 cm): the steps the reach depends on. Needs "
+           "locate_object. gpm_post takes it from the checkpoint."),
   };
   policy(&m);
   append(&m, training(300, 2000, 16, 32, 1e-3));

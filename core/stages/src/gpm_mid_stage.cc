@@ -48,6 +48,7 @@ class GpmMidStage final : public Stage {
     o.stem_stride = so.GetInt("stem_stride");
     o.relative_actions = so.GetBool("relative_actions");
     o.locate_object = so.GetBool("locate_object");
+    o.locate_at_rest = so.GetBool("locate_at_rest");
     Expected<models::FrameCrop> crop = models::FrameCrop::Parse(so.GetString("head_crop"));
     if (!crop.ok()) return crop.status().WithContext("gpm_mid option head_crop");
     o.head_crop = *crop;

@@ -134,6 +134,8 @@ class GpmPostStage final : public Stage {
             {"nearest_demo", score(ev.nearest_demo)},
             {"object_rmse_m", ev.object_rmse_m},
             {"object_rmse_m_mean", ev.object_rmse_m_mean},
+            {"object_rmse_m_start", ev.object_rmse_m_start},
+            {"object_rmse_m_start_mean", ev.object_rmse_m_start_mean},
         };
         WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/eval.json", j.dump()));
         ctx.reporter->Log("gpm_post: open-loop evaluation " + j.dump());

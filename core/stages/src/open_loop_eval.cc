@@ -128,6 +128,7 @@ OpenLoopEvaluation EvaluateOpenLoop(const gpm::GpmModel& model,
   Sums policy, mean, hold, demo;
   double se_first = 0, se0_first = 0, count_first = 0;
   double object_se = 0, object_se_mean = 0, object_n = 0;
+  double start_se = 0, start_se_mean = 0, start_n = 0;
   const int64_t batch = 16, W = o.chunk_width(), off = o.HasLatentBranch() ? gpm::kLatentDim : 0;
   for (size_t begin = 0; begin < items.size(); begin += batch) {
     const int64_t n = std::min<int64_t>(batch, static_cast<int64_t>(items.size() - begin));
@@ -143,6 +144,7 @@ OpenLoopEvaluation EvaluateOpenLoop(const gpm::GpmModel& model,
       const std::vector<float> hat = model.Forward(b).object_hat.ToVector();
       for (int64_t i = 0; i < n; ++i) {
         if (b.object_mask[static_cast<size_t>(i)] == 0.0f) continue;
+        const bool start = items[begin + static_cast<size_t>(i)].second == 0;
         for (int j = 0; j < 3; ++j) {
           const double sd = model.object_std()[j];
           const double err = (hat[static_cast<size_t>(i * 3 + j)] -
@@ -151,8 +153,13 @@ OpenLoopEvaluation EvaluateOpenLoop(const gpm::GpmModel& model,
           const double off = b.object_position[static_cast<size_t>(i * 3 + j)] * sd;
           object_se += err * err;
           object_se_mean += off * off;
+          if (start) {
+            start_se += err * err;
+            start_se_mean += off * off;
+          }
         }
         object_n += 1;
+        start_n += start ? 1 : 0;
       }
     }
     for (int64_t i = 0; i < n; ++i) {
@@ -202,6 +209,8 @@ OpenLoopEvaluation EvaluateOpenLoop(const gpm::GpmModel& model,
   ev.nearest_demo = demo.Score();
   ev.object_rmse_m = object_n > 0 ? std::sqrt(object_se / object_n) : NAN;
   ev.object_rmse_m_mean = object_n > 0 ? std::sqrt(object_se_mean / object_n) : NAN;
+  ev.object_rmse_m_start = start_n > 0 ? std::sqrt(start_se / start_n) : NAN;
+  ev.object_rmse_m_start_mean = start_n > 0 ? std::sqrt(start_se_mean / start_n) : NAN;
   if (count_first > 0) {
     ev.mse_first_step = se_first / count_first;
     ev.mse_first_step_mean_action = se0_first / count_first;

@@ -458,6 +458,10 @@ class ProbeStage final : public Stage {
     random_model.SetStateChangeStatistics(trained->model->state_change_std());
     WlamDatasetOptions dso;
     dso.max_episodes = static_cast<int>(so.GetInt("max_episodes"));
+    // Whole recordings only: partial ones hold the reach and grasp alone and would tilt
+    // the label and transfer splits toward them, so a recording with partial episodes
+    // is probed on the same episodes as one without.
+    dso.whole_only = true;
     Expected<WlamDataset> data = WlamDataset::Load(data_dir, dso);
     if (!data.ok()) return data.status().WithContext("probe data");
     enum { kPixel, kRandomG, kRandomZ, kG, kZ, kNumFeatures };

@@ -123,6 +123,7 @@ Expected<WlamDataset> WlamDataset::Load(const std::string& dir, const WlamDatase
     if (!options.families.empty() && std::find(options.families.begin(), options.families.end(),
                                                family) == options.families.end())
       continue;
+    if (options.whole_only && r.attributes().partial) continue;
     WLA3_ASSIGN_OR_RETURN(WlamEpisode ep, ReadWlamEpisode(path));
     for (const std::string& cam : r.Cameras()) {
       WLA3_ASSIGN_OR_RETURN(std::vector<size_t> shape,

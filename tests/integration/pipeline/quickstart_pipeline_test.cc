@@ -23,6 +23,9 @@ const std::map<std::string, std::map<std::string, std::string>> kSmall = {
       {"tasks", "eraser,trash"},
       {"episodes", "3"},
       {"family_episodes", ""},
+      // A partial g1 recording per task too, so every stage meets one.
+      {"partial_episodes", "g1=1"},
+      {"partial_steps", "30"},
       {"max_steps", "60"}}},
     {"wlam", {{"steps", "4"}}},
     {"probe", {{"iterations", "20"}}},
@@ -69,11 +72,12 @@ TEST(QuickstartPipeline, EveryStageRunsOnTheLastOnesArtifactsAndTheEvalReportsSu
   ASSERT_EQ(watch.exit_code, 0) << watch.output << c.Logs();
 
   const std::string a = c.dir() + "/artifacts/" + id;
-  // record: 2 families x 2 tasks x 3 seeds; the next stages read them from here.
+  // record: 2 families x 2 tasks x 3 seeds, and a partial g1 episode per task (seed 3);
+  // the next stages read them from here.
   int episodes = 0;
   for (const auto& e : std::filesystem::directory_iterator(a + "/0-record"))
     episodes += e.path().extension() == ".h5";
-  EXPECT_EQ(episodes, 12);
+  EXPECT_EQ(episodes, 14);
   for (const char* f :
        {"1-wlam/wlam.ckpt", "2-annotate/index.json", "3-probe/probe.md", "4-lacwm/lacwm.ckpt",
         "5-gpm_mid/gpm_mid.ckpt", "6-gpm_post/gpm_post.ckpt", "7-eval/report.md",

@@ -212,7 +212,16 @@ void FillGpmSample(const GpmModel& model, const Tokenizer& tok, const PolicyEpis
     c[j] = has_c ? ep.c_seg[static_cast<size_t>(t * o.sla_dim + j)] : 0.0f;
   }
   if (o.locate_object) {
-    const bool has_o = !ep.object_position.empty();
+    bool has_o = !ep.object_position.empty();
+    if (has_o && o.locate_at_rest) {
+      double moved2 = 0;
+      for (int j = 0; j < 3; ++j) {
+        const double d = ep.object_position[static_cast<size_t>(t * 3 + j)] -
+                         ep.object_position[static_cast<size_t>(j)];
+        moved2 += d * d;
+      }
+      has_o = moved2 <= static_cast<double>(kObjectRestTolerance) * kObjectRestTolerance;
+    }
     b->object_mask[static_cast<size_t>(i)] = has_o ? 1.0f : 0.0f;
     const float* om = model.object_mean();
     const float* os = model.object_std();

@@ -102,6 +102,7 @@ Status GpmOptions::Validate() const {
     return fail("keypoints need image_size >= 4 * stem_stride");
   if (locate_object && keypoints == 0)
     return fail("locate_object reads the head camera's keypoint token: set keypoints > 0");
+  if (locate_at_rest && !locate_object) return fail("locate_at_rest needs locate_object");
   if (dim < 1 || num_heads < 1 || dim % num_heads != 0) return fail("dim % num_heads != 0");
   if (expert_dim < 1 || expert_dim % num_heads != 0) return fail("expert_dim % num_heads != 0");
   if (vlm_layers < 1 || expert_layers < 1) return fail("layers must be >= 1");
@@ -133,6 +134,7 @@ std::string GpmOptions::ConfigString() const {
   if (keypoints > 0 && stem_stride != 1) s << " stem_stride=" << stem_stride;
   if (relative_actions) s << " relative_actions=1";
   if (locate_object) s << " locate_object=1";
+  if (locate_at_rest) s << " locate_at_rest=1";
   if (!head_crop.IsWhole()) s << " head_crop=" << head_crop.ToString();
   if (HasWorldModel()) s << " || " << world_model.ConfigString();
   return s.str();
@@ -171,6 +173,8 @@ Expected<GpmOptions> GpmOptions::FromConfigString(const std::string& config) {
         o.relative_actions = std::stoll(v) != 0;
       else if (k == "locate_object")
         o.locate_object = std::stoll(v) != 0;
+      else if (k == "locate_at_rest")
+        o.locate_at_rest = std::stoll(v) != 0;
       else if (k == "head_crop") {
         WLA3_ASSIGN_OR_RETURN(o.head_crop, FrameCrop::Parse(v));
       } else if (k == "dim")

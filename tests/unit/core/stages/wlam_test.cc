@@ -186,6 +186,19 @@ TEST(WlamDataset, ReadsARecordedEpisodeFile) {
   EXPECT_FLOAT_EQ(b.depth1[0][5], 0.8f);
   EXPECT_EQ(b.state_recorded[0], 1.0f);
   EXPECT_FLOAT_EQ(b.image0[0][0], float((2 * kSize * kSize * 3 * 7) % 251) / 255.0f);
+
+  // A partial recording beside it: loaded by default, skipped with whole_only (the probe).
+  ep.attrs.success = false;
+  ep.attrs.partial = true;
+  ASSERT_TRUE(data::WriteEpisode(dir.File("ep-partial.h5"), ep).ok());
+  Expected<WlamDataset> both = WlamDataset::Load(dir.path(), dso);
+  ASSERT_TRUE(both.ok()) << both.status().ToString();
+  EXPECT_EQ(both->episodes().size(), 2u);
+  dso.whole_only = true;
+  Expected<WlamDataset> whole = WlamDataset::Load(dir.path(), dso);
+  ASSERT_TRUE(whole.ok()) << whole.status().ToString();
+  ASSERT_EQ(whole->episodes().size(), 1u);
+  EXPECT_FALSE(whole->episodes()[0].attrs.partial);
 }
 
 // The state target is the h-step change in units of its own spread: the synthetic

@@ -43,11 +43,16 @@ struct OpenLoopEvaluation {
   // The first row of each chunk only (what the robot executes first), standardised.
   double mse_first_step = 0;
   double mse_first_step_mean_action = 0;
-  // locate_object models: the object head's error on the held-out samples that record
-  // the object, as the root mean squared 3-D distance in metres, beside that of always
-  // answering the training mean (the head's standardisation); NaN otherwise.
+  // locate_object models: the object head's error on the held-out samples it trains on
+  // (those that record the object; with locate_at_rest, those where it still rests), as the root
+  // mean squared 3-D distance in metres, beside that of always answering the training mean (the
+  // head's standardisation); NaN otherwise.
   double object_rmse_m = 0;
   double object_rmse_m_mean = 0;
+  // The same on each held-out demo's first step only: where the object stands before
+  // anything moved it, which is what the reach has to find.
+  double object_rmse_m_start = 0;
+  double object_rmse_m_start_mean = 0;
 };
 
 struct OpenLoopOptions {

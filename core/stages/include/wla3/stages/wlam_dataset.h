@@ -36,6 +36,9 @@ struct WlamDatasetOptions {
   std::vector<std::string> families;
   // At most this many episodes (sorted by file name); 0: all. Default: 0.
   int max_episodes = 0;
+  // Skip partial recordings (a demonstration's first steps, docs/data-format.md).
+  // Default: keep them.
+  bool whole_only = false;
 };
 
 inline constexpr int kProbeActionDim = 16;  // g1: 14 joint + 2 gripper target changes

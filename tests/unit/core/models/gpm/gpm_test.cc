@@ -428,6 +428,24 @@ TEST(GpmModel, LocateObjectRegressesTheObjectFromTheHeadKeypointTokenOnly) {
   EXPECT_EQ(1.0f, b.object_mask[0]);
   EXPECT_EQ(0.0f, b.object_mask[1]);
   EXPECT_NEAR(b.object_position[0], (0.49f - 0.445f) / model.object_std()[0], 1e-4f);
+  {
+    // locate_at_rest: only the steps where the object is still within 1 cm of where the
+    // episode found it (here it moves 1 cm per step). It needs locate_object.
+    GpmOptions rest = o;
+    rest.locate_at_rest = true;
+    ASSERT_TRUE(rest.Validate().ok()) << rest.Validate().ToString();
+    EXPECT_TRUE(GpmOptions::FromConfigString(rest.ConfigString())->locate_at_rest);
+    nn::ParameterArena rest_arena(6);
+    GpmModel rest_model(rest_arena, rest);
+    SetStatistics({seen}, &rest_model);
+    GpmBatch rb(rest, 2);
+    FillGpmSample(rest_model, tok, seen, 0, 1, &rb, 0);
+    FillGpmSample(rest_model, tok, seen, 2, 1, &rb, 1);
+    EXPECT_EQ(1.0f, rb.object_mask[0]);
+    EXPECT_EQ(0.0f, rb.object_mask[1]);
+    rest.locate_object = false;
+    EXPECT_FALSE(rest.Validate().ok());
+  }
 
   // The open-loop evaluation scores the head in metres beside the training mean's error:
   // steps 0 and 5 sit 4.5 and 0.5 cm from the mean along x.
@@ -436,6 +454,10 @@ TEST(GpmModel, LocateObjectRegressesTheObjectFromTheHeadKeypointTokenOnly) {
   EXPECT_NEAR(ev.object_rmse_m_mean, std::sqrt((0.045 * 0.045 + 0.005 * 0.005) / 2), 1e-5);
   EXPECT_TRUE(std::isfinite(ev.object_rmse_m));
   EXPECT_GT(ev.object_rmse_m, 0.0);
+  // The start-of-episode figures take step 0 alone.
+  EXPECT_NEAR(ev.object_rmse_m_start_mean, 0.045, 1e-5);
+  EXPECT_TRUE(std::isfinite(ev.object_rmse_m_start));
+  EXPECT_GT(ev.object_rmse_m_start, 0.0);
   {
     nn::ParameterArena plain_arena(6);
     GpmModel plain(plain_arena, off);

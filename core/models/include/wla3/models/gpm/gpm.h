@@ -83,6 +83,7 @@ inline constexpr int kBranchLatent = 0;
 inline constexpr int kBranchRobot = 1;
 inline constexpr int kBranchSemantic = 2;
 inline constexpr int kBranchObject = 3;  // locate_object's auxiliary regression
+inline constexpr float kObjectRestTolerance = 0.01f;  // m; GpmOptions::locate_at_rest
 inline constexpr int kNumBranches = 4;
 
 enum class Variant { kBaseline, kLacwm, kLara, kFull };
@@ -121,6 +122,11 @@ struct GpmOptions {
   // object is, which the action loss teaches only weakly from a few scenes; the policy
   // never reads the head, so inference is unchanged. REQUIRES: keypoints > 0.
   bool locate_object = false;
+  // locate_object trains only on the steps where the object still rests where the
+  // episode found it (within kObjectRestTolerance of its first position): the steps the
+  // reach depends on, and the only ones where vision alone can answer (once the object
+  // is carried, the arm's state tells where it is). REQUIRES: locate_object.
+  bool locate_at_rest = false;
   int64_t dim = 64;  // VLM width. REQUIRES: divisible by num_heads.
   int num_heads = 4;
   int vlm_layers = 2;
