@@ -8,7 +8,7 @@
 # the probe table and the eval success table, then serves the trained policy live with
 # wla3-policy and drives a simulated G1 client with it over DDS (one episode per task)
 # and prints that success table. Exits with the job's status (0: succeeded; see
-# docs/cli.md for the others). On 2 cores: about 4 minutes to build, 17 to run (the
+# docs/cli.md for the others). On 2 cores: about 12 minutes to build, 17 to run (the
 # pipeline, then the live episodes at 30 Hz), plus apt on a fresh machine.
 #   deploy/quickstart.sh                 the pipeline above
 #   deploy/quickstart.sh --doctor        only the doctor job (cluster health, ~1 minute)
