@@ -7,7 +7,8 @@
 #   deploy/experiments/policy.sh OUT
 #
 # One job records the demonstrations (g1: DEMOS per task, seeds 0..DEMOS-1, and PARTIAL
-# partial ones per task, the first 110 steps of the demonstration on seeds DEMOS..; human
+# partial ones per task, the demonstration's reach and grasp (the record stage's
+# partial_steps) on seeds DEMOS..; human
 # and UMI: OTHER per task, for WLAM and the latent branch), then runs WLAM -> annotate ->
 # LAC-WM -> GPM mid-training -> GPM post-training -> closed-loop eval on every setting
 # (EVAL_EPISODES per task x setting, seeds from 1000: never trained on, never used for
@@ -206,8 +207,8 @@ res = {
               "LOCKSTEP": lockstep, "HEAD_CROP": head_crop, "LOCATE": locate == "true",
               "MID_STEPS": int(mid), "POST_STEPS": int(post), "SEED": int(seed)},
     "training_data": f"g1 standard-setting demonstrations, scene seeds 0..{int(demos) - 1} per task "
-                     + (f"and the first 110 steps of demonstrations on seeds {demos}..{int(demos) + int(partial) - 1} "
-                        "(partial recordings) " if int(partial) > 0 else "")
+                     + (f"and partial recordings (the record stage's partial_steps) on seeds "
+                        f"{demos}..{int(demos) + int(partial) - 1} " if int(partial) > 0 else "")
                      + f"(seed % 10 == 9 held out for the open-loop check), {other} human and {other} "
                      "UMI per task; failed demonstrations are not trained on",
     "eval_seeds": r["seeds"], "episodes_per_cell": r["episodes_per_cell"],

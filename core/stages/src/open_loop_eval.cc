@@ -107,6 +107,22 @@ class NearestDemo {
   std::map<std::pair<int, std::string>, Group> groups_;
 };
 
+// The object head's squared 3-D error in metres, and that of answering the training
+// mean (0 in standardised units), summed over samples.
+struct ObjectError {
+  double se = 0, se_mean = 0, n = 0;
+  void Add(const float* hat, const float* target, const float* sd) {
+    for (int j = 0; j < 3; ++j) {
+      const double err = (hat[j] - target[j]) * static_cast<double>(sd[j]);
+      const double off = target[j] * static_cast<double>(sd[j]);
+      se += err * err;
+      se_mean += off * off;
+    }
+    n += 1;
+  }
+  double Rmse(double sum) const { return n > 0 ? std::sqrt(sum / n) : NAN; }
+};
+
 }  // namespace
 
 OpenLoopEvaluation EvaluateOpenLoop(const gpm::GpmModel& model,
@@ -127,8 +143,7 @@ OpenLoopEvaluation EvaluateOpenLoop(const gpm::GpmModel& model,
   const NearestDemo nearest(model, training);
   Sums policy, mean, hold, demo;
   double se_first = 0, se0_first = 0, count_first = 0;
-  double object_se = 0, object_se_mean = 0, object_n = 0;
-  double start_se = 0, start_se_mean = 0, start_n = 0;
+  ObjectError object_all, object_start;
   const int64_t batch = 16, W = o.chunk_width(), off = o.HasLatentBranch() ? gpm::kLatentDim : 0;
   for (size_t begin = 0; begin < items.size(); begin += batch) {
     const int64_t n = std::min<int64_t>(batch, static_cast<int64_t>(items.size() - begin));
@@ -140,26 +155,14 @@ OpenLoopEvaluation EvaluateOpenLoop(const gpm::GpmModel& model,
     }
     const std::vector<float> x = model.Sample(b, options.flow_steps).ToVector();
     if (o.locate_object) {
-      tensor::NoGradGuard no_grad;
-      const std::vector<float> hat = model.Forward(b).object_hat.ToVector();
+      const std::vector<float> hat = model.LocateObject(b).ToVector();
       for (int64_t i = 0; i < n; ++i) {
         if (b.object_mask[static_cast<size_t>(i)] == 0.0f) continue;
-        const bool start = items[begin + static_cast<size_t>(i)].second == 0;
-        for (int j = 0; j < 3; ++j) {
-          const double sd = model.object_std()[j];
-          const double err = (hat[static_cast<size_t>(i * 3 + j)] -
-                              b.object_position[static_cast<size_t>(i * 3 + j)]) *
-                             sd;
-          const double off = b.object_position[static_cast<size_t>(i * 3 + j)] * sd;
-          object_se += err * err;
-          object_se_mean += off * off;
-          if (start) {
-            start_se += err * err;
-            start_se_mean += off * off;
-          }
-        }
-        object_n += 1;
-        start_n += start ? 1 : 0;
+        const float* h = hat.data() + i * 3;
+        const float* target = b.object_position.data() + i * 3;
+        object_all.Add(h, target, model.object_std());
+        if (items[begin + static_cast<size_t>(i)].second == 0)
+          object_start.Add(h, target, model.object_std());
       }
     }
     for (int64_t i = 0; i < n; ++i) {
@@ -207,10 +210,10 @@ OpenLoopEvaluation EvaluateOpenLoop(const gpm::GpmModel& model,
   ev.mean_action = mean.Score();
   ev.hold_state = hold.Score();
   ev.nearest_demo = demo.Score();
-  ev.object_rmse_m = object_n > 0 ? std::sqrt(object_se / object_n) : NAN;
-  ev.object_rmse_m_mean = object_n > 0 ? std::sqrt(object_se_mean / object_n) : NAN;
-  ev.object_rmse_m_start = start_n > 0 ? std::sqrt(start_se / start_n) : NAN;
-  ev.object_rmse_m_start_mean = start_n > 0 ? std::sqrt(start_se_mean / start_n) : NAN;
+  ev.object_rmse_m = object_all.Rmse(object_all.se);
+  ev.object_rmse_m_mean = object_all.Rmse(object_all.se_mean);
+  ev.object_rmse_m_start = object_start.Rmse(object_start.se);
+  ev.object_rmse_m_start_mean = object_start.Rmse(object_start.se_mean);
   if (count_first > 0) {
     ev.mse_first_step = se_first / count_first;
     ev.mse_first_step_mean_action = se0_first / count_first;

@@ -631,6 +631,12 @@ Tensor GpmModel::Sample(const GpmBatch& b, int steps, const SampleGuide* guide) 
   return x;
 }
 
+Tensor GpmModel::LocateObject(const GpmBatch& b) const {
+  WLA3_CHECK(options_.locate_object) << "LocateObject needs locate_object";
+  tensor::NoGradGuard no_grad;
+  return Encode(b).object_hat;
+}
+
 Tensor GpmModel::SampleReference(const GpmBatch& b, int steps) const {
   WLA3_CHECK_GE(steps, 1);
   tensor::NoGradGuard no_grad;

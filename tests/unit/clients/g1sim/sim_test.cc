@@ -71,12 +71,18 @@ TEST_P(ExpertEpisode, SucceedsAndLabelsEveryPrimitive) {
 INSTANTIATE_TEST_SUITE_P(Tasks, ExpertEpisode,
                          ::testing::Values(Task::kPencilCase, Task::kBook, Task::kTrash));
 
-TEST(Recorder, FamiliesRecordOnlyTheirModalities) {
+// A short eraser episode at 16 px: what the recorder tests need.
+EpisodeOptions ShortEraserEpisode(uint64_t seed, int max_steps) {
   EpisodeOptions o;
   o.task = Task::kEraser;
-  o.seed = 1;
+  o.seed = seed;
   o.render.width = o.render.height = 16;
-  o.max_steps = 20;
+  o.max_steps = max_steps;
+  return o;
+}
+
+TEST(Recorder, FamiliesRecordOnlyTheirModalities) {
+  EpisodeOptions o = ShortEraserEpisode(1, 20);
   data::Episode human, umi;
   o.family = Family::kHuman;
   ASSERT_TRUE(RunExpertEpisode(o, &human).ok());
@@ -94,11 +100,7 @@ TEST(Recorder, FamiliesRecordOnlyTheirModalities) {
 // A partial recording is the demonstration's first steps, step for step, marked partial;
 // it cannot be longer than the episode's bound.
 TEST(Recorder, PartialStepsRecordTheDemonstrationsFirstStepsMarkedPartial) {
-  EpisodeOptions o;
-  o.task = Task::kEraser;
-  o.seed = 3;
-  o.render.width = o.render.height = 16;
-  o.max_steps = 40;
+  EpisodeOptions o = ShortEraserEpisode(3, 40);
   data::Episode whole, prefix;
   auto w = RunExpertEpisode(o, &whole);
   ASSERT_TRUE(w.ok()) << w.status().ToString();

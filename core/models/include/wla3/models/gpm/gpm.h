@@ -242,6 +242,9 @@ class GpmModel {
   // run as in training, recomputing the context K/V at every step. Kept as the
   // reference that Sample is tested against. REQUIRES: steps >= 1.
   Tensor SampleReference(const GpmBatch& batch, int steps) const;
+  // The object head's answer [n, 3] (standardised) from the VLM context alone, without
+  // the expert: what evaluation scores. Records no tape. REQUIRES: locate_object.
+  Tensor LocateObject(const GpmBatch& batch) const;
 
   // Standardisation tables (frozen parameters): per embodiment [3, 32] for the state
   // and the robot action, and [32] for latents. Setters REQUIRE std > 0.
