@@ -13,6 +13,7 @@ packages=(
   libhdf5-dev libsqlite3-dev sqlite3 libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox iproute2 procps
+  libcpp-httplib-dev chromium python3-prometheus-client
 )
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(openmpi-bin libopenmpi-dev python3-torch python3-numpy python3-h5py iproute2)

@@ -5,7 +5,8 @@
 find_package(CLI11 REQUIRED)
 
 set(wla3_policy_sources
-  src/embodiment.cc src/checks.cc src/rtc.cc src/engine.cc src/zero_policy.cc src/server.cc)
+  src/embodiment.cc src/checks.cc src/rtc.cc src/engine.cc src/zero_policy.cc src/server.cc
+  src/metrics_page.cc)
 # The GPM policy needs the models library (its GPM inference API).
 set(wla3_policy_have_gpm OFF)
 if(TARGET wla3_models)
@@ -16,7 +17,7 @@ endif()
 wla3_library(wla3_policy_service
   SOURCES ${wla3_policy_sources}
   PUBLIC_LIBS wla3_common
-  PRIVATE_LIBS wla3_dds wla3_idl_robot wla3_idl_policy)
+  PRIVATE_LIBS wla3_dds wla3_idl_robot wla3_idl_policy wla3_http)
 if(wla3_policy_have_gpm)
   target_link_libraries(wla3_policy_service PRIVATE wla3_models)
   target_compile_definitions(wla3_policy_service PUBLIC WLA3_POLICY_HAVE_GPM=1)

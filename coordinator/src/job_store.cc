@@ -343,6 +343,19 @@ Expected<std::vector<JobRecord>> JobStore::ListJobs(int limit, bool active_only)
   return out;
 }
 
+Expected<std::map<std::string, int64_t>> JobStore::CountJobsByState() {
+  std::lock_guard<std::recursive_mutex> lock(mu_);
+  Stmt q(db_, "SELECT state, COUNT(*) FROM jobs GROUP BY state");
+  WLA3_RETURN_IF_ERROR(q.Prepared());
+  std::map<std::string, int64_t> out;
+  for (;;) {
+    WLA3_ASSIGN_OR_RETURN(bool row, q.Step());
+    if (!row) break;
+    out[q.Text(0)] = q.Int(1);
+  }
+  return out;
+}
+
 Status JobStore::UpdateJob(const JobRecord& j) {
   std::lock_guard<std::recursive_mutex> lock(mu_);
   Stmt q(db_,

@@ -1,6 +1,7 @@
 // wla3-coordinator: the job store, scheduler and worker registry behind DDS.
 //
 //   wla3-coordinator --db jobs.db --artifacts /shared/wla3 [--domain N] [--profile local]
+//                    [--http 127.0.0.1:8080]   dashboard, JSON API and /metrics (http_api.h)
 //
 // SIGINT/SIGTERM stop it cleanly; kill -9 loses nothing acknowledged (the store is
 // SQLite in WAL mode), and a restart on the same --db carries on where it stopped.
@@ -8,10 +9,12 @@
 #include <csignal>
 #include <iostream>
 #include <mutex>
+#include <optional>
 
 #include <CLI/CLI.hpp>
 
 #include "wla3/common/log.h"
+#include "wla3/coordinator/http_api.h"
 #include "wla3/coordinator/job_store.h"
 #include "wla3/coordinator/scheduler.h"
 #include "wla3/jobs/process_flags.h"
@@ -36,6 +39,10 @@ int main(int argc, char** argv) {
   app.add_option("--adopt-grace-ms", opts.adopt_grace_ms,
                  "after a restart, how long running attempts wait for their workers")
       ->capture_default_str();
+  std::string http_listen;
+  app.add_option("--http", http_listen,
+                 "serve the dashboard, the JSON API and Prometheus /metrics on HOST:PORT "
+                 "(read-only; ':PORT' binds 127.0.0.1, port 0 picks a free one)");
   CLI11_PARSE(app, argc, argv);
 
   auto dds_opts = flags.Resolve();
@@ -49,6 +56,15 @@ int main(int argc, char** argv) {
   if (Status s = opts.Validate(); !s.ok()) {
     std::cerr << "wla3-coordinator: " << s.ToString() << "\n";
     return 2;
+  }
+  std::optional<http::Address> http_address;
+  if (!http_listen.empty()) {
+    auto parsed = http::ParseAddress(http_listen);
+    if (!parsed.ok()) {
+      std::cerr << "wla3-coordinator: --http: " << parsed.status().message() << "\n";
+      return 2;
+    }
+    http_address = *parsed;
   }
   auto store = coordinator::JobStore::Open(db);
   if (!store.ok()) {
@@ -65,6 +81,17 @@ int main(int argc, char** argv) {
     std::cerr << "wla3-coordinator: " << s.ToString() << "\n";
     return 1;
   }
+  http::Server http_server;
+  if (http_address) {
+    coordinator::AddHttpRoutes(http_server, scheduler);
+    if (Status s = http_server.Start(*http_address); !s.ok()) {
+      std::cerr << "wla3-coordinator: " << s.ToString() << "\n";
+      scheduler.Stop();
+      return 1;
+    }
+    WLA3_LOG(kInfo, "coordinator") << "dashboard on http://" << http_address->host << ":"
+                                   << http_server.port() << "/ (API /api/jobs, /metrics)";
+  }
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   WLA3_LOG(kInfo, "coordinator") << "ready: db " << db << ", artifacts " << opts.artifact_dir
@@ -75,6 +102,7 @@ int main(int argc, char** argv) {
     g_cv.wait_for(lock, std::chrono::milliseconds(100));
   }
   WLA3_LOG(kInfo, "coordinator") << "stopping";
+  http_server.Stop();
   scheduler.Stop();
   return 0;
 }

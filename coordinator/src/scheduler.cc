@@ -812,6 +812,16 @@ void Scheduler::PublishJob(const std::string& job_id) {
 }
 
 jobs::ControlReplyMsg Scheduler::HandleRequest(const jobs::ControlRequestMsg& r) {
+  jobs::ControlReplyMsg reply = Answer(r);
+  static const std::set<std::string> kKnown = {jobs::kOpSubmit, jobs::kOpCancel, jobs::kOpStatus,
+                                               jobs::kOpList,   jobs::kOpLogs,   jobs::kOpWorkers,
+                                               jobs::kOpMetrics};
+  std::lock_guard<std::mutex> lock(requests_mu_);
+  ++request_counts_[{kKnown.count(r.op) ? r.op : "other", reply.code}];
+  return reply;
+}
+
+jobs::ControlReplyMsg Scheduler::Answer(const jobs::ControlRequestMsg& r) {
   if (r.version != jobs::kControlVersion)
     return Reply(r, Status::FailedPrecondition("request version " + std::to_string(r.version) +
                                                " is not the coordinator's " +
@@ -838,7 +848,7 @@ jobs::ControlReplyMsg Scheduler::HandleRequest(const jobs::ControlRequestMsg& r)
   }
   return Reply(r, Status::InvalidArgument("unknown op '" + r.op.substr(0, 64) +
                                           "' (known: submit, cancel, status, list, logs, "
-                                          "workers)"));
+                                          "workers, metrics)"));
 }
 
 jobs::ControlReplyMsg Scheduler::Submit(const jobs::ControlRequestMsg& r) {
@@ -1074,6 +1084,44 @@ jobs::ControlReplyMsg Scheduler::Workers(const jobs::ControlRequestMsg& r) {
                     {"last_seen_ms", w.last_seen_ms}});
   }
   return Reply(r, Status::Ok(), {{"workers", body}});
+}
+
+Expected<SchedulerMetrics> Scheduler::MetricsSnapshot() {
+  SchedulerMetrics m;
+  for (const char* state : {kJobQueued, kJobRunning, kJobSucceeded, kJobFailed, kJobCancelled})
+    m.jobs_by_state[state] = 0;
+  for (const char* state : {jobs::kWorkerIdle, jobs::kWorkerBusy, jobs::kWorkerDraining, "lost"})
+    m.workers_by_state[state] = 0;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    WLA3_ASSIGN_OR_RETURN(auto counts, store_->CountJobsByState());
+    for (const auto& [state, n] : counts) m.jobs_by_state[state] = n;
+    for (const WorkerInfo& w : members_.All())
+      ++m.workers_by_state[w.alive ? w.status.state : std::string("lost")];
+    std::map<std::string, std::string> names;  // job id -> name
+    for (const auto& [id, run] : running_) {
+      SchedulerMetrics::Stage st;
+      st.job_id = run.rec.job_id;
+      st.stage_index = run.rec.stage_index;
+      st.world = int(run.rec.ranks.size());
+      std::tie(st.step, st.total) = LiveProgress(run.rec.ranks, run.shares_work);
+      st.rate = run.rate;
+      if (!run.rec.ranks.empty()) st.metrics_json = run.rec.ranks.front().metrics_json;
+      if (!names.count(st.job_id)) {
+        auto job = store_->GetJob(st.job_id);
+        names[st.job_id] = job.ok() ? job->name : "";
+      }
+      st.job_name = names[st.job_id];
+      auto stages = store_->GetStages(st.job_id);
+      if (stages.ok())
+        for (const StageRecord& s : *stages)
+          if (s.index == st.stage_index) st.stage_name = s.name, st.unit = s.unit;
+      m.running.push_back(std::move(st));
+    }
+  }
+  std::lock_guard<std::mutex> lock(requests_mu_);
+  m.requests = request_counts_;
+  return m;
 }
 
 }  // namespace wla3::coordinator

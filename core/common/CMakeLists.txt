@@ -2,7 +2,7 @@
 # processes.
 wla3_library(wla3_common
   SOURCES src/status.cc src/log.cc src/clock.cc src/hash.cc src/build_info.cc
-          src/child_process.cc
+          src/child_process.cc src/histogram.cc
   PUBLIC_LIBS Threads::Threads)
 target_compile_definitions(wla3_common PRIVATE
   WLA3_VERSION="${PROJECT_VERSION}"

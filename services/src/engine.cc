@@ -89,6 +89,7 @@ void PolicyEngine::Submit(Observation obs, int64_t received_ns) {
         if (oldest == last_seen_ns_.end() ||
             received_ns - oldest->second < static_cast<int64_t>(options_.idle_forget_s * 1e9)) {
           ++totals_.robots_refused;
+          ++totals_.observations_refused_by_reason["too_many_robots"];
           return;
         }
         status_.erase(oldest->first);
@@ -129,6 +130,9 @@ void PolicyEngine::SetError(const std::string& robot, const Problem& p, bool bad
   if (bad_input) {
     ++rs.bad_observations;
     ++totals_.bad_observations;
+    ++totals_.observations_refused_by_reason[p.code];
+  } else if (p.code != "chunk_rejected") {
+    ++totals_.failures_by_reason[p.code];
   }
 }
 
@@ -223,6 +227,7 @@ bool PolicyEngine::ProcessOne(Deadline deadline) {
       ++s.chunks_rejected;
       s.last_reject_reason = reject->code;
       ++totals_.chunks_rejected;
+      ++totals_.chunks_rejected_by_reason[reject->code];
     }
     SetError(obs.robot_id, Problem{"chunk_rejected", reject->code + ": " + reject->detail}, false);
     timing.rejected = true;
@@ -257,6 +262,7 @@ bool PolicyEngine::ProcessOne(Deadline deadline) {
     std::lock_guard<std::mutex> lock(mu_);
     ++status_[obs.robot_id].chunks_published;
     ++totals_.chunks_published;
+    totals_.chunk_latency_ms.Observe(timing.service_ms);
   }
   SetOk(obs.robot_id);
   sink_->PublishTiming(timing);

@@ -5,6 +5,7 @@
 //
 //   wla3-policy --checkpoint artifacts/gpm_post/policy.ckpt --flow-steps 10 --rtc on
 //   wla3-policy --policy zero            # no model: measures the DDS loop alone
+//   wla3-policy --checkpoint X --metrics :9464   # and Prometheus /metrics on 127.0.0.1:9464
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <csignal>
@@ -78,6 +79,9 @@ int main(int argc, char** argv) {
   app.add_option("--service-id", so.service_id, "name on the status topic");
   app.add_option("--status-period-ms", so.status_period_ms, "status publishing period")
       ->capture_default_str();
+  app.add_option("--metrics", so.metrics_listen,
+                 "serve Prometheus /metrics on HOST:PORT (':PORT' binds 127.0.0.1; port 0 picks "
+                 "a free one, named on the ready line)");
   app.add_option("--max-chunks", so.max_chunks, "exit after publishing this many chunks (0: never)")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);

@@ -6,7 +6,10 @@
 
 #include "wla3/common/log.h"
 #include "wla3/dds/endpoint.h"
+#include "wla3/http/prometheus.h"
+#include "wla3/http/server.h"
 #include "wla3/policy/embodiment.h"
+#include "wla3/policy/metrics_page.h"
 #include "wla3_idl/policyPubSubTypes.h"
 #include "wla3_idl/robotPubSubTypes.h"
 
@@ -188,6 +191,7 @@ Status ServerOptions::Validate() const {
   if (status_period_ms < 10)
     return Status::InvalidArgument("ServerOptions: status_period_ms must be >= 10");
   if (max_chunks < 0) return Status::InvalidArgument("ServerOptions: max_chunks must be >= 0");
+  if (!metrics_listen.empty()) WLA3_RETURN_IF_ERROR(http::ParseAddress(metrics_listen).status());
   return Status::Ok();
 }
 
@@ -228,6 +232,21 @@ Expected<ServerCounters> RunPolicyServer(dds::Participant& participant, Policy& 
                               engine.Submit(FromSample(s), SteadyNanos());
                             }));
 
+  // Stopped before the engine goes: its handler reads the engine's snapshot.
+  http::Server metrics_server;
+  std::string metrics_url;
+  if (!options.metrics_listen.empty()) {
+    WLA3_ASSIGN_OR_RETURN(http::Address address, http::ParseAddress(options.metrics_listen));
+    metrics_server.Get("/metrics", [&engine, &meta, service_id](const http::Request&) {
+      http::Response r = http::Text(RenderPolicyMetrics(engine.Snapshot(), service_id, meta));
+      r.content_type = http::kPrometheusContentType;
+      return r;
+    });
+    WLA3_RETURN_IF_ERROR(metrics_server.Start(address));
+    metrics_url = " metrics http://" + address.host + ":" + std::to_string(metrics_server.port()) +
+                  "/metrics";
+  }
+
   ServerCounters counters;
   msg::PolicyStatus status;
   auto publish_status = [&](const EngineSnapshot& snap) {
@@ -244,7 +263,7 @@ Expected<ServerCounters> RunPolicyServer(dds::Participant& participant, Policy& 
   std::cout << "wla3-policy ready: service " << service_id << " policy " << meta.kind
             << " embodiment " << meta.embodiment << " horizon " << meta.horizon << " flow_steps "
             << meta.flow_steps << " rtc " << (options.engine.rtc ? "on" : "off") << " domain "
-            << participant.options().domain << std::endl;
+            << participant.options().domain << metrics_url << std::endl;
 
   auto next_status = SteadyClock::now() + std::chrono::milliseconds(options.status_period_ms);
   while (!stop.load()) {
@@ -261,6 +280,7 @@ Expected<ServerCounters> RunPolicyServer(dds::Participant& participant, Policy& 
   }
   // Let the last chunks and the final status reach their readers before the endpoints go.
   obs_reader.reset();
+  metrics_server.Stop();
   snap = engine.Snapshot();
   publish_status(snap);
   (void)chunk_writer->WaitForAcknowledgments(Deadline::InMillis(1000));

@@ -40,12 +40,22 @@ Status ProcessCluster::StartCoordinator() {
   ProcessOptions p;
   p.program = BinPath("wla3-coordinator");
   p.args = {"--db", dir_.File("jobs.db"), "--artifacts", dir_.File("artifacts")};
+  for (const auto& a : options_.coordinator_args) p.args.push_back(a);
   p.env = Env();
   p.output_path = dir_.File("coordinator." + std::to_string(++coordinator_runs_) + ".log");
   WLA3_ASSIGN_OR_RETURN(coordinator_, ChildProcess::Spawn(p));
   if (!coordinator_->WaitForOutput("ready:", Deadline::InMillis(20000)))
     return Status::Unavailable("wla3-coordinator did not become ready:\n" + coordinator_->Output());
   return Status::Ok();
+}
+
+std::string ProcessCluster::CoordinatorHttpUrl() const {
+  if (!coordinator_) return "";
+  const std::string out = coordinator_->Output(), key = "dashboard on ";
+  const size_t at = out.find(key);
+  if (at == std::string::npos) return "";
+  const size_t begin = at + key.size(), end = out.find('/', out.find("//", begin) + 2);
+  return end == std::string::npos ? "" : out.substr(begin, end - begin);
 }
 
 Status ProcessCluster::StartWorker(const std::string& name, const std::vector<std::string>& extra) {

@@ -94,6 +94,8 @@ TEST(PolicyEngine, RefusesRobotsBeyondMaxRobots) {
   Drain(engine);
   EXPECT_EQ(sink.chunks.size(), 2u);
   EXPECT_EQ(engine.Snapshot().robots_refused, 1u);
+  EXPECT_EQ(engine.Snapshot().observations_refused_by_reason,
+            (std::map<std::string, uint64_t>{{"too_many_robots", 1}}));
   // A robot silent for longer than idle_forget_s makes room for a new one.
   const int64_t later = static_cast<int64_t>(31e9);
   engine.Submit(GoodObservation("b", 2), later);
@@ -143,6 +145,14 @@ TEST(PolicyEngine, BadInputIsAnErrorForThatRobotWhileOthersAreServed) {
   EXPECT_TRUE(Find(s, "good")->ok);
   EXPECT_EQ(Find(s, "good")->chunks_published, cases.size());
   EXPECT_EQ(s.bad_observations, cases.size());
+  EXPECT_EQ(s.observations_refused_by_reason,
+            (std::map<std::string, uint64_t>{{"missing_camera", 1},
+                                             {"non_finite_state", 1},
+                                             {"unknown_embodiment", 1},
+                                             {"wrong_image_size", 1}}));
+  EXPECT_TRUE(s.failures_by_reason.empty());
+  // Every published chunk has its latency counted, none of the refused observations.
+  EXPECT_EQ(s.chunk_latency_ms.count(), cases.size());
   EXPECT_GT(s.version, version0);
   for (const Published& p : sink.chunks) EXPECT_EQ(p.h.robot_id, "good");
   // A good observation brings a robot back to ok.
@@ -174,6 +184,10 @@ TEST(PolicyEngine, RejectedChunksAreCountedAndNeverPublished) {
   }
   EXPECT_TRUE(sink.chunks.empty());
   EXPECT_EQ(engine.Snapshot().chunks_rejected, 4u);
+  EXPECT_EQ(
+      engine.Snapshot().chunks_rejected_by_reason,
+      (std::map<std::string, uint64_t>{{"jump", 2}, {"non_finite", 1}, {"out_of_limits", 1}}));
+  EXPECT_EQ(engine.Snapshot().chunk_latency_ms.count(), 0u);
   mode = 0;
   engine.Submit(GoodObservation("r", 9), 0);
   Drain(engine);

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -152,6 +153,8 @@ class JobStore {
   Expected<JobRecord> GetJob(const std::string& id);  // NotFound if absent
   // Most recent first; `limit` 0 means all. `active_only`: queued or running.
   Expected<std::vector<JobRecord>> ListJobs(int limit, bool active_only);
+  // How many jobs are in each state; only states that some job is in.
+  Expected<std::map<std::string, int64_t>> CountJobsByState();
   Status UpdateJob(const JobRecord& job);
 
   Expected<std::vector<StageRecord>> GetStages(const std::string& job_id);

@@ -22,6 +22,8 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "wla3/coordinator/job_store.h"
 #include "wla3/coordinator/membership.h"
@@ -54,6 +56,25 @@ struct SchedulerOptions {
   Status Validate() const;
 };
 
+// What the coordinator's /metrics endpoint exposes (http_api.h): a consistent copy taken
+// under the scheduler's lock.
+struct SchedulerMetrics {
+  std::map<std::string, int64_t> jobs_by_state;     // every job state, zeros included
+  std::map<std::string, int64_t> workers_by_state;  // idle, busy, draining, lost
+  struct Stage {
+    std::string job_id, job_name, stage_name;
+    int stage_index = 0;
+    int world = 0;  // ranks of the running attempt
+    int64_t step = 0, total = 0;
+    std::string unit;
+    double rate = 0;           // units per second
+    std::string metrics_json;  // rank 0's latest progress metrics
+  };
+  std::vector<Stage> running;  // one per running attempt
+  // Control requests answered, by (op, reply code); ops outside the known set as "other".
+  std::map<std::pair<std::string, std::string>, uint64_t> requests;
+};
+
 class Scheduler {
  public:
   // `store` and `transport` must outlive the Scheduler.
@@ -76,6 +97,9 @@ class Scheduler {
 
   // One scheduling pass (the thread calls it every tick_ms).
   void Tick();
+
+  // The counts and live stage figures behind /metrics. Errors: the store's.
+  Expected<SchedulerMetrics> MetricsSnapshot();
 
  private:
   struct Running {
@@ -103,6 +127,8 @@ class Scheduler {
     std::optional<End> end;
   };
 
+  // HandleRequest without the request count.
+  jobs::ControlReplyMsg Answer(const jobs::ControlRequestMsg& r);
   jobs::ControlReplyMsg Submit(const jobs::ControlRequestMsg& r);
   jobs::ControlReplyMsg Cancel(const jobs::ControlRequestMsg& r);
   jobs::ControlReplyMsg StatusOf(const jobs::ControlRequestMsg& r);
@@ -145,6 +171,9 @@ class Scheduler {
   uint64_t state_seq_ = 0;
   std::map<std::string, std::string> waiting_msg_;  // job -> last "waiting for" message
   std::map<std::string, int64_t> finishing_wait_since_;  // job -> when it began to wait
+
+  std::mutex requests_mu_;
+  std::map<std::pair<std::string, std::string>, uint64_t> request_counts_;
 
   std::atomic<bool> stop_{false};
   std::mutex tick_mu_;

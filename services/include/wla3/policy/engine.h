@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "wla3/common/clock.h"
+#include "wla3/common/histogram.h"
 #include "wla3/common/status.h"
 #include "wla3/policy/checks.h"
 #include "wla3/policy/policy.h"
@@ -91,9 +92,24 @@ struct RobotStatus {
   std::string last_reject_reason;
 };
 
+// Upper bounds of the chunk-latency histogram's buckets, ms: one 30 Hz control period is
+// 33 ms.
+inline const std::vector<double> kChunkLatencyBucketsMs = {1,   2,   5,   10,   20,   33,  50,
+                                                           100, 200, 500, 1000, 2000, 5000};
+
 struct EngineSnapshot {
   uint64_t observations = 0, chunks_published = 0, chunks_rejected = 0, bad_observations = 0;
   uint64_t robots_refused = 0;
+  // Observations not answered, by reason: CheckObservation's codes (bad input) and
+  // "too_many_robots" (a new robot beyond max_robots).
+  std::map<std::string, uint64_t> observations_refused_by_reason;
+  // Chunks the output checks refused to publish, by CheckChunk's code.
+  std::map<std::string, uint64_t> chunks_rejected_by_reason;
+  // The service's own failures: "inference_failed", "publish_failed".
+  std::map<std::string, uint64_t> failures_by_reason;
+  // Observation received to chunk written, for every published chunk (ChunkTimingRecord
+  // service_ms).
+  Histogram chunk_latency_ms{kChunkLatencyBucketsMs};
   std::vector<RobotStatus> robots;  // by robot id
   uint64_t version = 0;             // grows whenever a robot's ok/error state changes
 };

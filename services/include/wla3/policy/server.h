@@ -41,6 +41,9 @@ struct ServerOptions {
   int64_t status_period_ms = 1000;  // REQUIRES: >= 10. Default: 1000
   // Stop after publishing this many chunks (0: until `stop`). For benchmarks and tests.
   int64_t max_chunks = 0;
+  // Serve Prometheus /metrics (metrics_page.h) on this "HOST:PORT" (http/server.h
+  // ParseAddress; port 0: any free one, named on the ready line). Empty: no endpoint.
+  std::string metrics_listen;
   Status Validate() const;
 };
 
@@ -49,8 +52,9 @@ struct ServerCounters {
   int64_t status_published = 0;
 };
 
-// Opens the endpoints, prints "wla3-policy ready ..." to stdout and serves until `stop`.
-// Errors: InvalidArgument (options), Unavailable (DDS entities).
+// Opens the endpoints, prints "wla3-policy ready ..." to stdout (ending with "metrics
+// http://HOST:PORT/metrics" when metrics_listen is set) and serves until `stop`.
+// Errors: InvalidArgument (options), Unavailable (DDS entities, the metrics address).
 Expected<ServerCounters> RunPolicyServer(dds::Participant& participant, Policy& policy,
                                          const ServerOptions& options,
                                          const std::atomic<bool>& stop);

@@ -64,6 +64,7 @@ class InProcessCluster {
   jobs::InProcessBus& bus() { return bus_; }
   jobs::ClientTransport* client() { return client_.get(); }
   coordinator::JobStore* store() { return store_.get(); }
+  coordinator::Scheduler* scheduler() { return scheduler_.get(); }  // null when stopped
 
  private:
   Options options_;

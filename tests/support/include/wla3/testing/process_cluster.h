@@ -29,6 +29,7 @@ class ProcessCluster {
     std::string profile = "local";
     std::map<std::string, std::string> env;  // extra environment for every process
     std::vector<std::string> worker_args;    // extra flags for every worker
+    std::vector<std::string> coordinator_args;  // extra flags for the coordinator
   };
   explicit ProcessCluster(Options options);
   // Default options with `workers` workers.
@@ -48,6 +49,9 @@ class ProcessCluster {
   Status StartWorker(const std::string& name, const std::vector<std::string>& extra = {});
   void KillCoordinator();  // SIGKILL, reaped
   ChildProcess* coordinator() { return coordinator_.get(); }
+  // With coordinator_args "--http HOST:0": the URL its log names ("http://HOST:PORT"), or
+  // "" when it names none.
+  std::string CoordinatorHttpUrl() const;
   ChildProcess* worker(const std::string& name);
   // Until `wla3 workers --json` lists `n` alive workers in `state` ("" = any).
   bool WaitForWorkers(int n, const std::string& state, Deadline deadline);
