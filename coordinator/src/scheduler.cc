@@ -14,14 +14,20 @@ namespace wla3::coordinator {
 namespace {
 
 // A running attempt's progress: rank 0's, or, where the ranks share the stage's units,
-// the sum over ranks (a rank not heard from yet adds 0 of 0, so the total grows as the
-// ranks report).
+// the sum over ranks. The total is 0 (unknown) until every rank has reported its share
+// or finished (a rank may have no units), so a bar never shows one rank's share as the
+// whole (3/27, then 6/54).
 std::pair<int64_t, int64_t> LiveProgress(const std::vector<RankRecord>& ranks, bool shared) {
   if (ranks.empty()) return {0, 0};
   if (!shared) return {ranks.front().step, ranks.front().total};
   int64_t step = 0, total = 0;
-  for (const RankRecord& k : ranks) step += k.step, total += k.total;
-  return {step, total};
+  bool all_reported = true;
+  for (const RankRecord& k : ranks) {
+    step += k.step;
+    total += k.total;
+    all_reported &= k.total > 0 || k.state != jobs::kReportRunning;
+  }
+  return {step, all_reported ? total : 0};
 }
 
 // ordered_json: replies keep the field order they are built in (result-table columns).
@@ -157,7 +163,6 @@ Status Scheduler::Start() {
       for (const auto& rk : a.ranks) r.unclaimed.insert(rk.rank);
       r.adopt_deadline_ms = now + options_.adopt_grace_ms;
       r.last_persist_ms = now;
-      r.rate_ms = now;
       WLA3_LOG(kInfo, kLog) << "attempt " << a.id << " was running before the restart; waiting "
                             << options_.adopt_grace_ms << " ms for its workers";
       auto stages = store_->GetStages(a.job_id);
@@ -390,8 +395,6 @@ Status Scheduler::TrySchedule(const JobRecord& job, std::set<std::string>& free,
   m.resume_step = next->checkpoint_step;
   m.issued_ms = now;
   run.last_persist_ms = now;
-  run.rate_ms = now;
-  run.rate_step = next->checkpoint_step;
   running_[a.id] = run;
   for (int rank = 0; rank < world; ++rank) {
     m.rank = rank;
@@ -677,12 +680,7 @@ void Scheduler::HandleReport(const jobs::AttemptReportMsg& r) {
     bool dirty = false;
     if (progress) {
       const auto [step, total] = LiveProgress(run.rec.ranks, run.shares_work);
-      if (step != run.rate_step && now > run.rate_ms) {
-        double inst = double(step - run.rate_step) * 1000.0 / double(now - run.rate_ms);
-        run.rate = run.rate == 0 ? inst : 0.7 * run.rate + 0.3 * inst;
-        run.rate_step = step;
-        run.rate_ms = now;
-      }
+      run.rate.Add(now, step);
       st.step = step;
       st.total = total;
       if (!r.unit.empty()) st.unit = r.unit;
@@ -755,7 +753,8 @@ void Scheduler::HandleReport(const jobs::AttemptReportMsg& r) {
     }
     return;
   }
-  if (r.rank == 0) PublishJob(r.job_id);
+  // Where the ranks share the units, every rank's report moves the bar.
+  if (r.rank == 0 || run.shares_work) PublishJob(r.job_id);
 }
 
 jobs::EchoReplyMsg Scheduler::HandleEcho(const jobs::EchoRequestMsg& r) {
@@ -796,12 +795,15 @@ void Scheduler::PublishJob(const std::string& job_id) {
     m.metrics_json = cur->metrics_json;
     for (const auto& [id, r] : running_) {
       if (r.rec.job_id != job_id) continue;
-      m.rate = r.rate;
-      const RankRecord& r0 = r.rec.ranks.front();
-      if (r0.total > 0) {
-        m.step = r0.step;
-        m.total = r0.total;
+      m.rate = r.rate.rate();
+      // The live progress, summed over the ranks where they share the stage's units:
+      // rank 0's alone would flip the bar between its share and the whole.
+      const auto [step, total] = LiveProgress(r.rec.ranks, r.shares_work);
+      if (total > 0) {
+        m.step = step;
+        m.total = total;
       }
+      const RankRecord& r0 = r.rec.ranks.front();
       if (!r0.metrics_json.empty()) m.metrics_json = r0.metrics_json;
     }
   }
@@ -940,7 +942,7 @@ jobs::ControlReplyMsg Scheduler::StatusOf(const jobs::ControlRequestMsg& r) {
         const auto [step, total] = LiveProgress(run.rec.ranks, run.shares_work);
         sj["step"] = step;
         sj["total"] = total;
-        sj["rate"] = run.rate;
+        sj["rate"] = run.rate.rate();
         sj["metrics"] = ParseOr(r0.metrics_json, json::object());
       }
     }
@@ -1105,7 +1107,7 @@ Expected<SchedulerMetrics> Scheduler::MetricsSnapshot() {
       st.stage_index = run.rec.stage_index;
       st.world = int(run.rec.ranks.size());
       std::tie(st.step, st.total) = LiveProgress(run.rec.ranks, run.shares_work);
-      st.rate = run.rate;
+      st.rate = run.rate.rate();
       if (!run.rec.ranks.empty()) st.metrics_json = run.rec.ranks.front().metrics_json;
       if (!names.count(st.job_id)) {
         auto job = store_->GetJob(st.job_id);

@@ -44,25 +44,31 @@ int64_t Int(const json& j, const char* key, int64_t def = 0) {
   return j[key].get<int64_t>();
 }
 
-// A number for a table cell or a progress metric: integers as they are, others with 1
-// decimal, except values below 1 in magnitude (an RMSE of 0.049 rad, a learning rate of
-// 3e-4), which keep 3 significant digits rather than reading as 0.0.
+// A table cell or a progress metric: strings as they are, numbers by FormatNumber.
 std::string Cell(const json& v) {
   if (v.is_string()) return v.get<std::string>();
   if (v.is_number_integer()) return std::to_string(v.get<int64_t>());
-  if (v.is_number()) {
-    const double x = v.get<double>();
-    std::ostringstream s;
-    if (x != 0.0 && std::fabs(x) < 1.0) {
-      s << std::setprecision(3) << x;
-    } else {
-      s << std::fixed << std::setprecision(1) << x;
-    }
-    return s.str();
-  }
+  if (v.is_number()) return FormatNumber(v.get<double>());
   if (v.is_null()) return "-";
   return v.dump();
 }
+
+}  // namespace
+
+std::string FormatNumber(double x) {
+  if (!std::isfinite(x)) return std::isnan(x) ? "nan" : (x > 0 ? "inf" : "-inf");
+  if (x == std::trunc(x) && std::fabs(x) < 1e15) return std::to_string(int64_t(x));
+  std::ostringstream s;
+  s << std::setprecision(4) << x;
+  return s.str();
+}
+
+std::string FitToWidth(const std::string& line, int columns) {
+  if (columns <= 3 || int(line.size()) <= columns) return line;
+  return line.substr(0, size_t(columns - 3)) + "...";
+}
+
+namespace {
 
 std::string Duration(double secs) {
   if (!std::isfinite(secs) || secs < 0) return "?";
@@ -525,7 +531,7 @@ int Cli::Watch(const std::string& job_id) {
     if (line == last_line) return;
     last_line = line;
     if (options_.interactive) {
-      out_ << "\r\033[K" << line << std::flush;
+      out_ << "\r\033[K" << FitToWidth(line, options_.columns - 1) << std::flush;
       drew_in_place = true;
     } else {
       out_ << line << "\n" << std::flush;

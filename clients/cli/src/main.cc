@@ -6,6 +6,7 @@
 //   wla3 metrics job-1 [--stage gpm_mid] [--csv]   metric history per stage
 //   wla3 plot job-1 --out curves/            the same history as labelled PNG curves
 //   wla3 validate deploy/jobs/quickstart.yaml   the submit checks, offline
+#include <sys/ioctl.h>
 #include <unistd.h>
 
 #include <iostream>
@@ -23,6 +24,8 @@ int main(int argc, char** argv) {
   flags.Add(app, "wla3");
   cli::CliOptions opts;
   opts.interactive = ::isatty(STDOUT_FILENO) != 0;
+  if (winsize w{}; opts.interactive && ::ioctl(STDOUT_FILENO, TIOCGWINSZ, &w) == 0)
+    opts.columns = w.ws_col;
   app.add_flag("--json", opts.json, "machine-readable output");
   app.add_option("--timeout-ms", opts.request_timeout_ms,
                  "bound on each request to the coordinator, discovery included")

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -145,6 +146,32 @@ TEST_F(SchedulerTest, AStageWhoseRanksShareItsUnitsReportsTheSumOfTheirProgress)
     } while ((stage["step"] != step || stage["total"] != total) && !d.Expired());
     EXPECT_EQ(stage["step"], step) << kind << ": " << stage.dump();
     EXPECT_EQ(stage["total"], total) << kind << ": " << stage.dump();
+    // The job state that `wla3 watch` draws its bar from says the same (it used to say
+    // rank 0's share, so the bar flipped between 3/10 and 6/20).
+    auto seen = std::make_shared<std::pair<std::mutex, std::vector<jobs::JobStateMsg>>>();
+    ASSERT_TRUE(c.client()
+                    ->SubscribeJobStates([seen](const jobs::JobStateMsg& m) {
+                      std::lock_guard<std::mutex> l(seen->first);
+                      seen->second.push_back(m);
+                    })
+                    .ok());
+    ASSERT_TRUE(c.Call("status", *job).ok());
+    Deadline published = Deadline::InMillis(5000);
+    bool got = false;
+    while (!got && !published.Expired()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      std::lock_guard<std::mutex> l(seen->first);
+      for (const auto& m : seen->second)
+        got |= m.job_id == *job && m.step == step && m.total == total;
+    }
+    {
+      std::lock_guard<std::mutex> l(seen->first);
+      EXPECT_TRUE(got) << kind;
+      for (const auto& m : seen->second) {
+        if (m.job_id != *job || m.total == 0) continue;
+        EXPECT_EQ(m.total, total) << kind << " " << m.step;
+      }
+    }
     gate->Release();
     ASSERT_TRUE(c.WaitForJobState(*job, "succeeded", Deadline::InMillis(5000)));
   }
@@ -290,6 +317,30 @@ TEST_F(SchedulerTest, SubmitKeyMakesARetriedSubmitReturnTheSameJob) {
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_EQ(a->body_json, b->body_json);
   EXPECT_EQ(json::parse(c.Call("list")->body_json)["jobs"].size(), 1u);
+}
+
+TEST(RateMeter, AveragesBurstyReportsOverItsWindow) {
+  // Two ranks each finish an episode every 2 s, 5 ms apart: 1 episode/s in all. From
+  // consecutive reports the rate would swing between 0.5 and 200 per second.
+  RateMeter m(10000);
+  EXPECT_EQ(m.rate(), 0);
+  int64_t step = 0;
+  for (int64_t t = 0; t <= 30000; t += 2000) {
+    m.Add(t, ++step);
+    m.Add(t + 5, ++step);
+  }
+  EXPECT_NEAR(m.rate(), 1.0, 0.01);
+  // Twice as fast from now on: within one window the rate is the new one.
+  for (int64_t t = 32000; t <= 44000; t += 1000) {
+    m.Add(t, ++step);
+    m.Add(t + 5, ++step);
+  }
+  EXPECT_NEAR(m.rate(), 2.0, 0.01);
+  // A resumed attempt goes back to its checkpoint: the window starts again.
+  m.Add(45000, 3);
+  EXPECT_EQ(m.rate(), 0);
+  m.Add(46000, 5);
+  EXPECT_NEAR(m.rate(), 2.0, 1e-9);
 }
 
 TEST(SchedulerOptions, ValidateNamesTheBrokenRule) {

@@ -27,6 +27,7 @@
 
 #include "wla3/coordinator/job_store.h"
 #include "wla3/coordinator/membership.h"
+#include "wla3/coordinator/rate_meter.h"
 #include "wla3/jobs/transport.h"
 
 namespace wla3::coordinator {
@@ -107,9 +108,7 @@ class Scheduler {
     std::set<int> unclaimed;  // ranks not heard of since a restart
     int64_t adopt_deadline_ms = 0;
     int64_t last_persist_ms = 0;
-    int64_t rate_step = 0;
-    int64_t rate_ms = 0;
-    double rate = 0;
+    RateMeter rate;  // of the stage's progress (LiveProgress)
     // The stage's ranks split its units (StageSchema::ranks_share_work): its progress is
     // the sum of theirs, not rank 0's.
     bool shares_work = false;

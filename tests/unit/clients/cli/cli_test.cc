@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -24,6 +25,22 @@ TEST(ProgressBar, FillsInProportion) {
   EXPECT_EQ(ProgressBar(5, 10, 10), "[#####-----]");
   EXPECT_EQ(ProgressBar(12, 10, 4), "[####]");
   EXPECT_EQ(ProgressBar(3, 0, 4), "[----]");
+}
+
+TEST(FormatNumber, ShowsWholeNumbersWholeAndOthersToFourSignificantDigits) {
+  EXPECT_EQ(FormatNumber(59695.0), "59695");
+  EXPECT_EQ(FormatNumber(0.00042137), "0.0004214");
+  EXPECT_EQ(FormatNumber(2.5e-5), "2.5e-05");
+  EXPECT_EQ(FormatNumber(1234.567), "1235");
+  EXPECT_EQ(FormatNumber(0.519), "0.519");
+  EXPECT_EQ(FormatNumber(-3.14159), "-3.142");
+  EXPECT_EQ(FormatNumber(std::nan("")), "nan");
+}
+
+TEST(FitToWidth, CutsLongLinesSoARedrawNeverWraps) {
+  EXPECT_EQ(FitToWidth("job-1 stage 1/7", 40), "job-1 stage 1/7");
+  EXPECT_EQ(FitToWidth("job-1 stage 1/7 record", 12), "job-1 sta...");
+  EXPECT_EQ(FitToWidth("abcdef", 0), "abcdef");
 }
 
 TEST(PlanPlotPanels, GroupsLossesTimingsAndRatesAndDrawsEveryOtherMetricAlone) {

@@ -39,7 +39,16 @@ struct CliOptions {
   int64_t watch_timeout_ms = 0;
   // watch: draw the bar in place (\r) instead of one line per change. Default: tty.
   bool interactive = false;
+  // watch, interactive: the terminal's width; a longer line is cut to fit, so that
+  // redrawing in place never wraps and leaves stale rows. 0: no limit.
+  int columns = 0;
 };
+
+// A number as the CLI shows it: whole numbers as integers, others to 4 significant
+// digits (0.0004213, 2.5e-05, 1235), so small losses do not read as 0.0.
+std::string FormatNumber(double x);
+// `line` cut to `columns` characters, ending in "..." when cut; `columns` <= 3: as is.
+std::string FitToWidth(const std::string& line, int columns);
 
 class Cli {
  public:
