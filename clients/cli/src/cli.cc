@@ -328,10 +328,15 @@ int Cli::Submit(const std::string& path, const std::vector<std::string>& overrid
   return wait ? Watch(Str(body, "job_id")) : kExitOk;
 }
 
-int Cli::Status(const std::string& job_id) {
+int Cli::Status(const std::string& job_id, bool active_only, int limit) {
   jobs::ControlRequestMsg req;
   req.op = job_id.empty() ? jobs::kOpList : jobs::kOpStatus;
   req.job_id = job_id;
+  if (job_id.empty()) {
+    json args = {{"active", active_only}};
+    if (limit > 0) args["limit"] = limit;
+    req.args_json = args.dump();
+  }
   jobs::ControlReplyMsg rep;
   int code = 0;
   if (!Request(req, &rep, &code)) return code;
@@ -350,7 +355,7 @@ int Cli::Status(const std::string& job_id) {
            FormatUtc(Int(j, "updated_ms"))});
     }
     if (rows.empty()) {
-      out_ << "no jobs\n";
+      out_ << (active_only ? "no queued or running jobs\n" : "no jobs\n");
       return kExitOk;
     }
     out_ << RenderTable({"id", "name", "state", "stages", "current", "updated"}, rows);

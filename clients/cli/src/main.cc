@@ -44,6 +44,12 @@ int main(int argc, char** argv) {
       "  wla3 submit deploy/jobs/quickstart.yaml --set gpm_mid.steps=600 --set seed=3");
   auto* status = app.add_subcommand("status", "a job in detail, or the recent jobs");
   status->add_option("job", job, "job id");
+  bool status_active = false;
+  int status_limit = 0;
+  status->add_flag("--active", status_active, "only jobs queued or running");
+  status->add_option("--limit", status_limit, "the newest N jobs (default 50)")
+      ->check(CLI::Range(1, 10000));
+  status->footer("examples:\n  wla3 status\n  wla3 status --active --limit 5\n  wla3 status job-1");
   auto* watch = app.add_subcommand("watch", "follow a job until it ends");
   watch->add_option("job", job, "job id")->required();
   int64_t watch_timeout_s = 0;
@@ -103,7 +109,7 @@ int main(int argc, char** argv) {
   cli::Cli c(transport->get(), opts, std::cout, std::cerr);
   if (*workers) return c.Workers();
   if (*submit) return c.Submit(file, overrides, submit_wait);
-  if (*status) return c.Status(job);
+  if (*status) return c.Status(job, status_active, status_limit);
   if (*watch) return c.Watch(job);
   if (*cancel) return c.Cancel(job);
   if (*logs) return c.Logs(job);

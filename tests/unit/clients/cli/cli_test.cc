@@ -239,6 +239,20 @@ TEST_F(CliTest, JsonOutputsParse) {
       EXPECT_EQ(j["events"][0]["kind"], "submitted");
     }
   }
+  // --active leaves out the finished job; --limit keeps the newest.
+  ASSERT_EQ(cli.Submit(WriteSpec("version: 1\nname: k\npipeline:\n  - stage: doctor\n")), kExitOk);
+  ASSERT_TRUE(cluster_->WaitForJobState("job-2", "succeeded", Deadline::InMillis(5000)));
+  for (const auto& [active, limit, ids] :
+       {std::tuple{false, 0, std::vector<std::string>{"job-2", "job-1"}},
+        std::tuple{false, 1, std::vector<std::string>{"job-2"}},
+        std::tuple{true, 0, std::vector<std::string>{}}}) {
+    out_.str("");
+    ASSERT_EQ(cli.Status("", active, limit), kExitOk) << err_.str();
+    std::vector<std::string> got;
+    const auto listed = nlohmann::json::parse(out_.str());
+    for (const auto& j : listed["jobs"]) got.push_back(j["id"]);
+    EXPECT_EQ(got, ids) << active << " " << limit << out_.str();
+  }
   out_.str("");
   EXPECT_EQ(cli.Watch("job-1"), kExitOk);
   std::string last = out_.str();

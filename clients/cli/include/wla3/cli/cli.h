@@ -63,7 +63,9 @@ class Cli {
   int Submit(const std::string& path, const std::vector<std::string>& overrides = {},
              bool wait = false);
   // One job in detail, or (empty id) the list of recent jobs.
-  int Status(const std::string& job_id);
+  // One job in detail, or (job_id empty) the newest `limit` jobs (0: the coordinator's
+  // default, 50), only those queued or running when `active_only`.
+  int Status(const std::string& job_id, bool active_only = false, int limit = 0);
   // Follows the job until it ends: a progress bar for the running stage (step/total,
   // rate, ETA, latest metrics), then the result. Exit code: how the job ended.
   int Watch(const std::string& job_id);
