@@ -1015,7 +1015,7 @@ jobs::ControlReplyMsg Scheduler::Logs(const jobs::ControlRequestMsg& r) {
   for (const auto& e : *events)
     body.push_back(
         {{"seq", e.seq}, {"time_ms", e.time_ms}, {"kind", e.kind}, {"message", e.message}});
-  return Reply(r, Status::Ok(), {{"job_id", r.job_id}, {"events", body}});
+  return Reply(r, Status::Ok(), {{"job_id", r.job_id}, {"state", job->state}, {"events", body}});
 }
 
 jobs::ControlReplyMsg Scheduler::Metrics(const jobs::ControlRequestMsg& r) {

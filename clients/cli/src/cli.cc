@@ -14,6 +14,7 @@
 #include <mutex>
 #include <optional>
 #include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -115,6 +116,13 @@ void PrintResult(std::ostream& out, const json& result) {
   }
 }
 
+// The exit code for a reply the coordinator refused (ControlReplyMsg::code).
+int ExitCodeForReply(const std::string& code) {
+  if (code == "unavailable" || code == "timeout") return kExitUnavailable;
+  if (code == "internal") return kExitInternal;
+  return kExitRefused;
+}
+
 int ExitForJobState(const std::string& state) {
   if (state == "succeeded") return kExitOk;
   if (state == "cancelled") return kExitJobCancelled;
@@ -186,9 +194,7 @@ bool Cli::Request(jobs::ControlRequestMsg req, jobs::ControlReplyMsg* reply, int
   *reply = *r;
   if (reply->code != "ok") {
     err_ << "wla3: " << reply->message << "\n";
-    *code = reply->code == "unavailable" || reply->code == "timeout" ? kExitUnavailable
-            : reply->code == "internal"                              ? kExitInternal
-                                                                     : kExitRefused;
+    *code = ExitCodeForReply(reply->code);
     return false;
   }
   return true;
@@ -403,22 +409,51 @@ int Cli::Cancel(const std::string& job_id) {
   return kExitOk;
 }
 
-int Cli::Logs(const std::string& job_id) {
-  jobs::ControlRequestMsg req;
-  req.op = jobs::kOpLogs;
-  req.job_id = job_id;
-  jobs::ControlReplyMsg rep;
-  int code = 0;
-  if (!Request(req, &rep, &code)) return code;
-  json body = Parse(rep.body_json);
-  if (options_.json) {
-    out_ << body.dump(2) << "\n";
-    return kExitOk;
+int Cli::Logs(const std::string& job_id, bool follow, int64_t follow_period_ms) {
+  int64_t after = 0;
+  int64_t last_answer = MonotonicNanos();
+  for (;;) {
+    jobs::ControlRequestMsg req;
+    req.op = jobs::kOpLogs;
+    req.job_id = job_id;
+    req.args_json = json{{"after", after}}.dump();
+    req.client_id = client_id_;
+    auto rep = transport_->Call(req, Deadline::InMillis(options_.request_timeout_ms));
+    if (!rep.ok()) {
+      // Unanswered: a follower waits for the coordinator up to watch_stale_ms.
+      if (follow && MonotonicNanos() - last_answer <= options_.watch_stale_ms * 1'000'000) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(follow_period_ms));
+        continue;
+      }
+      err_ << "wla3: " << rep.status().message() << "\n";
+      return ExitCodeFor(rep.status());
+    }
+    if (rep->code != "ok") {  // refused (no such job): at once
+      err_ << "wla3: " << rep->message << "\n";
+      return ExitCodeForReply(rep->code);
+    }
+    last_answer = MonotonicNanos();
+    const json body = Parse(rep->body_json);
+    if (options_.json && !follow) {
+      out_ << body.dump(2) << "\n";
+      return kExitOk;
+    }
+    for (const auto& e : body.value("events", json::array())) {
+      after = std::max(after, Int(e, "seq"));
+      if (options_.json) {
+        out_ << e.dump() << "\n";
+      } else {
+        out_ << FormatUtc(Int(e, "time_ms")) << "  " << std::left << std::setw(16) << Str(e, "kind")
+             << Str(e, "message") << "\n";
+      }
+    }
+    out_ << std::flush;
+    if (!follow) return kExitOk;
+    const std::string state = Str(body, "state");
+    if (state == "succeeded" || state == "failed" || state == "cancelled")
+      return ExitForJobState(state);
+    std::this_thread::sleep_for(std::chrono::milliseconds(follow_period_ms));
   }
-  for (const auto& e : body.value("events", json::array()))
-    out_ << FormatUtc(Int(e, "time_ms")) << "  " << std::left << std::setw(16) << Str(e, "kind")
-         << Str(e, "message") << "\n";
-  return kExitOk;
 }
 
 int Cli::Watch(const std::string& job_id) {

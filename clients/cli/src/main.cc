@@ -59,6 +59,10 @@ int main(int argc, char** argv) {
   cancel->add_option("job", job, "job id")->required();
   auto* logs = app.add_subcommand("logs", "a job's events");
   logs->add_option("job", job, "job id")->required();
+  bool logs_follow = false;
+  logs->add_flag("-f,--follow", logs_follow,
+                 "then the new events as they come, until the job ends (exit code: its outcome)");
+  logs->footer("examples:\n  wla3 logs job-1\n  wla3 logs -f job-1");
   auto* metrics = app.add_subcommand("metrics", "a job's metric history per stage");
   metrics->add_option("job", job, "job id")->required();
   std::string metrics_stage;
@@ -112,7 +116,7 @@ int main(int argc, char** argv) {
   if (*status) return c.Status(job, status_active, status_limit);
   if (*watch) return c.Watch(job);
   if (*cancel) return c.Cancel(job);
-  if (*logs) return c.Logs(job);
+  if (*logs) return c.Logs(job, logs_follow);
   if (*metrics) return c.Metrics(job, metrics_stage, metrics_csv, metrics_limit);
   if (*plot) return c.Plot(job, plot_stage, plot_out, plot_limit);
   return cli::kExitRefused;

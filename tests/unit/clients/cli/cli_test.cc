@@ -122,6 +122,31 @@ class CliTest : public ::testing::Test {
   std::ostringstream out_, err_;
 };
 
+TEST_F(CliTest, LogsFollowShowsEventsAsTheyComeUntilTheJobEndsWithItsOutcome) {
+  Cli cli(cluster_->client(), {}, out_, err_);
+  ASSERT_EQ(cli.Submit(WriteSpec("version: 1\nname: t\npipeline:\n  - stage: doctor\n")), kExitOk);
+  std::thread release([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(400));
+    gate_->Release();
+  });
+  out_.str("");
+  const int rc = cli.Logs("job-1", /*follow=*/true, /*follow_period_ms=*/50);
+  release.join();
+  EXPECT_EQ(rc, kExitOk) << err_.str();
+  const std::string text = out_.str();
+  // Every event once, in order: the submission before the attempt, the end last.
+  const size_t submitted = text.find("Z  submitted "), started = text.find("Z  attempt_started");
+  ASSERT_NE(submitted, std::string::npos) << text;
+  ASSERT_NE(started, std::string::npos) << text;
+  EXPECT_LT(submitted, started);
+  EXPECT_EQ(text.find("Z  submitted ", submitted + 1), std::string::npos) << text;
+  EXPECT_NE(text.find("succeeded", started), std::string::npos) << text;
+  // A job that does not exist is refused at once, not followed.
+  err_.str("");
+  EXPECT_EQ(cli.Logs("job-9", true, 50), kExitRefused);
+  EXPECT_NE(err_.str().find("job-9"), std::string::npos) << err_.str();
+}
+
 TEST_F(CliTest, SubmitPrintsTheIdAndWatchExitsZeroWithTheResult) {
   Cli cli(cluster_->client(), {}, out_, err_);
   ASSERT_EQ(cli.Submit(WriteSpec("version: 1\nname: t\npipeline:\n  - stage: doctor\n")), kExitOk)

@@ -70,7 +70,11 @@ class Cli {
   // rate, ETA, latest metrics), then the result. Exit code: how the job ended.
   int Watch(const std::string& job_id);
   int Cancel(const std::string& job_id);
-  int Logs(const std::string& job_id);
+  // The job's events (submissions, attempts, every stage log line the workers stream).
+  // `follow`: then the new ones as they come, polling every `follow_period_ms`, until
+  // the job has ended and its last events are shown; the exit code is then the job's
+  // (as watch). Gives up when the coordinator has not answered for watch_stale_ms.
+  int Logs(const std::string& job_id, bool follow = false, int64_t follow_period_ms = 1000);
   // A job's metric history per stage: one table per stage (its step unit, seconds since its
   // first row, then each metric to 4 significant digits), or CSV (stage,step,time_ms, then
   // every metric name, full precision), or the reply's JSON. `stage`: empty for all, an
