@@ -1,156 +1,271 @@
 #!/usr/bin/env bash
-# The paper's closed-loop experiments (Figure 6 protocol) on a local cluster, every number
-# computed by the jobs it submits (docs/results.md quotes the tables this prints).
+# The paper's three policy experiments (Figure 6 protocol) with the recipe of the main
+# experiment (deploy/experiments/policy.sh, docs/gpm.md), on a local cluster; every
+# number is computed by the jobs it submits, and docs/results.md quotes the tables it
+# writes.
 #
 #   deploy/experiments/closed-loop.sh ablation  OUT   baseline, + LAC-WM, + LARA, + SLA
 #   deploy/experiments/closed-loop.sh scaling   OUT   mid-training data: 1/4, 1/2, all
-#   deploy/experiments/closed-loop.sh alignment OUT   robot data: all, 5%, 5% + human demos
+#   deploy/experiments/closed-loop.sh alignment OUT   Eraser post-training: all Eraser
+#                                                     robot demos, 5 % of them, 5 % + human
 #
-# Each run first trains what the variants share, as one job (record -> wlam -> annotate
-# -> lacwm), then one job per variant (gpm_mid -> gpm_post -> eval) on the shared
-# artifacts, and prints a Markdown table: open-loop robot-action MSE on held-out demos
-# (scene seed % 3 == 2) against the mean action, and closed-loop success per setting
-# and the macro-average over the six tasks. Everything stays under OUT (cluster database,
-# artifacts, logs, tables). Knobs (environment): PRESET (tiny), EPISODES (recorded per
-# family, task and setting; 3, 12 for scaling, 20 for alignment so that ~5% is one
-# episode per family and task),
-# EVAL_EPISODES (per task and setting; 2), MID_STEPS (600), POST_STEPS (1500), SEED (1).
-# Binaries come from WLA3_BIN_DIR (default build/bin: cmake --build --preset dev).
+# What the variants share (record -> wlam -> annotate -> lacwm, policy.sh's first four
+# stages and data) is one job, unless SHARED names the OUT of a policy.sh run: then its
+# main job's stages are reused, and (ablation) its main run is the baseline at its seed.
+# Each variant is then one job on those artifacts:
+#   ablation: gpm_mid's variant baseline, lacwm (+ LAC-WM), lara (+ LARA), full (+ SLA);
+#     the baseline and the full model at every seed of SEEDS, the other two at the first;
+#     gpm_post and eval as policy.sh.
+#   scaling: gpm_mid on the first quarter, half or all of the g1 demos per task (whole and
+#     partial alike; human and UMI kept), gpm_post on all of them with the same schedule.
+#   alignment: one gpm_mid on everything (variant ALIGN_VARIANT: full, whose latent branch
+#     is what human demos train), then gpm_post on the g1 demos of the other five tasks
+#     with 100 % of the Eraser g1 demos, 5 % of them, or that 5 % plus HUMAN_ERASER human
+#     Eraser demos (recorded by a job of its own; latent branch only, the robot loss
+#     masked), and an Eraser-only eval.
+# Every eval is lockstep on unseen seeds 1000.. for every setting (EVAL_EPISODES per task x
+# setting; the headline macro averages spatial, illumination and background, as the
+# paper does), after choosing among gpm_post's checkpoints on validation seeds 500.. as
+# policy.sh does. Writes OUT/MODE.md and OUT/MODE.json. Rerunning on the same OUT
+# follows the jobs already submitted (stages checkpoint and resume).
+#
+# Knobs (environment): DEMOS (40), PARTIAL (80), OTHER (3), MID_STEPS (6000), POST_STEPS
+# (3000), EVAL_EPISODES (10), FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS
+# ("1 2"; scaling and alignment use the first), VARIANT (scaling: baseline, the recipe),
+# ALIGN_VARIANT (full), HUMAN_ERASER (40), KEYPOINTS (16), LOCATE (1), LOCKSTEP (1),
+# SHARED (""), DRY_RUN (1: write and validate every spec, submit nothing). Binaries:
+# WLA3_BIN_DIR (default build/bin).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/../.." && pwd)
-mode=${1:?"usage: closed-loop.sh ablation|scaling|alignment OUT"}
-out=$(realpath -m "${2:?"usage: closed-loop.sh ablation|scaling|alignment OUT"}")
-case "$mode" in ablation | scaling | alignment) ;; *) echo "unknown experiment '$mode'" >&2; exit 2 ;; esac
+usage="usage: closed-loop.sh ablation|scaling|alignment OUT"
+mode=${1:?$usage}
+out=$(realpath -m "${2:?$usage}")
+case "$mode" in ablation | scaling | alignment) ;; *) echo "$usage" >&2; exit 2 ;; esac
 bin=${WLA3_BIN_DIR:-$repo/build/bin}
 for b in wla3 wla3-coordinator wla3-worker wla3-policy wla3-g1sim; do
   [[ -x "$bin/$b" ]] || { echo "closed-loop.sh: $bin/$b is missing: cmake --build --preset dev" >&2; exit 1; }
 done
-preset=${PRESET:-tiny}
-default_episodes=3
-[[ $mode == scaling ]] && default_episodes=12  # 8 training seeds: 2, 4 and 8 of them
-[[ $mode == alignment ]] && default_episodes=20  # 14 training seeds: 1 of them is ~5%
-episodes=${EPISODES:-$default_episodes}
-eval_episodes=${EVAL_EPISODES:-2}
-mid_steps=${MID_STEPS:-600}
-post_steps=${POST_STEPS:-1500}
-seed=${SEED:-1}
+demos=${DEMOS:-40}
+partial=${PARTIAL:-80}
+other=${OTHER:-3}
+mid_steps=${MID_STEPS:-6000}
+post_steps=${POST_STEPS:-3000}
+eval_episodes=${EVAL_EPISODES:-10}
+default_fit=5
+[[ $mode == alignment ]] && default_fit=0
+fit_episodes=${FIT_EPISODES:-$default_fit}
+select_episodes=${SELECT_EPISODES:-3}
+read -r -a seeds <<<"${SEEDS:-1 2}"
+human_eraser=${HUMAN_ERASER:-40}
+keypoints=${KEYPOINTS:-16}
+locate=false
+[[ ${LOCATE:-1} == 1 && $keypoints != 0 ]] && locate=true
+lockstep=true
+[[ ${LOCKSTEP:-1} == 0 ]] && lockstep=false
+head_crop=""
+shared_out=${SHARED:+$(realpath "$SHARED")}
+dry=${DRY_RUN:-0}
 export WLA3_BIN_DIR=$bin OMP_WAIT_POLICY=passive
 mkdir -p "$out/specs" "$out/data"
-# shellcheck source=deploy/experiments/cluster-env.sh
-source "$repo/deploy/experiments/cluster-env.sh"
+# shellcheck source=deploy/experiments/policy-stages.sh
+source "$repo/deploy/experiments/policy-stages.sh"
+if [[ $dry == 1 ]]; then
+  cluster=$out/cluster-dry wla3=$bin/wla3
+else
+  # shellcheck source=deploy/experiments/cluster-env.sh
+  source "$repo/deploy/experiments/cluster-env.sh"
+fi
 
-# Submits a spec and follows it; prints the job id, fails if the job does.
+# run_job NAME: submits specs/NAME.yaml once (a rerun follows the job already
+# submitted), waits for it and prints its artifact folder. DRY_RUN: validates it.
 run_job() {
-  local spec=$1 job
-  job=$("$wla3" submit "$spec")
-  echo "== $job: $spec ==" >&2
-  "$wla3" watch --no-tty "$job" > "$out/$(basename "$spec" .yaml).watch.log" 2>&1 ||
-    { echo "closed-loop.sh: $job failed; see $out/$(basename "$spec" .yaml).watch.log" >&2; exit 1; }
-  echo "$job"
+  local name=$1 job
+  if [[ $dry == 1 ]]; then
+    "$wla3" validate "$out/specs/$name.yaml" >&2 || exit 1
+    echo "$cluster/artifacts/dry-$name"
+    return
+  fi
+  if [[ -f "$out/specs/$name.job" ]]; then
+    job=$(cat "$out/specs/$name.job")
+  else
+    job=$("$wla3" submit "$out/specs/$name.yaml")
+    echo "$job" >"$out/specs/$name.job"
+  fi
+  echo "== $job: $name ==" >&2
+  "$wla3" watch --no-tty "$job" >"$out/$name.watch.log" 2>&1 ||
+    { echo "closed-loop.sh: $job ($name) failed; see $out/$name.watch.log" >&2; exit 1; }
+  echo "$cluster/artifacts/$job"
 }
+spec_head() { printf 'version: 1\nname: %s\npreset: tiny\nseed: %s\npipeline:\n' "$1" "$2"; }
 
-families=g1,human,umi
-cat > "$out/specs/shared.yaml" <<SPEC
-version: 1
-name: $mode-shared
-preset: $preset
-seed: $seed
-pipeline:
+# 1. The shared stages: a policy.sh run's, or this experiment's own job.
+if [[ -n $shared_out ]]; then
+  base=$shared_out/cluster/artifacts/$(cat "$shared_out/specs/main.job")
+  [[ -d $base/3-lacwm ]] || { echo "closed-loop.sh: $base has no finished lacwm stage" >&2; exit 1; }
+  shared_seed=$(sed -n 's/^seed: //p' "$shared_out/specs/main.yaml")
+else
+  { spec_head "$mode-shared" "${seeds[0]}"
+    cat <<SPEC
   - stage: record
     world_size: {min: 1, max: 2}
-    options: {families: "$families", tasks: all, settings: standard, episodes: $episodes, image_size: 32}
+    max_attempts: 3
+    options: {families: "g1,human,umi", tasks: all, settings: standard, episodes: $other, family_episodes: "g1=$demos", partial_episodes: "g1=$partial", image_size: 64}
   - stage: wlam
     world_size: {min: 1, max: 2}
-    options: {data: ../0-record, steps: 200}
+    max_attempts: 3
+    options: {data: ../0-record, steps: 400}
   - stage: annotate
     world_size: {min: 1, max: 2}
+    max_attempts: 3
     options: {data: ../0-record, checkpoint: ../1-wlam/wlam.ckpt}
   - stage: lacwm
     world_size: {min: 1, max: 2}
-    options: {data: ../0-record, annotations: ../2-annotate, test_seed_mod: 3, steps: 300}
+    max_attempts: 3
+    options: {data: ../0-record, annotations: ../2-annotate, test_seed_mod: 10, steps: 600}
 SPEC
-shared=$(run_job "$out/specs/shared.yaml")
-base=$cluster/artifacts/$shared
+  } >"$out/specs/shared.yaml"
+  base=$(run_job shared)
+  shared_seed=""
+fi
 all_data=$base/0-record
+annotations=$base/2-annotate
+lacwm=$base/3-lacwm/lacwm.ckpt
 
-# A folder of links to the episodes of $all_data that `keep FILE` accepts (held-out
-# seeds are always kept: they are never trained on, and the open-loop test reads them).
+# subset NAME KEEP: a folder of links to the episodes of $all_data (plus EXTRA, a folder
+# of more episodes, when set) that `KEEP STEM` accepts.
 subset() {
   local name=$1 keep=$2 f
+  rm -rf "$out/data/$name"
   mkdir -p "$out/data/$name"
-  for f in "$all_data"/*.h5; do
+  for f in "$all_data"/*.h5 ${extra:+"$extra"/*.h5}; do
     if "$keep" "$(basename "$f" .h5)"; then ln -sf "$f" "$out/data/$name/"; fi
   done
   echo "$out/data/$name"
 }
+# Episode stems are TASK_SETTING_FAMILY_SEED; g1 seeds below DEMOS are whole demos, the
+# next PARTIAL partial ones; seed % 10 == 9 is held out (never trained on) and kept.
 seed_of() { echo "${1##*_}"; }
 family_of() { local s=${1%_*}; echo "${s##*_}"; }
-held_out() { (( $(seed_of "$1") % 3 == 2 )); }
-# Training seeds are 0, 1, 3, 4, 6, 7, ...: the k-th of them is seed k + k / 2.
-train_index() { local s; s=$(seed_of "$1"); echo $(( s - s / 3 )); }
-n_train=$(( episodes - episodes / 3 ))
-quarter() { held_out "$1" || (( $(train_index "$1") < (n_train + 3) / 4 )); }
-half() { held_out "$1" || (( $(train_index "$1") < (n_train + 1) / 2 )); }
-no_human() { [[ $(family_of "$1") != human ]]; }
-robot_5pct() {
-  local fam; fam=$(family_of "$1")
-  [[ $fam != human ]] && { held_out "$1" || (( $(train_index "$1") * 20 < n_train )); }
+task_of() { local s=${1%_*_*_*}; echo "$s"; }
+g1_first() {  # g1_first STEM FRACTION_DENOMINATOR: within the first 1/D of its kind
+  local s d=$2
+  s=$(seed_of "$1")
+  ((s % 10 == 9)) && return 0
+  if ((s < demos)); then ((s < demos / d)); else ((s - demos < partial / d)); fi
 }
-robot_5pct_human() { robot_5pct "$1" || [[ $(family_of "$1") == human ]]; }
+quarter() { [[ $(family_of "$1") != g1 ]] || g1_first "$1" 4; }
+half() { [[ $(family_of "$1") != g1 ]] || g1_first "$1" 2; }
+everything() { true; }
+# Alignment: every g1 demo of the other tasks; of Eraser's, all, or 5 % (1 in 20 of the
+# whole and of the partial ones), with or without the human Eraser demos.
+eraser_g1_5pct() { [[ $(task_of "$1") != eraser ]] || g1_first "$1" 20; }
+robot_all() { [[ $(family_of "$1") == g1 ]]; }
+robot_5pct() { robot_all "$1" && eraser_g1_5pct "$1"; }
+robot_5pct_human() { robot_5pct "$1" || [[ $(family_of "$1") == human && $(task_of "$1") == eraser ]]; }
 
-# name|variant|mid-training data
-variants=()
+# run_variant NAME SEED VARIANT MID_DATA: one job of the three policy stages.
+run_variant() {
+  local name=$1 seed=$2
+  variant=$3
+  mid_families=g1=1
+  [[ $variant != baseline ]] && mid_families=g1=1,human=1
+  { spec_head "$mode-$name" "$seed"; policy_stages "$4" all "$eval_episodes" "$fit_episodes" 0; } \
+    >"$out/specs/$name.yaml"
+  run_job "$name"
+}
+
+# name|seed|variant|artifact folder|mid-training episodes folder
+rows=()
 case "$mode" in
   ablation)
-    for v in baseline lacwm lara full; do variants+=("$v|$v|$all_data"); done ;;
+    for seed in "${seeds[@]}"; do
+      names=(baseline full)
+      [[ $seed == "${seeds[0]}" ]] && names=(baseline lacwm lara full)
+      for v in "${names[@]}"; do
+        if [[ $v == baseline && -n $shared_out && $seed == "$shared_seed" ]]; then
+          a=$base  # the policy.sh main run: this recipe at this seed
+          rows+=("$v|$seed|$v|$a/4-gpm_mid,$a/5-gpm_post,$a/6-eval|$all_data")
+          continue
+        fi
+        a=$(run_variant "$v-s$seed" "$seed" "$v" "$all_data")
+        rows+=("$v|$seed|$v|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$all_data")
+      done
+    done ;;
   scaling)
-    variants+=("quarter|full|$(subset quarter quarter)")
-    variants+=("half|full|$(subset half half)")
-    variants+=("all|full|$all_data") ;;
+    for part in quarter half everything; do
+      post_data=$all_data
+      d=$(subset "$part" "$part")
+      a=$(run_variant "$part" "${seeds[0]}" "${VARIANT:-baseline}" "$d")
+      rows+=("$part|${seeds[0]}|${VARIANT:-baseline}|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$d")
+    done ;;
   alignment)
-    variants+=("robot_all|full|$(subset robot_all no_human)")
-    variants+=("robot_5pct|full|$(subset robot_5pct robot_5pct)")
-    variants+=("robot_5pct_human|full|$(subset robot_5pct_human robot_5pct_human)") ;;
-esac
-
-rows=()
-for entry in "${variants[@]}"; do
-  IFS='|' read -r name variant data <<<"$entry"
-  cat > "$out/specs/$name.yaml" <<SPEC
-version: 1
-name: $mode-$name
-preset: $preset
-seed: $seed
-pipeline:
-  - stage: gpm_mid
+    seed=${seeds[0]}
+    { spec_head alignment-human-eraser "$seed"
+      cat <<SPEC
+  - stage: record
     world_size: {min: 1, max: 2}
-    options: {variant: $variant, data: "$data", annotations: "$base/2-annotate", lacwm: "$base/3-lacwm/lacwm.ckpt", test_seed_mod: 3, steps: $mid_steps, global_batch: 32}
-  - stage: gpm_post
+    max_attempts: 3
+    options: {families: human, tasks: eraser, settings: standard, episodes: $human_eraser, seed: $other, image_size: 64}
+  - stage: annotate
     world_size: {min: 1, max: 2}
-    options: {init: ../0-gpm_mid/gpm_mid.ckpt, data: "$all_data", annotations: "$base/2-annotate", test_seed_mod: 3, steps: $post_steps, global_batch: 32, learning_rate: 0.001}
-  - stage: eval
-    world_size: {min: 1, max: 2}
-    options: {policy: gpm, checkpoint: ../1-gpm_post/gpm_post.ckpt, settings: all, episodes: $eval_episodes, image_size: 32}
+    max_attempts: 3
+    options: {data: ../0-record, checkpoint: "$base/1-wlam/wlam.ckpt"}
 SPEC
-  job=$(run_job "$out/specs/$name.yaml")
-  a=$cluster/artifacts/$job
-  mid_episodes=0
-  for f in "$data"/*.h5; do held_out "$(basename "$f" .h5)" || mid_episodes=$((mid_episodes + 1)); done
-  rows+=("$(python3 - "$name" "$variant" "$mid_episodes" "$a" <<'PY'
-import json, sys
-name, variant, n, a = sys.argv[1:]
-ol = json.load(open(f"{a}/1-gpm_post/eval.json"))
-r = json.load(open(f"{a}/2-eval/report.json"))
-s = r["per_setting"]
-cells = " | ".join(f"{100 * s.get(k, 0):.1f}" for k in ("standard", "spatial", "illumination", "background"))
-print(f"| {name} | {variant} | {n} | {ol['mse']:.3f} | {ol['mse_mean_action']:.3f} | {cells} | **{100 * r['macro']:.1f}** | {r['episodes']} |")
-PY
-)")
-done
+    } >"$out/specs/human-eraser.yaml"
+    h=$(run_job human-eraser)
+    # Annotations of both recordings in one folder, as gpm_post reads them.
+    mkdir -p "$out/data/annotations"
+    for f in "$annotations"/*.wlam "$h/1-annotate"/*.wlam; do [[ -e $f ]] && ln -sf "$f" "$out/data/annotations/"; done
+    annotations=$out/data/annotations
+    variant=${ALIGN_VARIANT:-full} mid_families=g1=1,human=1
+    { spec_head alignment-mid "$seed"; policy_stages "$all_data" all 1 0 0 | sed -n '1,4p'; } \
+      >"$out/specs/mid.yaml"
+    m=$(run_job mid)
+    mid_steps_done=$m/0-gpm_mid/gpm_mid.ckpt
+    extra=$h/0-record
+    for v in robot_all robot_5pct robot_5pct_human; do
+      d=$(subset "$v" "$v")
+      post_families=g1=1
+      [[ $v == robot_5pct_human ]] && post_families=g1=3,human=1
+      eval_tasks=eraser
+      { spec_head "alignment-$v" "$seed"
+        policy_stages "$d" all "$eval_episodes" "$fit_episodes" 0 | sed -n '5,$p' |
+          sed "s|init: ../0-gpm_mid/gpm_mid.ckpt|init: \"$mid_steps_done\"|; s|\.\./1-gpm_post|../0-gpm_post|g"
+      } >"$out/specs/$v.yaml"
+      a=$(run_job "$v")
+      rows+=("$v|$seed|$variant|$m/0-gpm_mid,$a/0-gpm_post,$a/1-eval|$d")
+    done ;;
+esac
+[[ $dry == 1 ]] && { echo "closed-loop.sh: every spec of $mode is valid (DRY_RUN; nothing submitted)"; exit 0; }
 
-{
-  echo "| run | variant | mid-training episodes (held-out excluded) | open-loop MSE | mean-action MSE | standard % | spatial % | illumination % | background % | macro % | episodes |"
-  echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
-  printf '%s\n' "${rows[@]}"
-} | tee "$out/$mode.md"
-echo "shared job $shared; tables and specs in $out"
+python3 - "$out" "$mode" "${rows[@]}" <<'PY'
+import glob, json, os, sys
+out, mode, *rows = sys.argv[1:]
+pct = lambda v: "–" if v is None else f"{100 * v:.1f}"
+table, records = [], []
+for row in rows:
+    name, seed, variant, stages, data = row.split("|")
+    mid, post, ev = stages.split(",")
+    r = json.load(open(f"{ev}/report.json"))
+    ol = json.load(open(f"{post}/eval.json"))
+    s = r["per_setting"]
+    headline = [s[k] for k in ("spatial", "illumination", "background") if k in s]
+    g1 = sum(1 for f in glob.glob(f"{data}/*_g1_*.h5") if int(f[:-3].rsplit("_", 1)[1]) % 10 != 9)
+    rec = {"run": name, "seed": int(seed), "variant": variant, "g1_training_episodes": g1,
+           "per_setting": s, "per_task": r["per_task"],
+           "macro_spatial_illumination_background": sum(headline) / len(headline) if headline else None,
+           "fit": (r.get("fit") or {}).get("macro"), "episodes": r["episodes"],
+           "selected_step": (r.get("selection") or {}).get("selected_step"),
+           "open_loop_joint_rmse_rad": ol["policy"]["joint_rmse_rad"],
+           "chunks_rejected": r.get("chunks_rejected"), "report": f"{ev}/report.md"}
+    records.append(rec)
+    table.append(f"| {name} | {seed} | {variant} | {g1} | {ol['policy']['joint_rmse_rad']:.3f} | "
+                 + " | ".join(pct(s.get(k)) for k in ("standard", "spatial", "illumination", "background"))
+                 + f" | **{pct(rec['macro_spatial_illumination_background'])}** | {pct(rec['fit'])} | {r['episodes']} |")
+head = ["| run | seed | gpm_mid variant | g1 episodes trained on | open-loop joint RMSE rad | standard % | spatial % "
+        "| illumination % | background % | macro (spatial, illumination, background) % | fit % | episodes |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+open(f"{out}/{mode}.md", "w").write("\n".join(head + table) + "\n")
+json.dump(records, open(f"{out}/{mode}.json", "w"), indent=1)
+print("\n".join(head + table))
+PY

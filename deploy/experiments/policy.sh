@@ -92,29 +92,8 @@ run_job() {
   echo "$cluster/artifacts/$job"
 }
 
-# The policy stages and the eval of one run. $1: g1 data folder, $2: eval settings,
-# $3: eval episodes, $4: fit episodes, $5: first stage index.
-policy_stages() {
-  local data=$1 settings=$2 episodes=$3 fit=$4 i=$5 select=""
-  if ((select_episodes > 0)); then
-    select=", select_from: ../$((i + 1))-gpm_post/checkpoints, select_episodes: $select_episodes, select_seed: 500"
-  fi
-  cat <<SPEC
-  - stage: gpm_mid
-    world_size: {min: 1, max: 2}
-    max_attempts: 3
-    options: {variant: $variant, keypoints: $keypoints, data: "$data", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001, family_weights: "$mid_families", head_crop: "$head_crop", locate_object: $locate}
-  - stage: gpm_post
-    world_size: {min: 1, max: 2}
-    max_attempts: 3
-    checkpoint_interval: $((post_steps / 4))
-    options: {init: ../$i-gpm_mid/gpm_mid.ckpt, data: "$data", annotations: "$annotations", test_seed_mod: 10, steps: $post_steps, global_batch: 32, family_weights: "g1=1", lr_schedule: cosine, warmup_steps: 200, learning_rate: 0.0005}
-  - stage: eval
-    world_size: {min: 1, max: 2}
-    max_attempts: 2
-    options: {policy: gpm, checkpoint: ../$((i + 1))-gpm_post/gpm_post.ckpt, settings: $settings, episodes: $episodes, fit_episodes: $fit, fit_seed: 0, lockstep: $lockstep$select}
-SPEC
-}
+# shellcheck source=deploy/experiments/policy-stages.sh
+source "$repo/deploy/experiments/policy-stages.sh"
 
 # 1. Data and the shared stages, and the main run.
 annotations=../2-annotate
