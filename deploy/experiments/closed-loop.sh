@@ -70,32 +70,17 @@ mkdir -p "$out/specs" "$out/data"
 # shellcheck source=deploy/experiments/policy-stages.sh
 source "$repo/deploy/experiments/policy-stages.sh"
 if [[ $dry == 1 ]]; then
+  # Validates each spec where the real run would submit it; no cluster.
   cluster=$out/cluster-dry wla3=$bin/wla3
+  run_job() {
+    "$wla3" validate "$out/specs/$1.yaml" >&2 || exit 1
+    echo "$cluster/artifacts/dry-$1"
+  }
 else
   # shellcheck source=deploy/experiments/cluster-env.sh
   source "$repo/deploy/experiments/cluster-env.sh"
 fi
 
-# run_job NAME: submits specs/NAME.yaml once (a rerun follows the job already
-# submitted), waits for it and prints its artifact folder. DRY_RUN: validates it.
-run_job() {
-  local name=$1 job
-  if [[ $dry == 1 ]]; then
-    "$wla3" validate "$out/specs/$name.yaml" >&2 || exit 1
-    echo "$cluster/artifacts/dry-$name"
-    return
-  fi
-  if [[ -f "$out/specs/$name.job" ]]; then
-    job=$(cat "$out/specs/$name.job")
-  else
-    job=$("$wla3" submit "$out/specs/$name.yaml")
-    echo "$job" >"$out/specs/$name.job"
-  fi
-  echo "== $job: $name ==" >&2
-  "$wla3" watch --no-tty "$job" >"$out/$name.watch.log" 2>&1 ||
-    { echo "closed-loop.sh: $job ($name) failed; see $out/$name.watch.log" >&2; exit 1; }
-  echo "$cluster/artifacts/$job"
-}
 spec_head() { printf 'version: 1\nname: %s\npreset: tiny\nseed: %s\npipeline:\n' "$1" "$2"; }
 
 # 1. The shared stages: a policy.sh run's, or this experiment's own job.

@@ -1,6 +1,6 @@
 # Sourced by the experiment scripts: starts a local cluster (coordinator + 2 workers) in
-# $out/cluster on a private DDS domain, stops it when the script exits, and sets
-# `cluster` and `wla3` (the CLI) with the cluster's environment exported.
+# $out/cluster on a private DDS domain, stops it when the script exits, sets `cluster`
+# and `wla3` (the CLI) with the cluster's environment exported, and defines run_job.
 # Needs: repo (this checkout), bin (the binaries' folder), out (the experiment folder).
 cluster=$out/cluster
 domain=${WLA3_DOMAIN:-$((100 + $$ % 100))}
@@ -11,3 +11,19 @@ trap cleanup EXIT
 # shellcheck disable=SC1091
 source "$cluster/env"
 wla3=$bin/wla3
+
+# run_job NAME: submits $out/specs/NAME.yaml once (a rerun of the script follows the job
+# already submitted, whose stages resume), waits for it and prints its artifact folder.
+run_job() {
+  local name=$1 job
+  if [[ -f "$out/specs/$name.job" ]]; then
+    job=$(cat "$out/specs/$name.job")
+  else
+    job=$("$wla3" submit "$out/specs/$name.yaml")
+    echo "$job" >"$out/specs/$name.job"
+  fi
+  echo "== $job: $name ==" >&2
+  "$wla3" watch --no-tty "$job" >"$out/$name.watch.log" 2>&1 ||
+    { echo "$(basename "$0"): $job ($name) failed; see $out/$name.watch.log" >&2; exit 1; }
+  echo "$cluster/artifacts/$job"
+}

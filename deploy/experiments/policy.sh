@@ -76,22 +76,6 @@ started=$(date +%s)
 # shellcheck source=deploy/experiments/cluster-env.sh
 source "$repo/deploy/experiments/cluster-env.sh"
 
-# run_job NAME: submits specs/NAME.yaml once (a rerun follows the job already
-# submitted), waits for it and prints its artifact folder.
-run_job() {
-  local name=$1 job
-  if [[ -f "$out/specs/$name.job" ]]; then
-    job=$(cat "$out/specs/$name.job")
-  else
-    job=$("$wla3" submit "$out/specs/$name.yaml")
-    echo "$job" >"$out/specs/$name.job"
-  fi
-  echo "== $job: $name ==" >&2
-  "$wla3" watch --no-tty "$job" >"$out/$name.watch.log" 2>&1 ||
-    { echo "policy.sh: $job ($name) failed; see $out/$name.watch.log" >&2; exit 1; }
-  echo "$cluster/artifacts/$job"
-}
-
 # shellcheck source=deploy/experiments/policy-stages.sh
 source "$repo/deploy/experiments/policy-stages.sh"
 

@@ -75,15 +75,6 @@ void ExpectHistogramConsistent(const json& families, const std::string& family) 
   EXPECT_EQ(inf, count);
 }
 
-bool WaitUntil(const std::function<bool()>& pred, int64_t ms) {
-  const Deadline d = Deadline::InMillis(ms);
-  while (!d.Expired()) {
-    if (pred()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  return pred();
-}
-
 // A regress job long enough to be running whenever the test looks (it is cancelled).
 constexpr char kLongJob[] =
     "version: 1\nname: watch-me\nseed: 3\npipeline:\n"
@@ -104,7 +95,7 @@ class CoordinatorHttp : public ::testing::Test {
     RunResult r = cluster_->Cli({"submit", spec});
     ASSERT_EQ(r.exit_code, 0) << r.output;
     // Running, with a few rows of metric history on the coordinator.
-    ASSERT_TRUE(WaitUntil(
+    ASSERT_TRUE(WaitFor(
         [&] {
           auto [code, body] = Get(base_, "/api/jobs/job-1/metrics");
           if (code != 200) return false;
@@ -249,7 +240,7 @@ TEST(PolicyHttp, MetricsCountObservationsChunksRefusalsAndLatency) {
   ASSERT_TRUE(writer.ok()) << writer.status().ToString();
   // Good observations until chunks come back, then three of another embodiment.
   uint64_t seq = 0;
-  ASSERT_TRUE(WaitUntil(
+  ASSERT_TRUE(WaitFor(
       [&] {
         auto o = policy::test::MakeObservation("bench-1", ++seq);
         (void)(*writer)->Write(o);
@@ -264,7 +255,7 @@ TEST(PolicyHttp, MetricsCountObservationsChunksRefusalsAndLatency) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   json m;
-  ASSERT_TRUE(WaitUntil(
+  ASSERT_TRUE(WaitFor(
       [&] {
         auto [code, page] = Get(base, "/metrics");
         if (code != 200) return false;

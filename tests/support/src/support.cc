@@ -44,6 +44,15 @@ std::string RepoDir() {
   return d && *d ? d : std::filesystem::current_path().string();
 }
 
+bool WaitFor(const std::function<bool()>& pred, int64_t timeout_ms, int64_t period_ms) {
+  const Deadline d = Deadline::InMillis(timeout_ms);
+  while (!d.Expired()) {
+    if (pred()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(period_ms));
+  }
+  return pred();
+}
+
 int UniqueDomain() {
   static std::mutex mu;
   std::lock_guard<std::mutex> lock(mu);

@@ -16,15 +16,6 @@ namespace {
 
 using nlohmann::json;
 
-bool WaitFor(const std::function<bool()>& pred, int64_t ms) {
-  const Deadline d = Deadline::InMillis(ms);
-  while (!d.Expired()) {
-    if (pred()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return pred();
-}
-
 class HttpApiTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -63,7 +54,7 @@ class HttpApiTest : public ::testing::Test {
 TEST_F(HttpApiTest, ServesWhatTheCliSeesAndNamesWhatIsWrongWithARequest) {
   auto job = cluster_->Submit("version: 1\nname: gate\npipeline:\n  - stage: doctor\n");
   ASSERT_TRUE(job.ok()) << job.status().ToString();
-  ASSERT_TRUE(WaitFor([&] { return gate_->started.load() >= 1; }, 5000));
+  ASSERT_TRUE(testing::WaitFor([&] { return gate_->started.load() >= 1; }, 5000));
 
   auto [code, jobs] = GetJson("/api/jobs?limit=5&active=1");
   ASSERT_EQ(code, 200);
@@ -103,7 +94,7 @@ TEST_F(HttpApiTest, ServesWhatTheCliSeesAndNamesWhatIsWrongWithARequest) {
 TEST_F(HttpApiTest, MetricsCountJobsWorkersAndRequests) {
   auto job = cluster_->Submit("version: 1\nname: gate\npipeline:\n  - stage: doctor\n");
   ASSERT_TRUE(job.ok());
-  ASSERT_TRUE(WaitFor([&] { return gate_->started.load() >= 1; }, 5000));
+  ASSERT_TRUE(testing::WaitFor([&] { return gate_->started.load() >= 1; }, 5000));
   httplib::Client c("127.0.0.1", server_.port());
   ASSERT_TRUE(c.Get("/api/jobs/job-404"));
   auto r = c.Get("/metrics");

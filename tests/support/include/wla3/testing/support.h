@@ -19,6 +19,7 @@
 
 #include <sys/types.h>
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -43,6 +44,9 @@ std::string RepoDir();
 // the process exits, so concurrent ctest -j runs never share a domain. Aborts (a
 // broken test environment) when all are taken.
 int UniqueDomain();
+
+// Polls `pred` every `period_ms` until it holds or `timeout_ms` pass; its last answer.
+bool WaitFor(const std::function<bool()>& pred, int64_t timeout_ms, int64_t period_ms = 20);
 
 // A fresh folder under $TMPDIR (or /tmp), removed with its contents on destruction
 // unless env WLA3_KEEP_TEST_DIRS is set (then its path is printed).
