@@ -34,9 +34,10 @@ struct Cluster {
   }
 };
 
-std::vector<std::string> SlowSteps(std::vector<std::string> extra = {}) {
-  std::vector<std::string> f = {"--lease-ms", std::to_string(kLeaseMs), "--step-sleep-ms",
-                                "25",         "--timeout-ms",           "4000"};
+std::vector<std::string> SlowSteps(std::vector<std::string> extra = {}, int step_sleep_ms = 25) {
+  std::vector<std::string> f = {"--lease-ms",      std::to_string(kLeaseMs),
+                                "--step-sleep-ms", std::to_string(step_sleep_ms),
+                                "--timeout-ms",    "4000"};
   f.insert(f.end(), extra.begin(), extra.end());
   return f;
 }
@@ -96,10 +97,14 @@ TEST(CollectiveFaults, AStoppedWorkerIsFencedAndNeverAddsIntoAnotherGeneration) 
   const int steps = 300;
   RegressRun reference = RunRegress({.name = "stopref", .world = 1, .steps = steps});
   ASSERT_EQ(0, reference.exit_codes[0]) << reference.logs[0];
+  // 50 ms a step: the others are near step 55 when the stopped member wakes and run
+  // another 12 s while it asks to join and is invited. At 25 ms they had 5 s left, and
+  // on a loaded machine (ctest -j 2) could finish first; it then failed alone, correctly
+  // but not what this test is about.
   Cluster c({.name = "straggler",
              .world = 3,
              .steps = steps,
-             .flags = SlowSteps({"--min-world", "2", "--max-world", "3"})});
+             .flags = SlowSteps({"--min-world", "2", "--max-world", "3"}, 50)});
   for (int m = 0; m < 3; ++m) c.Start(m);
   ASSERT_TRUE(WaitForStep(c.Log(2), 15, std::chrono::seconds(30))) << ReadAll(c.Log(2));
   ASSERT_EQ(0, ::kill(c.pids[2], SIGSTOP));
