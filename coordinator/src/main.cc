@@ -13,6 +13,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "wla3/common/command_line.h"
 #include "wla3/common/log.h"
 #include "wla3/coordinator/http_api.h"
 #include "wla3/coordinator/job_store.h"
@@ -43,7 +44,10 @@ int main(int argc, char** argv) {
   app.add_option("--http", http_listen,
                  "serve the dashboard, the JSON API and Prometheus /metrics on HOST:PORT "
                  "(read-only; ':PORT' binds 127.0.0.1, port 0 picks a free one)");
-  CLI11_PARSE(app, argc, argv);
+  app.footer(Examples({"wla3-coordinator --db jobs.db --artifacts /shared/wla3",
+                       "wla3-coordinator --db jobs.db --artifacts /shared/wla3 --domain 42 "
+                       "--http :8080"}));
+  if (auto rc = ParseCommandLine(app, argc, argv)) return *rc;
 
   auto dds_opts = flags.Resolve();
   if (!dds_opts.ok()) {

@@ -12,6 +12,7 @@
 #include <iostream>
 
 #include "wla3/common/build_info.h"
+#include "wla3/common/command_line.h"
 #include "wla3/common/log.h"
 #include "wla3/dds/participant.h"
 #include "wla3/policy/server.h"
@@ -84,7 +85,11 @@ int main(int argc, char** argv) {
                  "a free one, named on the ready line)");
   app.add_option("--max-chunks", so.max_chunks, "exit after publishing this many chunks (0: never)")
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  app.footer(
+      Examples({"wla3-policy --checkpoint gpm_post.ckpt",
+                "wla3-policy --checkpoint gpm_post.ckpt --flow-steps 10 --rtc on --metrics :9464",
+                "wla3-policy --policy zero   # no model: the DDS loop alone"}));
+  if (auto rc = ParseCommandLine(app, argc, argv)) return *rc;
 
   auto level = ParseLogLevel(log_level);
   if (!level.ok()) return Fail(level.status(), 2);

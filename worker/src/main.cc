@@ -12,6 +12,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "wla3/common/command_line.h"
 #include "wla3/common/log.h"
 #include "wla3/jobs/process_flags.h"
 #include "wla3/worker/worker.h"
@@ -35,7 +36,9 @@ int main(int argc, char** argv) {
   app.add_option("--progress-interval-ms", opts.progress_interval_ms,
                  "least time between progress reports")
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  app.footer(Examples(
+      {"wla3-worker --name w1", "wla3-worker --name gpu-host-2 --domain 42 --profile lan"}));
+  if (auto rc = ParseCommandLine(app, argc, argv)) return *rc;
   auto dds_opts = flags.Resolve();
   if (!dds_opts.ok()) {
     std::cerr << "wla3-worker: " << dds_opts.status().ToString() << "\n";

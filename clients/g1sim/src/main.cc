@@ -16,6 +16,7 @@
 #include <iostream>
 
 #include "wla3/common/build_info.h"
+#include "wla3/common/command_line.h"
 #include "wla3/common/log.h"
 #include "wla3/data/episode.h"
 #include "wla3/dds/participant.h"
@@ -284,6 +285,10 @@ int main(int argc, char** argv) {
   CLI::App app{"wla3-g1sim: the simulated AgiBot G1 tabletop (tasks, expert, recording)"};
   app.set_version_flag("--version", VersionString("wla3-g1sim"));
   app.require_subcommand(1);
+  app.footer(
+      Examples({"wla3-g1sim record --task all --family g1 --episodes 20 --out data/",
+                "wla3-g1sim run --task eraser --episodes 10 --seed 1000 --lockstep --rate-hz 0",
+                "wla3-g1sim expert-serve"}));
   std::string log_level = "warning";
   app.add_option("--log-level", log_level, "debug, info, warning, error, off");
 
@@ -387,13 +392,7 @@ int main(int argc, char** argv) {
   rep->add_option("--horizon", rpo.horizon, "recorded actions per chunk (1..30)")
       ->capture_default_str();
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    // replay promises exit 2 for every bad argument; CLI11's own codes differ.
-    return rc != 0 && rep->parsed() ? 2 : rc;
-  }
+  if (auto rc = ParseCommandLine(app, argc, argv)) return *rc;
   ro.render.height = ro.render.width;
   auto level = ParseLogLevel(log_level);
   if (!level.ok()) return Fail(level.status());
