@@ -2,7 +2,9 @@
 # A local wla3 cluster: one coordinator and N workers on this machine, on one DDS domain,
 # with their database, artifacts, logs and pid files in one folder.
 #
-#   deploy/cluster.sh start DIR [--workers N] [--domain D] [--profile P]
+#   deploy/cluster.sh start DIR [--workers N] [--domain D] [--profile P] [--http HOST:PORT]
+#                                       (--http: the coordinator's dashboard, JSON API and
+#                                       /metrics; port 0 picks one, named in coordinator.log)
 #   deploy/cluster.sh wait DIR          until every worker is listed idle (bounded, 60 s)
 #   deploy/cluster.sh stop DIR          SIGTERM (workers drain, then the coordinator);
 #                                       SIGKILL after a bound; idempotent
@@ -13,16 +15,17 @@ set -euo pipefail
 
 repo=$(cd "$(dirname "$0")/.." && pwd)
 bin=${WLA3_BIN_DIR:-$repo/build/bin}
-usage() { echo "usage: deploy/cluster.sh start|wait|stop|env DIR [--workers N] [--domain D] [--profile P]" >&2; exit 2; }
+usage() { echo "usage: deploy/cluster.sh start|wait|stop|env DIR [--workers N] [--domain D] [--profile P] [--http HOST:PORT]" >&2; exit 2; }
 
 [[ $# -ge 2 ]] || usage
 cmd=$1; dir=$2; shift 2
-workers=2; domain=${WLA3_DOMAIN:-0}; profile=${WLA3_DDS_PROFILE:-local}
+workers=2; domain=${WLA3_DOMAIN:-0}; profile=${WLA3_DDS_PROFILE:-local}; http=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --workers) workers=$2; shift 2 ;;
     --domain) domain=$2; shift 2 ;;
     --profile) profile=$2; shift 2 ;;
+    --http) http=(--http "$2"); shift 2 ;;
     *) usage ;;
   esac
 done
@@ -65,7 +68,7 @@ ENV
            "($locks/$domain.lock is locked); choose another with --domain" >&2
       exit 1
     fi
-    "$bin/wla3-coordinator" --db "$dir/jobs.db" --artifacts "$dir/artifacts" \
+    "$bin/wla3-coordinator" --db "$dir/jobs.db" --artifacts "$dir/artifacts" "${http[@]}" \
       >"$dir/logs/coordinator.log" 2>&1 &
     echo $! >"$dir/run/coordinator.pid"
     # Each worker's compute core gets its share of this host's cores: two workers with

@@ -63,8 +63,10 @@ cleanup() {
 trap cleanup EXIT
 
 echo "== starting a local cluster =="
-deploy/cluster.sh start "$dir" --workers 2 --domain "$domain"
+deploy/cluster.sh start "$dir" --workers 2 --domain "$domain" --http 127.0.0.1:0
 deploy/cluster.sh wait "$dir"
+dashboard=$(grep -o 'dashboard on http://[^ ]*' "$dir/logs/coordinator.log" | head -1 | cut -d' ' -f3)
+[[ -n $dashboard ]] && echo "dashboard: $dashboard (live progress and loss curves; /metrics for Prometheus)"
 # shellcheck disable=SC1091
 source "$dir/env"
 wla3=build/bin/wla3
