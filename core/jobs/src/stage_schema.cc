@@ -116,9 +116,10 @@ OptionSchema MaxSkippedStepsOption() {
 
 // The metric history's sampling (stages/metrics_log.h).
 OptionSchema MetricsEveryOption() {
-  return Int("metrics_every", 1, 1, 1000000, "steps",
+  return Int("metrics_every", 1, 0, 1000000, "steps",
              "Rank 0 appends a row of losses, EMA, learning rate, gradient norm and timings "
-             "to metrics.jsonl every this many steps, and at the last step.");
+             "to metrics.jsonl every this many steps, and at the last step; 0: no "
+             "metrics.jsonl (the coordinator's history from progress reports stays).");
 }
 
 // WLAM pre-training, annotation and probe (docs/wlam.md, docs/job-spec.md).

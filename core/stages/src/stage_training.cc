@@ -165,7 +165,7 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
     // The metric history (rank 0). A file that cannot be written costs the history,
     // not the training: the stage log says so once.
     std::optional<MetricsLog> metrics;
-    if (ctx.attempt.rank == 0) {
+    if (ctx.attempt.rank == 0 && so.GetInt("metrics_every") > 0) {
       Expected<MetricsLog> opened = MetricsLog::Open(ctx.attempt.artifact_dir + "/metrics.jsonl",
                                                      first, so.GetInt("metrics_every"));
       if (opened.ok()) {

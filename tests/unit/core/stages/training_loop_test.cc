@@ -826,7 +826,7 @@ struct StageRun {
 };
 
 StageRun RunRegressStageTraining(const std::string& dir, const std::string& resume_path,
-                                 int64_t cancel_after, bool exact) {
+                                 int64_t cancel_after, bool exact, int64_t metrics_every = 1) {
   const RegressOptions ro{.seed = 8, .hidden = 16, .dataset_size = 512, .global_batch = 16};
   RegressModel model(ro);
   dds::ParticipantOptions po;
@@ -849,7 +849,7 @@ StageRun RunRegressStageTraining(const std::string& dir, const std::string& resu
                                                               {"ema_rho", 0.9},
                                                               {"hash_every", int64_t{4}},
                                                               {"max_skipped_steps", int64_t{10}},
-                                                              {"metrics_every", int64_t{1}},
+                                                              {"metrics_every", metrics_every},
                                                               {"timeout_ms", int64_t{5000}},
                                                               {"min_world", int64_t{0}}}) {
     ctx.options.Set(k, v);
@@ -883,6 +883,17 @@ std::vector<nlohmann::json> JsonLines(const std::string& path) {
   std::string line;
   while (std::getline(in, line)) rows.push_back(nlohmann::json::parse(line));
   return rows;
+}
+
+TEST(StageTraining, MetricsEveryZeroWritesNoHistoryAndTrainsTheSame) {
+  const std::string base = TempPath("stage-nohistory");
+  const StageRun with = RunRegressStageTraining(base + "/with", "", 0, true, 1);
+  const StageRun without = RunRegressStageTraining(base + "/without", "", 0, true, 0);
+  ASSERT_TRUE(with.status.ok()) << with.status.ToString();
+  ASSERT_TRUE(without.status.ok()) << without.status.ToString();
+  EXPECT_TRUE(std::filesystem::exists(base + "/with/metrics.jsonl"));
+  EXPECT_FALSE(std::filesystem::exists(base + "/without/metrics.jsonl"));
+  EXPECT_EQ(with.params, without.params);
 }
 
 TEST(StageTraining, AResumedAttemptEndsWithTheParametersOfAnUninterruptedOne) {
