@@ -119,26 +119,20 @@ std::string RenderPrometheus(const SchedulerMetrics& m) {
   };
   out.Family("wla3_stage_world_size", "gauge", "Ranks of each running stage attempt.");
   for (const auto& s : m.running) out.Sample(labels(s), s.world);
+  const auto with = [&labels](const SchedulerMetrics::Stage& s, const char* key,
+                              const std::string& value) {
+    http::Labels l = labels(s);
+    l.emplace_back(key, value);
+    return l;
+  };
   out.Family("wla3_stage_progress", "gauge",
              "Units done by each running stage (steps, episodes; see the unit label).");
-  for (const auto& s : m.running) {
-    http::Labels l = labels(s);
-    l.emplace_back("unit", s.unit);
-    out.Sample(l, double(s.step));
-  }
+  for (const auto& s : m.running) out.Sample(with(s, "unit", s.unit), double(s.step));
   out.Family("wla3_stage_total", "gauge", "Units each running stage will do in all.");
-  for (const auto& s : m.running) {
-    http::Labels l = labels(s);
-    l.emplace_back("unit", s.unit);
-    out.Sample(l, double(s.total));
-  }
+  for (const auto& s : m.running) out.Sample(with(s, "unit", s.unit), double(s.total));
   out.Family("wla3_stage_rate_per_second", "gauge",
              "Units per second of each running stage, over its recent progress.");
-  for (const auto& s : m.running) {
-    http::Labels l = labels(s);
-    l.emplace_back("unit", s.unit);
-    out.Sample(l, s.rate);
-  }
+  for (const auto& s : m.running) out.Sample(with(s, "unit", s.unit), s.rate);
   // Rank 0's latest step: its compute and gradient-exchange times, and each loss branch.
   std::vector<std::pair<const SchedulerMetrics::Stage*, json>> live;
   for (const auto& s : m.running) {
@@ -151,19 +145,15 @@ std::string RenderPrometheus(const SchedulerMetrics& m) {
   for (const auto& [s, j] : live)
     for (const char* part : {"compute", "comm"}) {
       const std::string key = std::string(part) + "_ms";
-      if (!j.contains(key) || !j[key].is_number()) continue;
-      http::Labels l = labels(*s);
-      l.emplace_back("part", part);
-      out.Sample(l, j[key].get<double>());
+      if (j.contains(key) && j[key].is_number())
+        out.Sample(with(*s, "part", part), j[key].get<double>());
     }
   out.Family("wla3_stage_loss", "gauge",
              "Rank 0's latest loss of each running training stage, by branch.");
   for (const auto& [s, j] : live)
     for (const auto& [key, value] : j.items()) {
-      if (key.rfind("loss_", 0) != 0 || !value.is_number()) continue;
-      http::Labels l = labels(*s);
-      l.emplace_back("branch", key.substr(5));
-      out.Sample(l, value.get<double>());
+      if (key.rfind("loss_", 0) == 0 && value.is_number())
+        out.Sample(with(*s, "branch", key.substr(5)), value.get<double>());
     }
   out.Family("wla3_control_requests_total", "counter",
              "Control requests the coordinator answered since it started, by op and reply code "

@@ -30,6 +30,10 @@ std::pair<int64_t, int64_t> LiveProgress(const std::vector<RankRecord>& ranks, b
   return {step, all_reported ? total : 0};
 }
 
+// Every op HandleRequest answers (its request counts name the others "other").
+constexpr const char* kOps[] = {jobs::kOpSubmit, jobs::kOpCancel,  jobs::kOpStatus, jobs::kOpList,
+                                jobs::kOpLogs,   jobs::kOpWorkers, jobs::kOpMetrics};
+
 // ordered_json: replies keep the field order they are built in (result-table columns).
 using json = nlohmann::ordered_json;
 constexpr const char* kLog = "coordinator";
@@ -815,11 +819,9 @@ void Scheduler::PublishJob(const std::string& job_id) {
 
 jobs::ControlReplyMsg Scheduler::HandleRequest(const jobs::ControlRequestMsg& r) {
   jobs::ControlReplyMsg reply = Answer(r);
-  static const std::set<std::string> kKnown = {jobs::kOpSubmit, jobs::kOpCancel, jobs::kOpStatus,
-                                               jobs::kOpList,   jobs::kOpLogs,   jobs::kOpWorkers,
-                                               jobs::kOpMetrics};
+  const bool known = std::find(std::begin(kOps), std::end(kOps), r.op) != std::end(kOps);
   std::lock_guard<std::mutex> lock(requests_mu_);
-  ++request_counts_[{kKnown.count(r.op) ? r.op : "other", reply.code}];
+  ++request_counts_[{known ? r.op : "other", reply.code}];
   return reply;
 }
 
@@ -848,9 +850,10 @@ jobs::ControlReplyMsg Scheduler::Answer(const jobs::ControlRequestMsg& r) {
     // JSON of odd content (invalid UTF-8 in a stored string) must not take us down.
     return Reply(r, Status::Internal(std::string("request failed: ") + e.what()));
   }
-  return Reply(r, Status::InvalidArgument("unknown op '" + r.op.substr(0, 64) +
-                                          "' (known: submit, cancel, status, list, logs, "
-                                          "workers, metrics)"));
+  std::string known;
+  for (const char* op : kOps) known += (known.empty() ? "" : ", ") + std::string(op);
+  return Reply(
+      r, Status::InvalidArgument("unknown op '" + r.op.substr(0, 64) + "' (known: " + known + ")"));
 }
 
 jobs::ControlReplyMsg Scheduler::Submit(const jobs::ControlRequestMsg& r) {

@@ -203,10 +203,9 @@ SPEC
     for f in "$annotations"/*.wlam "$h/1-annotate"/*.wlam; do [[ -e $f ]] && ln -sf "$f" "$out/data/annotations/"; done
     annotations=$out/data/annotations
     variant=${ALIGN_VARIANT:-full} mid_families=g1=1,human=1
-    { spec_head alignment-mid "$seed"; policy_stages "$all_data" all 1 0 0 | sed -n '1,4p'; } \
-      >"$out/specs/mid.yaml"
+    { spec_head alignment-mid "$seed"; mid_stage "$all_data"; } >"$out/specs/mid.yaml"
     m=$(run_job mid)
-    mid_steps_done=$m/0-gpm_mid/gpm_mid.ckpt
+    mid_ckpt=$m/0-gpm_mid/gpm_mid.ckpt
     extra=$h/0-record
     for v in robot_all robot_5pct robot_5pct_human; do
       d=$(subset "$v" "$v")
@@ -214,8 +213,7 @@ SPEC
       [[ $v == robot_5pct_human ]] && post_families=g1=3,human=1
       eval_tasks=eraser
       { spec_head "alignment-$v" "$seed"
-        policy_stages "$d" all "$eval_episodes" "$fit_episodes" 0 | sed -n '5,$p' |
-          sed "s|init: ../0-gpm_mid/gpm_mid.ckpt|init: \"$mid_steps_done\"|; s|\.\./1-gpm_post|../0-gpm_post|g"
+        post_eval_stages "$mid_ckpt" "$d" all "$eval_episodes" "$fit_episodes" 0
       } >"$out/specs/$v.yaml"
       a=$(run_job "$v")
       rows+=("$v|$seed|$variant|$m/0-gpm_mid,$a/0-gpm_post,$a/1-eval|$d")

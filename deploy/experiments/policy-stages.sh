@@ -1,7 +1,7 @@
 # Sourced by policy.sh and closed-loop.sh: the policy stages of the recipe docs/gpm.md
 # chose (gpm_mid -> gpm_post -> eval), as one place for both.
 #
-#   policy_stages DATA SETTINGS EPISODES FIT FIRST
+#   policy_stages DATA SETTINGS EPISODES FIT FIRST    (mid_stage + post_eval_stages)
 #
 # prints the three stages' spec lines. DATA: gpm_mid's episodes (and gpm_post's);
 # SETTINGS, EPISODES, FIT: the eval's settings, episodes per task x setting and fit
@@ -11,25 +11,37 @@
 # episodes instead of DATA), post_families (gpm_post's family_weights; g1=1) and
 # eval_tasks (the eval's tasks; all).
 policy_stages() {
-  local data=$1 settings=$2 episodes=$3 fit=$4 i=$5
-  local post=${post_data:-$1} post_weights=${post_families:-g1=1} tasks=${eval_tasks:-all}
-  local select=""
-  if ((select_episodes > 0)); then
-    select=", select_from: ../$((i + 1))-gpm_post/checkpoints, select_episodes: $select_episodes, select_seed: 500"
-  fi
+  mid_stage "$1"
+  post_eval_stages "../$5-gpm_mid/gpm_mid.ckpt" "${post_data:-$1}" "$2" "$3" "$4" "$(($5 + 1))"
+}
+
+# mid_stage DATA: the gpm_mid stage alone.
+mid_stage() {
   cat <<SPEC
   - stage: gpm_mid
     world_size: {min: 1, max: 2}
     max_attempts: 3
-    options: {variant: $variant, keypoints: $keypoints, data: "$data", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001, family_weights: "$mid_families", head_crop: "$head_crop", locate_object: $locate}
+    options: {variant: $variant, keypoints: $keypoints, data: "$1", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001, family_weights: "$mid_families", head_crop: "$head_crop", locate_object: $locate}
+SPEC
+}
+
+# post_eval_stages INIT DATA SETTINGS EPISODES FIT POST: gpm_post from the checkpoint INIT
+# on DATA, at index POST of its job, and the eval of its checkpoints.
+post_eval_stages() {
+  local init=$1 data=$2 settings=$3 episodes=$4 fit=$5 i=$6
+  local weights=${post_families:-g1=1} tasks=${eval_tasks:-all} select=""
+  if ((select_episodes > 0)); then
+    select=", select_from: ../$i-gpm_post/checkpoints, select_episodes: $select_episodes, select_seed: 500"
+  fi
+  cat <<SPEC
   - stage: gpm_post
     world_size: {min: 1, max: 2}
     max_attempts: 3
     checkpoint_interval: $((post_steps / 4))
-    options: {init: ../$i-gpm_mid/gpm_mid.ckpt, data: "$post", annotations: "$annotations", test_seed_mod: 10, steps: $post_steps, global_batch: 32, family_weights: "$post_weights", lr_schedule: cosine, warmup_steps: 200, learning_rate: 0.0005}
+    options: {init: "$init", data: "$data", annotations: "$annotations", test_seed_mod: 10, steps: $post_steps, global_batch: 32, family_weights: "$weights", lr_schedule: cosine, warmup_steps: 200, learning_rate: 0.0005}
   - stage: eval
     world_size: {min: 1, max: 2}
     max_attempts: 2
-    options: {policy: gpm, checkpoint: ../$((i + 1))-gpm_post/gpm_post.ckpt, tasks: "$tasks", settings: $settings, episodes: $episodes, fit_episodes: $fit, fit_seed: 0, lockstep: $lockstep$select}
+    options: {policy: gpm, checkpoint: ../$i-gpm_post/gpm_post.ckpt, tasks: "$tasks", settings: $settings, episodes: $episodes, fit_episodes: $fit, fit_seed: 0, lockstep: $lockstep$select}
 SPEC
 }
