@@ -9,6 +9,7 @@ configure_file(src/dashboard_page.cc.in ${CMAKE_CURRENT_BINARY_DIR}/dashboard_pa
 
 wla3_library(wla3_coordinator_lib
   SOURCES src/job_store.cc src/membership.cc src/scheduler.cc src/http_api.cc
+          src/artifact_files.cc
           ${CMAKE_CURRENT_BINARY_DIR}/dashboard_page.cc
   PUBLIC_LIBS wla3_jobs wla3_http
   PRIVATE_LIBS SQLite::SQLite3 nlohmann_json::nlohmann_json)

@@ -14,8 +14,9 @@
 #   deploy/quickstart.sh --doctor        only the doctor job (cluster health, ~1 minute)
 #   deploy/quickstart.sh --out DIR       outputs in DIR instead of ./wla3-quickstart
 # Everything stays in the output folder: the cluster (job store, logs, every stage's
-# artifacts) under cluster/, the loss curves (`wla3 plot`) under curves/, and links to the
-# eval report and the trained checkpoint; a second run replaces the folder.
+# artifacts) under cluster/, the loss curves (`wla3 plot`) under curves/, the rollout
+# videos of the eval (videos/) and of the live run (live-videos/), and links to the eval
+# report and the trained checkpoint; a second run replaces the folder.
 set -euo pipefail
 usage="usage: deploy/quickstart.sh [--doctor] [--out DIR]"
 job_file=deploy/jobs/quickstart.yaml
@@ -94,6 +95,7 @@ echo
 echo "== loss curves ($out/curves) =="
 "$wla3" plot "$job" --out "$out/curves" || echo "(wla3 plot ended with exit code $?)"
 ln -sfn "cluster/artifacts/$job/7-eval" "$out/eval"
+ln -sfn "cluster/artifacts/$job/7-eval/videos" "$out/videos"
 ln -sfn "cluster/artifacts/$job/6-gpm_post/gpm_post.ckpt" "$out/gpm_post.ckpt"
 
 echo "== live: wla3-policy serving the trained policy, a simulated G1 driven over DDS =="
@@ -111,10 +113,13 @@ grep -q "wla3-policy ready" "$live/policy.log" || { echo "wla3-policy was not re
 # One episode per task in the standard setting at the robot's own 30 Hz, each chunk
 # requested and executed over DDS; the simulator prints every episode and the table.
 build/bin/wla3-g1sim run --task all --setting standard --episodes 1 --seed 2000 \
-  --rate-hz 30 --robot-id quickstart-g1 || echo "(the live run ended with exit code $?)"
+  --rate-hz 30 --robot-id quickstart-g1 --video "$out/live-videos" ||
+  echo "(the live run ended with exit code $?)"
 echo "== done in $((SECONDS - started)) s; in $out: =="
 echo "  eval report     $out/eval/report.md (and report.json, report.png)"
 echo "  loss curves     $out/curves/<stage>.png (wla3 plot; data and gnuplot scripts beside)"
+echo "  rollout videos  $out/videos/<task>_<setting>_<seed>.mp4 (eval), $out/live-videos/ (live run);"
+echo "                  H.264, which a browser plays; the dashboard shows them too"
 echo "  checkpoint      $out/gpm_post.ckpt (serve it: build/bin/wla3-policy --checkpoint $out/gpm_post.ckpt)"
 echo "  every stage     $artifacts (metrics.jsonl, checkpoints, logs)"
 exit "$rc"

@@ -1,6 +1,6 @@
 # wla3_cli_lib: the CLI's commands over any ClientTransport; `wla3` wires them to DDS.
 wla3_library(wla3_cli_lib
-  SOURCES src/cli.cc src/metrics_command.cc src/plot_command.cc
+  SOURCES src/cli.cc src/metrics_command.cc src/plot_command.cc src/artifacts_command.cc
   PUBLIC_LIBS wla3_jobs
   PRIVATE_LIBS nlohmann_json::nlohmann_json)
 

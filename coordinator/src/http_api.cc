@@ -2,9 +2,13 @@
 
 #include <charconv>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "wla3/http/prometheus.h"
+#include "wla3/jobs/artifact_transfer.h"
 
 namespace wla3::coordinator {
 namespace {
@@ -67,6 +71,35 @@ std::optional<http::Response> ReadQuery(const http::Request& r,
   return std::nullopt;
 }
 
+// A whole artifact file as the body, typed by its extension so that a browser shows
+// it (a video plays, a chart is drawn). Larger files are for `wla3 artifacts --get`.
+constexpr int64_t kMaxFileBodyBytes = 64 << 20;
+http::Response FileResponse(const std::string& path) {
+  static const std::map<std::string, std::string> kTypes = {{".mp4", "video/mp4"},
+                                                            {".png", "image/png"},
+                                                            {".json", "application/json"},
+                                                            {".jsonl", "application/x-ndjson"},
+                                                            {".md", "text/markdown; charset=utf-8"},
+                                                            {".txt", "text/plain; charset=utf-8"},
+                                                            {".log", "text/plain; charset=utf-8"},
+                                                            {".csv", "text/csv; charset=utf-8"}};
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) return Error(404, "not_found", "cannot read " + path);
+  if (static_cast<int64_t>(size) > kMaxFileBodyBytes)
+    return Error(413, "out_of_range",
+                 std::to_string(size) + " bytes is over the " +
+                     std::to_string(kMaxFileBodyBytes >> 20) +
+                     " MiB this route serves; fetch it with wla3 artifacts JOB --get PATH");
+  std::ifstream in(path, std::ios::binary);
+  std::string body(size, '\0');
+  if (!in.read(body.data(), static_cast<std::streamsize>(size)))
+    return Error(500, "io_error", "short read of " + path);
+  const auto type = kTypes.find(std::filesystem::path(path).extension().string());
+  return http::Response{200, type == kTypes.end() ? "application/octet-stream" : type->second,
+                        std::move(body)};
+}
+
 }  // namespace
 
 void AddHttpRoutes(http::Server& server, Scheduler& scheduler) {
@@ -89,6 +122,18 @@ void AddHttpRoutes(http::Server& server, Scheduler& scheduler) {
     json args = json::object();
     if (auto bad = ReadQuery(r, {{"after", 0, INT64_MAX}}, args)) return *bad;
     return Ask(scheduler, jobs::kOpLogs, r.captures.at(0), args);
+  });
+  server.Get(R"(/api/jobs/([^/]+)/files)", [&scheduler](const http::Request& r) {
+    json args = json::object();
+    if (auto it = r.query.find("under"); it != r.query.end()) args["under"] = it->second;
+    return Ask(scheduler, jobs::kOpFiles, r.captures.at(0), args);
+  });
+  server.Get(R"(/api/jobs/([^/]+)/files/(.+))", [&scheduler](const http::Request& r) {
+    auto path = scheduler.ArtifactFilePath(r.captures.at(0), r.captures.at(1));
+    if (!path.ok())
+      return Error(HttpStatusFor(std::string(CodeName(path.status().code()))),
+                   std::string(CodeName(path.status().code())), path.status().message());
+    return FileResponse(*path);
   });
   server.Get("/api/workers", [&scheduler](const http::Request&) {
     return Ask(scheduler, jobs::kOpWorkers, "", json::object());

@@ -8,6 +8,8 @@
 #include "wla3/common/check.h"
 #include "wla3/common/clock.h"
 #include "wla3/common/log.h"
+#include "wla3/coordinator/artifact_files.h"
+#include "wla3/jobs/artifact_transfer.h"
 #include "wla3/jobs/stage_schema.h"
 
 namespace wla3::coordinator {
@@ -31,8 +33,9 @@ std::pair<int64_t, int64_t> LiveProgress(const std::vector<RankRecord>& ranks, b
 }
 
 // Every op HandleRequest answers (its request counts name the others "other").
-constexpr const char* kOps[] = {jobs::kOpSubmit, jobs::kOpCancel,  jobs::kOpStatus, jobs::kOpList,
-                                jobs::kOpLogs,   jobs::kOpWorkers, jobs::kOpMetrics};
+constexpr const char* kOps[] = {jobs::kOpSubmit,  jobs::kOpCancel, jobs::kOpStatus,
+                                jobs::kOpList,    jobs::kOpLogs,   jobs::kOpWorkers,
+                                jobs::kOpMetrics, jobs::kOpFiles,  jobs::kOpFetch};
 
 // ordered_json: replies keep the field order they are built in (result-table columns).
 using json = nlohmann::ordered_json;
@@ -846,6 +849,8 @@ jobs::ControlReplyMsg Scheduler::Answer(const jobs::ControlRequestMsg& r) {
     if (r.op == jobs::kOpLogs) return Logs(r);
     if (r.op == jobs::kOpWorkers) return Workers(r);
     if (r.op == jobs::kOpMetrics) return Metrics(r);
+    if (r.op == jobs::kOpFiles) return Files(r);
+    if (r.op == jobs::kOpFetch) return Fetch(r);
   } catch (const std::exception& e) {
     // JSON of odd content (invalid UTF-8 in a stored string) must not take us down.
     return Reply(r, Status::Internal(std::string("request failed: ") + e.what()));
@@ -1127,6 +1132,64 @@ Expected<SchedulerMetrics> Scheduler::MetricsSnapshot() {
   std::lock_guard<std::mutex> lock(requests_mu_);
   m.requests = request_counts_;
   return m;
+}
+
+Expected<std::string> Scheduler::JobDir(const std::string& job_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  WLA3_ASSIGN_OR_RETURN(const JobRecord job, store_->GetJob(job_id));
+  return (std::filesystem::path(options_.artifact_dir) / job.id).string();
+}
+
+Expected<std::string> Scheduler::ArtifactFilePath(const std::string& job_id,
+                                                  const std::string& relative) {
+  WLA3_ASSIGN_OR_RETURN(const std::string dir, JobDir(job_id));
+  return ResolveArtifactFile(dir, relative);
+}
+
+jobs::ControlReplyMsg Scheduler::Files(const jobs::ControlRequestMsg& r) {
+  const json args = ParseOr(r.args_json, json::object());
+  std::string under;
+  if (args.is_object() && args.contains("under")) {
+    if (!args["under"].is_string())
+      return Reply(r, Status::InvalidArgument("files: 'under' must be a string"));
+    under = args["under"].get<std::string>();
+  }
+  auto dir = JobDir(r.job_id);
+  if (!dir.ok()) return Reply(r, dir.status());
+  auto listing = ListArtifactFiles(*dir, under, jobs::kFilesMaxEntries);
+  if (!listing.ok()) return Reply(r, listing.status());
+  json files = json::array();
+  for (const ArtifactFile& f : listing->files)
+    files.push_back({{"path", f.path}, {"size", f.size}, {"mtime_ms", f.mtime_ms}});
+  return Reply(r, Status::Ok(), {{"files", files}, {"truncated", listing->truncated}});
+}
+
+jobs::ControlReplyMsg Scheduler::Fetch(const jobs::ControlRequestMsg& r) {
+  const json args = ParseOr(r.args_json, json::object());
+  if (!args.is_object() || !args.contains("path") || !args["path"].is_string())
+    return Reply(r, Status::InvalidArgument("fetch: args need 'path', a string"));
+  int64_t offset = 0, length = jobs::kFetchMaxBytes;
+  for (const auto& [key, value] : {std::pair<const char*, int64_t*>{"offset", &offset},
+                                   std::pair<const char*, int64_t*>{"length", &length}}) {
+    if (!args.contains(key)) continue;
+    if (!args[key].is_number_integer())
+      return Reply(
+          r, Status::InvalidArgument(std::string("fetch: '") + key + "' must be a whole number"));
+    *value = args[key].get<int64_t>();
+  }
+  if (length < 1 || length > jobs::kFetchMaxBytes)
+    return Reply(r, Status::InvalidArgument("fetch: 'length' must be within 1.." +
+                                            std::to_string(jobs::kFetchMaxBytes)));
+  const std::string path = args["path"].get<std::string>();
+  auto dir = JobDir(r.job_id);
+  if (!dir.ok()) return Reply(r, dir.status());
+  auto chunk = ReadArtifactChunk(*dir, path, offset, length);
+  if (!chunk.ok()) return Reply(r, chunk.status());
+  return Reply(r, Status::Ok(),
+               {{"path", path},
+                {"size", chunk->size},
+                {"offset", chunk->offset},
+                {"data", jobs::Base64Encode(chunk->bytes)}});
 }
 
 }  // namespace wla3::coordinator

@@ -8,6 +8,8 @@
 #   deploy/experiments/closed-loop.sh scaling   OUT   mid-training data: 1/4, 1/2, all
 #   deploy/experiments/closed-loop.sh alignment OUT   Eraser post-training: all Eraser
 #                                                     robot demos, 5 % of them, 5 % + human
+#   SHARED=... closed-loop.sh post-steps OUT          the recipe's gpm_post schedule
+#                                                     length, from one gpm_mid
 #
 # What the variants share (record -> wlam -> annotate -> lacwm, policy.sh's first four
 # stages and data) is one job, unless SHARED names the OUT of a policy.sh run: then its
@@ -17,12 +19,16 @@
 #     the baseline and the full model at every seed of SEEDS, the other two at the first;
 #     gpm_post and eval as policy.sh.
 #   scaling: gpm_mid on the first quarter, half or all of the g1 demos per task (whole and
-#     partial alike; human and UMI kept), gpm_post on all of them with the same schedule.
+#     partial alike; human and UMI kept), gpm_post on all of them with the same schedule;
+#     with SHARED, the main run is the "all" row at its seed.
 #   alignment: one gpm_mid on everything (variant ALIGN_VARIANT: full, whose latent branch
 #     is what human demos train), then gpm_post on the g1 demos of the other five tasks
 #     with 100 % of the Eraser g1 demos, 5 % of them, or that 5 % plus HUMAN_ERASER human
 #     Eraser demos (recorded by a job of its own; latent branch only, the robot loss
 #     masked), and an Eraser-only eval.
+#   post-steps: gpm_post (cosine) of POST_STEPS_LIST steps each from the SHARED run's
+#     gpm_mid, the main run's own gpm_post beside them, evaluated on POST_SETTINGS
+#     (standard); needs SHARED.
 # Every eval is lockstep on unseen seeds 1000.. for every setting (EVAL_EPISODES per task x
 # setting; the headline macro averages spatial, illumination and background, as the
 # paper does), after choosing among gpm_post's checkpoints on validation seeds 500.. as
@@ -30,17 +36,20 @@
 # follows the jobs already submitted (stages checkpoint and resume).
 #
 # Knobs (environment): DEMOS (40), PARTIAL (80), OTHER (3), MID_STEPS (6000), POST_STEPS
-# (3000), EVAL_EPISODES (10), FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS
+# (3000), POST_STEPS_LIST ("6000 9000"), POST_SETTINGS (standard), EVAL_EPISODES (10),
+# FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS
 # ("1 2"; scaling and alignment use the first), VARIANT (scaling: baseline, the recipe),
 # ALIGN_VARIANT (full), HUMAN_ERASER (40), KEYPOINTS (16), LOCATE (1), LOCKSTEP (1),
 # SHARED (""), DRY_RUN (1: write and validate every spec, submit nothing). Binaries:
 # WLA3_BIN_DIR (default build/bin).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/../.." && pwd)
-usage="usage: closed-loop.sh ablation|scaling|alignment OUT"
+usage="usage: closed-loop.sh ablation|scaling|alignment|post-steps OUT"
 mode=${1:?$usage}
 out=$(realpath -m "${2:?$usage}")
-case "$mode" in ablation | scaling | alignment) ;; *) echo "$usage" >&2; exit 2 ;; esac
+case "$mode" in ablation | scaling | alignment | post-steps) ;; *) echo "$usage" >&2; exit 2 ;; esac
+[[ $mode != post-steps || -n ${SHARED:-} ]] ||
+  { echo "closed-loop.sh: post-steps trains from a policy.sh run's gpm_mid: set SHARED=OUT" >&2; exit 2; }
 bin=${WLA3_BIN_DIR:-$repo/build/bin}
 for b in wla3 wla3-coordinator wla3-worker wla3-policy wla3-g1sim; do
   [[ -x "$bin/$b" ]] || { echo "closed-loop.sh: $bin/$b is missing: cmake --build --preset dev" >&2; exit 1; }
@@ -180,6 +189,12 @@ case "$mode" in
     for part in quarter half everything; do
       post_data=$all_data
       d=$(subset "$part" "$part")
+      if [[ $part == everything && ${VARIANT:-baseline} == baseline && -n $shared_out \
+            && ${seeds[0]} == "$shared_seed" ]]; then
+        a=$base  # the policy.sh main run is this row: all the data, the recipe, this seed
+        rows+=("$part|${seeds[0]}|baseline|$a/4-gpm_mid,$a/5-gpm_post,$a/6-eval|$d")
+        continue
+      fi
       a=$(run_variant "$part" "${seeds[0]}" "${VARIANT:-baseline}" "$d")
       rows+=("$part|${seeds[0]}|${VARIANT:-baseline}|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$d")
     done ;;
@@ -217,6 +232,18 @@ SPEC
       } >"$out/specs/$v.yaml"
       a=$(run_job "$v")
       rows+=("$v|$seed|$variant|$m/0-gpm_mid,$a/0-gpm_post,$a/1-eval|$d")
+    done ;;
+  post-steps)
+    seed=$shared_seed
+    rows+=("post-$post_steps|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
+    for n in ${POST_STEPS_LIST:-6000 9000}; do
+      post_steps=$n
+      { spec_head "post-steps-$n" "$seed"
+        post_eval_stages "$base/4-gpm_mid/gpm_mid.ckpt" "$all_data" "${POST_SETTINGS:-standard}" \
+          "$eval_episodes" "$fit_episodes" 0
+      } >"$out/specs/post-$n.yaml"
+      a=$(run_job "post-$n")
+      rows+=("post-$n|$seed|baseline|$base/4-gpm_mid,$a/0-gpm_post,$a/1-eval|$all_data")
     done ;;
 esac
 [[ $dry == 1 ]] && { echo "closed-loop.sh: every spec of $mode is valid (DRY_RUN; nothing submitted)"; exit 0; }

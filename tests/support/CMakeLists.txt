@@ -1,7 +1,8 @@
 # wla3_test_support: child processes that are always reaped, unique DDS domains, temp
-# folders, binary paths (include "wla3/testing/support.h"); netns.sh for multi-host tests.
+# folders, binary paths (include "wla3/testing/support.h"), headless Chromium
+# ("wla3/testing/browser.h"); netns.sh for multi-host tests.
 wla3_library(wla3_test_support
-  SOURCES src/support.cc src/process_cluster.cc
+  SOURCES src/support.cc src/process_cluster.cc src/browser.cc
   PUBLIC_LIBS wla3_common
   PRIVATE_LIBS nlohmann_json::nlohmann_json)
 

@@ -5,6 +5,7 @@
 //   wla3 status [job-1] | workers | logs job-1 | cancel job-1     (--json on each)
 //   wla3 metrics job-1 [--stage gpm_mid] [--csv]   metric history per stage
 //   wla3 plot job-1 --out curves/            the same history as labelled PNG curves
+//   wla3 artifacts job-1 [PATH] [--get]      a job's files, listed or downloaded over DDS
 //   wla3 validate deploy/jobs/quickstart.yaml   the submit checks, offline
 #include <sys/ioctl.h>
 #include <unistd.h>
@@ -83,11 +84,24 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(2, 100000))
       ->capture_default_str();
   plot->footer("example: wla3 plot job-3 --stage gpm_mid --out curves/");
+  auto* artifacts = app.add_subcommand(
+      "artifacts", "list a job's artifact files, or download them (--get), over DDS");
+  artifacts->add_option("job", job, "job id")->required();
+  std::string artifacts_path, artifacts_out = ".";
+  bool artifacts_get = false;
+  artifacts->add_option("path", artifacts_path,
+                        "a file or folder relative to the job's folder (default: all)");
+  artifacts->add_flag("--get", artifacts_get, "download the files to --out, keeping their paths");
+  artifacts->add_option("--out", artifacts_out, "folder to download into")->capture_default_str();
+  artifacts->footer(
+      "examples:\n  wla3 artifacts job-1\n  wla3 artifacts job-1 7-eval/videos\n"
+      "  wla3 artifacts job-1 6-gpm_post/gpm_post.ckpt --get --out ./policy");
   auto* validate = app.add_subcommand(
       "validate", "check a job spec as submit does, without a coordinator; prints its stages");
   validate->add_option("file", file, "job spec file")->required();
   validate->add_option("--set", overrides, set_help)->allow_extra_args(false);
-  for (auto* sub : {workers, submit, status, watch, cancel, logs, metrics, plot, validate}) {
+  for (auto* sub :
+       {workers, submit, status, watch, cancel, logs, metrics, plot, artifacts, validate}) {
     sub->add_flag("--json", opts.json, "machine-readable output");
   }
   try {
@@ -119,5 +133,6 @@ int main(int argc, char** argv) {
   if (*logs) return c.Logs(job, logs_follow);
   if (*metrics) return c.Metrics(job, metrics_stage, metrics_csv, metrics_limit);
   if (*plot) return c.Plot(job, plot_stage, plot_out, plot_limit);
+  if (*artifacts) return c.Artifacts(job, artifacts_path, artifacts_get, artifacts_out);
   return cli::kExitRefused;
 }

@@ -218,6 +218,11 @@ int Run(const DdsArgs& d, RunArgs& a) {
   a.robot.tasks = *tasks;
   a.robot.settings = *settings;
   if (auto st = a.robot.Validate(); !st.ok()) return Fail(st);
+  if (!a.robot.video_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(a.robot.video_dir, ec);
+    if (ec) return Fail(Status::IoError("--video " + a.robot.video_dir + ": " + ec.message()));
+  }
   auto participant = MakeParticipant(d, "wla3-g1sim-run");
   if (!participant.ok()) return Fail(participant.status());
   std::signal(SIGINT, OnSignal);
@@ -369,6 +374,13 @@ int main(int argc, char** argv) {
                   "policy answers within a period)")
       ->capture_default_str();
   run->add_option("--size", ro.render.width, "camera width and height, px")->capture_default_str();
+  run->add_option("--video", ro.video_dir,
+                  "write rollout videos (H.264 MP4, a third-person view beside the head camera) "
+                  "of the first --video-episodes episodes of each task x setting into this "
+                  "folder, as <task>_<setting>_<seed>.mp4");
+  run->add_option("--video-episodes", ro.video_episodes,
+                  "episodes per task x setting with a video, with --video")
+      ->capture_default_str();
   run->add_option("--min-rate", runa.min_rate, "exit 1 if a task's success rate (%) is lower")
       ->capture_default_str();
 

@@ -78,7 +78,8 @@ Status Renderer::Render(std::string_view camera, Family family, CameraFrame* out
   const int cam_id = mj_name2id(s.m, mjOBJ_CAMERA, std::string(camera).c_str());
   if (cam_id < 0)
     return Status::InvalidArgument("unknown camera '" + std::string(camera) +
-                                   "'; valid cameras: head, hand_left, hand_right");
+                                   "'; valid cameras: head, hand_left, hand_right, " +
+                                   kOverviewCamera);
   if (!OSMesaMakeCurrent(st.ctx, st.gl_buffer.data(), GL_UNSIGNED_BYTE, s.m->vis.global.offwidth,
                          s.m->vis.global.offheight))
     return Status::Unavailable("Renderer: OSMesaMakeCurrent failed");

@@ -175,6 +175,9 @@ Status RobotOptions::Validate() const {
     return Status::InvalidArgument("RobotOptions: lockstep needs rate_hz 0 (it does not pace)");
   if (lockstep_latency < 0 || lockstep_latency >= kChunkHorizonMax)
     return Status::InvalidArgument("RobotOptions: lockstep_latency must be within 0..29 steps");
+  if (video_episodes < 0)
+    return Status::InvalidArgument("RobotOptions: video_episodes must be >= 0");
+  if (!video_dir.empty()) WLA3_RETURN_IF_ERROR(video.Validate());
   return render.Validate();
 }
 
@@ -282,6 +285,8 @@ class Robot {
           if (stop_ && stop_->load()) return Status::Cancelled("run stopped by a signal");
           RobotEpisode e;
           e.task = t, e.setting = s, e.seed = o_.seed + i, e.episode_id = id_base + ++index;
+          if (!o_.video_dir.empty() && i < o_.video_episodes)
+            e.video = RolloutVideoName(t, s, e.seed);
           WLA3_RETURN_IF_ERROR(RunEpisode(&e));
           WLA3_RETURN_IF_ERROR(PublishResult(e));
           std::cout << "episode robot " << o_.robot_id << " task " << TaskName(t) << " setting "
@@ -289,7 +294,8 @@ class Robot {
                     << " steps " << e.steps << " reason " << e.reason << " grasp_step "
                     << e.grasp_step << " reach_m " << e.reach_error_m << " reach_arm "
                     << ArmName(e.reach_arm) << " scene_arm " << ArmName(e.scene_arm)
-                    << " state_hash " << std::hex << e.state_hash << std::dec << std::endl;
+                    << " state_hash " << std::hex << e.state_hash << std::dec
+                    << (e.video.empty() ? "" : " video " + e.video) << std::endl;
           report.episodes.push_back(e);
         }
     counters_.inbox_overflow = inbox_.overflow();
@@ -444,6 +450,9 @@ class Robot {
     SimOptions so;
     so.model.render_width = o_.render.width;
     so.model.render_height = o_.render.height;
+    RolloutVideoOptions vo = o_.video;
+    vo.head_pixels = o_.render.width;
+    if (!e->video.empty()) so.model = VideoModelOptions(vo, o_.render);
     WLA3_ASSIGN_OR_RETURN(auto sim,
                           Sim::Create(MakeScene(e->task, e->setting, Family::kG1, e->seed), so));
     Settle(*sim);
@@ -451,6 +460,14 @@ class Robot {
     e->reach_error_m = std::numeric_limits<double>::infinity();
     ObserveReach(*sim, e);
     WLA3_ASSIGN_OR_RETURN(auto renderer, Renderer::Create(*sim, o_.render));
+    std::unique_ptr<RolloutVideo> video;
+    std::string caption_head;
+    if (!e->video.empty()) {
+      WLA3_ASSIGN_OR_RETURN(video, RolloutVideo::Open(*sim, o_.video_dir + "/" + e->video, vo));
+      caption_head = std::string(TaskName(e->task)) + " / " + std::string(SettingName(e->setting)) +
+                     " / seed " + std::to_string(e->seed) + " / step ";
+      WLA3_RETURN_IF_ERROR(video->AddFrame(caption_head + "0"));
+    }
     WLA3_ASSIGN_OR_RETURN(auto blend, MakeBlendRule(o_.blend));
     ActionQueue queue(kNativeDim, std::move(blend));
     ChunkGate gate(o_.chunk_deadline_ms);
@@ -536,6 +553,7 @@ class Robot {
       std::copy(a->begin(), a->end(), act.begin());
       sim->Step(act);
       ++t;
+      if (video) WLA3_RETURN_IF_ERROR(video->AddFrame(caption_head + std::to_string(t)));
       if (e->grasp_step < 0 && (sim->Grasped(Arm::kLeft) || sim->Grasped(Arm::kRight)))
         e->grasp_step = static_cast<int>(t);
       if (e->grasp_step < 0) ObserveReach(*sim, e);
@@ -551,6 +569,14 @@ class Robot {
     e->steps = static_cast<int>(t);
     const NativeVector state = sim->State();
     e->state_hash = Hash64(state.data(), sizeof(state));
+    if (video) {
+      // One second on the outcome, so that a viewer sees how it ended.
+      const std::string end = caption_head + std::to_string(t) + ": " +
+                              (e->success ? std::string("success") : "failed (" + e->reason + ")");
+      for (int i = 0; i < static_cast<int>(vo.fps); ++i)
+        WLA3_RETURN_IF_ERROR(video->AddFrame(end, e->success ? 1 : -1));
+      video->Close();
+    }
     return Status::Ok();
   }
 
@@ -569,6 +595,11 @@ class Robot {
 };
 
 }  // namespace
+
+std::string RolloutVideoName(Task task, Setting setting, uint64_t seed) {
+  return std::string(TaskName(task)) + "_" + std::string(SettingName(setting)) + "_" +
+         std::to_string(seed) + ".mp4";
+}
 
 Expected<RobotReport> RunRobot(dds::Participant& participant, const RobotOptions& options,
                                const std::atomic<bool>* stop) {

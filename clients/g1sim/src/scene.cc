@@ -314,6 +314,20 @@ void Box(std::ostringstream& x, const char* name, const Vec3& pos, const Vec3& h
          V3(pos).c_str(), V3(half).c_str(), rgba, kScene, extra);
 }
 
+// The third-person camera of rollout videos (kOverviewCamera): in front of the table
+// and to the robot's right, looking back at the robot and the whole table top. People
+// watch it; no observation is rendered from it.
+std::string OverviewCamera() {
+  const Vec3 eye = {1.55, -0.95, 1.5}, target = {0.5, 0.0, 0.82};
+  Vec3 f{};
+  for (int i = 0; i < 3; ++i) f[i] = target[i] - eye[i];
+  // x: right = f × up; y: up' = x × f (MuJoCo cameras look along their -z).
+  Vec3 x = {f[1], -f[0], 0};
+  const Vec3 y = {x[1] * f[2] - x[2] * f[1], x[2] * f[0] - x[0] * f[2], x[0] * f[1] - x[1] * f[0]};
+  return F("<camera name=\"%s\" pos=\"%s\" xyaxes=\"%s %s\" fovy=\"52\"/>", kOverviewCamera,
+           V3(eye).c_str(), V3(x).c_str(), V3(y).c_str());
+}
+
 }  // namespace
 
 std::string BuildMjcf(const SceneSpec& s, const ModelOptions& o) {
@@ -351,6 +365,7 @@ std::string BuildMjcf(const SceneSpec& s, const ModelOptions& o) {
       "<light directional=\"true\" pos=\"0.5 0 3\" dir=\"%s\" diffuse=\"%s\" "
       "specular=\"0.1 0.1 0.1\" castshadow=\"false\"/>",
       V3(s.light_dir).c_str(), V3(s.light_diffuse).c_str());
+  x << OverviewCamera();
   x << "<geom name=\"floor\" type=\"plane\" size=\"4 4 0.1\" material=\"floor\" " << kScene << "/>";
   x << "<geom name=\"wall\" type=\"box\" pos=\"1.9 0 1.2\" size=\"0.05 3 1.2\" "
        "rgba=\"0.78 0.8 0.82 1\" contype=\"0\" conaffinity=\"0\"/>";

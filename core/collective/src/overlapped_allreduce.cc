@@ -34,6 +34,7 @@ void OverlappedAllreduce::Start(float* data, size_t n, uint64_t step) {
     step_ = step;
     const size_t buckets = num_buckets(n);
     remaining_.resize(buckets);  // same n every step: no allocation after the first
+    spans_.assign(buckets, {0, 0});
     for (size_t k = 0; k < buckets; ++k) {
       remaining_[k] = std::min(bucket_floats_, n - k * bucket_floats_);
     }
@@ -132,8 +133,10 @@ void OverlappedAllreduce::ThreadMain() {
       lock.unlock();
       const int64_t t0 = MonotonicNanos();
       status = allreduce_->RunBucket(static_cast<uint32_t>(k), data, len, step);
-      busy_ns += MonotonicNanos() - t0;
+      const int64_t t1 = MonotonicNanos();
+      busy_ns += t1 - t0;
       lock.lock();
+      spans_[k] = {t0, t1};
       ++completed_;
       cv_.notify_all();
     }

@@ -105,7 +105,9 @@ void Server::Get(const std::string& pattern, Handler handler) {
         } catch (const std::exception& e) {
           out = Text(std::string("internal error: ") + e.what() + "\n", 500);
         }
-        res.status = out.status;
+        // A whole answer to a byte-range request (a browser seeking in a video): left
+        // unset, httplib answers 206 with the ranges it cut from the body.
+        if (!(out.status == 200 && !req.ranges.empty())) res.status = out.status;
         res.set_content(std::move(out.body), out.content_type.c_str());
       });
 }

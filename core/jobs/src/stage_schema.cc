@@ -122,6 +122,15 @@ OptionSchema MetricsEveryOption() {
              "metrics.jsonl (the coordinator's history from progress reports stays).");
 }
 
+// A timeline of the first steps per rank (stages/step_trace.h).
+std::vector<OptionSchema> TraceOptions() {
+  return {Flag("trace", false,
+               "Write a Chrome trace per rank (rank-<r>/trace.json; open it in Perfetto or "
+               "chrome://tracing): forward, loss sync, backward, each gradient bucket's "
+               "exchange and the optimiser of the first trace_steps steps of the attempt."),
+          Int("trace_steps", 100, 1, 100000, "steps", "Steps the trace covers.")};
+}
+
 // WLAM pre-training, annotation and probe (docs/wlam.md, docs/job-spec.md).
 void AddWlamSchemas(std::vector<StageSchema>* all) {
   const std::string paths = " Relative paths are relative to the stage's artifact folder.";
@@ -178,6 +187,7 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
              "Gradient buckets exchanged during the backward pass; auto: between hosts only."),
   };
   for (OptionSchema& o : ScheduleOptions()) w.options.push_back(std::move(o));
+  for (OptionSchema& o : TraceOptions()) w.options.push_back(std::move(o));
   all->push_back(std::move(w));
 
   StageSchema a;
@@ -261,6 +271,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
                "Gradient buckets exchanged during the backward pass; auto: between hosts only."),
     };
     for (OptionSchema& o : ScheduleOptions()) out.push_back(std::move(o));
+    for (OptionSchema& o : TraceOptions()) out.push_back(std::move(o));
     return out;
   };
   auto append = [](StageSchema* s, std::vector<OptionSchema> more) {
@@ -470,7 +481,8 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
   e.description =
       "Closed-loop evaluation: N seeded episodes per task x setting through the DDS loop "
       "(wla3-policy and wla3-g1sim run per rank, cells shared round-robin). Writes "
-      "report.json, report.md and report.png (success per task, per setting, macro-average).";
+      "report.json, report.md and report.png (success per task, per setting, macro-average) "
+      "and rollout videos (videos/).";
   e.step_unit = "episode";
   e.ranks_share_work = true;
   e.default_world_min = 1;
@@ -527,6 +539,11 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
       Int("image_size", 64, 8, 2048, "px",
           "Camera width and height of the simulated robot (the policy resizes frames to its "
           "checkpoint's size)."),
+      Int("videos", 1, 0, 10000, "episodes",
+          "Rollout videos: the first N unseen-seed episodes of each task x setting are also "
+          "written as H.264 MP4 (a third-person view beside the policy's head camera) to "
+          "videos/<task>_<setting>_<seed>.mp4, linked from report.md and the dashboard; "
+          "0: none. They change nothing in the episodes."),
       Int("policy_timeout_ms", 30000, 1000, 3600000, "ms",
           "A robot that gets no usable chunk for this long ends its cell (the rest fail)."),
       Int("start_timeout_ms", 120000, 1000, 3600000, "ms",
@@ -572,6 +589,7 @@ void AddRegressSchema(std::vector<StageSchema>* all) {
              "Gradient buckets exchanged during the backward pass; auto: between hosts only."),
       Int("bucket_floats", 1048576, 1, 1073741824, "floats", "Gradient allreduce bucket size."),
   };
+  for (OptionSchema& o : TraceOptions()) r.options.push_back(std::move(o));
   all->push_back(std::move(r));
 }
 

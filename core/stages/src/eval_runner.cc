@@ -132,6 +132,12 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
                         {"--lockstep", "--lockstep-latency",
                          std::to_string(so.GetInt("lockstep_latency_steps"))});
     }
+    // Videos of the evaluation proper, not of checkpoint selection or the fit cells.
+    if (so.GetInt("videos") > 0 && tag.empty() && !c.fit) {
+      robot_args.insert(robot_args.end(),
+                        {"--video", ctx.attempt.artifact_dir + "/videos", "--video-episodes",
+                         std::to_string(so.GetInt("videos"))});
+    }
     WLA3_ASSIGN_OR_RETURN(auto robot, Child::Spawn(bin + "/wla3-g1sim", robot_args, log));
     const Deadline bound = Deadline::InMillis(
         static_cast<int64_t>(c.episodes * (episode_timeout_s + 10) * 1000) + 60000);
@@ -202,7 +208,8 @@ json EpisodesJson(const std::vector<EvalEpisode>& episodes) {
                     {"reason", e.reason},
                     {"fit", e.fit},
                     {"grasp_step", e.grasp_step},
-                    {"reach_m", e.reach_m}});
+                    {"reach_m", e.reach_m},
+                    {"video", e.video}});
   }
   return rows;
 }
@@ -213,7 +220,8 @@ std::vector<EvalEpisode> EpisodesFromJson(const json& episodes) {
   for (const json& e : episodes) {
     out.push_back({e.value("task", ""), e.value("setting", ""), e.value("seed", uint64_t{0}),
                    e.value("success", false), e.value("steps", 0), e.value("reason", ""),
-                   e.value("fit", false), e.value("grasp_step", -1), e.value("reach_m", -1.0)});
+                   e.value("fit", false), e.value("grasp_step", -1), e.value("reach_m", -1.0),
+                   e.value("video", "")});
   }
   return out;
 }

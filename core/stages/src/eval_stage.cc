@@ -66,6 +66,7 @@ bool ParseEpisodeLine(const std::string& line, EvalEpisode* e) {
     e->reason = kv["reason"];
     e->grasp_step = kv.count("grasp_step") ? std::stoi(kv["grasp_step"]) : -1;
     e->reach_m = kv.count("reach_m") ? std::stod(kv["reach_m"]) : -1;
+    e->video = kv.count("video") ? kv["video"] : "";
   } catch (...) {
     return false;
   }
@@ -238,6 +239,49 @@ Expected<std::vector<Candidate>> ListCandidates(const std::string& folder,
   return out;
 }
 
+// The rollout videos of `unseen` whose files are in <dir>/videos (a rank that stopped
+// early leaves none), in episode order: {task, setting, seed, success, file}, file
+// relative to dir.
+json VideoList(const std::vector<EvalEpisode>& unseen, const std::string& dir) {
+  json out = json::array();
+  std::error_code ec;
+  for (const EvalEpisode& e : unseen)
+    if (!e.video.empty() && std::filesystem::is_regular_file(dir + "/videos/" + e.video, ec))
+      out.push_back({{"task", e.task},
+                     {"setting", e.setting},
+                     {"seed", e.seed},
+                     {"success", e.success},
+                     {"file", "videos/" + e.video}});
+  return out;
+}
+
+// report.md's links to the videos: a row per task, a column per setting.
+std::string VideosMarkdown(const json& videos, const EvalSummary& s) {
+  if (videos.empty()) return "";
+  std::ostringstream m;
+  m << "\nRollout videos (H.264 MP4: a third-person view beside the policy's head camera, "
+       "one frame per control step):\n\n| task |";
+  for (const auto& st : s.settings) m << " " << st << " |";
+  m << "\n| --- |";
+  for (size_t k = 0; k < s.settings.size(); ++k) m << " --- |";
+  m << "\n";
+  for (const auto& task : s.tasks) {
+    m << "| " << task << " |";
+    for (const auto& st : s.settings) {
+      std::string cell;
+      for (const json& v : videos) {
+        if (v["task"] != task || v["setting"] != st) continue;
+        cell += (cell.empty() ? " " : ", ") + std::string("[seed ") + v["seed"].dump() + ", " +
+                (v["success"].get<bool>() ? "success" : "failure") + "](" +
+                v["file"].get<std::string>() + ")";
+      }
+      m << (cell.empty() ? " –" : cell) << " |";
+    }
+    m << "\n";
+  }
+  return m.str();
+}
+
 // Seeds [first, first + n) as "a–b".
 std::string SeedRange(uint64_t first, int n) {
   return std::to_string(first) + "–" + std::to_string(first + static_cast<uint64_t>(n) - 1);
@@ -401,6 +445,7 @@ class EvalStage final : public Stage {
       fit_md = fm.str();
     }
     report["episode_list"] = EpisodesJson(all);
+    report["videos"] = VideoList(unseen, dir);
     const std::string md = EvalMarkdown(s);
     std::ostringstream legend;
     legend << "\nSuccess rate (%) of `" << policy << "` over " << episodes
@@ -409,7 +454,8 @@ class EvalStage final : public Stage {
               "setting for each task and for the macro-average.\n";
     if (!selection.is_null()) legend << SelectionMarkdown(selection);
     WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/report.json", report.dump(1)));
-    WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/report.md", md + legend.str() + fit_md));
+    WLA3_RETURN_IF_ERROR(WriteFileAtomic(
+        dir + "/report.md", md + legend.str() + fit_md + VideosMarkdown(report["videos"], s)));
     // The chart is a picture of report.json: without it the evaluation still stands.
     if (Status chart = WriteEvalChart(s, dir + "/report.png"); !chart.ok())
       ctx.reporter->Log("eval: report.png not drawn: " + chart.message());

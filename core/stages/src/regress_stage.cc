@@ -1,6 +1,7 @@
 #include "wla3/stages/regress_stage.h"
 
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 #include "wla3/common/hash.h"
@@ -129,6 +130,11 @@ class RegressStage final : public Stage {
     to.membership.max_world = std::max(ctx.attempt.world, 1);
     to.membership.min_world = static_cast<int>(get_int("min_world", ctx.attempt.world));
     to.membership.lease_ms = lease_ms;
+    std::optional<StepTrace> trace;
+    if (ctx.options.Has("trace") && ctx.options.GetBool("trace")) {
+      trace.emplace(0, get_int("trace_steps", 100));
+      to.trace = &*trace;
+    }
     TrainingLoop loop(&model, transport->get(), to);
     Expected<TrainingResult> r =
         loop.Run([&] { return ctx.cancel->cancelled(); },
@@ -143,6 +149,7 @@ class RegressStage final : public Stage {
                                            {"comm_ms", s.comm_ms},
                                            {"wait_ms", s.wait_ms}});
                  });
+    if (trace) WriteTrace(ctx, *trace, "regress");
     if (!r.ok()) return r.status().WithContext("regress rank " + std::to_string(ctx.attempt.rank));
     std::ostringstream out;
     out << "{\"rank\": " << ctx.attempt.rank << ", \"steps\": " << r->steps

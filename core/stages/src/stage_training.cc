@@ -91,6 +91,17 @@ Status SaveExactly(const StageTraining& t, const TrainingLoop& loop, int64_t glo
 
 }  // namespace
 
+void WriteTrace(StageContext& ctx, const StepTrace& trace, const std::string& stage) {
+  Expected<std::string> dir = ctx.RankDir();
+  Status written = dir.ok() ? trace.Write(*dir + "/trace.json", ctx.attempt.rank) : dir.status();
+  if (written.ok()) {
+    ctx.reporter->Log(stage + ": trace of " + std::to_string(trace.size()) + " spans in " + *dir +
+                      "/trace.json (open it in Perfetto or chrome://tracing)");
+  } else {
+    ctx.reporter->Log(stage + ": no trace written: " + written.ToString());
+  }
+}
+
 Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelModel* model,
                                                const StageTraining& t, int64_t global_batch) {
   const jobs::StageOptions& so = ctx.options;
@@ -130,6 +141,11 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
   lo.membership.min_world =
       static_cast<int>(so.GetInt("min_world") > 0 ? so.GetInt("min_world") : ctx.attempt.world);
   lo.membership.lease_ms = lease_ms;
+  std::optional<StepTrace> trace;
+  if (so.Has("trace") && so.GetBool("trace")) {
+    trace.emplace(ctx.attempt.resume_step, so.GetInt("trace_steps"));
+    lo.trace = &*trace;
+  }
   if (Status s = lo.Validate(); !s.ok()) return s.WithContext(t.name);
   TrainingLoop loop(model, transport.get(), lo);
   if (exact && !ctx.attempt.resume_path.empty()) {
@@ -234,6 +250,8 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
             }
           }
         });
+    // The timeline also of a failed attempt: it may show why.
+    if (trace) WriteTrace(ctx, *trace, t.name);
     if (!r.ok())
       return r.status().WithContext(t.name + " rank " + std::to_string(ctx.attempt.rank));
     WLA3_RETURN_IF_ERROR(checkpoint_error.WithContext(t.name + " checkpoint"));

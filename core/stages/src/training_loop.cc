@@ -418,12 +418,13 @@ struct TrainingLoop::Impl {
       }
     }
     double comm_ms = 0;
-    int64_t t3 = 0, t4 = 0;
+    int64_t t3 = 0, t4 = 0, backward_end = 0;
     if (overlap) {
       std::fill(leaf_final.begin(), leaf_final.end(), uint8_t{0});
       exchange.Start(arena.grads(), P, static_cast<uint64_t>(step));
       exchanging = true;
       model->Backward(weights.data());
+      backward_end = MonotonicNanos();
       // Whatever the tape did not report (a model without a tape, a rank without
       // samples) is final now.
       for (size_t i = 0; i < leaf_final.size(); ++i) OnLeafFinal(static_cast<int>(i));
@@ -437,6 +438,7 @@ struct TrainingLoop::Impl {
       model->Backward(weights.data());
       if (InjectNanHere()) arena.grads()[0] = std::nanf("");
       t3 = MonotonicNanos();
+      backward_end = t3;
       WLA3_RETURN_IF_ERROR(grads_ar.Run(arena.grads(), P, static_cast<uint64_t>(step)));
       t4 = MonotonicNanos();
       comm_ms = Ms(t3, t4);
@@ -470,6 +472,24 @@ struct TrainingLoop::Impl {
     report.learning_rate = learning_rate;
     report.branch_loss = loss;
     report.ema = ema;
+    if (o.trace && o.trace->Wants(report.step)) {
+      StepTrace& tr = *o.trace;
+      const int64_t s = report.step;
+      tr.Record("forward", TraceTrack::kLoop, s, t0, t1);
+      tr.Record("loss sync", TraceTrack::kLoop, s, t1, t2);
+      tr.Record("backward", TraceTrack::kLoop, s, t2, backward_end);
+      if (overlap) {
+        tr.Record("exchange wait", TraceTrack::kLoop, s, t3, t4);
+        const auto& spans = exchange.bucket_spans();
+        for (size_t k = 0; k < spans.size(); ++k)
+          if (spans[k].end_ns > 0)
+            tr.Record("bucket", TraceTrack::kExchange, s, spans[k].begin_ns, spans[k].end_ns,
+                      static_cast<int>(k));
+      } else {
+        tr.Record("allreduce gradients", TraceTrack::kExchange, s, t3, t4);
+      }
+      tr.Record("optimizer", TraceTrack::kLoop, s, t4, t5);
+    }
     report.compute_ms = Ms(t0, t1) + Ms(t2, t3) + Ms(t4, t5);
     report.wait_ms = Ms(t1, t2);
     report.comm_ms = comm_ms;

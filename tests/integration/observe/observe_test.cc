@@ -13,6 +13,7 @@
 
 #include "dds_probe.h"
 #include "wla3/common/child_process.h"
+#include "wla3/testing/browser.h"
 #include "wla3/testing/process_cluster.h"
 #include "wla3/testing/support.h"
 
@@ -167,22 +168,11 @@ TEST_F(CoordinatorHttp, MetricsAndTheJsonApiDescribeTheRunningJob) {
 }
 
 TEST_F(CoordinatorHttp, DashboardInChromiumShowsTheJobItsStageAndALiveLossCurve) {
-  const std::string chromium = FindOnPath("chromium");
-  ASSERT_FALSE(chromium.empty()) << "headless Chromium is needed: apt-get install chromium";
   TempDir dir("observe-dash");
-  const std::vector<std::string> headless = {
-      "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run",
-      "--user-data-dir=" + dir.File("profile"), "--window-size=1400,1000",
-      // Enough virtual time for the page's first fetches and one refresh.
-      "--virtual-time-budget=6000"};
-  std::vector<std::string> args = headless;
-  args.push_back("--dump-dom");
-  args.push_back(base_ + "/");
-  ProcessOptions p = Command(chromium, args);
-  auto r = RunProcess(p, Deadline::InMillis(90000));
-  ASSERT_TRUE(r.ok()) << r.status().ToString();
-  ASSERT_EQ(r->exit_code, 0) << r->output;
-  const std::string& dom = r->output;
+  // The default virtual time is enough for the page's first fetches and one refresh.
+  auto dumped = DumpDom(base_ + "/", dir.File("profile"));
+  ASSERT_TRUE(dumped.ok()) << dumped.status().ToString();
+  const std::string& dom = *dumped;
   // The page chose the running job, listed it, and drew its stage's loss curve.
   EXPECT_NE(dom.find("data-job=\"job-1\""), std::string::npos) << dom;
   EXPECT_NE(dom.find("<td>watch-me</td>"), std::string::npos) << dom;
@@ -204,15 +194,59 @@ TEST_F(CoordinatorHttp, DashboardInChromiumShowsTheJobItsStageAndALiveLossCurve)
   const std::string kept = BinDir() + "/../test-artifacts";
   std::filesystem::create_directories(kept);
   const std::string png = kept + "/dashboard.png";
-  args = headless;
+  std::vector<std::string> args = HeadlessChromiumFlags(dir.File("profile"));
   args.push_back("--screenshot=" + png);
   args.push_back(base_ + "/");
-  r = RunProcess(Command(chromium, args), Deadline::InMillis(90000));
+  auto r = RunProcess(Command(FindOnPath("chromium"), args), Deadline::InMillis(90000));
   ASSERT_TRUE(r.ok() && r->exit_code == 0) << (r.ok() ? r->output : r.status().ToString());
   std::ifstream in(png, std::ios::binary);
   std::string head(8, '\0');
   in.read(head.data(), 8);
   EXPECT_EQ(head, "\x89PNG\r\n\x1a\n") << png;
+}
+
+// An eval job's rollout videos, as a user sees them: written by the eval stage on a
+// worker, listed and served by the coordinator, played by the dashboard in Chromium.
+TEST(DashboardVideos, TheEvalStagesRolloutVideosPlayInTheDashboard) {
+  ProcessCluster::Options o = ProcessCluster::WithWorkers(1);
+  o.coordinator_args = {"--http", "127.0.0.1:0"};
+  ProcessCluster cluster(o);
+  ASSERT_TRUE(cluster.Start().ok()) << cluster.Logs();
+  const std::string base = cluster.CoordinatorHttpUrl();
+  const std::string spec = cluster.dir() + "/eval.yaml";
+  std::ofstream(spec) << "version: 1\nname: videos\npipeline:\n  - stage: eval\n"
+                         "    options: {policy: zero, tasks: \"eraser,book\", settings: standard, "
+                         "episodes: 1, max_steps: 15, lockstep: true}\n";
+  RunResult r = cluster.Cli({"submit", spec, "--wait"});
+  ASSERT_EQ(r.exit_code, 0) << r.output << cluster.Logs();
+  auto [code, body] = Get(base, "/api/jobs/job-1/files?under=0-eval/videos");
+  ASSERT_EQ(code, 200) << body;
+  const json files = json::parse(body)["files"];
+  ASSERT_EQ(files.size(), 2u) << body;
+  EXPECT_EQ(files[0]["path"], "0-eval/videos/book_standard_1000.mp4");
+
+  TempDir dir("observe-videos");
+  BrowserOptions browser;
+  browser.virtual_time_ms = 8000;
+  auto dom = DumpDom(base + "/#job-1", dir.File("profile"), browser);
+  ASSERT_TRUE(dom.ok()) << dom.status().ToString();
+  for (const char* video :
+       {"0-eval/videos/book_standard_1000.mp4", "0-eval/videos/eraser_standard_1000.mp4"}) {
+    const size_t at = dom->find("data-video=\"" + std::string(video) + "\"");
+    ASSERT_NE(at, std::string::npos) << video << "\n" << *dom;
+    const std::string figure = dom->substr(at, dom->find("</figure>", at) - at);
+    EXPECT_EQ(figure.find("data-error"), std::string::npos) << figure;
+    const size_t d = figure.find("data-duration=\"");
+    ASSERT_NE(d, std::string::npos) << "the browser decoded no frame: " << figure;
+    // 15 control steps and a second on the outcome, at 30 frames per second.
+    EXPECT_NEAR(std::stod(figure.substr(d + 15)), (1 + 15 + 30) / 30.0, 0.1) << figure;
+  }
+  // The same file through `wla3 artifacts`, over DDS.
+  r = cluster.Cli({"artifacts", "job-1", "0-eval/videos/book_standard_1000.mp4", "--get", "--out",
+                   dir.File("got")});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(std::filesystem::file_size(dir.File("got/0-eval/videos/book_standard_1000.mp4")),
+            files[0]["size"].get<uintmax_t>());
 }
 
 TEST(PolicyHttp, MetricsCountObservationsChunksRefusalsAndLatency) {

@@ -11,6 +11,7 @@
 #include <set>
 
 #include "wla3/jobs/stage_schema.h"
+#include "wla3/testing/browser.h"
 #include "wla3/testing/recording_reporter.h"
 #include "wla3/testing/support.h"
 
@@ -200,6 +201,24 @@ TEST(EvalStage, RunsSeededEpisodesThroughTheDdsLoopAndWritesTheReport) {
   std::ifstream mf(dir.File("report.md"));
   const std::string md((std::istreambuf_iterator<char>(mf)), std::istreambuf_iterator<char>());
   EXPECT_NE(md.find("Fit: success rate (%) on the training seeds 0–0"), std::string::npos) << md;
+  // One rollout video per task x setting (option videos: 1), of the unseen seeds only,
+  // linked from the report, and one that the browser plays.
+  ASSERT_EQ(report["videos"].size(), 2u) << report["videos"].dump();
+  for (const auto& v : report["videos"]) {
+    EXPECT_EQ(v["seed"], 1000);
+    EXPECT_TRUE(std::filesystem::exists(dir.File(v["file"].get<std::string>()))) << v.dump();
+    EXPECT_NE(md.find("(" + v["file"].get<std::string>() + ")"), std::string::npos) << md;
+  }
+  EXPECT_EQ(report["videos"][0]["file"], "videos/eraser_standard_1000.mp4");
+  EXPECT_NE(md.find("Rollout videos"), std::string::npos) << md;
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.File("videos")),
+                          std::filesystem::directory_iterator()),
+            2);  // no fit episode, nothing half-written
+  auto duration = testing::VideoDurationInChromium(dir.File("videos/eraser_standard_1000.mp4"),
+                                                   dir.File("web"));
+  ASSERT_TRUE(duration.ok()) << duration.status().ToString();
+  // 20 control steps and a second on the outcome, at 30 frames per second.
+  EXPECT_NEAR(*duration, (1 + 20 + 30) / 30.0, 0.1);
   EXPECT_EQ(reporter.last_step, 6);
   EXPECT_EQ(reporter.last_total, 6);
   bool table_logged = false;

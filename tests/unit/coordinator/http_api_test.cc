@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <httplib.h>
 
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -89,6 +91,44 @@ TEST_F(HttpApiTest, ServesWhatTheCliSeesAndNamesWhatIsWrongWithARequest) {
     EXPECT_EQ(bad_code, 400) << bad;
     EXPECT_EQ(body["error"], "invalid_argument") << bad;
   }
+}
+
+TEST_F(HttpApiTest, ServesAJobsFilesTypedForTheBrowserAndNothingOutsideItsFolder) {
+  auto job = cluster_->Submit("version: 1\nname: gate\npipeline:\n  - stage: doctor\n");
+  ASSERT_TRUE(job.ok());
+  const std::string stage = dir_.File("art/" + *job + "/0-doctor");
+  std::filesystem::create_directories(stage + "/videos");
+  std::string video(5000, '\0');
+  for (size_t i = 0; i < video.size(); ++i) video[i] = static_cast<char>(i % 251);
+  std::ofstream(stage + "/videos/book_standard_1000.mp4", std::ios::binary) << video;
+  std::ofstream(dir_.File("art/outside.txt")) << "not the job's";
+
+  auto [code, listing] = GetJson("/api/jobs/" + *job + "/files?under=0-doctor/videos");
+  ASSERT_EQ(code, 200);
+  ASSERT_EQ(listing["files"].size(), 1u);
+  EXPECT_EQ(listing["files"][0]["path"], "0-doctor/videos/book_standard_1000.mp4");
+  EXPECT_EQ(listing["files"][0]["size"], 5000);
+  httplib::Client c("127.0.0.1", server_.port());
+  auto r = c.Get(("/api/jobs/" + *job + "/files/0-doctor/videos/book_standard_1000.mp4").c_str());
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(r->get_header_value("Content-Type"), "video/mp4");
+  EXPECT_TRUE(r->body == video);
+  // A browser seeking in a video asks for a byte range.
+  auto part = c.Get(("/api/jobs/" + *job + "/files/0-doctor/videos/book_standard_1000.mp4").c_str(),
+                    {{"Range", "bytes=100-199"}});
+  ASSERT_TRUE(part);
+  EXPECT_EQ(part->status, 206);
+  EXPECT_TRUE(part->body == video.substr(100, 100));
+  for (const std::string bad :
+       {"/files/../outside.txt", "/files/0-doctor/%2E%2E/%2E%2E/outside.txt",
+        "/files/0-doctor/videos/nothing.mp4", "/files?under=../.."}) {
+    auto [bad_code, body] = GetJson("/api/jobs/" + *job + bad);
+    EXPECT_TRUE(bad_code == 400 || bad_code == 404) << bad << " " << bad_code;
+    EXPECT_TRUE(body.contains("message")) << bad;
+  }
+  auto [none_code, none] = GetJson("/api/jobs/job-404/files");
+  EXPECT_EQ(none_code, 404);
 }
 
 TEST_F(HttpApiTest, MetricsCountJobsWorkersAndRequests) {

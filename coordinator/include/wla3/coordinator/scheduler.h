@@ -102,6 +102,11 @@ class Scheduler {
   // The counts and live stage figures behind /metrics. Errors: the store's.
   Expected<SchedulerMetrics> MetricsSnapshot();
 
+  // The absolute path of the file `relative` in job `job_id`'s artifact folder
+  // (artifact_files.h; the HTTP API's file route). Errors: NotFound (no such job or
+  // file), InvalidArgument (a path refused there).
+  Expected<std::string> ArtifactFilePath(const std::string& job_id, const std::string& relative);
+
  private:
   struct Running {
     AttemptRecord rec;
@@ -136,6 +141,11 @@ class Scheduler {
   jobs::ControlReplyMsg Workers(const jobs::ControlRequestMsg& r);
   // A job's metric history per stage (docs/cli.md `wla3 metrics`).
   jobs::ControlReplyMsg Metrics(const jobs::ControlRequestMsg& r);
+  // A job's artifact files and their bytes (jobs/artifact_transfer.h; scheduler_files.cc).
+  jobs::ControlReplyMsg Files(const jobs::ControlRequestMsg& r);
+  jobs::ControlReplyMsg Fetch(const jobs::ControlRequestMsg& r);
+  // <artifact_dir>/<job_id> of a job the store knows. Errors: NotFound.
+  Expected<std::string> JobDir(const std::string& job_id);
 
   // All below: mu_ held.
   void TickLocked(int64_t now);

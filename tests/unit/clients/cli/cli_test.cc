@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -329,6 +330,40 @@ TEST_F(CliTest, MetricsShowsTheHistoryAsATableCsvOrJson) {
       << err_.str();
   EXPECT_EQ(cli.Metrics("job-1", "4", false, 1000), kExitRefused);
   EXPECT_EQ(cli.Metrics("job-9", "", false, 1000), kExitRefused);
+}
+
+TEST_F(CliTest, ArtifactsListsAndDownloadsAJobsFilesInChunksWithoutItsFilesystem) {
+  Cli cli(cluster_->client(), {}, out_, err_);
+  ASSERT_EQ(cli.Submit(WriteSpec("version: 1\nname: a\npipeline:\n  - stage: doctor\n")), kExitOk);
+  gate_->Release();
+  ASSERT_TRUE(cluster_->WaitForJobState("job-1", "succeeded", Deadline::InMillis(5000)));
+  // What a stage wrote: a video bigger than one fetch, and a small report.
+  const std::string stage = dir_.File("art/job-1/0-doctor");
+  std::filesystem::create_directories(stage + "/videos");
+  std::string video(3 * 256 * 1024 + 17, '\0');
+  for (size_t i = 0; i < video.size(); ++i) video[i] = static_cast<char>((i * 7919) >> 3);
+  std::ofstream(stage + "/videos/book_standard_1000.mp4", std::ios::binary) << video;
+  std::ofstream(stage + "/report.md") << "| task |\n";
+  out_.str("");
+  ASSERT_EQ(cli.Artifacts("job-1", "", /*get=*/false, ""), kExitOk) << err_.str();
+  EXPECT_NE(out_.str().find("0-doctor/videos/book_standard_1000.mp4  768.0 KiB"), std::string::npos)
+      << out_.str();
+  EXPECT_NE(out_.str().find("0-doctor/report.md"), std::string::npos) << out_.str();
+  out_.str("");
+  const std::string dl = dir_.File("dl");
+  ASSERT_EQ(cli.Artifacts("job-1", "0-doctor/videos", /*get=*/true, dl), kExitOk) << err_.str();
+  std::ifstream in(dl + "/0-doctor/videos/book_standard_1000.mp4", std::ios::binary);
+  const std::string got((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(got.size(), video.size());
+  EXPECT_TRUE(got == video);
+  EXPECT_NE(out_.str().find("1 files, 768.0 KiB"), std::string::npos) << out_.str();
+  EXPECT_FALSE(std::filesystem::exists(dl + "/0-doctor/report.md"));  // not under the path
+  // Paths out of the job's folder, and nothing there, are refused with the reason.
+  err_.str("");
+  EXPECT_EQ(cli.Artifacts("job-1", "../../etc", true, dl), kExitRefused);
+  EXPECT_NE(err_.str().find("'..' component"), std::string::npos) << err_.str();
+  EXPECT_EQ(cli.Artifacts("job-1", "0-doctor/none", false, ""), kExitRefused);
+  EXPECT_EQ(cli.Artifacts("job-7", "", false, ""), kExitRefused);
 }
 
 TEST_F(CliTest, PlotDrawsEachStagesHistoryAsAPngWithGnuplot) {

@@ -8,7 +8,7 @@ wla3_unit_test(g1sim_action_queue_test
 wla3_unit_test(g1sim_robot_loop_test
   SOURCES robot_loop_test.cc
   LIBS wla3_g1sim_robot)
-find_package(OpenCV 4 REQUIRED COMPONENTS core videoio)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 wla3_unit_test(g1sim_video_test
   SOURCES video_test.cc
   LIBS wla3_g1sim ${OpenCV_LIBS})

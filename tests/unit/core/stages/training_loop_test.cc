@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -407,6 +408,82 @@ TEST(TrainingLoopOverlap, GivesTheSameBitsAsExchangingAfterBackward) {
           EXPECT_EQ(off[0][s].ema, on[r][s].ema) << "step " << s;
           EXPECT_EQ(off[0][s].param_hash, on[r][s].param_hash) << "step " << s;
         }
+      }
+    }
+  }
+}
+
+// The timeline (TrainingLoopOptions::trace): per rank and step, forward, loss sync,
+// backward, the wait for the exchange and the optimiser in order on the loop's track,
+// and each bucket's exchange on its own track within the step's exchange window; written
+// as Chrome trace events.
+TEST(TrainingLoopTrace, RecordsEveryPhaseAndBucketOfTheTracedStepsAsChromeTraceEvents) {
+  constexpr int kWorld = 2;
+  RegressOptions ro{.seed = 5, .hidden = 16, .dataset_size = 512, .global_batch = 24};
+  const size_t buckets = (RegressModel(ro).arena().size() + 39) / 40;
+  ASSERT_GE(buckets, 10u);
+  collective::InprocHub hub({.chunk_floats = 64, .depth = 4});
+  std::vector<std::unique_ptr<StepTrace>> traces;
+  for (int r = 0; r < kWorld; ++r) traces.push_back(std::make_unique<StepTrace>(1, 3));
+  std::vector<std::thread> threads;
+  std::vector<Status> st(kWorld);
+  for (int r = 0; r < kWorld; ++r) {
+    threads.emplace_back([&, r] {
+      TrainingLoopOptions o =
+          OverlapOptions(kWorld, 6, ExchangeOverlap::kOn, collective::AllreduceAlgorithm::kRing);
+      o.trace = traces[r].get();
+      auto transport = hub.Join(kJob, static_cast<uint16_t>(r));
+      RegressModel model(ro);
+      TrainingLoop loop(&model, transport.get(), o);
+      st[r] = loop.Run(nullptr, nullptr).status();
+    });
+  }
+  for (auto& t : threads) t.join();
+  testing::TempDir dir;
+  for (int r = 0; r < kWorld; ++r) {
+    ASSERT_TRUE(st[r].ok()) << st[r].ToString();
+    // Steps 1..3 only: five phases and every bucket each.
+    EXPECT_EQ(traces[r]->size(), 3 * (5 + buckets)) << "rank " << r;
+    const std::string path = dir.File("trace-" + std::to_string(r) + ".json");
+    ASSERT_TRUE(traces[r]->Write(path, r).ok());
+    std::ifstream in(path);
+    const nlohmann::json t = nlohmann::json::parse(in);
+    std::map<int64_t, std::map<std::string, std::pair<double, double>>> loop_spans;
+    std::map<int64_t, std::vector<std::pair<double, double>>> bucket_spans;
+    int names = 0;
+    for (const auto& e : t["traceEvents"]) {
+      EXPECT_EQ(e["pid"], r);
+      if (e["ph"] == "M") {
+        ++names;
+        continue;
+      }
+      ASSERT_EQ(e["ph"], "X");
+      const double b = e["ts"].get<double>(), d = e["dur"].get<double>();
+      EXPECT_GE(d, 0.0);
+      const int64_t step = e["args"]["step"].get<int64_t>();
+      EXPECT_TRUE(step >= 1 && step <= 3) << step;
+      if (e["tid"] == 0) {
+        loop_spans[step][e["name"].get<std::string>()] = {b, b + d};
+      } else {
+        EXPECT_EQ(e["tid"], 1);
+        EXPECT_EQ(e["name"].get<std::string>().rfind("bucket ", 0), 0u) << e.dump();
+        bucket_spans[step].push_back({b, b + d});
+      }
+    }
+    EXPECT_EQ(names, 3);  // the process and its two tracks
+    ASSERT_EQ(loop_spans.size(), 3u);
+    for (auto& [step, phases] : loop_spans) {
+      const char* order[] = {"forward", "loss sync", "backward", "exchange wait", "optimizer"};
+      for (size_t i = 0; i < 5; ++i) ASSERT_TRUE(phases.count(order[i])) << order[i];
+      for (size_t i = 0; i + 1 < 5; ++i)
+        EXPECT_LE(phases[order[i]].second, phases[order[i + 1]].first + 1e-3)
+            << order[i] << " before " << order[i + 1] << " at step " << step;
+      // Every bucket is exchanged after the exchange started (the loss sync ended) and
+      // before the loop stopped waiting for it.
+      ASSERT_EQ(bucket_spans[step].size(), buckets);
+      for (const auto& [b, e] : bucket_spans[step]) {
+        EXPECT_GE(b + 1e-3, phases["loss sync"].second);
+        EXPECT_LE(e, phases["exchange wait"].second + 1e-3);
       }
     }
   }

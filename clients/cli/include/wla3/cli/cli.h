@@ -88,6 +88,13 @@ class Cli {
   // per stage; exit 4 when no stage could be drawn.
   int Plot(const std::string& job_id, const std::string& stage, const std::string& out_dir,
            int limit);
+  // A job's artifact files over the control plane, from any host: without `get`, the
+  // files under `under` (a path relative to the job's folder, e.g. "6-eval/videos"; empty:
+  // all) with their sizes; with `get`, each of them downloaded to <out_dir>/<its path>
+  // in bounded chunks (a file that changes size meanwhile is refused, exit 4). Exit 4
+  // when nothing matches `under` or the path is refused (outside the job's folder).
+  int Artifacts(const std::string& job_id, const std::string& under, bool get,
+                const std::string& out_dir);
 
  private:
   // The kOpMetrics reply (JSON text) with its "stages" filtered to `stage` (as Metrics

@@ -1,10 +1,11 @@
 // Headless rendering of the simulator's cameras (OSMesa, software OpenGL).
 //
 // Cameras: "head" (primary, on the 2-joint head), "hand_left", "hand_right" (wrist
-// cameras). RGB is row-major top row first, 3 bytes per pixel; depth is metric
-// distance along the optical axis in millimetres (uint16, 0 = nothing within range).
-// Which geoms show depends on the data family: g1 shows the robot, human shows a
-// human hand and forearm in place of the robot, umi shows a hand-held gripper.
+// cameras), and kOverviewCamera (scene.h: third-person, for videos only). RGB is
+// row-major top row first, 3 bytes per pixel; depth is metric distance along the
+// optical axis in millimetres (uint16, 0 = nothing within range). Which geoms show
+// depends on the data family: g1 shows the robot, human shows a human hand and forearm
+// in place of the robot, umi shows a hand-held gripper.
 //
 // One Renderer draws one Sim's model; it owns an OSMesa context that it makes current
 // on each call, so use it from one thread at a time.

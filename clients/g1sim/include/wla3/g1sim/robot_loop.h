@@ -26,6 +26,7 @@
 #include "wla3/common/status.h"
 #include "wla3/g1sim/action_queue.h"
 #include "wla3/g1sim/renderer.h"
+#include "wla3/g1sim/rollout_video.h"
 #include "wla3/g1sim/task.h"
 
 namespace wla3::dds {
@@ -89,6 +90,13 @@ struct RobotOptions {
   bool lockstep = false;
   int lockstep_latency = 1;
   RenderOptions render;  // cameras of the observations. Default: 64×64 with depth
+  // Rollout videos (rollout_video.h): with video_dir set, the first video_episodes
+  // episodes of each task × setting are also written there as
+  // <task>_<setting>_<seed>.mp4. The episodes run exactly as they would without.
+  // Default: none; 1 per task × setting once video_dir is set.
+  std::string video_dir;
+  int video_episodes = 1;
+  RolloutVideoOptions video;
   Status Validate() const;
 };
 
@@ -130,7 +138,11 @@ struct RobotEpisode {
   // Hash64 of the robot's native state (bytes of the doubles) when the episode ended: two
   // runs that executed the same actions report the same value.
   uint64_t state_hash = 0;
+  std::string video;  // the rollout video's file name in video_dir; empty: none
 };
+
+// The file name of an episode's rollout video: "<task>_<setting>_<seed>.mp4".
+std::string RolloutVideoName(Task task, Setting setting, uint64_t seed);
 
 struct RobotReport {
   std::vector<RobotEpisode> episodes;

@@ -90,8 +90,12 @@ struct ModelOptions {
   Status Validate() const;
 };
 
+// A fixed third-person camera of every scene, in front of the table, for rollout videos
+// (rollout_video.h). The policy never sees it: observations come from CameraNames().
+inline constexpr const char* kOverviewCamera = "overview";
+
 // The MJCF text of the scene: G1 robot, room, table, shelf, bookshelf, bin, the task
-// object, lights and textures.
+// object, lights and textures, and the cameras (the robot's and kOverviewCamera).
 std::string BuildMjcf(const SceneSpec& scene, const ModelOptions& options);
 
 }  // namespace wla3::g1sim

@@ -77,6 +77,12 @@ class OverlappedAllreduce {
   // Of the last exchange: time the exchange thread spent inside RunBucket (sending,
   // receiving, summing, and waiting for peers). Unit: ms.
   double busy_ms() const { return busy_ms_; }
+  // Of the last exchange, per bucket k: when its RunBucket began and ended
+  // (MonotonicNanos); {0, 0} for a bucket not run. Valid after Finish returned.
+  struct BucketSpan {
+    int64_t begin_ns = 0, end_ns = 0;
+  };
+  const std::vector<BucketSpan>& bucket_spans() const { return spans_; }
 
  private:
   void ThreadMain();
@@ -99,6 +105,7 @@ class OverlappedAllreduce {
   uint64_t step_ = 0;
   std::vector<size_t> remaining_;  // per bucket: floats not yet final
   size_t completed_ = 0;           // buckets reduced so far in this exchange
+  std::vector<BucketSpan> spans_;  // per bucket, of this exchange
   Status status_;
   double busy_ms_ = 0;
 };

@@ -1,4 +1,6 @@
 // A read-only HTTP endpoint: GET (and HEAD) routes answered on a bounded pool of threads.
+// A 200 answer to a request with a Range header is sent as 206 with those byte ranges of
+// the body (how browsers fetch and seek in videos).
 // Everything else is refused (405), and requests are bounded in size and time, so that a
 // hostile or stalled client cannot hold the process.
 //

@@ -15,6 +15,9 @@
 //   <artifact_dir>/report.md     the Markdown table (rows: tasks, columns: settings)
 //   <artifact_dir>/report.png    a bar chart: success per task and the macro-average,
 //                                one bar per setting (colours in report.md)
+//   <artifact_dir>/videos/       rollout videos (option videos: the first N unseen-seed
+//                                episodes of each cell; H.264 MP4 that browsers play),
+//                                listed in report.json "videos" and linked from report.md
 // With fit_episodes > 0 each task also runs that many standard-setting episodes on the
 // training seeds fit_seed.. ("fit" cells, shared round-robin after the others); report.json
 // holds them under "fit" and report.md as a second table, so that fit (training seeds)
@@ -53,6 +56,7 @@ struct EvalEpisode {
   // How near a hand came to the object's centre before the first grasp, in metres
   // (RobotEpisode::reach_error_m); -1 when not reported.
   double reach_m = -1;
+  std::string video = {};  // its rollout video's file name in <artifact_dir>/videos; empty: none
 };
 
 // Per-task, per-setting and macro success rates in [0, 1] from episodes of any ranks.
@@ -77,7 +81,8 @@ std::string EvalMarkdown(const EvalSummary& s);
 // (bounded to 60 s).
 Status WriteEvalChart(const EvalSummary& s, const std::string& path);
 // Parses one "episode robot .. task T setting S seed K success B steps N reason R
-// [grasp_step G] [reach_m D]" line printed by wla3-g1sim run. False when the line is not one.
+// [grasp_step G] [reach_m D] [video FILE]" line printed by wla3-g1sim run. False when the
+// line is not one.
 bool ParseEpisodeLine(const std::string& line, EvalEpisode* e);
 // The chunks a policy service refused (its output checks), from the "wla3-policy
 // stopped: ... rejected N ..." line it prints on exit; -1 without that line.

@@ -61,14 +61,17 @@ struct StageTrainingResult {
 // Runs TrainingLoop over a stage transport with the loop options read from the stage
 // options learning_rate, weight_decay, ema_rho (when present), lr_schedule with
 // warmup_steps and min_learning_rate (when present; else a constant rate), hash_every,
-// timeout_ms, lease_ms and min_world; checkpoints every checkpoint interval and at the
-// end. Each step's rate is the progress metric "lr".
-// Errors (besides the loop's): InvalidArgument (resume step at or past total_steps;
-// neither arena nor save set), the checkpoint's own (NotFound, Corruption,
-// FailedPrecondition for another model), with "<name> resume" or "<name> checkpoint"
-// in front.
+// timeout_ms, lease_ms and min_world, and trace with trace_steps (rank-<r>/trace.json);
+// checkpoints every checkpoint interval and at the end. Each step's rate is the progress metric
+// "lr". Errors (besides the loop's): InvalidArgument (resume step at or past total_steps; neither
+// arena nor save set), the checkpoint's own (NotFound, Corruption, FailedPrecondition for another
+// model), with "<name> resume" or "<name> checkpoint" in front.
 Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelModel* model,
                                                const StageTraining& t, int64_t global_batch);
+
+// Writes `trace` to the attempt's rank-<r>/trace.json and logs where (or why not: a
+// trace that cannot be written costs the trace, not the stage).
+void WriteTrace(StageContext& ctx, const StepTrace& trace, const std::string& stage);
 
 // "null" for NaN / Inf (a branch without targets), else the number.
 std::string JsonValue(double v);

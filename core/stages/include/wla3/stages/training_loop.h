@@ -56,6 +56,7 @@
 #include "wla3/common/status.h"
 #include "wla3/nn/optimizer.h"
 #include "wla3/nn/parameter_arena.h"
+#include "wla3/stages/step_trace.h"
 
 namespace wla3::stages {
 
@@ -158,6 +159,10 @@ struct TrainingLoopOptions {
   // since step 0 has updated the parameters. Counted within one Run (a resumed attempt
   // starts at 0). 0: the first skipped step fails. REQUIRES: >= 0. Default: 10.
   int64_t max_skipped_steps = 10;
+  // Timeline of the steps it wants (step_trace.h): forward, loss sync, backward, the
+  // gradient exchange (each bucket with overlap) and the optimiser. Not owned; must
+  // outlive Run. Default: none.
+  StepTrace* trace = nullptr;
   // Fault injection for tests: NaN into this member's local gradient at steps
   // [inject_nan_step, inject_nan_step + inject_nan_count).
   int64_t inject_nan_step = -1;
