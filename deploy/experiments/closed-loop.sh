@@ -10,6 +10,9 @@
 #                                                     robot demos, 5 % of them, 5 % + human
 #   SHARED=... closed-loop.sh post-steps OUT          the recipe's gpm_post schedule
 #                                                     length, from one gpm_mid
+#   SHARED=... closed-loop.sh settings-data OUT       the recipe plus demos recorded in
+#                                                     the spatial, illumination and
+#                                                     background settings
 #
 # What the variants share (record -> wlam -> annotate -> lacwm, policy.sh's first four
 # stages and data) is one job, unless SHARED names the OUT of a policy.sh run: then its
@@ -29,6 +32,11 @@
 #   post-steps: gpm_post (cosine) of POST_STEPS_LIST steps each from the SHARED run's
 #     gpm_mid, the main run's own gpm_post beside them, evaluated on POST_SETTINGS
 #     (standard); needs SHARED.
+#   settings-data: one job records g1 demos in the spatial, illumination and background
+#     settings (SETTINGS_WHOLE whole and SETTINGS_PARTIAL partial ones per task and
+#     setting, seeds 0.., never the eval's 1000.. nor the validation's 500..), then the
+#     recipe's gpm_mid -> gpm_post -> eval on those and the SHARED run's demos together;
+#     the SHARED run's main job is the row without them. Needs SHARED.
 # Every eval is lockstep on unseen seeds 1000.. for every setting (EVAL_EPISODES per task x
 # setting; the headline macro averages spatial, illumination and background, as the
 # paper does), after choosing among gpm_post's checkpoints on validation seeds 500.. as
@@ -37,19 +45,19 @@
 #
 # Knobs (environment): DEMOS (40), PARTIAL (80), OTHER (3), MID_STEPS (6000), POST_STEPS
 # (3000), POST_STEPS_LIST ("6000 9000"), POST_SETTINGS (standard), EVAL_EPISODES (10),
-# FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS
-# ("1 2"; scaling and alignment use the first), VARIANT (scaling: baseline, the recipe),
-# ALIGN_VARIANT (full), HUMAN_ERASER (40), KEYPOINTS (16), LOCATE (1), LOCKSTEP (1),
-# SHARED (""), DRY_RUN (1: write and validate every spec, submit nothing). Binaries:
+# FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS ("1 2"; the other modes use
+# the first), VARIANT (scaling: baseline, the recipe), ALIGN_VARIANT (full), HUMAN_ERASER
+# (40), SETTINGS_WHOLE (4), SETTINGS_PARTIAL (24), KEYPOINTS (16), LOCATE (1), LOCKSTEP
+# (1), SHARED (""), DRY_RUN (1: write and validate every spec, submit nothing). Binaries:
 # WLA3_BIN_DIR (default build/bin).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/../.." && pwd)
-usage="usage: closed-loop.sh ablation|scaling|alignment|post-steps OUT"
+usage="usage: closed-loop.sh ablation|scaling|alignment|post-steps|settings-data OUT"
 mode=${1:?$usage}
 out=$(realpath -m "${2:?$usage}")
-case "$mode" in ablation | scaling | alignment | post-steps) ;; *) echo "$usage" >&2; exit 2 ;; esac
-[[ $mode != post-steps || -n ${SHARED:-} ]] ||
-  { echo "closed-loop.sh: post-steps trains from a policy.sh run's gpm_mid: set SHARED=OUT" >&2; exit 2; }
+case "$mode" in ablation | scaling | alignment | post-steps | settings-data) ;; *) echo "$usage" >&2; exit 2 ;; esac
+[[ ($mode != post-steps && $mode != settings-data) || -n ${SHARED:-} ]] ||
+  { echo "closed-loop.sh: $mode builds on a policy.sh run: set SHARED=OUT" >&2; exit 2; }
 bin=${WLA3_BIN_DIR:-$repo/build/bin}
 for b in wla3 wla3-coordinator wla3-worker wla3-policy wla3-g1sim; do
   [[ -x "$bin/$b" ]] || { echo "closed-loop.sh: $bin/$b is missing: cmake --build --preset dev" >&2; exit 1; }
@@ -245,6 +253,25 @@ SPEC
       a=$(run_job "post-$n")
       rows+=("post-$n|$seed|baseline|$base/4-gpm_mid,$a/0-gpm_post,$a/1-eval|$all_data")
     done ;;
+  settings-data)
+    seed=$shared_seed
+    rows+=("standard-only|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
+    { spec_head settings-record "$seed"
+      cat <<SPEC
+  - stage: record
+    world_size: {min: 1, max: 2}
+    max_attempts: 3
+    options: {families: g1, tasks: all, settings: "spatial,illumination,background", episodes: ${SETTINGS_WHOLE:-4}, partial_episodes: "g1=${SETTINGS_PARTIAL:-24}", image_size: 64}
+SPEC
+    } >"$out/specs/settings-record.yaml"
+    r=$(run_job settings-record)
+    extra=$r/0-record
+    d=$(subset with-settings everything)
+    variant=baseline mid_families=g1=1
+    { spec_head "settings-data" "$seed"; policy_stages "$d" all "$eval_episodes" "$fit_episodes" 0; } \
+      >"$out/specs/with-settings.yaml"
+    a=$(run_job with-settings)
+    rows+=("with-settings|$seed|baseline|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$d") ;;
 esac
 [[ $dry == 1 ]] && { echo "closed-loop.sh: every spec of $mode is valid (DRY_RUN; nothing submitted)"; exit 0; }
 
