@@ -176,6 +176,14 @@ run_variant() {
   run_job "$name"
 }
 
+# run_post NAME SEED INIT DATA SETTINGS: one job of gpm_post from the checkpoint INIT on
+# DATA and the eval of its checkpoints on SETTINGS (post_eval_stages).
+run_post() {
+  { spec_head "$mode-$1" "$2"; post_eval_stages "$3" "$4" "$5" "$eval_episodes" "$fit_episodes" 0; } \
+    >"$out/specs/$1.yaml"
+  run_job "$1"
+}
+
 # name|seed|variant|artifact folder|mid-training episodes folder
 rows=()
 case "$mode" in
@@ -235,10 +243,7 @@ SPEC
       post_families=g1=1
       [[ $v == robot_5pct_human ]] && post_families=g1=3,human=1
       eval_tasks=eraser
-      { spec_head "alignment-$v" "$seed"
-        post_eval_stages "$mid_ckpt" "$d" all "$eval_episodes" "$fit_episodes" 0
-      } >"$out/specs/$v.yaml"
-      a=$(run_job "$v")
+      a=$(run_post "$v" "$seed" "$mid_ckpt" "$d" all)
       rows+=("$v|$seed|$variant|$m/0-gpm_mid,$a/0-gpm_post,$a/1-eval|$d")
     done ;;
   post-steps)
@@ -246,11 +251,8 @@ SPEC
     rows+=("post-$post_steps|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
     for n in ${POST_STEPS_LIST:-6000 9000}; do
       post_steps=$n
-      { spec_head "post-steps-$n" "$seed"
-        post_eval_stages "$base/4-gpm_mid/gpm_mid.ckpt" "$all_data" "${POST_SETTINGS:-standard}" \
-          "$eval_episodes" "$fit_episodes" 0
-      } >"$out/specs/post-$n.yaml"
-      a=$(run_job "post-$n")
+      a=$(run_post "post-$n" "$seed" "$base/4-gpm_mid/gpm_mid.ckpt" "$all_data" \
+        "${POST_SETTINGS:-standard}")
       rows+=("post-$n|$seed|baseline|$base/4-gpm_mid,$a/0-gpm_post,$a/1-eval|$all_data")
     done ;;
   settings-data)
