@@ -8,8 +8,10 @@
 #   lacwm     LAC-WM pre-training                    -> 4-lacwm/lacwm.ckpt
 #   gpm_mid   GPM mid-training on the g1 demos, variant baseline (VLM + flow-matching
 #             expert; see below) with the keypoint stem (16 spatial-softmax keypoints
-#             per camera)                            -> 5-gpm_mid/gpm_mid.ckpt
-#   gpm_post  GPM post-training on the g1 demos      -> 6-gpm_post/gpm_post.ckpt
+#             per camera) and the object-localisation head -> 5-gpm_mid/gpm_mid.ckpt
+#   gpm_post  GPM post-training on the g1 demos, 6 000 steps (longer post-training
+#             generalised better: docs/results.md "Longer post-training")
+#                                                    -> 6-gpm_post/gpm_post.ckpt
 #   eval      the policy drives the simulated G1 (64 px cameras, resized by the policy
 #             service) over DDS on seeds from 1000 (never trained on), 10 per task and
 #             setting, and on training seeds 0..2 for the fit -> 7-eval/report.{md,json,png};
@@ -82,6 +84,7 @@ pipeline:
       lr_schedule: cosine
       warmup_steps: 300
       family_weights: g1=1
+      locate_object: true
   - stage: gpm_post
     world_size: {min: 1, max: 2}
     max_attempts: 3
@@ -90,11 +93,11 @@ pipeline:
       data: ../0-record
       annotations: ../2-annotate
       test_seed_mod: 10
-      steps: 2000
+      steps: 6000
       global_batch: 32
-      learning_rate: 0.0003
+      learning_rate: 0.0005
       lr_schedule: cosine
-      warmup_steps: 100
+      warmup_steps: 200
       family_weights: g1=1
   - stage: eval
     world_size: {min: 1, max: 2}

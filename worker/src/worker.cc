@@ -2,10 +2,13 @@
 
 #include <unistd.h>
 
+#include <optional>
+
 #include <nlohmann/json.hpp>
 
 #include "wla3/common/check.h"
 #include "wla3/common/log.h"
+#include "wla3/stages/metrics_log.h"
 
 namespace wla3::worker {
 namespace {
@@ -238,6 +241,18 @@ void Worker::RunAttempt(jobs::AssignmentMsg a, std::shared_ptr<stages::Cancellat
       ctx.attempt.resume_step = a.resume_step;
       ctx.options = std::move(*options);
       ctx.reporter = &reporter;
+      // Every stage leaves a metric history (metrics.jsonl); for those that write none
+      // of their own, rank 0's progress reports are it.
+      std::optional<stages::ProgressHistoryReporter> history;
+      if (a.rank == 0 && !schema->writes_metrics_history) {
+        auto log = stages::MetricsLog::Open(a.artifact_dir + "/metrics.jsonl", a.resume_step, 1);
+        if (log.ok()) {
+          history.emplace(&reporter, std::move(*log));
+          ctx.reporter = &*history;
+        } else {
+          reporter.Log(log.status().ToString() + "; no metric history is written");
+        }
+      }
       ctx.cancel = cancel.get();
       ctx.echo = [this](const jobs::EchoRequestMsg& r, Deadline d) {
         return transport_->Echo(r, d);

@@ -635,6 +635,10 @@ std::vector<StageSchema> MakeSchemas() {
   AddEvalSchema(&all);
   AddRecordSchema(&all);
   AddRegressSchema(&all);
+  // The training stages write their per-step history (metrics_every), the eval one row
+  // per episode; the worker keeps the others' progress reports instead.
+  for (StageSchema& s : all)
+    s.writes_metrics_history = s.Find("metrics_every") != nullptr || s.kind == "eval";
   return all;
 }
 

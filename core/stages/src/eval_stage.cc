@@ -14,6 +14,7 @@
 #include "eval_runner.h"
 #include "g1_catalogue.h"
 #include "wla3/common/check.h"
+#include "wla3/stages/metrics_log.h"
 
 namespace wla3::stages {
 namespace {
@@ -282,6 +283,25 @@ std::string VideosMarkdown(const json& videos, const EvalSummary& s) {
   return m.str();
 }
 
+// metrics.jsonl of the eval: {step, task, setting, seed, fit, success, steps, reason,
+// grasp_step, reach_m} per episode, `unseen` first.
+Status WriteEpisodeHistory(const std::string& path, const std::vector<EvalEpisode>& unseen,
+                           const std::vector<EvalEpisode>& fit) {
+  WLA3_ASSIGN_OR_RETURN(MetricsLog log, MetricsLog::Open(path, 0, 1));
+  int64_t step = 0;
+  for (const std::vector<EvalEpisode>* part : {&unseen, &fit}) {
+    for (const EvalEpisode& e : *part) {
+      nlohmann::ordered_json row = {
+          {"task", e.task},     {"setting", e.setting},       {"seed", e.seed},
+          {"fit", e.fit},       {"success", e.success},       {"steps", e.steps},
+          {"reason", e.reason}, {"grasp_step", e.grasp_step}, {"reach_m", e.reach_m}};
+      ++step;
+      WLA3_RETURN_IF_ERROR(log.Append(step, row, false));
+    }
+  }
+  return Status::Ok();
+}
+
 // Seeds [first, first + n) as "a–b".
 std::string SeedRange(uint64_t first, int n) {
   return std::to_string(first) + "–" + std::to_string(first + static_cast<uint64_t>(n) - 1);
@@ -456,6 +476,9 @@ class EvalStage final : public Stage {
     WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/report.json", report.dump(1)));
     WLA3_RETURN_IF_ERROR(WriteFileAtomic(
         dir + "/report.md", md + legend.str() + fit_md + VideosMarkdown(report["videos"], s)));
+    // The stage's metric history: one row per episode, the unseen seeds then the fit.
+    if (Status h = WriteEpisodeHistory(dir + "/metrics.jsonl", unseen, fit); !h.ok())
+      ctx.reporter->Log("eval: " + h.ToString() + "; no metric history is written");
     // The chart is a picture of report.json: without it the evaluation still stands.
     if (Status chart = WriteEvalChart(s, dir + "/report.png"); !chart.ok())
       ctx.reporter->Log("eval: report.png not drawn: " + chart.message());

@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <vector>
 
+#include "wla3/common/clock.h"
+
 namespace wla3::stages {
 
 Expected<MetricsLog> MetricsLog::Open(const std::string& path, int64_t resume_step, int64_t every) {
@@ -60,6 +62,21 @@ Status MetricsLog::Append(int64_t step, const nlohmann::ordered_json& row, bool 
   if (!*out_)
     return Status::IoError("metrics log " + path_ + ": cannot write: " + std::strerror(errno));
   return Status::Ok();
+}
+
+ProgressHistoryReporter::ProgressHistoryReporter(Reporter* inner, MetricsLog log)
+    : inner_(inner), log_(std::move(log)) {}
+
+void ProgressHistoryReporter::Progress(int64_t step, int64_t total, const Metrics& metrics) {
+  inner_->Progress(step, total, metrics);
+  if (!log_ || step <= last_step_) return;
+  last_step_ = step;
+  nlohmann::ordered_json row = {{"time_ms", WallMillis()}, {"total", total}};
+  for (const auto& [name, value] : metrics) row[name] = value;  // NaN is written as null
+  if (Status s = log_->Append(step, row, step == total); !s.ok()) {
+    inner_->Log(s.ToString() + "; the metric history stops here");
+    log_.reset();
+  }
 }
 
 }  // namespace wla3::stages

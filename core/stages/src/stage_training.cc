@@ -229,9 +229,12 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
                        {"lr", s.learning_rate},
                        {"compute_ms", s.compute_ms},
                        {"comm_ms", s.comm_ms}};
+          // A branch that has never had targets has no EMA yet: left out, not shown as 0.
+          const std::vector<bool> ema_valid = loop.state().ema_valid;
           for (size_t b = 0; b < t.branch_names.size() && b < s.branch_loss.size(); ++b) {
             if (std::isfinite(s.branch_loss[b])) m["loss_" + t.branch_names[b]] = s.branch_loss[b];
-            if (std::isfinite(s.ema[b])) m["ema_" + t.branch_names[b]] = s.ema[b];
+            if (b < ema_valid.size() && ema_valid[b] && std::isfinite(s.ema[b]))
+              m["ema_" + t.branch_names[b]] = s.ema[b];
           }
           ctx.reporter->Progress(global_step, t.total_steps, m);
           if (ctx.attempt.rank == 0 && global_step < t.total_steps &&

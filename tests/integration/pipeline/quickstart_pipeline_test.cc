@@ -81,9 +81,33 @@ TEST(QuickstartPipeline, EveryStageRunsOnTheLastOnesArtifactsAndTheEvalReportsSu
   for (const char* f :
        {"1-wlam/wlam.ckpt", "2-annotate/index.json", "3-probe/probe.md", "4-lacwm/lacwm.ckpt",
         "5-gpm_mid/gpm_mid.ckpt", "6-gpm_post/gpm_post.ckpt", "7-eval/report.md",
-        "7-eval/report.png", "3-probe/probe.png", "1-wlam/metrics.jsonl", "4-lacwm/metrics.jsonl",
-        "5-gpm_mid/metrics.jsonl", "6-gpm_post/metrics.jsonl"})
+        "7-eval/report.png", "3-probe/probe.png", "7-eval/videos/eraser_standard_1000.mp4"})
     EXPECT_TRUE(std::filesystem::exists(a + "/" + f)) << f;
+  // Every stage leaves a metric history: the training stages a row per step, the eval a
+  // row per episode, the others their progress reports; each row begins with its step.
+  const char* folders[] = {"0-record", "1-wlam",    "2-annotate", "3-probe",
+                           "4-lacwm",  "5-gpm_mid", "6-gpm_post", "7-eval"};
+  for (const char* folder : folders) {
+    std::ifstream rows(a + "/" + folder + "/metrics.jsonl");
+    ASSERT_TRUE(rows.good()) << folder << "/metrics.jsonl";
+    std::string line;
+    int n = 0;
+    while (std::getline(rows, line)) {
+      const auto row = nlohmann::ordered_json::parse(line, nullptr, false);
+      ASSERT_TRUE(row.is_object() && row.begin().key() == "step") << folder << ": " << line;
+      ++n;
+    }
+    EXPECT_GE(n, 1) << folder;
+  }
+  {
+    std::ifstream rows(a + "/7-eval/metrics.jsonl");
+    std::string first;
+    std::getline(rows, first);
+    const nlohmann::json row = nlohmann::json::parse(first);
+    EXPECT_EQ(row["task"], "eraser");
+    EXPECT_EQ(row["seed"], 1000);
+    EXPECT_TRUE(row.contains("success") && row.contains("reach_m")) << first;
+  }
   // The baseline GPM has no latent branch: its EMA was never set and is null in the
   // metric history, while the robot branch's is a number.
   {

@@ -201,6 +201,20 @@ TEST(EvalStage, RunsSeededEpisodesThroughTheDdsLoopAndWritesTheReport) {
   std::ifstream mf(dir.File("report.md"));
   const std::string md((std::istreambuf_iterator<char>(mf)), std::istreambuf_iterator<char>());
   EXPECT_NE(md.find("Fit: success rate (%) on the training seeds 0–0"), std::string::npos) << md;
+  // Its metric history: a row per episode, the unseen seeds first, then the fit.
+  {
+    std::ifstream rows(dir.File("metrics.jsonl"));
+    std::vector<nlohmann::json> history;
+    for (std::string line; std::getline(rows, line);)
+      history.push_back(nlohmann::json::parse(line));
+    ASSERT_EQ(history.size(), 6u);
+    EXPECT_EQ(history[0]["step"], 1);
+    EXPECT_EQ(history[0]["task"], "eraser");
+    EXPECT_EQ(history[0]["seed"], 1000);
+    EXPECT_FALSE(history[0]["fit"].get<bool>());
+    EXPECT_TRUE(history[5]["fit"].get<bool>());
+    EXPECT_EQ(history[5]["steps"], 20);
+  }
   // One rollout video per task x setting (option videos: 1), of the unseen seeds only,
   // linked from the report, and one that the browser plays.
   ASSERT_EQ(report["videos"].size(), 2u) << report["videos"].dump();

@@ -2,9 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <vector>
 
+#include "wla3/testing/recording_reporter.h"
 #include "wla3/testing/support.h"
 
 namespace wla3::stages {
@@ -61,6 +63,32 @@ TEST(MetricsLog, AResumedAttemptKeepsOnlyTheRowsUpToItsResumeStep) {
   ASSERT_EQ(6u, rows.size());
   for (size_t i = 0; i < rows.size(); ++i) EXPECT_EQ(int64_t(i + 1), rows[i]["step"]);
   EXPECT_EQ(2.0, rows[5]["loss"]);
+}
+
+// Passes every call on, and keeps each progress report that advances the step.
+TEST(ProgressHistoryReporter, KeepsTheProgressReportsOfAStageWithoutAHistoryOfItsOwn) {
+  testing::TempDir dir;
+  const std::string path = dir.File("0-record/metrics.jsonl");
+  auto log = MetricsLog::Open(path, 0, 1);
+  ASSERT_TRUE(log.ok());
+  testing::RecordingReporter inner;
+  ProgressHistoryReporter history(&inner, std::move(*log));
+  history.Progress(0, 3, {});
+  history.Progress(1, 3, {{"episodes_per_s", 0.5}});
+  history.Progress(1, 3, {{"episodes_per_s", 0.6}});  // the same step again: not kept
+  history.Log("recorded eraser_standard_g1_0");
+  history.Progress(3, 3, {{"episodes_per_s", std::nan("")}});
+  EXPECT_EQ(inner.last_step, 3);
+  EXPECT_EQ(inner.last_total, 3);
+  ASSERT_EQ(inner.lines.size(), 1u);
+  auto rows = Rows(path);
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[0]["step"], 0);
+  EXPECT_EQ(rows[1]["step"], 1);
+  EXPECT_EQ(rows[1]["episodes_per_s"], 0.5);
+  EXPECT_EQ(rows[1]["total"], 3);
+  EXPECT_GT(rows[1]["time_ms"].get<int64_t>(), 1'600'000'000'000);
+  EXPECT_TRUE(rows[2]["episodes_per_s"].is_null());
 }
 
 TEST(MetricsLog, AnUnwritableFolderIsAnErrorNamingThePath) {

@@ -66,6 +66,9 @@ struct StageSchema {
   bool ranks_share_work = false;
   int default_world_min = 1;
   int default_world_max = 1;
+  // The stage writes its own metrics.jsonl (a training stage: a row per step; eval: a
+  // row per episode). Otherwise the worker writes rank 0's progress reports there.
+  bool writes_metrics_history = false;
   std::vector<OptionSchema> options;
 
   const OptionSchema* Find(std::string_view option) const;

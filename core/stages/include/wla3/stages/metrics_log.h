@@ -18,9 +18,11 @@
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "wla3/common/status.h"
+#include "wla3/stages/stage.h"
 
 namespace wla3::stages {
 
@@ -44,6 +46,27 @@ class MetricsLog {
   int64_t every_ = 1;
   int64_t rows_kept_ = 0;
   std::unique_ptr<std::ofstream> out_;
+};
+
+// The metric history of a stage that keeps none of its own (record, annotate, probe,
+// doctor, regress: StageSchema::writes_metrics_history false): a Reporter that passes
+// everything to `inner` and also appends each progress report that advances the step to
+// `log`, as {step, time_ms, total, then the report's metrics}. The worker wraps rank 0's
+// reporter in one. A row that cannot be written costs the history, not the stage: the
+// failure is logged once and the log is dropped.
+class ProgressHistoryReporter final : public Reporter {
+ public:
+  ProgressHistoryReporter(Reporter* inner, MetricsLog log);
+  void Progress(int64_t step, int64_t total, const Metrics& metrics) override;
+  void Log(const std::string& line) override { inner_->Log(line); }
+  void Checkpoint(int64_t step, const std::string& path) override {
+    inner_->Checkpoint(step, path);
+  }
+
+ private:
+  Reporter* inner_;
+  std::optional<MetricsLog> log_;
+  int64_t last_step_ = -1;
 };
 
 }  // namespace wla3::stages
