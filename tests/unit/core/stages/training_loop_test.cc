@@ -476,14 +476,15 @@ TEST(TrainingLoopTrace, RecordsEveryPhaseAndBucketOfTheTracedStepsAsChromeTraceE
       const char* order[] = {"forward", "loss sync", "backward", "exchange wait", "optimizer"};
       for (size_t i = 0; i < 5; ++i) ASSERT_TRUE(phases.count(order[i])) << order[i];
       for (size_t i = 0; i + 1 < 5; ++i)
-        EXPECT_LE(phases[order[i]].second, phases[order[i + 1]].first + 1e-3)
+        // 1 us: ts is a wall-clock microsecond count, parsed as a double.
+        EXPECT_LE(phases[order[i]].second, phases[order[i + 1]].first + 1.0)
             << order[i] << " before " << order[i + 1] << " at step " << step;
       // Every bucket is exchanged after the exchange started (the loss sync ended) and
       // before the loop stopped waiting for it.
       ASSERT_EQ(bucket_spans[step].size(), buckets);
       for (const auto& [b, e] : bucket_spans[step]) {
-        EXPECT_GE(b + 1e-3, phases["loss sync"].second);
-        EXPECT_LE(e, phases["exchange wait"].second + 1e-3);
+        EXPECT_GE(b + 1.0, phases["loss sync"].second);
+        EXPECT_LE(e, phases["exchange wait"].second + 1.0);
       }
     }
   }

@@ -42,8 +42,11 @@ class StepTrace {
   size_t size() const { return spans_.size(); }
 
   // Writes the trace: {"traceEvents": [...], "displayTimeUnit": "ms"}, complete events
-  // ("ph": "X", ts and dur in microseconds from the first span) with pid `rank` and one
-  // tid per track, named by metadata events; args carry the step. Atomic (temp + rename).
+  // ("ph": "X"; ts in microseconds of wall-clock time, dur in microseconds) with pid
+  // `rank` and one tid per track, named by metadata events; args carry the step. The
+  // spans are measured on the monotonic clock and shifted by the wall clock's offset
+  // when the trace was created, so the traces of several ranks line up (on other hosts,
+  // as well as their clocks agree). Atomic (temp + rename).
   // Errors: IoError.
   Status Write(const std::string& path, int rank) const;
 
@@ -55,6 +58,7 @@ class StepTrace {
     int64_t step, begin_ns, end_ns;
   };
   int64_t first_, end_;
+  int64_t wall_offset_ns_ = 0;  // wall clock minus monotonic clock at construction
   std::vector<Span> spans_;
 };
 
