@@ -219,6 +219,9 @@ TEST(DashboardVideos, TheEvalStagesRolloutVideosPlayInTheDashboard) {
                          "episodes: 1, max_steps: 15, lockstep: true}\n";
   RunResult r = cluster.Cli({"submit", spec, "--wait"});
   ASSERT_EQ(r.exit_code, 0) << r.output << cluster.Logs();
+  // And a doctor job, whose figures the workers table shows.
+  r = cluster.Cli({"submit", RepoDir() + "/deploy/jobs/doctor.yaml", "--wait"});
+  ASSERT_EQ(r.exit_code, 0) << r.output << cluster.Logs();
   auto [code, body] = Get(base, "/api/jobs/job-1/files?under=0-eval/videos");
   ASSERT_EQ(code, 200) << body;
   const json files = json::parse(body)["files"];
@@ -230,6 +233,8 @@ TEST(DashboardVideos, TheEvalStagesRolloutVideosPlayInTheDashboard) {
   browser.virtual_time_ms = 8000;
   auto dom = DumpDom(base + "/#job-1", dir.File("profile"), browser);
   ASSERT_TRUE(dom.ok()) << dom.status().ToString();
+  // The worker's row carries its doctor figures from job-2.
+  EXPECT_NE(dom->find("data-doctor=\"job-2\""), std::string::npos) << *dom;
   for (const char* video :
        {"0-eval/videos/book_standard_1000.mp4", "0-eval/videos/eraser_standard_1000.mp4"}) {
     const size_t at = dom->find("data-video=\"" + std::string(video) + "\"");
