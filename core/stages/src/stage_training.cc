@@ -199,12 +199,13 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
           if (out.first_loss.empty()) out.first_loss = s.branch_loss;
           const int64_t now_ns = MonotonicNanos();
           const bool last = global_step == t.total_steps;
+          // A branch that has never had targets has no EMA yet: null in the history, left
+          // out of the progress report (not shown as 0).
+          const std::vector<bool> ema_set = loop.state().ema_valid;
           if (metrics && metrics->Due(global_step, last)) {
             nlohmann::ordered_json row = {{"time_ms", WallMillis()},    {"world", s.world},
                                           {"generation", s.generation}, {"skipped", s.skipped},
                                           {"lr", s.learning_rate},      {"grad_norm", s.grad_norm}};
-            // An EMA that was never set (the branch has had no targets) is null, not 0.
-            const std::vector<bool> ema_set = loop.state().ema_valid;
             for (size_t b = 0; b < t.branch_names.size() && b < s.branch_loss.size(); ++b) {
               row["loss_" + t.branch_names[b]] = s.branch_loss[b];
               const bool set = b < s.ema.size() && b < ema_set.size() && ema_set[b];
@@ -229,11 +230,9 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
                        {"lr", s.learning_rate},
                        {"compute_ms", s.compute_ms},
                        {"comm_ms", s.comm_ms}};
-          // A branch that has never had targets has no EMA yet: left out, not shown as 0.
-          const std::vector<bool> ema_valid = loop.state().ema_valid;
           for (size_t b = 0; b < t.branch_names.size() && b < s.branch_loss.size(); ++b) {
             if (std::isfinite(s.branch_loss[b])) m["loss_" + t.branch_names[b]] = s.branch_loss[b];
-            if (b < ema_valid.size() && ema_valid[b] && std::isfinite(s.ema[b]))
+            if (b < ema_set.size() && ema_set[b] && std::isfinite(s.ema[b]))
               m["ema_" + t.branch_names[b]] = s.ema[b];
           }
           ctx.reporter->Progress(global_step, t.total_steps, m);
