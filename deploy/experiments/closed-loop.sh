@@ -13,6 +13,8 @@
 #   SHARED=... closed-loop.sh settings-data OUT       the recipe plus demos recorded in
 #                                                     the spatial, illumination and
 #                                                     background settings
+#   SHARED=... closed-loop.sh dagger OUT              DAgger: expert takeovers of the
+#                                                     policy's own episodes, retrained on
 #
 # What the variants share (record -> wlam -> annotate -> lacwm, policy.sh's first four
 # stages and data) is one job, unless SHARED names the OUT of a policy.sh run: then its
@@ -37,6 +39,13 @@
 #     setting, seeds 0.., never the eval's 1000.. nor the validation's 500..), then the
 #     recipe's gpm_mid -> gpm_post -> eval on those and the SHARED run's demos together;
 #     the SHARED run's main job is the row without them. Needs SHARED.
+#   dagger: DAgger with the scripted expert as the oracle. Round k runs the previous
+#     round's policy (round 1: the SHARED run's) on the training seeds 0..DAGGER_SEEDS-1
+#     of every task (standard setting), and at each of DAGGER_STEPS the expert finishes
+#     a copy of the episode from the state the policy reached (eval option
+#     takeover_steps); then gpm_post of POST_STEPS (DAGGER_POST_STEPS) from the SHARED
+#     run's gpm_mid on its demos and every round's takeovers so far. The row without
+#     takeovers is gpm_post of the same length on the demos alone. Needs SHARED.
 # Every eval is lockstep on unseen seeds 1000.. for every setting (EVAL_EPISODES per task x
 # setting; the headline macro averages spatial, illumination and background, as the
 # paper does), after choosing among gpm_post's checkpoints on validation seeds 500.. as
@@ -47,16 +56,17 @@
 # (3000), POST_STEPS_LIST ("6000 9000"), POST_SETTINGS (standard), EVAL_EPISODES (10),
 # FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS ("1 2"; the other modes use
 # the first), VARIANT (scaling: baseline, the recipe), ALIGN_VARIANT (full), HUMAN_ERASER
-# (40), SETTINGS_WHOLE (4), SETTINGS_PARTIAL (24), KEYPOINTS (16), LOCATE (1), LOCKSTEP
+# (40), SETTINGS_WHOLE (4), SETTINGS_PARTIAL (24), DAGGER_ROUNDS (2), DAGGER_SEEDS (20),
+# DAGGER_STEPS (30,70,110,150,200,260), DAGGER_POST_STEPS (6000), KEYPOINTS (16), LOCATE (1), LOCKSTEP
 # (1), SHARED (""), DRY_RUN (1: write and validate every spec, submit nothing). Binaries:
 # WLA3_BIN_DIR (default build/bin).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/../.." && pwd)
-usage="usage: closed-loop.sh ablation|scaling|alignment|post-steps|settings-data OUT"
+usage="usage: closed-loop.sh ablation|scaling|alignment|post-steps|settings-data|dagger OUT"
 mode=${1:?$usage}
 out=$(realpath -m "${2:?$usage}")
-case "$mode" in ablation | scaling | alignment | post-steps | settings-data) ;; *) echo "$usage" >&2; exit 2 ;; esac
-[[ ($mode != post-steps && $mode != settings-data) || -n ${SHARED:-} ]] ||
+case "$mode" in ablation | scaling | alignment | post-steps | settings-data | dagger) ;; *) echo "$usage" >&2; exit 2 ;; esac
+[[ ($mode != post-steps && $mode != settings-data && $mode != dagger) || -n ${SHARED:-} ]] ||
   { echo "closed-loop.sh: $mode builds on a policy.sh run: set SHARED=OUT" >&2; exit 2; }
 bin=${WLA3_BIN_DIR:-$repo/build/bin}
 for b in wla3 wla3-coordinator wla3-worker wla3-policy wla3-g1sim; do
@@ -274,11 +284,41 @@ SPEC
       >"$out/specs/with-settings.yaml"
     a=$(run_job with-settings)
     rows+=("with-settings|$seed|baseline|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$d") ;;
+  dagger)
+    seed=$shared_seed
+    post_steps=${DAGGER_POST_STEPS:-6000}
+    mid_ckpt=$base/4-gpm_mid/gpm_mid.ckpt
+    # Round 1 takes over the checkpoint the SHARED run's eval selected.
+    selected() {  # selected EVAL_DIR DEFAULT: the checkpoint that eval served
+      if [[ -f $1/report.json ]]; then
+        python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["checkpoint"])' "$1/report.json"
+      else echo "$2"; fi
+    }
+    policy_ckpt=$(selected "$base/6-eval" "$base/5-gpm_post/gpm_post.ckpt")
+    data=$all_data
+    for k in $(seq 1 "${DAGGER_ROUNDS:-2}"); do
+      { spec_head "dagger-collect-$k" "$seed"
+        cat <<SPEC
+  - stage: eval
+    world_size: {min: 1, max: 2}
+    max_attempts: 2
+    options: {policy: gpm, checkpoint: "$policy_ckpt", tasks: all, settings: standard, episodes: 1, fit_episodes: ${DAGGER_SEEDS:-20}, fit_seed: 0, lockstep: true, videos: 0, takeover_steps: "${DAGGER_STEPS:-30,70,110,150,200,260}"}
+SPEC
+      } >"$out/specs/collect-$k.yaml"
+      c=$(run_job "collect-$k")
+      data="$data,$c/0-eval/takeover"
+      a=$(run_post "round-$k" "$seed" "$mid_ckpt" "$data" "${POST_SETTINGS:-standard}")
+      rows+=("round-$k|$seed|baseline|$base/4-gpm_mid,$a/0-gpm_post,$a/1-eval|$data")
+      # The next round takes over the checkpoint this round's eval selected.
+      policy_ckpt=$(selected "$a/1-eval" "$a/0-gpm_post/gpm_post.ckpt")
+    done
+    a=$(run_post "no-takeovers" "$seed" "$mid_ckpt" "$all_data" "${POST_SETTINGS:-standard}")
+    rows=("no-takeovers|$seed|baseline|$base/4-gpm_mid,$a/0-gpm_post,$a/1-eval|$all_data" "${rows[@]}") ;;
 esac
 [[ $dry == 1 ]] && { echo "closed-loop.sh: every spec of $mode is valid (DRY_RUN; nothing submitted)"; exit 0; }
 
 python3 - "$out" "$mode" "${rows[@]}" <<'PY'
-import glob, json, os, sys
+import glob, json, os, re, sys
 out, mode, *rows = sys.argv[1:]
 pct = lambda v: "–" if v is None else f"{100 * v:.1f}"
 table, records = [], []
@@ -289,7 +329,10 @@ for row in rows:
     ol = json.load(open(f"{post}/eval.json"))
     s = r["per_setting"]
     headline = [s[k] for k in ("spatial", "illumination", "background") if k in s]
-    g1 = sum(1 for f in glob.glob(f"{data}/*_g1_*.h5") if int(f[:-3].rsplit("_", 1)[1]) % 10 != 9)
+    # TASK_SETTING_g1_SEED.h5, or TASK_SETTING_g1_SEED_tSTEP.h5 (an expert takeover).
+    seeds = [re.search(r"_g1_(\d+)(_t\d+)?\.h5$", f) for d in data.split(",")
+             for f in glob.glob(f"{d}/*_g1_*.h5")]
+    g1 = sum(1 for m in seeds if m and int(m.group(1)) % 10 != 9)
     rec = {"run": name, "seed": int(seed), "variant": variant, "g1_training_episodes": g1,
            "per_setting": s, "per_task": r["per_task"],
            "macro_spatial_illumination_background": sum(headline) / len(headline) if headline else None,

@@ -132,7 +132,17 @@ class Planner {
     else
       dz = std::max(0.0, top + 0.016 - obj[2]);
 
-    const double hand_yaw = sc.object_sphere ? 0.0 : ClosestHalfTurn(Wrap(obj_yaw), 0.0);
+    // Taking over a hand that holds the object: the rest of the task from here, with the
+    // object where it sits in the hand (the grasp is not redone).
+    held_ = sim_.Grasped(static_cast<Arm>(arm_));
+    Vec3 p0;
+    Quat q0;
+    sim_.EndPose(static_cast<Arm>(arm_), &p0, &q0);
+    if (held_) dz = p0[2] - obj[2];
+
+    const double hand_yaw = held_              ? YawOf(q0)
+                            : sc.object_sphere ? 0.0
+                                               : ClosestHalfTurn(Wrap(obj_yaw), 0.0);
     Waypoint grasp{{obj[0] + N(0.003), obj[1] + N(0.003), obj[2] + dz}, hand_yaw};
     Waypoint pregrasp{{grasp.p[0], grasp.p[1],
                        grasp.p[2] + 0.10 + c.pregrasp + options_.noise * rng_.Uniform(0, 0.03)},
@@ -143,7 +153,15 @@ class Planner {
     place[0] += N(xy_noise);
     place[1] += N(xy_noise);
     place[2] += dz + (sc.task == Task::kTrash ? 0.0 : 0.006);
-    const double place_yaw = sc.object_sphere ? hand_yaw : ClosestHalfTurn(sc.target_yaw, hand_yaw);
+    // The hand turns so that the object lands at the target's yaw; a held object may sit
+    // off-centre and turned in the hand, which the placing pose carries along.
+    double place_yaw = sc.object_sphere ? hand_yaw : ClosestHalfTurn(sc.target_yaw, hand_yaw);
+    if (held_) {
+      place[0] += p0[0] - obj[0];
+      place[1] += p0[1] - obj[1];
+      if (!sc.object_sphere)
+        place_yaw = ClosestHalfTurn(sc.target_yaw + Wrap(hand_yaw - obj_yaw), hand_yaw);
+    }
 
     // Transit: the carried object's bottom clears every obstacle box the straight path
     // from object to target passes over.
@@ -162,6 +180,7 @@ class Planner {
     const double transit_z = bottom_min + obj_bottom_below_center + dz + c.transit +
                              options_.noise * rng_.Uniform(0, 0.02);
     Waypoint lift{{grasp.p[0], grasp.p[1], std::max(transit_z, pregrasp.p[2] - 0.03)}, hand_yaw};
+    if (held_) lift = {{p0[0], p0[1], std::max(transit_z, p0[2])}, hand_yaw};
     Waypoint preplace{{place[0], place[1], lift.p[2]}, place_yaw};
     if (sc.task == Task::kTrash) place[2] = std::min(place[2], preplace.p[2]);
     Waypoint placed{place, place_yaw};
@@ -182,14 +201,12 @@ class Planner {
         {retreat, Steps(30), open, open, 1, Primitive::kRetreat, false, true},
         {retreat, 12, open, open, 1, Primitive::kRetreat, false, true},
     };
+    if (held_) segs.erase(segs.begin(), segs.begin() + 3);  // reach and grasp are done
 
     labels_.clear();
     NativeVector action = s_.home;
     ArmJoints q{};
     for (int j = 0; j < 7; ++j) q[j] = sim_.State()[arm_ * 7 + j];
-    Vec3 p0;
-    Quat q0;
-    sim_.EndPose(static_cast<Arm>(arm_), &p0, &q0);
     Waypoint from{p0, YawOf(q0)};
     ArmJoints home{};
     for (int j = 0; j < 7; ++j) home[j] = s_.home[arm_ * 7 + j];
@@ -272,8 +289,9 @@ class Planner {
   int FirstCollision(const std::vector<ExpertStep>& plan, int* count) {
     const mjModel* m = s_.m;
     mju_copy(check_->qpos, s_.d->qpos, m->nq);
-    // The object's pose in the hand frame at the grasp, for carrying it along.
-    SetArmJoints(s_, check_, plan[grasp_step_].action);
+    // The object's pose in the hand frame at the grasp (now, when it is held already), for
+    // carrying it along.
+    SetArmJoints(s_, check_, held_ ? sim_.State() : plan[grasp_step_].action);
     const int h = s_.hand_body[arm_], o = s_.object_body;
     mjtNum hinv[4], rel_p[3], rel_q[4], diff[3];
     mju_negQuat(hinv, check_->xquat + 4 * h);
@@ -333,6 +351,7 @@ class Planner {
   std::vector<Primitive> labels_;
   std::vector<bool> carried_;
   int grasp_step_ = 0;
+  bool held_ = false;  // the acting hand held the object when planning started
 };
 
 }  // namespace

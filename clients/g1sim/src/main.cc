@@ -177,6 +177,7 @@ int Inspect(const std::vector<std::string>& files) {
                 << a.task << " setting " << a.setting << " seed " << a.seed << " arm " << a.arm
                 << " steps " << r->num_steps() << " fps " << a.fps << " success "
                 << (a.success ? 1 : 0) << (a.partial ? " partial 1" : "")
+                << (a.takeover_step > 0 ? " takeover_step " + std::to_string(a.takeover_step) : "")
                 << "\n  instruction: " << a.instruction << "\n";
     }
     for (const auto& line : rep.summary) std::cout << "  " << line << "\n";
@@ -222,6 +223,12 @@ int Run(const DdsArgs& d, RunArgs& a) {
     std::error_code ec;
     std::filesystem::create_directories(a.robot.video_dir, ec);
     if (ec) return Fail(Status::IoError("--video " + a.robot.video_dir + ": " + ec.message()));
+  }
+  if (!a.robot.takeover_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(a.robot.takeover_dir, ec);
+    if (ec)
+      return Fail(Status::IoError("--takeover " + a.robot.takeover_dir + ": " + ec.message()));
   }
   auto participant = MakeParticipant(d, "wla3-g1sim-run");
   if (!participant.ok()) return Fail(participant.status());
@@ -381,6 +388,14 @@ int main(int argc, char** argv) {
   run->add_option("--video-episodes", ro.video_episodes,
                   "episodes per task x setting with a video, with --video")
       ->capture_default_str();
+  run->add_option("--takeover", ro.takeover_dir,
+                  "record expert takeovers (DAgger data) into this folder: at each of "
+                  "--takeover-steps, the scripted expert finishes a copy "
+                  "of the episode from there, as <task>_<setting>_g1_<seed>_t<step>.h5 "
+                  "(needs --lockstep)");
+  run->add_option("--takeover-steps", ro.takeover_steps,
+                  "control steps of the takeovers, ascending, comma list")
+      ->delimiter(',');
   run->add_option("--min-rate", runa.min_rate, "exit 1 if a task's success rate (%) is lower")
       ->capture_default_str();
 

@@ -2,6 +2,7 @@
 
 #include <cstdio>
 
+#include "wla3/common/hash.h"
 #include "wla3/g1sim/episode_rules.h"
 
 namespace wla3::g1sim {
@@ -21,6 +22,8 @@ Status EpisodeOptions::Validate() const {
   if (success_hold < 1) return Status::InvalidArgument("EpisodeOptions: success_hold must be >= 1");
   if (!(expert_noise >= 0 && expert_noise <= 3))
     return Status::InvalidArgument("EpisodeOptions: expert_noise must be within 0..3");
+  if (takeover_step < 0)
+    return Status::InvalidArgument("EpisodeOptions: takeover_step must be >= 0");
   if (partial_steps < 0 || partial_steps > max_steps)
     return Status::InvalidArgument("EpisodeOptions: partial_steps must be within 0..max_steps (" +
                                    std::to_string(max_steps) + ")");
@@ -39,8 +42,26 @@ Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& o, data::Episode
   so.model.render_height = o.render.height;
   WLA3_ASSIGN_OR_RETURN(auto sim, Sim::Create(MakeScene(o.task, o.setting, o.family, o.seed), so));
   Settle(*sim);
+  return RunExpertFrom(*sim, o, rec);
+}
+
+Expected<EpisodeOutcome> RunExpertFrom(Sim& scene_sim, const EpisodeOptions& o,
+                                       data::Episode* rec) {
+  WLA3_RETURN_IF_ERROR(o.Validate());
+  const SceneSpec& sc = scene_sim.scene();
+  if (sc.task != o.task || sc.setting != o.setting || sc.family != o.family || sc.seed != o.seed)
+    return Status::InvalidArgument("RunExpertFrom: the options name scene " +
+                                   std::string(TaskName(o.task)) + "/" +
+                                   std::string(SettingName(o.setting)) + "/" +
+                                   std::to_string(o.seed) + ", the simulation is of another");
+  Sim* sim = &scene_sim;
+  const int64_t takeover_step = o.takeover_step;
   ExpertOptions eo;
-  eo.seed = o.seed;
+  // A recording from the initial scene keeps the noise stream it always had.
+  eo.seed =
+      takeover_step == 0
+          ? o.seed
+          : Hash64("takeover/" + std::to_string(o.seed) + "/" + std::to_string(takeover_step));
   eo.noise = o.expert_noise;
   WLA3_ASSIGN_OR_RETURN(auto expert, Expert::Plan(*sim, eo));
   std::unique_ptr<Renderer> renderer;
@@ -137,6 +158,7 @@ Expected<EpisodeOutcome> RunExpertEpisode(const EpisodeOptions& o, data::Episode
   ep.attrs.fps = 1.0 / sim->control_dt();
   ep.attrs.success = out.success;
   ep.attrs.partial = out.partial;
+  ep.attrs.takeover_step = takeover_step;
   ep.attrs.seed = static_cast<int64_t>(o.seed);
   auto put = [&](const char* key, data::Array<float>& arr, std::vector<size_t> tail) {
     arr.dims = {T};

@@ -21,6 +21,7 @@
 #include "wla3/dds/endpoint.h"
 #include "wla3/g1sim/episode_rules.h"
 #include "wla3/g1sim/expert.h"
+#include "wla3/g1sim/recorder.h"
 #include "wla3/g1sim/sim.h"
 #include "wla3_idl/robotPubSubTypes.h"
 
@@ -178,6 +179,25 @@ Status RobotOptions::Validate() const {
   if (video_episodes < 0)
     return Status::InvalidArgument("RobotOptions: video_episodes must be >= 0");
   if (!video_dir.empty()) WLA3_RETURN_IF_ERROR(video.Validate());
+  if (!takeover_steps.empty() && takeover_dir.empty())
+    return Status::InvalidArgument("RobotOptions: takeover_steps need a takeover_dir");
+  if (!takeover_dir.empty()) {
+    if (!lockstep)
+      return Status::InvalidArgument(
+          "RobotOptions: takeovers need lockstep (a takeover stalls the robot)");
+    if (takeover_steps.empty())
+      return Status::InvalidArgument("RobotOptions: takeover_dir needs takeover_steps");
+    for (size_t i = 0; i < takeover_steps.size(); ++i) {
+      const int k = takeover_steps[i];
+      if (k < 1 || k >= max_steps)
+        return Status::InvalidArgument("RobotOptions: takeover step " + std::to_string(k) +
+                                       " is not within 1.." + std::to_string(max_steps - 1));
+      if (i > 0 && k <= takeover_steps[i - 1])
+        return Status::InvalidArgument("RobotOptions: takeover_steps must ascend (" +
+                                       std::to_string(takeover_steps[i - 1]) + " then " +
+                                       std::to_string(k) + ")");
+    }
+  }
   return render.Validate();
 }
 
@@ -295,7 +315,11 @@ class Robot {
                     << e.grasp_step << " reach_m " << e.reach_error_m << " reach_arm "
                     << ArmName(e.reach_arm) << " scene_arm " << ArmName(e.scene_arm)
                     << " state_hash " << std::hex << e.state_hash << std::dec
-                    << (e.video.empty() ? "" : " video " + e.video) << std::endl;
+                    << (e.video.empty() ? "" : " video " + e.video);
+          if (!o_.takeover_dir.empty())
+            std::cout << " takeovers " << e.takeovers << " takeover_successes "
+                      << e.takeover_successes << " takeovers_unplanned " << e.takeovers_unplanned;
+          std::cout << std::endl;
           report.episodes.push_back(e);
         }
     counters_.inbox_overflow = inbox_.overflow();
@@ -480,8 +504,9 @@ class Robot {
     sent_.clear();
 
     const auto start = SteadyClock::now();
-    const auto episode_end =
+    auto episode_end =
         start + std::chrono::milliseconds(static_cast<int64_t>(o_.episode_timeout_s * 1000));
+    size_t next_takeover = 0;
     auto last_progress = start;  // last accepted chunk (or the start)
     bool outstanding = false;
     bool answer_rejected = false;  // a chunk came for the outstanding request and was refused
@@ -562,6 +587,16 @@ class Robot {
         e->reason = "success";
         break;
       }
+      if (next_takeover < o_.takeover_steps.size() && t == o_.takeover_steps[next_takeover]) {
+        ++next_takeover;
+        const auto t0 = SteadyClock::now();
+        WLA3_RETURN_IF_ERROR(Takeover(*sim, so, static_cast<int>(t), e));
+        // The robot stood still meanwhile: the bounds are for the policy's time.
+        const auto spent = SteadyClock::now() - t0;
+        episode_end += spent;
+        last_progress += spent;
+        request_time += spent;
+      }
       if (o_.rate_hz > 0)
         std::this_thread::sleep_until(
             start + std::chrono::nanoseconds(static_cast<int64_t>(t * 1e9 / o_.rate_hz)));
@@ -580,6 +615,38 @@ class Robot {
     return Status::Ok();
   }
 
+  // Runs the expert from a copy of `sim` at policy step `step` and writes its recording.
+  Status Takeover(const Sim& sim, const SimOptions& so, int step, RobotEpisode* e) {
+    WLA3_ASSIGN_OR_RETURN(auto copy, Sim::Create(sim.scene(), so));
+    WLA3_RETURN_IF_ERROR(copy->CopyStateFrom(sim));
+    EpisodeOptions eo;
+    eo.task = e->task;
+    eo.setting = e->setting;
+    eo.family = Family::kG1;
+    eo.seed = e->seed;
+    eo.render = o_.render;
+    // The takeover's own bound, a recording's (the plan is about 260 steps), whatever the
+    // policy episode's.
+    eo.max_steps = EpisodeOptions{}.max_steps;
+    eo.success_hold = o_.success_hold;
+    eo.takeover_step = step;
+    data::Episode rec;
+    Expected<EpisodeOutcome> out = RunExpertFrom(*copy, eo, &rec);
+    if (out.status().code() == Code::kFailedPrecondition) {
+      // The policy left the object where the acting arm cannot reach it: no correction
+      // to record from here.
+      ++e->takeovers_unplanned;
+      return Status::Ok();
+    }
+    WLA3_RETURN_IF_ERROR(out.status());
+    const std::string path =
+        o_.takeover_dir + "/" + TakeoverFileName(e->task, e->setting, e->seed, step);
+    WLA3_RETURN_IF_ERROR(data::WriteEpisode(path, rec));
+    ++e->takeovers;
+    if (out->success) ++e->takeover_successes;
+    return Status::Ok();
+  }
+
   dds::Participant& participant_;
   RobotOptions o_;
   const std::atomic<bool>* stop_;
@@ -595,6 +662,11 @@ class Robot {
 };
 
 }  // namespace
+
+std::string TakeoverFileName(Task task, Setting setting, uint64_t seed, int step) {
+  return std::string(TaskName(task)) + "_" + std::string(SettingName(setting)) + "_g1_" +
+         std::to_string(seed) + "_t" + std::to_string(step) + ".h5";
+}
 
 std::string RolloutVideoName(Task task, Setting setting, uint64_t seed) {
   return std::string(TaskName(task)) + "_" + std::string(SettingName(setting)) + "_" +

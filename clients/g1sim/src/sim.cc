@@ -140,6 +140,33 @@ void Sim::Reset() {
   step_ = 0;
 }
 
+Status Sim::CopyStateFrom(const Sim& other) {
+  Impl& s = *impl_;
+  const Impl& o = *other.impl_;
+  const SceneSpec& a = scene_;
+  const SceneSpec& b = other.scene_;
+  if (a.task != b.task || a.setting != b.setting || a.family != b.family || a.seed != b.seed)
+    return Status::InvalidArgument(
+        "Sim::CopyStateFrom: the other simulation is of scene " + std::string(TaskName(b.task)) +
+        "/" + std::string(SettingName(b.setting)) + "/" + std::to_string(b.seed) +
+        ", this one of " + std::string(TaskName(a.task)) + "/" +
+        std::string(SettingName(a.setting)) + "/" + std::to_string(a.seed));
+  if (s.m->nq != o.m->nq || s.m->nv != o.m->nv || s.m->nu != o.m->nu || s.m->na != o.m->na ||
+      s.m->nbody != o.m->nbody || s.m->ncam != o.m->ncam || s.m->neq != o.m->neq)
+    return Status::InvalidArgument(
+        "Sim::CopyStateFrom: the models differ in size (built with other options)");
+  mj_copyData(s.d, s.m, o.d);
+  // The grasp welds live in the model (their activation and the held pose).
+  for (int arm = 0; arm < 2; ++arm) {
+    s.m->eq_active[s.weld[arm]] = o.m->eq_active[o.weld[arm]];
+    mju_copy(s.m->eq_data + mjNEQDATA * s.weld[arm], o.m->eq_data + mjNEQDATA * o.weld[arm],
+             mjNEQDATA);
+    s.welded[arm] = o.welded[arm];
+  }
+  step_ = other.step_;
+  return Status::Ok();
+}
+
 void Sim::Step(const NativeVector& action) {
   Impl& s = *impl_;
   for (int i = 0; i < 14; ++i) {

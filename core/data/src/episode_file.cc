@@ -209,6 +209,8 @@ Status WriteEpisode(const std::string& path, const Episode& ep, const WriteOptio
     WLA3_RETURN_IF_ERROR(WriteScalarAttr(f, "fps", H5T_NATIVE_DOUBLE, a.fps));
     WLA3_RETURN_IF_ERROR(WriteScalarAttr<int8_t>(f, "success", H5T_NATIVE_INT8, a.success ? 1 : 0));
     WLA3_RETURN_IF_ERROR(WriteScalarAttr<int8_t>(f, "partial", H5T_NATIVE_INT8, a.partial ? 1 : 0));
+    if (a.takeover_step > 0)
+      WLA3_RETURN_IF_ERROR(WriteScalarAttr(f, "takeover_step", H5T_NATIVE_INT64, a.takeover_step));
     WLA3_RETURN_IF_ERROR(WriteScalarAttr(f, "seed", H5T_NATIVE_INT64, a.seed));
     WLA3_RETURN_IF_ERROR(WriteScalarAttr<int32_t>(f, "num_steps", H5T_NATIVE_INT32, ep.num_steps));
     WLA3_RETURN_IF_ERROR(
@@ -273,6 +275,14 @@ Expected<EpisodeReader> EpisodeReader::Open(const std::string& path) {
     auto partial = ReadScalarAttr<int8_t>(f, "partial", H5T_NATIVE_INT8);
     if (!partial.ok()) return partial.status().WithContext(path);
     r.attrs_.partial = *partial != 0;
+  }
+  if (H5Aexists(f, "takeover_step") > 0) {
+    auto takeover = ReadScalarAttr<int64_t>(f, "takeover_step", H5T_NATIVE_INT64);
+    if (!takeover.ok()) return takeover.status().WithContext(path);
+    if (*takeover < 0)
+      return Status::Corruption(path + ": attribute takeover_step is negative (" +
+                                std::to_string(*takeover) + ")");
+    r.attrs_.takeover_step = *takeover;
   }
   auto seed = ReadScalarAttr<int64_t>(f, "seed", H5T_NATIVE_INT64);
   if (!seed.ok()) return seed.status().WithContext(path);

@@ -313,7 +313,11 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
 
   auto policy = [&](StageSchema* s) {
     append(s, {
-                  Text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+                  Text("data", "episodes",
+                       "Folder of recorded episodes (*.h5), or several, comma-separated "
+                       "(\"../0-record,../6-eval/takeover\": demonstrations and expert "
+                       "takeovers)." +
+                           paths),
                   Text("annotations", "../1-annotate",
                        "The annotate stage's folder (<episode>.wlam)." + paths),
                   Float("ema_rho", 0.99, 0.0, 0.999999, "",
@@ -544,6 +548,12 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
           "written as H.264 MP4 (a third-person view beside the policy's head camera) to "
           "videos/<task>_<setting>_<seed>.mp4, linked from report.md and the dashboard; "
           "0: none. They change nothing in the episodes."),
+      Text("takeover_steps", "",
+           "DAgger data: comma-separated control steps (e.g. 30,60,90). In the fit cells "
+           "(training seeds), at each listed step the episode reaches, the scripted expert "
+           "finishes a copy of the episode from the state the policy reached; the recordings "
+           "go to takeover/, a data folder for a later gpm_post (docs/gpm.md \"DAgger\"). "
+           "Needs lockstep and fit_episodes; empty: none."),
       Int("policy_timeout_ms", 30000, 1000, 3600000, "ms",
           "A robot that gets no usable chunk for this long ends its cell (the rest fail)."),
       Int("start_timeout_ms", 120000, 1000, 3600000, "ms",

@@ -138,6 +138,11 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
                         {"--video", ctx.attempt.artifact_dir + "/videos", "--video-episodes",
                          std::to_string(so.GetInt("videos"))});
     }
+    // Expert takeovers (DAgger data) on the training seeds only.
+    if (!so.GetString("takeover_steps").empty() && tag.empty() && c.fit) {
+      robot_args.insert(robot_args.end(), {"--takeover", ctx.attempt.artifact_dir + "/takeover",
+                                           "--takeover-steps", so.GetString("takeover_steps")});
+    }
     WLA3_ASSIGN_OR_RETURN(auto robot, Child::Spawn(bin + "/wla3-g1sim", robot_args, log));
     const Deadline bound = Deadline::InMillis(
         static_cast<int64_t>(c.episodes * (episode_timeout_s + 10) * 1000) + 60000);
@@ -209,7 +214,9 @@ json EpisodesJson(const std::vector<EvalEpisode>& episodes) {
                     {"fit", e.fit},
                     {"grasp_step", e.grasp_step},
                     {"reach_m", e.reach_m},
-                    {"video", e.video}});
+                    {"video", e.video},
+                    {"takeovers", e.takeovers},
+                    {"takeover_successes", e.takeover_successes}});
   }
   return rows;
 }
@@ -221,7 +228,8 @@ std::vector<EvalEpisode> EpisodesFromJson(const json& episodes) {
     out.push_back({e.value("task", ""), e.value("setting", ""), e.value("seed", uint64_t{0}),
                    e.value("success", false), e.value("steps", 0), e.value("reason", ""),
                    e.value("fit", false), e.value("grasp_step", -1), e.value("reach_m", -1.0),
-                   e.value("video", "")});
+                   e.value("video", ""), e.value("takeovers", 0),
+                   e.value("takeover_successes", 0)});
   }
   return out;
 }

@@ -68,6 +68,9 @@ bool ParseEpisodeLine(const std::string& line, EvalEpisode* e) {
     e->grasp_step = kv.count("grasp_step") ? std::stoi(kv["grasp_step"]) : -1;
     e->reach_m = kv.count("reach_m") ? std::stod(kv["reach_m"]) : -1;
     e->video = kv.count("video") ? kv["video"] : "";
+    e->takeovers = kv.count("takeovers") ? std::stoi(kv["takeovers"]) : 0;
+    e->takeover_successes =
+        kv.count("takeover_successes") ? std::stoi(kv["takeover_successes"]) : 0;
   } catch (...) {
     return false;
   }
@@ -302,6 +305,23 @@ Status WriteEpisodeHistory(const std::string& path, const std::vector<EvalEpisod
   return Status::Ok();
 }
 
+// The option takeover_steps: "" (none) or ascending control steps "30,60,90".
+Expected<std::vector<int>> ParseTakeoverSteps(const std::string& text) {
+  std::vector<int> steps;
+  if (text == "all") return Status::InvalidArgument("eval: takeover_steps: name the steps");
+  for (const std::string& item : SplitList(text, {})) {
+    char* end = nullptr;
+    const long v = std::strtol(item.c_str(), &end, 10);
+    if (item.empty() || *end != '\0' || v < 1 || v > 100000)
+      return Status::InvalidArgument("eval: takeover_steps: '" + item +
+                                     "' is not a control step within 1..100000");
+    if (!steps.empty() && v <= steps.back())
+      return Status::InvalidArgument("eval: takeover_steps must ascend ('" + text + "')");
+    steps.push_back(static_cast<int>(v));
+  }
+  return steps;
+}
+
 // Seeds [first, first + n) as "a–b".
 std::string SeedRange(uint64_t first, int n) {
   return std::to_string(first) + "–" + std::to_string(first + static_cast<uint64_t>(n) - 1);
@@ -338,6 +358,14 @@ class EvalStage final : public Stage {
     if (so.GetBool("lockstep") && so.GetFloat("rate_hz") > 0)
       return Status::InvalidArgument("eval: lockstep needs rate_hz 0 (the robot waits, unpaced)");
     EvalPolicy served{policy, policy == "gpm" ? Resolve(dir, so.GetString("checkpoint")) : ""};
+    WLA3_ASSIGN_OR_RETURN(const std::vector<int> takeover_steps,
+                          ParseTakeoverSteps(so.GetString("takeover_steps")));
+    if (!takeover_steps.empty() && !so.GetBool("lockstep"))
+      return Status::InvalidArgument(
+          "eval: takeover_steps need lockstep (a takeover stalls the robot)");
+    if (!takeover_steps.empty() && fit_episodes == 0)
+      return Status::InvalidArgument(
+          "eval: takeover_steps take over the fit cells (training seeds): set fit_episodes");
 
     // Checkpoint selection on validation seeds: scene seeds of the training distribution
     // (standard setting) that are neither evaluation nor fit seeds.
@@ -463,6 +491,14 @@ class EvalStage final : public Stage {
          << " per task, standard setting), beside the unseen seeds above:\n\n"
          << EvalMarkdown(f);
       fit_md = fm.str();
+    }
+    if (!takeover_steps.empty()) {
+      int n = 0, ok = 0;
+      for (const EvalEpisode& e : fit) n += e.takeovers, ok += e.takeover_successes;
+      report["takeover"] = {
+          {"dir", "takeover"}, {"steps", takeover_steps}, {"recordings", n}, {"successful", ok}};
+      ctx.reporter->Log("eval: " + std::to_string(n) + " expert takeovers recorded in " + dir +
+                        "/takeover (" + std::to_string(ok) + " reached the goal)");
     }
     report["episode_list"] = EpisodesJson(all);
     report["videos"] = VideoList(unseen, dir);

@@ -98,16 +98,21 @@ Expected<gpm::PolicyEpisode> ReadPolicyEpisode(const std::string& path, int imag
 
 }  // namespace
 
-Expected<std::vector<gpm::PolicyEpisode>> LoadPolicyEpisodes(const std::string& episodes_dir,
-                                                             const std::string& annotations_dir,
-                                                             const PolicyDataOptions& options) {
-  std::error_code ec;
+Expected<std::vector<gpm::PolicyEpisode>> LoadPolicyEpisodes(
+    const std::vector<std::string>& episodes_dirs, const std::string& annotations_dir,
+    const PolicyDataOptions& options) {
+  if (episodes_dirs.empty()) return Status::NotFound("no episodes folder named");
   std::vector<std::string> files;
-  for (const auto& entry : std::filesystem::directory_iterator(episodes_dir, ec)) {
-    if (entry.path().extension() == ".h5") files.push_back(entry.path().string());
+  for (const std::string& episodes_dir : episodes_dirs) {
+    std::error_code ec;
+    std::vector<std::string> here;
+    for (const auto& entry : std::filesystem::directory_iterator(episodes_dir, ec)) {
+      if (entry.path().extension() == ".h5") here.push_back(entry.path().string());
+    }
+    if (ec) return Status::NotFound("episodes folder " + episodes_dir + ": " + ec.message());
+    std::sort(here.begin(), here.end());
+    files.insert(files.end(), here.begin(), here.end());
   }
-  if (ec) return Status::NotFound("episodes folder " + episodes_dir + ": " + ec.message());
-  std::sort(files.begin(), files.end());
   if (options.max_episodes > 0 && static_cast<int>(files.size()) > options.max_episodes) {
     files.resize(static_cast<size_t>(options.max_episodes));
   }
@@ -148,8 +153,10 @@ Expected<std::vector<gpm::PolicyEpisode>> LoadPolicyEpisodes(const std::string& 
     out.push_back(std::move(ep));
   }
   if (out.empty()) {
+    std::string where;
+    for (const std::string& d : episodes_dirs) where += (where.empty() ? "" : ", ") + d;
     return Status::NotFound(
-        "no episode in " + episodes_dir + " matches the split and tasks asked for" +
+        "no episode in " + where + " matches the split and tasks asked for" +
         (failed > 0 ? " (" + std::to_string(failed) +
                           " failed demonstrations skipped; train_on_failed: true keeps them)"
                     : ""));

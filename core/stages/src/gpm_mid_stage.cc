@@ -85,9 +85,9 @@ class GpmMidStage final : public Stage {
     dopt.max_episodes = static_cast<int>(so.GetInt("max_episodes"));
     dopt.test_seed_mod = static_cast<int>(so.GetInt("test_seed_mod"));
     dopt.successful_only = !so.GetBool("train_on_failed");
-    const std::string data_dir = ResolvePath(dir, so.GetString("data"));
+    const std::vector<std::string> data_dir = ResolvePaths(dir, so.GetString("data"));
     const std::string ann_dir = ResolvePath(dir, so.GetString("annotations"));
-    ctx.reporter->Log("gpm_mid: loading episodes from " + data_dir);
+    ctx.reporter->Log("gpm_mid: loading episodes from " + so.GetString("data"));
     Expected<std::vector<gpm::PolicyEpisode>> train = LoadPolicyEpisodes(data_dir, ann_dir, dopt);
     if (!train.ok()) return train.status().WithContext("gpm_mid data");
     if (!o.HasWorldModel()) o.vocabulary = gpm::Tokenizer::Build(Instructions(*train)).Serialize();

@@ -72,7 +72,7 @@ class GpmPostStage final : public Stage {
     dopt.test_seed_mod = static_cast<int>(so.GetInt("test_seed_mod"));
     dopt.successful_only = !so.GetBool("train_on_failed");
     dopt.tasks = SplitList(so.GetString("tasks"));
-    const std::string data_dir = ResolvePath(dir, so.GetString("data"));
+    const std::vector<std::string> data_dir = ResolvePaths(dir, so.GetString("data"));
     const std::string ann_dir = ResolvePath(dir, so.GetString("annotations"));
     Expected<std::vector<gpm::PolicyEpisode>> train = LoadPolicyEpisodes(data_dir, ann_dir, dopt);
     if (!train.ok()) return train.status().WithContext("gpm_post data");

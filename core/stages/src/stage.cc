@@ -132,4 +132,13 @@ std::string ResolvePath(const std::string& base, const std::string& path) {
   return (std::filesystem::path(base) / path).lexically_normal().string();
 }
 
+std::vector<std::string> ResolvePaths(const std::string& base, const std::string& paths) {
+  std::vector<std::string> out;
+  std::stringstream in(paths);
+  std::string item;
+  while (std::getline(in, item, ','))
+    if (!item.empty()) out.push_back(ResolvePath(base, item));
+  return out;
+}
+
 }  // namespace wla3::stages

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "wla3/data/episode.h"
 #include "wla3/jobs/stage_schema.h"
 #include "wla3/testing/browser.h"
 #include "wla3/testing/recording_reporter.h"
@@ -93,6 +94,13 @@ TEST(EvalSummary, ParsesTheSimulatorsEpisodeLines) {
       &e));
   EXPECT_EQ(e.grasp_step, -1);  // a simulator that does not say
   EXPECT_EQ(e.reach_m, -1);
+  EXPECT_EQ(e.takeovers, 0);
+  ASSERT_TRUE(ParseEpisodeLine(
+      "episode robot r1 task book setting standard seed 4 success 0 steps 9 reason step_limit "
+      "takeovers 3 takeover_successes 2 takeovers_unplanned 1",
+      &e));
+  EXPECT_EQ(e.takeovers, 3);
+  EXPECT_EQ(e.takeover_successes, 2);
   EXPECT_FALSE(ParseEpisodeLine("episode robot r1 task eraser", &e));
   EXPECT_FALSE(
       ParseEpisodeLine("result robot r1 task eraser setting a seed 1 success 1 steps 2 "
@@ -352,6 +360,53 @@ TEST(EvalStage, SelectsACheckpointOnValidationSeedsBeforeTheEvaluation) {
   const std::string md((std::istreambuf_iterator<char>(mf)), std::istreambuf_iterator<char>());
   EXPECT_NE(md.find("Checkpoint selected on validation seeds 500–500"), std::string::npos) << md;
   EXPECT_NE(md.find("| final | 0.0 | **selected** |"), std::string::npos) << md;
+}
+
+// DAgger data: with takeover_steps the fit cells' robots record the scripted expert
+// finishing each episode from the zero policy's state at those steps (the unseen cells
+// record nothing), report.json counts them, and the folder is episodes a gpm_post reads.
+// Without lockstep or fit cells, or with a step that is not one, the stage refuses.
+TEST(EvalStage, TakeoverStepsRecordTheExpertFinishingTheFitEpisodes) {
+  testing::TempDir dir("eval-takeover");
+  jobs::StageOptions o = ShortEval();
+  o.Set("policy", std::string("zero"));
+  o.Set("lockstep", true);
+  o.Set("max_steps", int64_t{50});
+  o.Set("fit_episodes", int64_t{1});
+  o.Set("takeover_steps", std::string("25"));
+  testing::RecordingReporter reporter;
+  Expected<std::string> row = RunEval(dir.path(), o, &reporter);
+  ASSERT_TRUE(row.ok()) << row.status().ToString();
+  std::ifstream f(dir.File("report.json"));
+  const nlohmann::json report = nlohmann::json::parse(f);
+  ASSERT_TRUE(report.contains("takeover")) << report.dump();
+  EXPECT_EQ(report["takeover"]["recordings"], 1);
+  EXPECT_EQ(report["takeover"]["successful"], 1);
+  EXPECT_EQ(report["takeover"]["steps"], nlohmann::json::array({25}));
+  std::vector<std::string> files;
+  for (const auto& e : std::filesystem::directory_iterator(dir.File("takeover")))
+    files.push_back(e.path().filename().string());
+  EXPECT_EQ(files, std::vector<std::string>{"eraser_standard_g1_0_t25.h5"});
+  auto r = data::EpisodeReader::Open(dir.File("takeover/eraser_standard_g1_0_t25.h5"));
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->attributes().takeover_step, 25);
+  EXPECT_TRUE(r->attributes().success);
+  EXPECT_EQ(r->attributes().seed, 0);
+
+  o.Set("lockstep", false);
+  row = RunEval(dir.File("unpaced"), o, &reporter);
+  ASSERT_FALSE(row.ok());
+  EXPECT_NE(row.status().message().find("lockstep"), std::string::npos) << row.status().ToString();
+  o.Set("lockstep", true);
+  o.Set("fit_episodes", int64_t{0});
+  row = RunEval(dir.File("nofit"), o, &reporter);
+  ASSERT_FALSE(row.ok());
+  EXPECT_NE(row.status().message().find("fit_episodes"), std::string::npos);
+  o.Set("fit_episodes", int64_t{1});
+  o.Set("takeover_steps", std::string("25,x"));
+  row = RunEval(dir.File("bad"), o, &reporter);
+  ASSERT_FALSE(row.ok());
+  EXPECT_NE(row.status().message().find("'x'"), std::string::npos) << row.status().ToString();
 }
 
 TEST(EvalStage, RefusesValidationSeedsThatOverlapTheEvaluationOrAMissingFolder) {

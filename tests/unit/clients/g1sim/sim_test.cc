@@ -40,6 +40,73 @@ TEST(Sim, NanActionsAreIgnoredNotPropagated) {
   for (double v : (*sim)->State()) EXPECT_TRUE(std::isfinite(v));
 }
 
+// A copy continues exactly as the original does under the same actions, grasp weld
+// included; a copy of another scene is refused.
+TEST(Sim, CopyStateFromContinuesIdentically) {
+  const SceneSpec scene = MakeScene(Task::kEraser, Setting::kStandard, Family::kG1, 4);
+  auto a = Sim::Create(scene, {});
+  auto b = Sim::Create(scene, {});
+  ASSERT_TRUE(a.ok() && b.ok());
+  auto expert = Expert::Plan(**a, {.seed = 4});
+  ASSERT_TRUE(expert.ok()) << expert.status().ToString();
+  int t = 0;
+  while (!(*a)->Grasped((*a)->scene().arm) && t < (*expert)->size())
+    (*a)->Step((*expert)->At(t++).action);
+  ASSERT_TRUE((*a)->Grasped((*a)->scene().arm)) << "the plan never grasped";
+  for (int k = 0; k < 5; ++k) (*b)->Step((*b)->HomeAction());  // another state to overwrite
+  ASSERT_TRUE((*b)->CopyStateFrom(**a).ok());
+  EXPECT_EQ((*b)->step(), (*a)->step());
+  EXPECT_TRUE((*b)->Grasped((*a)->scene().arm));
+  for (int k = 0; k < 40; ++k, ++t) {
+    (*a)->Step((*expert)->At(t).action);
+    (*b)->Step((*expert)->At(t).action);
+  }
+  EXPECT_EQ((*a)->State(), (*b)->State());
+  EXPECT_EQ((*a)->ObjectPos(), (*b)->ObjectPos());
+  EXPECT_EQ((*a)->Grasped((*a)->scene().arm), (*b)->Grasped((*a)->scene().arm));
+
+  auto other = Sim::Create(MakeScene(Task::kEraser, Setting::kStandard, Family::kG1, 5), {});
+  ASSERT_TRUE(other.ok());
+  const Status refused = (*other)->CopyStateFrom(**a);
+  EXPECT_EQ(refused.code(), Code::kInvalidArgument);
+  EXPECT_NE(refused.message().find("eraser/standard/4"), std::string::npos) << refused.ToString();
+}
+
+// The expert takes over from a state it did not reach itself (the arm driven off towards
+// the wrong place, the gripper half shut) and still does the task; the recording starts
+// at that state and says where it was taken over.
+TEST(Recorder, ExpertTakesOverFromAStateElsewhereAndSucceeds) {
+  EpisodeOptions o;
+  o.task = Task::kEraser;
+  o.seed = 6;
+  o.render.width = o.render.height = 16;
+  SimOptions so;
+  so.model.render_width = so.model.render_height = 16;
+  auto sim = Sim::Create(MakeScene(o.task, o.setting, o.family, o.seed), so);
+  ASSERT_TRUE(sim.ok());
+  NativeVector off = (*sim)->HomeAction();
+  for (int j = 0; j < 14; ++j) off[j] += (j % 2 ? 0.25 : -0.2);
+  off[14] = off[15] = 0.03;
+  for (int k = 0; k < 40; ++k) (*sim)->Step(off);
+  const NativeVector start = (*sim)->State();
+  o.takeover_step = 40;
+  data::Episode rec;
+  auto r = RunExpertFrom(**sim, o, &rec);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_TRUE(r->success);
+  EXPECT_TRUE(rec.attrs.success);
+  EXPECT_EQ(rec.attrs.takeover_step, 40);
+  EXPECT_EQ(rec.num_steps, r->steps);
+  const auto& q = rec.arrays.at(data::kStateJointPosition).data;
+  for (int j = 0; j < 14; ++j) EXPECT_FLOAT_EQ(q[j], static_cast<float>(start[j])) << j;
+
+  EpisodeOptions wrong = o;
+  wrong.seed = 7;
+  auto refused = RunExpertFrom(**sim, wrong, &rec);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), Code::kInvalidArgument);
+}
+
 // One full expert episode per task family (shelf, bookshelf, bin); the full 50-seed
 // figures come from clients/g1sim/scripts/expert_success.sh.
 class ExpertEpisode : public ::testing::TestWithParam<Task> {};

@@ -90,6 +90,42 @@ TEST(Episode, PartialMarkRoundTripsAndIsAbsentFromOlderFiles) {
   std::filesystem::remove(path);
 }
 
+// An expert takeover's recording says at which step of the policy's episode it starts;
+// a recording from the scene's start has no such attribute, and a negative one is refused.
+TEST(Episode, TakeoverStepRoundTripsAndANegativeOneIsCorrupt) {
+  const std::string path = TempPath("takeover.h5");
+  Episode ep = MakeG1(4);
+  ASSERT_TRUE(WriteEpisode(path, ep).ok());
+  auto whole = ReadEpisode(path);
+  ASSERT_TRUE(whole.ok()) << whole.status().ToString();
+  EXPECT_EQ(whole->attrs.takeover_step, 0);
+  {
+    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    EXPECT_EQ(H5Aexists(f, "takeover_step"), 0);
+    H5Fclose(f);
+  }
+  ep.attrs.takeover_step = 70;
+  ASSERT_TRUE(WriteEpisode(path, ep).ok());
+  auto back = ReadEpisode(path);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->attrs.takeover_step, 70);
+  {
+    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    const hid_t a = H5Aopen(f, "takeover_step", H5P_DEFAULT);
+    const int64_t negative = -3;
+    ASSERT_GE(H5Awrite(a, H5T_NATIVE_INT64, &negative), 0);
+    H5Aclose(a);
+    H5Fclose(f);
+  }
+  auto bad = ReadEpisode(path);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), Code::kCorruption);
+  EXPECT_NE(bad.status().message().find("takeover_step"), std::string::npos);
+  std::filesystem::remove(path);
+}
+
 TEST(Episode, HumanEpisodeHasNoStateKeysAtAll) {
   const std::string path = TempPath("human.h5");
   Episode ep = MakeG1(4);

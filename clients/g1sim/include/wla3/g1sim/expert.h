@@ -59,7 +59,11 @@ struct ExpertStats {
 
 class Expert {
  public:
-  // Plans from the current state of `sim` (normally right after Reset()).
+  // Plans from the current state of `sim`: normally right after Reset(); from any later
+  // state a takeover (the arm goes from where it is; a pick of the object from where it
+  // lies, or, while the acting hand holds it, the rest of the task: lift, transport,
+  // place with the object as it sits in the hand, release, retreat). Errors:
+  // FailedPrecondition when a waypoint is out of the acting arm's reach.
   static Expected<std::unique_ptr<Expert>> Plan(const Sim& sim, const ExpertOptions& options);
 
   int size() const { return static_cast<int>(plan_.size()); }

@@ -97,6 +97,19 @@ struct RobotOptions {
   std::string video_dir;
   int video_episodes = 1;
   RolloutVideoOptions video;
+  // Expert takeovers, the data of DAgger: with takeover_dir set, at each control step in
+  // takeover_steps that the episode reaches, the scripted expert takes over a copy of the
+  // simulation (Sim::CopyStateFrom) and runs from that state to its plan's end
+  // (RunExpertFrom: a pick from where the object lies, or the rest of the task from a
+  // hand that holds it), and the recording (cameras as in `render`) is written to
+  // takeover_dir as TakeoverFileName(). A state the expert cannot plan from (the object
+  // out of the acting arm's reach) is counted and skipped. The policy's episode then goes
+  // on from the original, so it ends as it would without; the time a takeover takes is
+  // not counted against episode_timeout_s or policy_timeout_ms. REQUIRES: lockstep (a
+  // takeover stalls the robot, which must not change what the policy sees); steps
+  // ascending within 1..max_steps - 1. Default: none.
+  std::string takeover_dir;
+  std::vector<int> takeover_steps;
   Status Validate() const;
 };
 
@@ -139,10 +152,15 @@ struct RobotEpisode {
   // runs that executed the same actions report the same value.
   uint64_t state_hash = 0;
   std::string video;  // the rollout video's file name in video_dir; empty: none
+  // Expert takeovers recorded (RobotOptions::takeover_steps), how many of them reached
+  // the goal, and the takeover steps the expert could not plan from.
+  int takeovers = 0, takeover_successes = 0, takeovers_unplanned = 0;
 };
 
 // The file name of an episode's rollout video: "<task>_<setting>_<seed>.mp4".
 std::string RolloutVideoName(Task task, Setting setting, uint64_t seed);
+// The file name of an expert takeover's recording: "<task>_<setting>_g1_<seed>_t<step>.h5".
+std::string TakeoverFileName(Task task, Setting setting, uint64_t seed, int step);
 
 struct RobotReport {
   std::vector<RobotEpisode> episodes;

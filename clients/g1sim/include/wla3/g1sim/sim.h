@@ -46,6 +46,12 @@ class Sim {
 
   // Back to the home posture with the object at its initial pose; step() becomes 0.
   void Reset();
+  // Makes this simulation's state exactly that of `other`: physics, grasp welds and the
+  // step count, so both continue identically under the same actions (an expert can take
+  // over from a state a policy reached, on a copy, while the original goes on).
+  // Errors: InvalidArgument when `other` simulates another scene or a model of another
+  // size (built with other options).
+  Status CopyStateFrom(const Sim& other);
   // Applies `action` (clamped to the joint and gripper limits) for one control step.
   void Step(const NativeVector& action);
 

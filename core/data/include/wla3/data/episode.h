@@ -64,6 +64,11 @@ struct EpisodeAttributes {
   // `success` is false and says nothing about the demonstrator. Optional in files
   // (absent: false).
   bool partial = false;
+  // > 0: the scripted expert took over at this control step of a policy's episode in
+  // the same scene, and the recording starts there (a correction from a state the policy
+  // reached, for DAgger-style training; `wla3-g1sim run --takeover`). 0: the recording
+  // starts at the scene's initial state. Optional in files (absent: 0).
+  int64_t takeover_step = 0;
   int64_t seed = 0;         // scene seed (reproduces the episode in the simulator)
   int format_version = kFormatVersion;
 };

@@ -23,6 +23,12 @@
 // holds them under "fit" and report.md as a second table, so that fit (training seeds)
 // and generalisation (unseen seeds) are read side by side; the rates above count only
 // the unseen seeds.
+// With takeover_steps set (DAgger data), the fit cells' robots record expert takeovers
+// (wla3-g1sim run --takeover): at each listed control step the episode reaches, the
+// scripted expert finishes a copy of the episode from the state the policy reached, and
+// the recording goes to <artifact_dir>/takeover/, a data folder a later gpm_post trains
+// on beside the demonstrations; report.json counts them under "takeover". Only training
+// seeds are taken over, so the unseen and validation seeds stay unseen. Needs lockstep.
 // With select_from set (policy gpm), the stage first selects the checkpoint it evaluates:
 // each candidate (every select_from/step-<N>/<checkpoint's file name>, in step order,
 // then `checkpoint` itself) runs select_episodes standard-setting episodes per task on
@@ -57,6 +63,9 @@ struct EvalEpisode {
   // (RobotEpisode::reach_error_m); -1 when not reported.
   double reach_m = -1;
   std::string video = {};  // its rollout video's file name in <artifact_dir>/videos; empty: none
+  // Expert takeovers recorded in this episode (option takeover_steps), and how many of
+  // them reached the goal.
+  int takeovers = 0, takeover_successes = 0;
 };
 
 // Per-task, per-setting and macro success rates in [0, 1] from episodes of any ranks.
@@ -81,8 +90,8 @@ std::string EvalMarkdown(const EvalSummary& s);
 // (bounded to 60 s).
 Status WriteEvalChart(const EvalSummary& s, const std::string& path);
 // Parses one "episode robot .. task T setting S seed K success B steps N reason R
-// [grasp_step G] [reach_m D] [video FILE]" line printed by wla3-g1sim run. False when the
-// line is not one.
+// [grasp_step G] [reach_m D] [video FILE] [takeovers N takeover_successes M]" line printed by
+// wla3-g1sim run. False when the line is not one.
 bool ParseEpisodeLine(const std::string& line, EvalEpisode* e);
 // The chunks a policy service refused (its output checks), from the "wla3-policy
 // stopped: ... rejected N ..." line it prints on exit; -1 without that line.

@@ -51,14 +51,20 @@ struct PolicyDataOptions {
   bool successful_only = false;
 };
 
-// Reads every *.h5 of `episodes_dir` and, when `annotations_dir` is not empty, its
+// Reads every *.h5 of the folders `episodes_dirs` (in file-name order within each, the
+// folders in turn) and, when `annotations_dir` is not empty, its
 // <stem>.wlam annotation (an episode without one keeps no latents: its latent branch
 // and SLA target are masked out). Errors: NotFound (no episodes), the readers' errors
 // with the file named, InvalidArgument (an unknown embodiment, an annotation whose
 // transitions do not match the episode).
-Expected<std::vector<gpm::PolicyEpisode>> LoadPolicyEpisodes(const std::string& episodes_dir,
-                                                             const std::string& annotations_dir,
-                                                             const PolicyDataOptions& options);
+Expected<std::vector<gpm::PolicyEpisode>> LoadPolicyEpisodes(
+    const std::vector<std::string>& episodes_dirs, const std::string& annotations_dir,
+    const PolicyDataOptions& options);
+inline Expected<std::vector<gpm::PolicyEpisode>> LoadPolicyEpisodes(
+    const std::string& episodes_dir, const std::string& annotations_dir,
+    const PolicyDataOptions& options) {
+  return LoadPolicyEpisodes(std::vector<std::string>{episodes_dir}, annotations_dir, options);
+}
 
 // Every instruction of `episodes`.
 std::vector<std::string> Instructions(const std::vector<gpm::PolicyEpisode>& episodes);

@@ -171,5 +171,8 @@ Expected<std::string> ReadFile(const std::string& path);
 // Resolves a path option: absolute as given, relative against `base` (a stage's artifact
 // folder, so that "../0-record" names an earlier stage's output).
 std::string ResolvePath(const std::string& base, const std::string& path);
+// A comma-separated list of path options ("../0-record,../6-eval/takeover"), each
+// resolved as ResolvePath does; empty items are skipped.
+std::vector<std::string> ResolvePaths(const std::string& base, const std::string& paths);
 
 }  // namespace wla3::stages

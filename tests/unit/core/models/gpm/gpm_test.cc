@@ -15,6 +15,7 @@
 #include "wla3/stages/annotate_stage.h"
 #include "wla3/stages/gpm_dataset.h"
 #include "wla3/stages/open_loop_eval.h"
+#include "wla3/stages/stage.h"
 #include "wla3/stages/training_loop.h"
 #include "wla3/tensor/rng.h"
 
@@ -827,6 +828,37 @@ TEST(GpmDataset, SuccessfulOnlySkipsFailedDemonstrationsAndKeepsPartialOnes) {
   ASSERT_TRUE(eps.ok()) << eps.status().ToString();
   EXPECT_EQ(3u, eps->size());
   std::filesystem::remove_all(dir);
+}
+
+// Several episode folders (demonstrations and expert takeovers) read as one dataset, each
+// folder's files in name order and the folders in turn; annotations come from one folder
+// and an episode without one simply has no latents. A folder that does not exist is named.
+TEST(GpmDataset, ReadsSeveralFoldersAsOneDataset) {
+  const std::string demos = TempDir("data-demos"), takeovers = TempDir("data-takeovers");
+  WriteDatasetEpisode(demos, "g1", "agibot_g1", "b-demo", 6);
+  WriteDatasetEpisode(demos, "g1", "agibot_g1", "a-demo", 6);
+  WriteDatasetEpisode(takeovers, "g1", "agibot_g1", "a-takeover", 5);
+  std::filesystem::remove(takeovers + "/a-takeover.wlam");
+  stages::PolicyDataOptions opt;
+  opt.image_size = 16;
+  Expected<std::vector<PolicyEpisode>> eps =
+      stages::LoadPolicyEpisodes(std::vector<std::string>{demos, takeovers}, demos, opt);
+  ASSERT_TRUE(eps.ok()) << eps.status().ToString();
+  ASSERT_EQ(3u, eps->size());
+  EXPECT_NE((*eps)[0].path.find("a-demo"), std::string::npos);
+  EXPECT_NE((*eps)[1].path.find("b-demo"), std::string::npos);
+  EXPECT_NE((*eps)[2].path.find("a-takeover"), std::string::npos);
+  EXPECT_EQ(5, (*eps)[2].steps);
+  EXPECT_FALSE((*eps)[0].latents.empty());
+  EXPECT_TRUE((*eps)[2].latents.empty());
+  EXPECT_EQ(stages::ResolvePaths("/jobs/j/5-gpm_post", "../0-record,,/data/more"),
+            (std::vector<std::string>{"/jobs/j/0-record", "/data/more"}));
+  eps = stages::LoadPolicyEpisodes(std::vector<std::string>{demos, demos + "-missing"}, "", opt);
+  ASSERT_FALSE(eps.ok());
+  EXPECT_NE(eps.status().message().find(demos + "-missing"), std::string::npos)
+      << eps.status().ToString();
+  std::filesystem::remove_all(demos);
+  std::filesystem::remove_all(takeovers);
 }
 
 }  // namespace
