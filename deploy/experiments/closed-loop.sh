@@ -15,6 +15,8 @@
 #                                                     background settings
 #   SHARED=... closed-loop.sh dagger OUT              DAgger: expert takeovers of the
 #                                                     policy's own episodes, retrained on
+#   SHARED=... closed-loop.sh noise-scale OUT         the SHARED run's policy sampled
+#                                                     from scaled initial noise
 #
 # What the variants share (record -> wlam -> annotate -> lacwm, policy.sh's first four
 # stages and data) is one job, unless SHARED names the OUT of a policy.sh run: then its
@@ -46,6 +48,10 @@
 #     takeover_steps); then gpm_post of POST_STEPS (DAGGER_POST_STEPS) from the SHARED
 #     run's gpm_mid on its demos and every round's takeovers so far. The row without
 #     takeovers is gpm_post of the same length on the demos alone. Needs SHARED.
+#   noise-scale: the checkpoint the SHARED run's eval served, evaluated again with the
+#     eval option noise_scale at each of NOISE_SCALES (the flow's initial noise scaled:
+#     1 is the main eval itself, 0 a deterministic chunk) on POST_SETTINGS (standard),
+#     with the fit beside it. Needs SHARED.
 # Every eval is lockstep on unseen seeds 1000.. for every setting (EVAL_EPISODES per task x
 # setting; the headline macro averages spatial, illumination and background, as the
 # paper does), after choosing among gpm_post's checkpoints on validation seeds 500.. as
@@ -57,16 +63,17 @@
 # FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS ("1 2"; the other modes use
 # the first), VARIANT (scaling: baseline, the recipe), ALIGN_VARIANT (full), HUMAN_ERASER
 # (40), SETTINGS_WHOLE (4), SETTINGS_PARTIAL (24), DAGGER_ROUNDS (2), DAGGER_SEEDS (20),
-# DAGGER_STEPS (30,70,110,150,200,260), DAGGER_POST_STEPS (6000), KEYPOINTS (16), LOCATE (1), LOCKSTEP
+# DAGGER_STEPS (30,70,110,150,200,260), DAGGER_POST_STEPS (6000), NOISE_SCALES
+# ("0 0.5"), KEYPOINTS (16), LOCATE (1), LOCKSTEP
 # (1), SHARED (""), DRY_RUN (1: write and validate every spec, submit nothing). Binaries:
 # WLA3_BIN_DIR (default build/bin).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/../.." && pwd)
-usage="usage: closed-loop.sh ablation|scaling|alignment|post-steps|settings-data|dagger OUT"
+usage="usage: closed-loop.sh ablation|scaling|alignment|post-steps|settings-data|dagger|noise-scale OUT"
 mode=${1:?$usage}
 out=$(realpath -m "${2:?$usage}")
-case "$mode" in ablation | scaling | alignment | post-steps | settings-data | dagger) ;; *) echo "$usage" >&2; exit 2 ;; esac
-[[ ($mode != post-steps && $mode != settings-data && $mode != dagger) || -n ${SHARED:-} ]] ||
+case "$mode" in ablation | scaling | alignment | post-steps | settings-data | dagger | noise-scale) ;; *) echo "$usage" >&2; exit 2 ;; esac
+[[ ($mode != post-steps && $mode != settings-data && $mode != dagger && $mode != noise-scale) || -n ${SHARED:-} ]] ||
   { echo "closed-loop.sh: $mode builds on a policy.sh run: set SHARED=OUT" >&2; exit 2; }
 bin=${WLA3_BIN_DIR:-$repo/build/bin}
 for b in wla3 wla3-coordinator wla3-worker wla3-policy wla3-g1sim; do
@@ -314,6 +321,24 @@ SPEC
     done
     a=$(run_post "no-takeovers" "$seed" "$mid_ckpt" "$all_data" "${POST_SETTINGS:-standard}")
     rows=("no-takeovers|$seed|baseline|$base/4-gpm_mid,$a/0-gpm_post,$a/1-eval|$all_data" "${rows[@]}") ;;
+  noise-scale)
+    seed=$shared_seed
+    rows+=("noise-1|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
+    ckpt=$base/5-gpm_post/gpm_post.ckpt
+    [[ -f $base/6-eval/report.json ]] &&
+      ckpt=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["checkpoint"])' "$base/6-eval/report.json")
+    for s in ${NOISE_SCALES:-0 0.5}; do
+      { spec_head "noise-$s" "$seed"
+        cat <<SPEC
+  - stage: eval
+    world_size: {min: 1, max: 2}
+    max_attempts: 2
+    options: {policy: gpm, checkpoint: "$ckpt", tasks: all, settings: ${POST_SETTINGS:-standard}, episodes: $eval_episodes, fit_episodes: $fit_episodes, fit_seed: 0, lockstep: $lockstep, noise_scale: $s}
+SPEC
+      } >"$out/specs/noise-$s.yaml"
+      a=$(run_job "noise-$s")
+      rows+=("noise-$s|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$a/0-eval|$all_data")
+    done ;;
 esac
 [[ $dry == 1 ]] && { echo "closed-loop.sh: every spec of $mode is valid (DRY_RUN; nothing submitted)"; exit 0; }
 

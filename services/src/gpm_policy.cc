@@ -17,11 +17,12 @@ namespace {
 class GpmChunkPolicy final : public Policy {
  public:
   GpmChunkPolicy(std::unique_ptr<gpm::GpmPolicy> model, PolicyMetadata meta, int threads,
-                 float rtc_max_guidance)
+                 float rtc_max_guidance, float noise_scale)
       : model_(std::move(model)),
         meta_(std::move(meta)),
         threads_(threads),
-        rtc_max_guidance_(rtc_max_guidance) {}
+        rtc_max_guidance_(rtc_max_guidance),
+        noise_scale_(noise_scale) {}
 
   const PolicyMetadata& metadata() const override { return meta_; }
 
@@ -44,6 +45,7 @@ class GpmChunkPolicy final : public Policy {
     }
     io_.flow_steps = meta_.flow_steps;
     io_.seed = seed;
+    io_.noise_scale = noise_scale_;
     io_.rtc.max_guidance = rtc_max_guidance_;
     io_.rtc.weight.clear();
     io_.rtc.target.clear();
@@ -83,6 +85,7 @@ class GpmChunkPolicy final : public Policy {
   PolicyMetadata meta_;
   int threads_;
   float rtc_max_guidance_;
+  float noise_scale_;
   gpm::PolicyObservation in_;  // reused
   gpm::InferenceOptions io_;   // reused
 };
@@ -125,6 +128,8 @@ Status GpmPolicyOptions::Validate() const {
     return Status::InvalidArgument("GpmPolicyOptions: threads must be within 1..256");
   if (!(rtc_max_guidance > 0.0f && rtc_max_guidance <= 100.0f))
     return Status::InvalidArgument("GpmPolicyOptions: rtc_max_guidance must be within (0, 100]");
+  if (!(noise_scale >= 0.0f && noise_scale <= 2.0f))
+    return Status::InvalidArgument("GpmPolicyOptions: noise_scale must be within [0, 2]");
   return Status::Ok();
 }
 
@@ -165,8 +170,8 @@ Expected<std::unique_ptr<Policy>> LoadGpmPolicy(const GpmPolicyOptions& o) {
   WLA3_ASSIGN_OR_RETURN(m.checkpoint_hash, FileSha256(o.checkpoint));
   WLA3_RETURN_IF_ERROR(ReadNormStats(o.checkpoint, m.embodiment, &m)
                            .WithContext("normalisation statistics of " + o.checkpoint));
-  return std::unique_ptr<Policy>(
-      new GpmChunkPolicy(std::move(*model), std::move(m), o.threads, o.rtc_max_guidance));
+  return std::unique_ptr<Policy>(new GpmChunkPolicy(std::move(*model), std::move(m), o.threads,
+                                                    o.rtc_max_guidance, o.noise_scale));
 }
 
 }  // namespace wla3::policy

@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
               embodiment = "agibot_g1";
   std::string checkpoint;
   int domain = -1, flow_steps = 10, threads = 1;
-  float rtc_max_guidance = 5.0f;
+  float rtc_max_guidance = 5.0f, noise_scale = 1.0f;
   policy::ServerOptions so;
   app.add_option("--checkpoint", checkpoint, "gpm_post or gpm_mid checkpoint to serve");
   app.add_option("--policy", policy_kind,
@@ -59,6 +59,9 @@ int main(int argc, char** argv) {
   app.add_option("--rtc", rtc, "real-time chunking: on or off")->capture_default_str();
   app.add_option("--rtc-max-guidance", rtc_max_guidance,
                  "largest RTC guidance gain (beta), (0, 100]")
+      ->capture_default_str();
+  app.add_option("--noise-scale", noise_scale,
+                 "scale of the flow's initial noise, [0, 2]: 1 as trained, 0 deterministic")
       ->capture_default_str();
   app.add_option("--threads", threads, "intra-op compute threads for inference (1..256)")
       ->capture_default_str();
@@ -121,6 +124,7 @@ int main(int argc, char** argv) {
     go.flow_steps = flow_steps;
     go.threads = threads;
     go.rtc_max_guidance = rtc_max_guidance;
+    go.noise_scale = noise_scale;
     // Bad option values are bad flags (exit 2), not an unusable checkpoint (exit 3).
     if (Status st = go.Validate(); !st.ok()) return Fail(st, 2);
     auto p = policy::LoadGpmPolicy(go);

@@ -522,6 +522,9 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
           "recorded for training and are not evaluation or fit seeds (refused if they "
           "overlap those)."),
       Int("flow_steps", 10, 1, 1000, "steps", "Euler steps per chunk."),
+      Float("noise_scale", 1, 0, 2, "",
+            "Scale of the flow's initial noise (wla3-policy --noise-scale): 1 samples as "
+            "trained, below 1 nearer the flow's mode, 0 a deterministic chunk; policy gpm."),
       rtc,
       Int("max_steps", 450, 1, 100000, "steps", "Control-step bound per episode."),
       Float("episode_timeout_s", 120, 1, 36000, "s", "Wall-clock bound per episode."),

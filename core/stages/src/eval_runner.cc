@@ -88,7 +88,8 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
     if (policy.kind == "zero") {
       args.insert(args.end(), {"--policy", "zero"});
     } else {
-      args.insert(args.end(), {"--checkpoint", policy.checkpoint});
+      args.insert(args.end(), {"--checkpoint", policy.checkpoint, "--noise-scale",
+                               std::to_string(so.GetFloat("noise_scale"))});
     }
     WLA3_ASSIGN_OR_RETURN(
         server, Child::Spawn(bin + "/wla3-policy", args, rank_dir + "/" + tag + "policy.log"));

@@ -444,6 +444,7 @@ class EvalStage final : public Stage {
     json report = {{"policy", policy},
                    {"checkpoint", served.checkpoint},
                    {"flow_steps", so.GetInt("flow_steps")},
+                   {"noise_scale", so.GetFloat("noise_scale")},
                    {"rtc", so.GetBool("rtc")},
                    {"seeds", {seed, seed + static_cast<uint64_t>(episodes) - 1}},
                    {"episodes_per_cell", episodes},

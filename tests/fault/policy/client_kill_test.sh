@@ -3,7 +3,7 @@
 # another robot. Separate processes on a private DDS domain: `wla3-policy --policy zero`
 # (answers each observation with a chunk that holds the state: the service's whole loop,
 # no model) with room for two robots, and three `wla3-g1sim run` robots A, B, C.
-# A and B run; A is killed; C starts at once. Asserts:
+# A and B run; C asks and is refused (both slots taken); A is killed. Asserts:
 #  - B is served without a stall: it runs its whole episode and waits no longer for
 #    chunks than a robot alone does, plus a bound;
 #  - A's slot is freed for C once A has been silent for --idle-forget-s: C runs its
@@ -20,8 +20,20 @@ robot() {  # robot ID STEPS: one episode at 30 Hz that runs to its step limit
 }
 
 "$bin/wla3-policy" --domain $domain --policy zero --max-robots 2 --idle-forget-s $forget_s \
-  --status-period-ms 200 > policy.log 2>&1 & service=$!; pids+=($service)
+  --status-period-ms 200 --metrics 127.0.0.1:0 > policy.log 2>&1 & service=$!; pids+=($service)
 wait_for policy.log "wla3-policy ready" 20 || fail "wla3-policy did not start"
+port=$(grep -o "metrics http://127.0.0.1:[0-9]*" policy.log | head -1 | sed 's/.*://')
+[[ -n $port ]] || fail "wla3-policy named no metrics port"
+metric() {  # metric PATTERN: the value of the service's /metrics sample matching it, or 0
+  local n
+  exec 3<> "/dev/tcp/127.0.0.1/$port" || { echo 0; return; }
+  printf 'GET /metrics HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n' >&3
+  n=$(grep -o "$1 [0-9.e+]*" <&3 | head -1 | awk '{print int($2)}')
+  exec 3<&-
+  echo "${n:-0}"
+}
+robots_served() { metric 'wla3_policy_robots{state="ok"}'; }
+refused_c() { metric 'wla3_policy_observations_refused_total{reason="too_many_robots"}'; }
 
 # A robot alone: how long it waits for chunks when nothing goes wrong.
 (robot solo 90) || fail "the robot alone failed"
@@ -30,10 +42,16 @@ sleep $(( forget_s + 1 ))  # its slot is free again
 
 robot B 240 & b=$!; pids+=($b)
 robot A 240 & a=$!; pids+=($a)
-sleep 3
+# The order is read from the service's /metrics, not from sleeps, so that a loaded host
+# (robots slow to start) cannot reorder it: both A and B hold a slot; C asks and is
+# refused (no free slot); then A is killed, and its slot must pass to C.
+for _ in $(seq 300); do (( $(robots_served) >= 2 )) && break; sleep 0.1; done
+(( $(robots_served) >= 2 )) || fail "the service never served both A and B"
+robot C 90 & c=$!; pids+=($c)
+for _ in $(seq 300); do (( $(refused_c) >= 1 )) && break; sleep 0.1; done
+(( $(refused_c) >= 1 )) || fail "the service did not refuse C while A and B held the slots"
 kill -9 $a
 wait $a 2> /dev/null
-robot C 90 & c=$!; pids+=($c)
 wait $b || fail "robot B exited $?"
 wait $c || fail "robot C exited $?"
 kill -0 $service 2> /dev/null || fail "the policy service is gone"

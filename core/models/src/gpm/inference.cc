@@ -16,6 +16,10 @@ Status InferenceOptions::Validate() const {
     return Status::InvalidArgument("inference: flow_steps must be in [1, 1000], got " +
                                    std::to_string(flow_steps));
   }
+  if (!(noise_scale >= 0.0f && noise_scale <= 2.0f)) {
+    return Status::InvalidArgument("inference: noise_scale must be in [0, 2], got " +
+                                   std::to_string(noise_scale));
+  }
   if (rtc.weight.size() > static_cast<size_t>(kChunkSteps)) {
     return Status::InvalidArgument("inference: rtc.weight has " +
                                    std::to_string(rtc.weight.size()) + " rows; a chunk has " +
@@ -135,6 +139,8 @@ Expected<PolicyChunk> GpmPolicy::Predict(const PolicyObservation& obs,
   const float* am = model.action_mean(e);
   const float* as = model.action_std(e);
   batch.noise = tensor::NormalNoise({1, kChunkSteps, W}, options.seed).ToVector();
+  if (options.noise_scale != 1.0f)
+    for (float& x : batch.noise) x *= options.noise_scale;
   // The guide in the model's units: the robot half of X is the standardised action.
   std::optional<SampleGuide> guide;
   if (rtc.active() && da > 0) {

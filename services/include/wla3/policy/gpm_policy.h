@@ -31,6 +31,9 @@ struct GpmPolicyOptions {
   // RTC's largest guidance gain (beta, InferenceOptions::rtc). REQUIRES: (0, 100].
   // Default: 5
   float rtc_max_guidance = 5.0f;
+  // Scale of the flow's initial noise (InferenceOptions::noise_scale): 1 as trained,
+  // below 1 nearer the flow's mode, 0 deterministic. REQUIRES: [0, 2]. Default: 1
+  float noise_scale = 1.0f;
   Status Validate() const;
 };
 

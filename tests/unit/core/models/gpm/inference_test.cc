@@ -207,6 +207,28 @@ TEST_F(GpmRtc, WithoutAPreviousChunkGuidanceIsANoOp) {
   EXPECT_LT(MaxDiff(plain.latents, none.latents), 1e-5f);
 }
 
+// The initial noise's scale: at 0 the chunk no longer depends on the noise seed; at 1
+// it does; 0.5 lies between (its chunk differs from both); out of [0, 2] is refused.
+TEST_F(GpmRtc, NoiseScaleZeroGivesTheSameChunkWhateverTheSeed) {
+  InferenceOptions a{.flow_steps = 6, .seed = 3}, b{.flow_steps = 6, .seed = 4};
+  EXPECT_GT(MaxDiff(Predict(a).native, Predict(b).native), 1e-4f);
+  a.noise_scale = b.noise_scale = 0.0f;
+  const PolicyChunk zero = Predict(a);
+  EXPECT_LT(MaxDiff(zero.native, Predict(b).native), 1e-6f);
+  InferenceOptions half{.flow_steps = 6, .seed = 3};
+  half.noise_scale = 0.5f;
+  const PolicyChunk h = Predict(half);
+  EXPECT_GT(MaxDiff(h.native, zero.native), 1e-5f);
+  EXPECT_GT(MaxDiff(h.native, Predict({.flow_steps = 6, .seed = 3}).native), 1e-5f);
+  for (float bad : {-0.1f, 2.5f, std::nanf("")}) {
+    InferenceOptions io;
+    io.noise_scale = bad;
+    Expected<PolicyChunk> c = policy_->Predict(obs_, io);
+    ASSERT_FALSE(c.ok()) << bad;
+    EXPECT_NE(std::string::npos, c.status().ToString().find("noise_scale"));
+  }
+}
+
 TEST_F(GpmRtc, RefusesMalformedGuidance) {
   auto refused = [&](const InferenceOptions& io, const std::string& what) {
     Expected<PolicyChunk> c = policy_->Predict(obs_, io);

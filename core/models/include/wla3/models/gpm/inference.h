@@ -15,7 +15,8 @@
 // What Predict does: the VLM encodes the current images and instruction; the frozen
 // LAC-WM (variants with it) gives its causal first-frame features H^wm of the same
 // observation and instruction; the LARA expert integrates its velocity field with
-// `flow_steps` explicit Euler steps from Gaussian noise X_0 ~ N(0, I) at tau = 0 to
+// `flow_steps` explicit Euler steps from Gaussian noise X_0 ~ N(0, s^2 I) (s:
+// InferenceOptions::noise_scale, 1 by default) at tau = 0 to
 // tau = 1: X_{i+1} = X_i + (1 / N) F(X_i, r_pol, H_pol, i / N). The result is the joint
 // chunk [latent chunk ; robot chunk] (30 x 64; 30 x 32 robot-only for the baseline and
 // +LAC-WM variants, whose `latents` are then empty). The robot half is mapped back
@@ -121,6 +122,11 @@ struct InferenceOptions {
   int flow_steps = 10;
   // Seed of the initial Gaussian noise. Default: 0.
   uint64_t seed = 0;
+  // Scale s of the initial noise, X_0 ~ N(0, s^2 I): 1 samples the distribution the
+  // policy was trained to match; below 1 the chunk moves towards the flow's mode (less
+  // variety between chunks, as a lower temperature does), 0 integrates from X_0 = 0, a
+  // deterministic chunk. REQUIRES: 0 <= noise_scale <= 2. Default: 1.
+  float noise_scale = 1.0f;
   // Real-time-chunking guidance. Default: none.
   RtcGuidance rtc{};
   // Checks everything but the target's width (which depends on the embodiment: Predict).
