@@ -29,7 +29,7 @@
 # OTHER (3),
 # VARIANT (baseline: at this budget the WLA3 additions cost success, docs/results.md),
 # KEYPOINTS (16: the gpm_mid keypoint stem; 0 for patch tokens only), MID_STEPS (6000),
-# POST_STEPS (3000), MID_FAMILIES (the gpm_mid family_weights; g1=1 for baseline, whose
+# POST_STEPS (6000: the plateau of docs/results.md "Longer post-training"), MID_FAMILIES (the gpm_mid family_weights; g1=1 for baseline, whose
 # loss has no term for human demos, else g1=1,human=1), EVAL_EPISODES (10),
 # FIT_EPISODES (5), HEAD_CROP ("": the whole frame; e.g. "0.1,0.3,0.9,0.75", the
 # head_crop of lacwm and gpm_mid, docs/gpm.md), SELECT_EPISODES (3; 0: evaluate the final
@@ -54,7 +54,7 @@ other=${OTHER:-3}
 variant=${VARIANT:-baseline}
 keypoints=${KEYPOINTS:-16}
 mid_steps=${MID_STEPS:-6000}
-post_steps=${POST_STEPS:-3000}
+post_steps=${POST_STEPS:-6000}
 eval_episodes=${EVAL_EPISODES:-10}
 fit_episodes=${FIT_EPISODES:-5}
 select_episodes=${SELECT_EPISODES:-3}
