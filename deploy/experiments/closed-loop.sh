@@ -46,8 +46,10 @@
 #     of every task (standard setting), and at each of DAGGER_STEPS the expert finishes
 #     a copy of the episode from the state the policy reached (eval option
 #     takeover_steps); then gpm_post of POST_STEPS (DAGGER_POST_STEPS) from the SHARED
-#     run's gpm_mid on its demos and every round's takeovers so far. The row without
-#     takeovers is gpm_post of the same length on the demos alone. Needs SHARED.
+#     run's gpm_mid on its demos and every round's takeovers so far (TAKEOVER_SHARE,
+#     when set, is gpm_post's takeover_share: the takeovers' share of each batch). The
+#     row without takeovers is gpm_post of the same length on the demos alone. Needs
+#     SHARED.
 #   noise-scale: the checkpoint the SHARED run's eval served, evaluated again with the
 #     eval option noise_scale at each of NOISE_SCALES (the flow's initial noise scaled:
 #     1 is the main eval itself, 0 a deterministic chunk) on POST_SETTINGS (standard),
@@ -63,7 +65,8 @@
 # FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS ("1 2"; the other modes use
 # the first), VARIANT (scaling: baseline, the recipe), ALIGN_VARIANT (full), HUMAN_ERASER
 # (40), SETTINGS_WHOLE (4), SETTINGS_PARTIAL (24), DAGGER_ROUNDS (2), DAGGER_SEEDS (20),
-# DAGGER_STEPS (30,70,110,150,200,260), DAGGER_POST_STEPS (6000), NOISE_SCALES
+# DAGGER_STEPS (30,70,110,150,200,260), DAGGER_POST_STEPS (6000), TAKEOVER_SHARE (""),
+# NOISE_SCALES
 # ("0 0.5"), KEYPOINTS (16), LOCATE (1), LOCKSTEP
 # (1), SHARED (""), DRY_RUN (1: write and validate every spec, submit nothing). Binaries:
 # WLA3_BIN_DIR (default build/bin).
@@ -314,7 +317,9 @@ SPEC
       } >"$out/specs/collect-$k.yaml"
       c=$(run_job "collect-$k")
       data="$data,$c/0-eval/takeover"
+      post_extra=${TAKEOVER_SHARE:+", takeover_share: $TAKEOVER_SHARE"}
       a=$(run_post "round-$k" "$seed" "$mid_ckpt" "$data" "${POST_SETTINGS:-standard}")
+      post_extra=
       rows+=("round-$k|$seed|baseline|$base/4-gpm_mid,$a/0-gpm_post,$a/1-eval|$data")
       # The next round takes over the checkpoint this round's eval selected.
       policy_ckpt=$(selected "$a/1-eval" "$a/0-gpm_post/gpm_post.ckpt")

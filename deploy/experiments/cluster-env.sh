@@ -23,7 +23,16 @@ run_job() {
     echo "$job" >"$out/specs/$name.job"
   fi
   echo "== $job: $name ==" >&2
-  "$wla3" watch --no-tty "$job" >"$out/$name.watch.log" 2>&1 ||
+  # A watch that lost the coordinator for a while (exit 3: a host too loaded to answer,
+  # the job going on) is started again, up to 10 times; any other failure ends the run.
+  local rc tries=0
+  while :; do
+    "$wla3" watch --no-tty "$job" >>"$out/$name.watch.log" 2>&1 && rc=0 || rc=$?
+    ((rc == 3 && ++tries <= 10)) || break
+    echo "$(basename "$0"): lost the coordinator while watching $job ($name); watching again" >&2
+    sleep 5
+  done
+  ((rc == 0)) ||
     { echo "$(basename "$0"): $job ($name) failed; see $out/$name.watch.log" >&2; exit 1; }
   echo "$cluster/artifacts/$job"
 }

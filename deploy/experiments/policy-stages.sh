@@ -9,7 +9,7 @@
 # Reads: variant, keypoints, annotations, lacwm, mid_steps, post_steps, mid_families,
 # head_crop, locate, lockstep, select_episodes; and, when set, post_data (gpm_post's
 # episodes instead of DATA), post_families (gpm_post's family_weights; g1=1) and
-# eval_tasks (the eval's tasks; all).
+# eval_tasks (the eval's tasks; all) and post_extra (more gpm_post options, ", key: value").
 policy_stages() {
   mid_stage "$1"
   post_eval_stages "../$5-gpm_mid/gpm_mid.ckpt" "${post_data:-$1}" "$2" "$3" "$4" "$(($5 + 1))"
@@ -38,7 +38,7 @@ post_eval_stages() {
     world_size: {min: 1, max: 2}
     max_attempts: 3
     checkpoint_interval: $((post_steps / 4))
-    options: {init: "$init", data: "$data", annotations: "$annotations", test_seed_mod: 10, steps: $post_steps, global_batch: 32, family_weights: "$weights", lr_schedule: cosine, warmup_steps: 200, learning_rate: 0.0005}
+    options: {init: "$init", data: "$data", annotations: "$annotations", test_seed_mod: 10, steps: $post_steps, global_batch: 32, family_weights: "$weights", lr_schedule: cosine, warmup_steps: 200, learning_rate: 0.0005${post_extra:-}}
   - stage: eval
     world_size: {min: 1, max: 2}
     max_attempts: 2

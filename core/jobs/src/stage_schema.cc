@@ -331,6 +331,11 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
                        "Share of each batch per embodiment family, as g1=W,human=W,umi=W "
                        "(unnamed families 0; shares are W over the sum of the families with "
                        "episodes); empty: every recorded step equally likely."),
+                  Float("takeover_share", -1, -1, 1, "",
+                        "Share of each batch drawn from expert takeovers (episodes with "
+                        "takeover_step, the eval's takeover_steps: DAgger data), the rest "
+                        "from the demonstrations by family_weights; -1: no split, every "
+                        "step equally likely."),
                   Flag("train_on_failed", false,
                        "Also train on demonstrations whose recording did not reach its goal "
                        "(truncated or failed); by default they are skipped."),

@@ -43,6 +43,7 @@ Expected<gpm::PolicyEpisode> ReadPolicyEpisode(const std::string& path, int imag
   ep.seed = a.seed;
   ep.success = a.success;
   ep.partial = a.partial;
+  ep.takeover_step = a.takeover_step;
   ep.steps = r.num_steps();
   ep.image_size = image_size;
   const int e = ep.embodiment_index();
@@ -313,6 +314,9 @@ Status GpmSampling::Validate(int64_t image_size) const {
   if (!(colour_jitter >= 0.0f && colour_jitter <= 1.0f)) {
     return Status::InvalidArgument("augment_colour must be in [0, 1]");
   }
+  if (!(takeover_share < 0 || (takeover_share >= 0 && takeover_share <= 1))) {
+    return Status::InvalidArgument("takeover_share must be in [0, 1], or -1 for no split");
+  }
   return Status::Ok();
 }
 
@@ -327,7 +331,28 @@ Expected<GpmSampling> ReadGpmSampling(const jobs::StageOptions& options,
       GpmTrainModel::CheckFamilyWeights(episodes, sampling.family_weights).WithContext(stage));
   sampling.shift_px = static_cast<int>(options.GetInt("augment_shift"));
   sampling.colour_jitter = static_cast<float>(options.GetFloat("augment_colour"));
+  sampling.takeover_share = options.GetFloat("takeover_share");
   WLA3_RETURN_IF_ERROR(sampling.Validate(image_size).WithContext(stage));
+  if (sampling.takeover_share >= 0) {
+    int takeovers = 0, drawable_demos = 0;
+    const FamilyWeights& fw = sampling.family_weights;
+    for (const gpm::PolicyEpisode& ep : episodes) {
+      const int f = ep.embodiment_index();
+      if (ep.takeover_step > 0)
+        ++takeovers;
+      else if (ep.steps > 0 && (fw.empty() || (f >= 0 && fw.weight[static_cast<size_t>(f)] > 0)))
+        ++drawable_demos;
+    }
+    if (sampling.takeover_share > 0 && takeovers == 0)
+      return Status::FailedPrecondition(stage + ": takeover_share " +
+                                        std::to_string(sampling.takeover_share) +
+                                        " but no episode of the data is an expert takeover");
+    if (sampling.takeover_share < 1 && drawable_demos == 0)
+      return Status::FailedPrecondition(
+          stage + ": takeover_share " + std::to_string(sampling.takeover_share) +
+          " but no demonstration (an episode that is not a takeover, of a family with a "
+          "positive weight) is left for the rest of the batch");
+  }
   return sampling;
 }
 
@@ -384,10 +409,17 @@ GpmTrainModel::GpmTrainModel(const std::vector<gpm::PolicyEpisode>* episodes,
   const FamilyWeights& weights = sampling_.family_weights;
   WLA3_CHECK(CheckFamilyWeights(*episodes, weights).ok()) << "GpmTrainModel: family weights";
   WLA3_CHECK(sampling_.Validate(model->options().image_size).ok()) << "GpmTrainModel: sampling";
+  const bool split = sampling_.takeover_share >= 0;
   for (size_t e = 0; e < episodes->size(); ++e) {
     const int f = (*episodes)[e].embodiment_index();
+    const bool takeover = split && (*episodes)[e].takeover_step > 0;
     for (int t = 0; t < (*episodes)[e].steps; ++t) {
       index_.emplace_back(static_cast<int>(e), t);
+      if (takeover) {
+        takeover_index_.emplace_back(e, t);
+        continue;
+      }
+      if (split) demo_index_.emplace_back(e, t);
       if (by_family_ && f >= 0) family_index_[static_cast<size_t>(f)].emplace_back(e, t);
     }
   }
@@ -403,6 +435,14 @@ GpmTrainModel::GpmTrainModel(const std::vector<gpm::PolicyEpisode>* episodes,
 std::pair<int, int> GpmTrainModel::Candidate(int64_t step, int64_t k) const {
   const uint64_t counter = static_cast<uint64_t>(step * global_batch_ + k);
   const uint64_t h = tensor::HashCounter(seed_, counter);
+  if (sampling_.takeover_share >= 0 && !takeover_index_.empty()) {
+    // Takeover or not from a third counter hash, independent of the draws below.
+    const uint64_t ht = tensor::HashCounter(seed_ ^ 0x7461'6b65'6f76'6572ULL, counter);
+    const double ut = static_cast<double>(ht >> 11) * 0x1.0p-53;
+    if (ut < sampling_.takeover_share || demo_index_.empty())
+      return takeover_index_[h % takeover_index_.size()];
+    if (!by_family_) return demo_index_[h % demo_index_.size()];
+  }
   if (!by_family_) return index_[h % index_.size()];
   // The family from the top 53 bits as a uniform in [0, 1), the step within it from a
   // second counter hash, so the two draws are independent.

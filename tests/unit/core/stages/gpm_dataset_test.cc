@@ -8,6 +8,7 @@
 #include <map>
 #include <set>
 
+#include "wla3/jobs/stage_schema.h"
 #include "wla3/models/gpm/gpm.h"
 #include "wla3/models/gpm/tokenizer.h"
 #include "wla3/stages/gpm_dataset.h"
@@ -104,6 +105,75 @@ TEST(GpmFamilyWeights, UnnamedAndAbsentFamiliesGetNothingAndTheRestShare) {
   EXPECT_NEAR(d.share[0], 0.5, 0.02);
   EXPECT_NEAR(d.share[1], 0.5, 0.02);
   EXPECT_EQ(d.share[2], 0.0);
+}
+
+// Expert takeovers (DAgger data) fill takeover_share of each batch however many frames
+// they have, the demonstrations the rest by family weights; without a share (-1) they
+// are drawn like any episode, by their frames.
+TEST(GpmTakeoverShare, TakeoversFillTheirShareWhateverTheirFrames) {
+  PolicyEpisode t1 = Bare("agibot_g1", 300), t2 = Bare("agibot_g1", 300);
+  t1.takeover_step = 30;
+  t2.takeover_step = 70;
+  const std::vector<PolicyEpisode> eps = {Bare("agibot_g1", 100), Bare("human_hand", 100), t1, t2};
+  auto takeover_fraction = [&](double share, const std::string& weights) {
+    nn::ParameterArena arena(1);
+    gpm::GpmModel model(arena, TinyBaseline());
+    GpmTrainModel trainer(
+        &eps, &model, &arena, 17, kBatch,
+        {.family_weights = ParseFamilyWeights(weights).value(), .takeover_share = share});
+    double n = 0, human = 0;
+    std::set<std::pair<int, int>> seen;
+    for (int64_t s = 0; s < kSteps; ++s)
+      for (int64_t k = 0; k < kBatch; ++k) {
+        const auto c = trainer.Candidate(s, k);
+        n += c.first >= 2;
+        human += c.first == 1;
+        seen.insert(c);
+      }
+    if (share > 0)
+      for (int t = 0; t < 300; t += 37) EXPECT_TRUE(seen.count({3, t})) << "takeover step " << t;
+    return std::make_pair(n / (kSteps * kBatch), human / (kSteps * kBatch));
+  };
+  // No split: the takeovers' 600 of 800 frames.
+  EXPECT_NEAR(takeover_fraction(-1, "").first, 0.75, 0.02);
+  // A quarter of each batch, the demos' three quarters split by their frames (1:1 here)...
+  const auto quarter = takeover_fraction(0.25, "");
+  EXPECT_NEAR(quarter.first, 0.25, 0.02);
+  EXPECT_NEAR(quarter.second, 0.375, 0.02);
+  // ... or by family weights (g1 only: no human sample at all).
+  const auto g1 = takeover_fraction(0.25, "g1=1");
+  EXPECT_NEAR(g1.first, 0.25, 0.02);
+  EXPECT_EQ(g1.second, 0.0);
+  EXPECT_EQ(takeover_fraction(0, "").first, 0.0);
+  GpmSampling bad;
+  bad.takeover_share = 1.5;
+  EXPECT_FALSE(bad.Validate(16).ok());
+}
+
+// The stage option is checked against the data it will draw from.
+TEST(GpmTakeoverShare, TheStageOptionIsRefusedWhenTheDataCannotFillIt) {
+  const jobs::StageSchema* schema = jobs::FindStageSchema("gpm_post");
+  ASSERT_NE(schema, nullptr);
+  jobs::StageOptions o;
+  for (const jobs::OptionSchema& opt : schema->options) o.Set(opt.name, opt.DefaultFor("tiny"));
+  PolicyEpisode taken = Bare("agibot_g1", 50);
+  taken.takeover_step = 40;
+  const std::vector<PolicyEpisode> demos = {Bare("agibot_g1", 50)}, takeovers = {taken};
+  EXPECT_EQ(ReadGpmSampling(o, demos, 16, "gpm_post").value().takeover_share, -1);
+  o.Set("takeover_share", 0.25);
+  Expected<GpmSampling> none = ReadGpmSampling(o, demos, 16, "gpm_post");
+  ASSERT_FALSE(none.ok());
+  EXPECT_NE(none.status().message().find("no episode of the data is an expert takeover"),
+            std::string::npos)
+      << none.status().ToString();
+  Expected<GpmSampling> only = ReadGpmSampling(o, takeovers, 16, "gpm_post");
+  ASSERT_FALSE(only.ok());
+  EXPECT_NE(only.status().message().find("no demonstration"), std::string::npos);
+  std::vector<PolicyEpisode> both = demos;
+  both.push_back(taken);
+  EXPECT_EQ(ReadGpmSampling(o, both, 16, "gpm_post").value().takeover_share, 0.25);
+  o.Set("takeover_share", 1.0);
+  EXPECT_TRUE(ReadGpmSampling(o, takeovers, 16, "gpm_post").ok());
 }
 
 TEST(GpmFamilyWeights, ParsingNamesTheBadEntry) {

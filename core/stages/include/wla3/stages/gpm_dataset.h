@@ -131,6 +131,12 @@ Expected<FamilyWeights> ParseFamilyWeights(const std::string& text);
 // leave frames as recorded.
 struct GpmSampling {
   FamilyWeights family_weights;
+  // The share of each batch drawn from expert takeovers (episodes with takeover_step >
+  // 0, DAgger data), the rest from the other episodes by family_weights; every step
+  // within either part equally likely. Lets the demonstrations keep their share however
+  // many takeovers are aggregated. < 0: no split (takeovers are episodes like any
+  // other). REQUIRES: < 0 or within [0, 1]. Default: -1
+  double takeover_share = -1;
   // Each camera frame of a training sample moves by a whole number of pixels in
   // [-shift_px, shift_px] along each axis (edge pixels repeat), drawn per sample and
   // camera: the policy must read where things are relative to each other, not from one
@@ -143,8 +149,8 @@ struct GpmSampling {
   Status Validate(int64_t image_size) const;
 };
 
-// The sampling options of gpm_mid and gpm_post (family_weights, augment_shift,
-// augment_colour), checked against the episodes they will draw from and the model's
+// The sampling options of gpm_mid and gpm_post (family_weights, takeover_share,
+// augment_shift, augment_colour), checked against the episodes they will draw from and the model's
 // frame size. Errors: InvalidArgument / FailedPrecondition with `stage` in front.
 Expected<GpmSampling> ReadGpmSampling(const jobs::StageOptions& options,
                                       const std::vector<gpm::PolicyEpisode>& episodes,
@@ -185,8 +191,12 @@ class GpmTrainModel final : public DataParallelModel {
   uint64_t seed_;
   int64_t global_batch_;
   std::vector<std::pair<int, int>> index_;
-  // With family weights: the candidates of each family and the cumulative share of each.
+  // With family weights: the candidates of each family and the cumulative share of each
+  // (with a takeover share, of the episodes that are not takeovers).
   std::array<std::vector<std::pair<int, int>>, gpm::kNumEmbodiments> family_index_;
+  // With a takeover share: the takeovers' candidates, and the other episodes' when there
+  // are no family weights.
+  std::vector<std::pair<int, int>> takeover_index_, demo_index_;
   std::array<double, gpm::kNumEmbodiments> family_cumulative_{};
   bool by_family_ = false;
   GpmSampling sampling_;

@@ -33,6 +33,9 @@ struct PolicyEpisode {
   int64_t seed = 0;     // the episode's scene seed (held-out splits use it)
   bool success = true;  // the recording reached its goal
   bool partial = false;  // the recording is a demonstration's first steps (stopped by request)
+  // > 0: an expert takeover's recording, from this step of a policy's episode (DAgger
+  // data, docs/data-format.md `takeover_step`); 0: a demonstration from the scene's start.
+  int64_t takeover_step = 0;
   int steps = 0;
   int image_size = 0;  // frames below are image_size x image_size
   // Per camera slot: steps x S x S x 3 RGB (empty where not recorded).
