@@ -94,7 +94,10 @@ pipeline:
     max_attempts: 3
     options: {families: "g1,human,umi", tasks: all, settings: standard, episodes: $other, family_episodes: "g1=$demos", partial_episodes: "g1=$partial", image_size: 64}
   - stage: wlam
-    world_size: {min: 1, max: 2}
+    # One rank: each rank holds every episode with its flow targets (over 12 GB measured
+    # for these 756), so two ranks exhaust a 24 GB host and a worker misses its liveliness.
+    # The result is the same at any world size (DESIGN.md §5).
+    world_size: {min: 1, max: 1}
     max_attempts: 3
     options: {data: ../0-record, steps: 400}
   - stage: annotate
