@@ -130,8 +130,11 @@ TEST(GpmTakeoverShare, TakeoversFillTheirShareWhateverTheirFrames) {
         human += c.first == 1;
         seen.insert(c);
       }
-    if (share > 0)
-      for (int t = 0; t < 300; t += 37) EXPECT_TRUE(seen.count({3, t})) << "takeover step " << t;
+    if (share > 0) {
+      for (int t = 0; t < 300; t += 37) {
+        EXPECT_TRUE(seen.count({3, t})) << "takeover step " << t;
+      }
+    }
     return std::make_pair(n / (kSteps * kBatch), human / (kSteps * kBatch));
   };
   // No split: the takeovers' 600 of 800 frames.
