@@ -207,6 +207,14 @@ run_post() {
   run_job "$1"
 }
 
+# selected EVAL_DIR DEFAULT: the checkpoint that eval served (its selection's choice);
+# DEFAULT before the eval has run (a dry run).
+selected() {
+  if [[ -f $1/report.json ]]; then
+    python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["checkpoint"])' "$1/report.json"
+  else echo "$2"; fi
+}
+
 # name|seed|variant|artifact folder|mid-training episodes folder
 rows=()
 case "$mode" in
@@ -302,11 +310,6 @@ SPEC
     post_steps=${DAGGER_POST_STEPS:-6000}
     mid_ckpt=$base/4-gpm_mid/gpm_mid.ckpt
     # Round 1 takes over the checkpoint the SHARED run's eval selected.
-    selected() {  # selected EVAL_DIR DEFAULT: the checkpoint that eval served
-      if [[ -f $1/report.json ]]; then
-        python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["checkpoint"])' "$1/report.json"
-      else echo "$2"; fi
-    }
     policy_ckpt=$(selected "$base/6-eval" "$base/5-gpm_post/gpm_post.ckpt")
     data=$all_data
     for k in $(seq 1 "${DAGGER_ROUNDS:-2}"); do
@@ -332,9 +335,7 @@ SPEC
   noise-scale)
     seed=$shared_seed
     rows+=("noise-1|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
-    ckpt=$base/5-gpm_post/gpm_post.ckpt
-    [[ -f $base/6-eval/report.json ]] &&
-      ckpt=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["checkpoint"])' "$base/6-eval/report.json")
+    ckpt=$(selected "$base/6-eval" "$base/5-gpm_post/gpm_post.ckpt")
     for s in ${NOISE_SCALES:-0 0.5}; do
       { spec_head "noise-$s" "$seed"
         cat <<SPEC

@@ -664,8 +664,11 @@ class Robot {
 }  // namespace
 
 std::string TakeoverFileName(Task task, Setting setting, uint64_t seed, int step) {
-  return std::string(TaskName(task)) + "_" + std::string(SettingName(setting)) + "_g1_" +
-         std::to_string(seed) + "_t" + std::to_string(step) + ".h5";
+  // The recording's own name with the takeover step before the extension.
+  EpisodeOptions o;
+  o.task = task, o.setting = setting, o.family = Family::kG1, o.seed = seed;
+  std::string name = EpisodeFileName(o);
+  return name.insert(name.size() - 3, "_t" + std::to_string(step));
 }
 
 std::string RolloutVideoName(Task task, Setting setting, uint64_t seed) {
