@@ -17,6 +17,7 @@
 #                                                     policy's own episodes, retrained on
 #   SHARED=... closed-loop.sh noise-scale OUT         the SHARED run's policy sampled
 #                                                     from scaled initial noise
+#   SHARED=... closed-loop.sh model OUT               the recipe with a wider, deeper GPM
 #
 # What the variants share (record -> wlam -> annotate -> lacwm, policy.sh's first four
 # stages and data) is one job, unless SHARED names the OUT of a policy.sh run: then its
@@ -54,6 +55,12 @@
 #     eval option noise_scale at each of NOISE_SCALES (the flow's initial noise scaled:
 #     1 is the main eval itself, 0 a deterministic chunk) on POST_SETTINGS (standard),
 #     with the fit beside it. Needs SHARED.
+#   FROM (post-steps, dagger, noise-scale): the artifact folder of another job of the recipe
+#     on the SHARED run's data (a model row), whose gpm_mid, gpm_post and eval the mode
+#     starts from instead of the main job's.
+#   model: the recipe (gpm_mid -> gpm_post -> eval on the SHARED run's data) with
+#     gpm_mid's `model` at each of MODELS (small); gpm_post inherits it from the
+#     checkpoint. The SHARED run's main job is the tiny row. Needs SHARED.
 # Every eval is lockstep on unseen seeds 1000.. for every setting (EVAL_EPISODES per task x
 # setting; the headline macro averages spatial, illumination and background, as the
 # paper does), after choosing among gpm_post's checkpoints on validation seeds 500.. as
@@ -67,16 +74,16 @@
 # (40), SETTINGS_WHOLE (4), SETTINGS_PARTIAL (24), DAGGER_ROUNDS (2), DAGGER_SEEDS (20),
 # DAGGER_STEPS (30,70,110,150,200,260), DAGGER_POST_STEPS (6000), TAKEOVER_SHARE (""),
 # NOISE_SCALES
-# ("0 0.5"), KEYPOINTS (16), LOCATE (1), LOCKSTEP
+# ("0 0.5"), MODELS ("small"), KEYPOINTS (16), LOCATE (1), LOCKSTEP
 # (1), SHARED (""), DRY_RUN (1: write and validate every spec, submit nothing). Binaries:
 # WLA3_BIN_DIR (default build/bin).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/../.." && pwd)
-usage="usage: closed-loop.sh ablation|scaling|alignment|post-steps|settings-data|dagger|noise-scale OUT"
+usage="usage: closed-loop.sh ablation|scaling|alignment|post-steps|settings-data|dagger|noise-scale|model OUT"
 mode=${1:?$usage}
 out=$(realpath -m "${2:?$usage}")
-case "$mode" in ablation | scaling | alignment | post-steps | settings-data | dagger | noise-scale) ;; *) echo "$usage" >&2; exit 2 ;; esac
-[[ ($mode != post-steps && $mode != settings-data && $mode != dagger && $mode != noise-scale) || -n ${SHARED:-} ]] ||
+case "$mode" in ablation | scaling | alignment | post-steps | settings-data | dagger | noise-scale | model) ;; *) echo "$usage" >&2; exit 2 ;; esac
+[[ $mode == ablation || $mode == scaling || $mode == alignment || -n ${SHARED:-} ]] ||
   { echo "closed-loop.sh: $mode builds on a policy.sh run: set SHARED=OUT" >&2; exit 2; }
 bin=${WLA3_BIN_DIR:-$repo/build/bin}
 for b in wla3 wla3-coordinator wla3-worker wla3-policy wla3-g1sim; do
@@ -155,6 +162,19 @@ fi
 all_data=$base/0-record
 annotations=$base/2-annotate
 lacwm=$base/3-lacwm/lacwm.ckpt
+# The policy post-steps, dagger and noise-scale start from: the SHARED run's main job, or
+# FROM, the artifact folder of another job of the recipe on the same data (a model row).
+if [[ -n ${FROM:-} ]]; then
+  from_stage() {
+    local d
+    d=$(ls -d "$FROM"/*-"$1" 2>/dev/null | head -1)
+    [[ -n $d ]] || { echo "closed-loop.sh: FROM=$FROM has no $1 stage folder" >&2; exit 1; }
+    realpath "$d"
+  }
+  from_mid=$(from_stage gpm_mid) from_post=$(from_stage gpm_post) from_eval=$(from_stage eval)
+else
+  from_mid=$base/4-gpm_mid from_post=$base/5-gpm_post from_eval=$base/6-eval
+fi
 
 # subset NAME KEEP: a folder of links to the episodes of $all_data (plus EXTRA, a folder
 # of more episodes, when set) that `KEEP STEM` accepts.
@@ -279,12 +299,12 @@ SPEC
     done ;;
   post-steps)
     seed=$shared_seed
-    rows+=("post-$post_steps|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
+    rows+=("post-$post_steps|$seed|baseline|$from_mid,$from_post,$from_eval|$all_data")
     for n in ${POST_STEPS_LIST:-6000 9000}; do
       post_steps=$n
-      a=$(run_post "post-$n" "$seed" "$base/4-gpm_mid/gpm_mid.ckpt" "$all_data" \
+      a=$(run_post "post-$n" "$seed" "$from_mid/gpm_mid.ckpt" "$all_data" \
         "${POST_SETTINGS:-standard}")
-      rows+=("post-$n|$seed|baseline|$base/4-gpm_mid,$a/0-gpm_post,$a/1-eval|$all_data")
+      rows+=("post-$n|$seed|baseline|$from_mid,$a/0-gpm_post,$a/1-eval|$all_data")
     done ;;
   settings-data)
     seed=$shared_seed
@@ -308,9 +328,9 @@ SPEC
   dagger)
     seed=$shared_seed
     post_steps=${DAGGER_POST_STEPS:-6000}
-    mid_ckpt=$base/4-gpm_mid/gpm_mid.ckpt
+    mid_ckpt=$from_mid/gpm_mid.ckpt
     # Round 1 takes over the checkpoint the SHARED run's eval selected.
-    policy_ckpt=$(selected "$base/6-eval" "$base/5-gpm_post/gpm_post.ckpt")
+    policy_ckpt=$(selected "$from_eval" "$from_post/gpm_post.ckpt")
     data=$all_data
     for k in $(seq 1 "${DAGGER_ROUNDS:-2}"); do
       { spec_head "dagger-collect-$k" "$seed"
@@ -326,16 +346,16 @@ SPEC
       post_extra=${TAKEOVER_SHARE:+", takeover_share: $TAKEOVER_SHARE"}
       a=$(run_post "round-$k" "$seed" "$mid_ckpt" "$data" "${POST_SETTINGS:-standard}")
       post_extra=
-      rows+=("round-$k|$seed|baseline|$base/4-gpm_mid,$a/0-gpm_post,$a/1-eval|$data")
+      rows+=("round-$k|$seed|baseline|$from_mid,$a/0-gpm_post,$a/1-eval|$data")
       # The next round takes over the checkpoint this round's eval selected.
       policy_ckpt=$(selected "$a/1-eval" "$a/0-gpm_post/gpm_post.ckpt")
     done
     a=$(run_post "no-takeovers" "$seed" "$mid_ckpt" "$all_data" "${POST_SETTINGS:-standard}")
-    rows=("no-takeovers|$seed|baseline|$base/4-gpm_mid,$a/0-gpm_post,$a/1-eval|$all_data" "${rows[@]}") ;;
+    rows=("no-takeovers|$seed|baseline|$from_mid,$a/0-gpm_post,$a/1-eval|$all_data" "${rows[@]}") ;;
   noise-scale)
     seed=$shared_seed
-    rows+=("noise-1|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
-    ckpt=$(selected "$base/6-eval" "$base/5-gpm_post/gpm_post.ckpt")
+    rows+=("noise-1|$seed|baseline|$from_mid,$from_post,$from_eval|$all_data")
+    ckpt=$(selected "$from_eval" "$from_post/gpm_post.ckpt")
     for s in ${NOISE_SCALES:-0 0.5}; do
       { spec_head "noise-$s" "$seed"
         cat <<SPEC
@@ -346,7 +366,16 @@ SPEC
 SPEC
       } >"$out/specs/noise-$s.yaml"
       a=$(run_job "noise-$s")
-      rows+=("noise-$s|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$a/0-eval|$all_data")
+      rows+=("noise-$s|$seed|baseline|$from_mid,$from_post,$a/0-eval|$all_data")
+    done ;;
+  model)
+    seed=$shared_seed
+    rows+=("tiny|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
+    for m in ${MODELS:-small}; do
+      mid_extra=", model: $m"
+      a=$(run_variant "model-$m" "$seed" baseline "$all_data")
+      mid_extra=
+      rows+=("$m|$seed|baseline|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$all_data")
     done ;;
 esac
 [[ $dry == 1 ]] && { echo "closed-loop.sh: every spec of $mode is valid (DRY_RUN; nothing submitted)"; exit 0; }

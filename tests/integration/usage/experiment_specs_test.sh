@@ -25,7 +25,7 @@ shared=$tmp/shared
 mkdir -p "$shared/specs" "$shared/cluster/artifacts/job-1/3-lacwm"
 echo job-1 > "$shared/specs/main.job"
 printf 'version: 1\nname: policy-main\nseed: 1\n' > "$shared/specs/main.yaml"
-for mode in post-steps settings-data dagger noise-scale; do
+for mode in post-steps settings-data dagger noise-scale model; do
   out=$(env -u SHARED DRY_RUN=1 WLA3_BIN_DIR=$bin "$repo/deploy/experiments/closed-loop.sh" "$mode" "$tmp/$mode" 2>&1)
   rc=$?
   [[ $rc == 2 && $out == *"set SHARED=OUT"* ]] || fail "$mode without SHARED: exit $rc: $out"
@@ -34,6 +34,16 @@ for mode in post-steps settings-data dagger noise-scale; do
   rc=$?
   [[ $rc == 0 && $out == *"every spec of $mode is valid"* ]] || fail "$mode on SHARED: exit $rc: $out"
 done
+# FROM: another job's policy stages (a model row) instead of the main job's.
+mkdir -p "$shared/cluster/artifacts/job-2/"{0-gpm_mid,1-gpm_post,2-eval}
+out=$(SHARED=$shared FROM=$shared/cluster/artifacts/job-2 DRY_RUN=1 WLA3_BIN_DIR=$bin \
+  "$repo/deploy/experiments/closed-loop.sh" dagger "$tmp/dagger-from" 2>&1)
+[[ $? == 0 ]] || fail "dagger FROM a model row: $out"
+grep -q "job-2/0-gpm_mid/gpm_mid.ckpt" "$tmp/dagger-from/specs/round-1.yaml" ||
+  fail "dagger FROM a model row: round 1 does not post-train from its gpm_mid"
+out=$(SHARED=$shared FROM=$tmp DRY_RUN=1 WLA3_BIN_DIR=$bin \
+  "$repo/deploy/experiments/closed-loop.sh" dagger "$tmp/dagger-from-nothing" 2>&1)
+[[ $? == 1 && $out == *"has no gpm_mid stage folder"* ]] || fail "FROM without stages: $out"
 out=$("$repo/deploy/experiments/closed-loop.sh" nonsense "$tmp/x" 2>&1)
 [[ $? == 2 && $out == *usage* ]] || fail "an unknown mode: $out"
 ((fails == 0)) && echo "experiment specs: ok"
