@@ -372,9 +372,9 @@ SPEC
     seed=$shared_seed
     rows+=("tiny|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
     for m in ${MODELS:-small}; do
-      mid_extra=", model: $m"
+      model=$m
       a=$(run_variant "model-$m" "$seed" baseline "$all_data")
-      mid_extra=
+      model=
       rows+=("$m|$seed|baseline|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$all_data")
     done ;;
 esac
