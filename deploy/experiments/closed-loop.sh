@@ -49,8 +49,8 @@
 #     takeover_steps); then gpm_post of POST_STEPS (DAGGER_POST_STEPS) from the SHARED
 #     run's gpm_mid on its demos and every round's takeovers so far (TAKEOVER_SHARE,
 #     when set, is gpm_post's takeover_share: the takeovers' share of each batch). The
-#     row without takeovers is gpm_post of the same length on the demos alone. Needs
-#     SHARED.
+#     row without takeovers is gpm_post of the same length on the demos alone (FROM's own
+#     gpm_post when it ran that length). Needs SHARED.
 #   noise-scale: the checkpoint the SHARED run's eval served, evaluated again with the
 #     eval option noise_scale at each of NOISE_SCALES (the flow's initial noise scaled:
 #     1 is the main eval itself, 0 a deterministic chunk) on POST_SETTINGS (standard),
@@ -235,6 +235,12 @@ selected() {
   else echo "$2"; fi
 }
 
+# last_step STAGE_DIR: the last step a training stage logged (empty before it ran).
+last_step() {
+  [[ -f $1/metrics.jsonl ]] || return 0
+  tail -1 "$1/metrics.jsonl" | python3 -c 'import json,sys; print(json.load(sys.stdin)["step"])'
+}
+
 # name|seed|variant|artifact folder|mid-training episodes folder
 rows=()
 case "$mode" in
@@ -350,8 +356,15 @@ SPEC
       # The next round takes over the checkpoint this round's eval selected.
       policy_ckpt=$(selected "$a/1-eval" "$a/0-gpm_post/gpm_post.ckpt")
     done
-    a=$(run_post "no-takeovers" "$seed" "$mid_ckpt" "$all_data" "${POST_SETTINGS:-standard}")
-    rows=("no-takeovers|$seed|baseline|$from_mid,$a/0-gpm_post,$a/1-eval|$all_data" "${rows[@]}") ;;
+    # The row without takeovers: FROM's own gpm_post when it ran this many steps on the
+    # demos (the recipe), else a gpm_post of that length.
+    if [[ -n ${FROM:-} && $(last_step "$from_post") == "$post_steps" ]]; then
+      none="$from_post,$from_eval"
+    else
+      a=$(run_post "no-takeovers" "$seed" "$mid_ckpt" "$all_data" "${POST_SETTINGS:-standard}")
+      none="$a/0-gpm_post,$a/1-eval"
+    fi
+    rows=("no-takeovers|$seed|baseline|$from_mid,$none|$all_data" "${rows[@]}") ;;
   noise-scale)
     seed=$shared_seed
     rows+=("noise-1|$seed|baseline|$from_mid,$from_post,$from_eval|$all_data")
