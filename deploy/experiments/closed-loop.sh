@@ -59,8 +59,8 @@
 #     on the SHARED run's data (a model row), whose gpm_mid, gpm_post and eval the mode
 #     starts from instead of the main job's.
 #   model: the recipe (gpm_mid -> gpm_post -> eval on the SHARED run's data) with
-#     gpm_mid's `model` at each of MODELS (small); gpm_post inherits it from the
-#     checkpoint. The SHARED run's main job is the tiny row. Needs SHARED.
+#     gpm_mid's `model` at each of MODELS (tiny small); gpm_post inherits it from the
+#     checkpoint. The SHARED run's main job is the row of its own model. Needs SHARED.
 # Every eval is lockstep on unseen seeds 1000.. for every setting (EVAL_EPISODES per task x
 # setting; the headline macro averages spatial, illumination and background, as the
 # paper does), after choosing among gpm_post's checkpoints on validation seeds 500.. as
@@ -74,7 +74,8 @@
 # (40), SETTINGS_WHOLE (4), SETTINGS_PARTIAL (24), DAGGER_ROUNDS (2), DAGGER_SEEDS (20),
 # DAGGER_STEPS (30,70,110,150,200,260), DAGGER_POST_STEPS (6000), TAKEOVER_SHARE (""),
 # NOISE_SCALES
-# ("0 0.5"), MODELS ("small"), KEYPOINTS (16), LOCATE (1), LOCKSTEP
+# ("0 0.5"), MODEL (small: gpm_mid's widths in every other mode), MODELS ("tiny small"),
+# KEYPOINTS (16), LOCATE (1), LOCKSTEP
 # (1), SHARED (""), DRY_RUN (1: write and validate every spec, submit nothing). Binaries:
 # WLA3_BIN_DIR (default build/bin).
 set -euo pipefail
@@ -102,6 +103,7 @@ select_episodes=${SELECT_EPISODES:-3}
 read -r -a seeds <<<"${SEEDS:-1 2}"
 human_eraser=${HUMAN_ERASER:-40}
 keypoints=${KEYPOINTS:-16}
+model=${MODEL:-small}
 locate=false
 [[ ${LOCATE:-1} == 1 && $keypoints != 0 ]] && locate=true
 lockstep=true
@@ -383,11 +385,14 @@ SPEC
     done ;;
   model)
     seed=$shared_seed
-    rows+=("tiny|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
-    for m in ${MODELS:-small}; do
+    # The SHARED run's model (runs from before policy.sh named one were tiny).
+    main_model=$(sed -n 's/.*{variant: [a-z]*, model: \([a-z]*\),.*/\1/p' "$shared_out/specs/main.yaml" | head -1)
+    main_model=${main_model:-tiny}
+    rows+=("$main_model|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
+    for m in ${MODELS:-tiny small}; do
+      [[ $m == "$main_model" ]] && continue
       model=$m
       a=$(run_variant "model-$m" "$seed" baseline "$all_data")
-      model=
       rows+=("$m|$seed|baseline|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$all_data")
     done ;;
 esac

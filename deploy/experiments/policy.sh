@@ -28,7 +28,9 @@
 # Knobs (environment), defaults the recipe docs/gpm.md chose: DEMOS (40), PARTIAL (80),
 # OTHER (3),
 # VARIANT (baseline: at this budget the WLA3 additions cost success, docs/results.md),
-# MODEL (tiny: gpm_mid's model widths, which gpm_post inherits; small is wider and deeper),
+# MODEL (small: gpm_mid's model widths, which gpm_post inherits; tiny, half the width
+# and about half the depth, succeeded less than half as often, docs/results.md "Model
+# size"),
 # KEYPOINTS (16: the gpm_mid keypoint stem; 0 for patch tokens only), MID_STEPS (6000),
 # POST_STEPS (6000: the plateau of docs/results.md "Longer post-training"), MID_FAMILIES (the gpm_mid family_weights; g1=1 for baseline, whose
 # loss has no term for human demos, else g1=1,human=1), EVAL_EPISODES (10),
@@ -53,7 +55,7 @@ demos=${DEMOS:-40}
 partial=${PARTIAL:-80}
 other=${OTHER:-3}
 variant=${VARIANT:-baseline}
-model=${MODEL:-tiny}
+model=${MODEL:-small}
 keypoints=${KEYPOINTS:-16}
 mid_steps=${MID_STEPS:-6000}
 post_steps=${POST_STEPS:-6000}
