@@ -76,7 +76,9 @@ default_families=g1=1,human=1
 mid_families=${MID_FAMILIES:-$default_families}
 export WLA3_BIN_DIR=$bin OMP_WAIT_POLICY=passive
 mkdir -p "$out/specs" "$out/data"
-started=$(date +%s)
+# Wall time counts from the first run on this OUT (an empty folder), reruns included.
+[[ -f $out/started_s ]] || date +%s >"$out/started_s"
+started=$(cat "$out/started_s")
 # shellcheck source=deploy/experiments/cluster-env.sh
 source "$repo/deploy/experiments/cluster-env.sh"
 
@@ -116,7 +118,11 @@ SPEC
   policy_stages ../0-record all "$eval_episodes" "$fit_episodes" 4
 } >"$out/specs/main.yaml"
 main=$(run_job main)
-echo "main_done_s $(($(date +%s) - started))" >>"$out/wall.txt"
+# A rerun that follows a finished job keeps the first figure.
+grep -q '^main_done_s ' "$out/wall.txt" 2>/dev/null ||
+  echo "main_done_s $(($(date +%s) - started))" >>"$out/wall.txt"
+main_wall=$(sed -n 's/^main_done_s //p' "$out/wall.txt" | head -1)
+curves_started=$(date +%s)
 
 curve_rows=()
 if [[ ${CURVES:-1} != 0 ]]; then
@@ -158,14 +164,14 @@ SPEC
   done
   curve_rows+=("demos|$demos|$main/6-eval/report.json")
 fi
-wall=$(($(date +%s) - started))
-echo "total_s $wall" >>"$out/wall.txt"
+curves_wall=$(($(date +%s) - curves_started))
+echo "total_s $(($(date +%s) - started)) curves_s $curves_wall" >>"$out/wall.txt"
 
-python3 - "$out" "$main" "$wall" "$demos" "$partial" "$other" "$variant" "$keypoints" "$lockstep" \
+python3 - "$out" "$main" "$main_wall" "$curves_wall" "$model" "$demos" "$partial" "$other" "$variant" "$keypoints" "$lockstep" \
   "$mid_steps" "$post_steps" "$eval_episodes" "$fit_episodes" "$seed" "$head_crop" "$locate" \
   "${curve_rows[@]}" <<'PY'
 import json, sys
-out, main, wall, demos, partial, other, variant, keypoints, lockstep, mid, post, ep, fit, seed, head_crop, locate, *curves = sys.argv[1:]
+out, main, wall, curves_wall, model, demos, partial, other, variant, keypoints, lockstep, mid, post, ep, fit, seed, head_crop, locate, *curves = sys.argv[1:]
 r = json.load(open(f"{main}/6-eval/report.json"))
 ol = json.load(open(f"{main}/5-gpm_post/eval.json"))
 settings = ["standard", "spatial", "illumination", "background"]
@@ -173,7 +179,7 @@ per = {k: r["per_setting"].get(k) for k in settings}
 headline = [per[k] for k in settings[1:] if per[k] is not None]
 res = {
     "command": "deploy/experiments/policy.sh OUT",
-    "knobs": {"DEMOS": int(demos), "PARTIAL": int(partial), "OTHER": int(other), "VARIANT": variant, "KEYPOINTS": int(keypoints),
+    "knobs": {"MODEL": model, "DEMOS": int(demos), "PARTIAL": int(partial), "OTHER": int(other), "VARIANT": variant, "KEYPOINTS": int(keypoints),
               "LOCKSTEP": lockstep, "HEAD_CROP": head_crop, "LOCATE": locate == "true",
               "MID_STEPS": int(mid), "POST_STEPS": int(post), "SEED": int(seed)},
     "training_data": f"g1 standard-setting demonstrations, scene seeds 0..{int(demos) - 1} per task "
@@ -188,7 +194,8 @@ res = {
     "fit": r.get("fit"), "chunks_rejected": r.get("chunks_rejected"),
     "selection": r.get("selection"),
     "open_loop": {k: ol.get(k) for k in ("policy", "mean_action", "hold_state", "nearest_demo")},
-    "wall_time_s": int(wall),
+    "wall_time_s": int(wall),  # from an empty folder to the main table
+    "curves_wall_time_s": int(curves_wall) if curves else None,
     "curves": [],
 }
 for c in curves:
