@@ -22,7 +22,7 @@ wla3_library(wla3_g1sim
 
 # wla3_g1sim_robot: the simulator as a DDS robot and the expert as a DDS policy.
 wla3_library(wla3_g1sim_robot
-  SOURCES src/robot_loop.cc
+  SOURCES src/robot_client.cc src/robot_client_values.cc src/expert_server.cc src/robot_topics.cc
   PUBLIC_LIBS wla3_g1sim wla3_g1sim_loop wla3_common
   PRIVATE_LIBS wla3_dds wla3_idl_robot)
 

@@ -22,7 +22,8 @@
 #include "wla3/dds/participant.h"
 #include "wla3/g1sim/recorder.h"
 #include "wla3/g1sim/replay.h"
-#include "wla3/g1sim/robot_loop.h"
+#include "wla3/g1sim/expert_server.h"
+#include "wla3/g1sim/robot_client.h"
 #include "wla3/g1sim/video.h"
 
 using namespace wla3;

@@ -5,8 +5,8 @@ wla3_unit_test(g1sim_test
 wla3_unit_test(g1sim_action_queue_test
   SOURCES action_queue_test.cc
   LIBS wla3_g1sim_loop)
-wla3_unit_test(g1sim_robot_loop_test
-  SOURCES robot_loop_test.cc
+wla3_unit_test(g1sim_robot_client_test
+  SOURCES robot_client_test.cc robot_topics_test.cc expert_server_test.cc
   LIBS wla3_g1sim_robot)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 wla3_unit_test(g1sim_video_test

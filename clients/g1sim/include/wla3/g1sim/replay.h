@@ -1,5 +1,5 @@
 // Replays a recorded g1 episode in process, through the path a policy's chunks take in
-// the robot loop (robot_loop.h): the debugging tool behind `wla3-g1sim replay`.
+// the robot client (robot_client.h): the debugging tool behind `wla3-g1sim replay`.
 //
 //   Expected<ReplayResult> r = ReplayEpisodeFile("eps/eraser_standard_g1_3.h5", {});
 //   if (r.ok() && !r->Agrees()) ...the loop and the recording disagree...
@@ -25,7 +25,7 @@
 
 #include "wla3/common/status.h"
 #include "wla3/g1sim/action_queue.h"
-#include "wla3/g1sim/robot_loop.h"
+#include "wla3/g1sim/robot_client.h"
 #include "wla3/g1sim/task.h"
 
 namespace wla3::g1sim {

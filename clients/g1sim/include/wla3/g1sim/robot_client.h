@@ -1,9 +1,5 @@
-// The simulator as a DDS robot (RunRobot) and the scripted expert as a DDS policy
-// (ServeExpert), speaking the chunk protocol of docs/topics.md ("Robot topics"):
-//
-//   robot  --Observation-->  rt/wla3/observations    (best effort, keep-last 1)
-//   policy --ActionChunk-->  rt/wla3/action_chunks   (reliable, keep-last 1)
-//   robot  --EpisodeResult-> rt/wla3/episode_results (reliable, transient-local)
+// The simulator as a DDS robot (RunRobot), speaking the chunk protocol of the robot
+// topics (robot_topics.h, docs/topics.md "Robot topics").
 //
 // An observation is also the robot's request for a chunk: the robot publishes one when
 // fewer than refill × chunk-length actions are queued (and again when the answer is
@@ -26,6 +22,7 @@
 #include "wla3/common/status.h"
 #include "wla3/g1sim/action_queue.h"
 #include "wla3/g1sim/renderer.h"
+#include "wla3/g1sim/robot_topics.h"
 #include "wla3/g1sim/rollout_video.h"
 #include "wla3/g1sim/task.h"
 
@@ -35,23 +32,9 @@ class Participant;
 
 namespace wla3::g1sim {
 
-inline constexpr char kObservationTopic[] = "rt/wla3/observations";
-inline constexpr char kActionChunkTopic[] = "rt/wla3/action_chunks";
-inline constexpr char kEpisodeResultTopic[] = "rt/wla3/episode_results";
-
 // A request whose answer failed the checks is repeated after this long (not after the
 // whole chunk deadline, which would idle the robot that long).
 inline constexpr int64_t kRetryAfterRejectMs = 100;
-
-// "eraser/standard/3": the Observation::scene_id of a simulated episode.
-std::string SceneId(Task task, Setting setting, uint64_t seed);
-struct SceneRef {
-  Task task = Task::kEraser;
-  Setting setting = Setting::kStandard;
-  uint64_t seed = 0;
-};
-// Errors: InvalidArgument naming what is wrong (never throws on garbage).
-Expected<SceneRef> ParseSceneId(const std::string& scene_id);
 
 struct RobotOptions {
   std::vector<Task> tasks{Task::kEraser};
@@ -177,28 +160,5 @@ struct RobotReport {
 // (simulator).
 Expected<RobotReport> RunRobot(dds::Participant& participant, const RobotOptions& options,
                                const std::atomic<bool>* stop = nullptr);
-
-struct ExpertServeOptions {
-  double noise = 1.0;   // expert noise (as in `record`). Default: 1
-  int horizon = 30;     // rows per chunk. REQUIRES: 1..30. Default: 30
-  int max_robots = 16;  // sessions kept at once (least recent evicted). Default: 16
-  // Stop after answering this many observations (0: until `stop`). For tests.
-  int64_t max_answers = 0;
-  Status Validate() const;
-};
-
-struct ExpertServeCounters {
-  int64_t observations = 0;
-  int64_t answered = 0;
-  int64_t bad_scene = 0;  // observations whose scene_id could not be used
-  int64_t plans = 0;      // episodes planned
-  int64_t results = 0;    // episode results seen
-};
-
-// Serves the scripted expert until `stop` is set (polled every 50 ms). Prints one line
-// per episode result it sees on rt/wla3/episode_results to stdout.
-Expected<ExpertServeCounters> ServeExpert(dds::Participant& participant,
-                                          const ExpertServeOptions& options,
-                                          const std::atomic<bool>& stop);
 
 }  // namespace wla3::g1sim

@@ -1,4 +1,4 @@
-#include "wla3/g1sim/robot_loop.h"
+#include "wla3/g1sim/robot_client.h"
 
 #include <unistd.h>
 
@@ -15,6 +15,7 @@
 #include <sstream>
 #include <thread>
 
+#include "robot_qos.h"
 #include "wla3/common/clock.h"
 #include "wla3/common/hash.h"
 #include "wla3/common/log.h"
@@ -26,30 +27,8 @@
 #include "wla3_idl/robotPubSubTypes.h"
 
 namespace wla3::g1sim {
-namespace msg = wla3_msgs::msg;
 
 namespace {
-
-// Chunk topic: one sample per answer, unkeyed and shared by every robot, so readers and
-// the expert's writer keep a few samples: a chunk for one robot must not replace
-// another robot's before it is taken (keep-last 1 per robot).
-constexpr int kChunkHistory = 8;
-
-msg::Time WallTime() {
-  const int64_t ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                         std::chrono::system_clock::now().time_since_epoch())
-                         .count();
-  msg::Time t;
-  t.sec(static_cast<int32_t>(ns / 1000000000));
-  t.nanosec(static_cast<uint32_t>(ns % 1000000000));
-  return t;
-}
-
-int64_t TimeNanos(const msg::Time& t) {
-  return static_cast<int64_t>(t.sec()) * 1000000000 + static_cast<int64_t>(t.nanosec());
-}
-
-int64_t WallNanosNow() { return TimeNanos(WallTime()); }
 
 // The chunk fields the robot needs, copied off the listener thread.
 struct InboxChunk {
@@ -103,22 +82,6 @@ class Inbox {
 
 std::string DefaultRobotId() { return "g1sim-" + std::to_string(getpid()); }
 
-dds::TopicQos ObservationQos(int depth) {
-  return {.reliable = false, .transient_local = false, .history_depth = depth};
-}
-dds::TopicQos ChunkQos(int depth) {
-  return {.reliable = true, .transient_local = false, .history_depth = depth};
-}
-// Results are few and matter to whoever tabulates them: a reader that matches while the
-// robot still runs gets every result of the run (readers ask for transient-local).
-dds::TopicQos ResultQos() {
-  return {.reliable = true, .transient_local = true, .history_depth = 64};
-}
-// The expert only reacts to results of live episodes; it does not want a robot's history.
-dds::TopicQos LiveResultQos() {
-  return {.reliable = true, .transient_local = false, .history_depth = 16};
-}
-
 // Lowers e->reach_error_m to the distance of the nearer hand from the object now.
 void ObserveReach(const Sim& sim, RobotEpisode* e) {
   const Vec3 o = sim.ObjectPos();
@@ -133,127 +96,6 @@ void ObserveReach(const Sim& sim, RobotEpisode* e) {
 }
 
 }  // namespace
-
-std::string SceneId(Task task, Setting setting, uint64_t seed) {
-  return std::string(TaskName(task)) + "/" + std::string(SettingName(setting)) + "/" +
-         std::to_string(seed);
-}
-
-Expected<SceneRef> ParseSceneId(const std::string& id) {
-  const size_t a = id.find('/');
-  const size_t b = a == std::string::npos ? a : id.find('/', a + 1);
-  if (b == std::string::npos || id.find('/', b + 1) != std::string::npos)
-    return Status::InvalidArgument("scene_id '" + id.substr(0, 80) + "' is not task/setting/seed");
-  SceneRef r;
-  WLA3_ASSIGN_OR_RETURN(r.task, ParseTask(id.substr(0, a)));
-  WLA3_ASSIGN_OR_RETURN(r.setting, ParseSetting(id.substr(a + 1, b - a - 1)));
-  const std::string seed = id.substr(b + 1);
-  if (seed.empty() || seed.size() > 19 || seed.find_first_not_of("0123456789") != std::string::npos)
-    return Status::InvalidArgument("scene_id '" + id.substr(0, 80) + "': bad seed");
-  r.seed = std::stoull(seed);
-  return r;
-}
-
-Status RobotOptions::Validate() const {
-  if (tasks.empty() || settings.empty())
-    return Status::InvalidArgument("RobotOptions: tasks and settings must not be empty");
-  if (episodes < 1) return Status::InvalidArgument("RobotOptions: episodes must be >= 1");
-  if (!(refill >= 0 && refill <= 1))
-    return Status::InvalidArgument("RobotOptions: refill must be within 0..1");
-  WLA3_RETURN_IF_ERROR(MakeBlendRule(blend).status());
-  if (chunk_deadline_ms < 1)
-    return Status::InvalidArgument("RobotOptions: chunk_deadline_ms must be >= 1");
-  if (!(episode_timeout_s > 0))
-    return Status::InvalidArgument("RobotOptions: episode_timeout_s must be > 0");
-  if (max_steps < 1) return Status::InvalidArgument("RobotOptions: max_steps must be >= 1");
-  if (success_hold < 1) return Status::InvalidArgument("RobotOptions: success_hold must be >= 1");
-  if (policy_timeout_ms < 1)
-    return Status::InvalidArgument("RobotOptions: policy_timeout_ms must be >= 1");
-  if (result_readers < 0)
-    return Status::InvalidArgument("RobotOptions: result_readers must be >= 0");
-  if (!(rate_hz >= 0)) return Status::InvalidArgument("RobotOptions: rate_hz must be >= 0");
-  if (lockstep && rate_hz > 0)
-    return Status::InvalidArgument("RobotOptions: lockstep needs rate_hz 0 (it does not pace)");
-  if (lockstep_latency < 0 || lockstep_latency >= kChunkHorizonMax)
-    return Status::InvalidArgument("RobotOptions: lockstep_latency must be within 0..29 steps");
-  if (video_episodes < 0)
-    return Status::InvalidArgument("RobotOptions: video_episodes must be >= 0");
-  if (!video_dir.empty()) WLA3_RETURN_IF_ERROR(video.Validate());
-  if (!takeover_steps.empty() && takeover_dir.empty())
-    return Status::InvalidArgument("RobotOptions: takeover_steps need a takeover_dir");
-  if (!takeover_dir.empty()) {
-    if (!lockstep)
-      return Status::InvalidArgument(
-          "RobotOptions: takeovers need lockstep (a takeover stalls the robot)");
-    if (takeover_steps.empty())
-      return Status::InvalidArgument("RobotOptions: takeover_dir needs takeover_steps");
-    for (size_t i = 0; i < takeover_steps.size(); ++i) {
-      const int k = takeover_steps[i];
-      if (k < 1 || k >= max_steps)
-        return Status::InvalidArgument("RobotOptions: takeover step " + std::to_string(k) +
-                                       " is not within 1.." + std::to_string(max_steps - 1));
-      if (i > 0 && k <= takeover_steps[i - 1])
-        return Status::InvalidArgument("RobotOptions: takeover_steps must ascend (" +
-                                       std::to_string(takeover_steps[i - 1]) + " then " +
-                                       std::to_string(k) + ")");
-    }
-  }
-  return render.Validate();
-}
-
-int64_t RobotCounters::rejected_total() const {
-  int64_t n = 0;
-  for (int64_t r : rejected) n += r;
-  return n;
-}
-
-std::string RobotCounters::ToString() const {
-  std::ostringstream s;
-  s << "observations=" << observations << " chunks_received=" << chunks_received
-    << " chunks_accepted=" << chunks_accepted << " rejected=" << rejected_total();
-  for (int i = 0; i < kNumChunkRejects; ++i)
-    s << " rejected_" << ChunkRejectName(static_cast<ChunkReject>(i)) << "=" << rejected[i];
-  s << " other_robot=" << other_robot << " other_episode=" << other_episode
-    << " unknown_observation=" << unknown_observation << " rerequested=" << rerequested
-    << " inbox_overflow=" << inbox_overflow << " wait_ms=" << wait_ms;
-  return s.str();
-}
-
-std::string RobotReport::SuccessTable() const {
-  struct Row {
-    uint64_t seed_min = UINT64_MAX, seed_max = 0;
-    int n = 0, ok = 0;
-  };
-  std::map<std::pair<int, int>, Row> rows;
-  for (const auto& e : episodes) {
-    Row& r = rows[{static_cast<int>(e.task), static_cast<int>(e.setting)}];
-    r.seed_min = std::min(r.seed_min, e.seed);
-    r.seed_max = std::max(r.seed_max, e.seed);
-    ++r.n;
-    r.ok += e.success;
-  }
-  std::ostringstream s;
-  s << "| task | setting | seeds | episodes | successes | success rate |\n"
-    << "| --- | --- | --- | --- | --- | --- |\n";
-  for (const auto& [key, r] : rows)
-    s << "| " << TaskName(static_cast<Task>(key.first)) << " | "
-      << SettingName(static_cast<Setting>(key.second)) << " | " << r.seed_min << "–" << r.seed_max
-      << " | " << r.n << " | " << r.ok << " | " << std::fixed << std::setprecision(1)
-      << 100.0 * r.ok / r.n << "% |\n";
-  return s.str();
-}
-
-double RobotReport::MinTaskRate() const {
-  std::map<int, std::pair<int, int>> per_task;
-  for (const auto& e : episodes) {
-    auto& [n, ok] = per_task[static_cast<int>(e.task)];
-    ++n;
-    ok += e.success;
-  }
-  double lo = per_task.empty() ? 0.0 : 1.0;
-  for (const auto& [t, v] : per_task) lo = std::min(lo, static_cast<double>(v.second) / v.first);
-  return lo;
-}
 
 namespace {
 
@@ -663,255 +505,12 @@ class Robot {
 
 }  // namespace
 
-std::string TakeoverFileName(Task task, Setting setting, uint64_t seed, int step) {
-  // The recording's own name with the takeover step before the extension.
-  EpisodeOptions o;
-  o.task = task, o.setting = setting, o.family = Family::kG1, o.seed = seed;
-  std::string name = EpisodeFileName(o);
-  return name.insert(name.size() - 3, "_t" + std::to_string(step));
-}
-
-std::string RolloutVideoName(Task task, Setting setting, uint64_t seed) {
-  return std::string(TaskName(task)) + "_" + std::string(SettingName(setting)) + "_" +
-         std::to_string(seed) + ".mp4";
-}
-
 Expected<RobotReport> RunRobot(dds::Participant& participant, const RobotOptions& options,
                                const std::atomic<bool>* stop) {
   WLA3_RETURN_IF_ERROR(options.Validate());
   Robot robot(participant, options, stop);
   WLA3_RETURN_IF_ERROR(robot.Open());
   return robot.RunAll();
-}
-
-// ---------------------------------------------------------------------------------------
-// The scripted expert as a policy.
-
-Status ExpertServeOptions::Validate() const {
-  if (!(noise >= 0)) return Status::InvalidArgument("ExpertServeOptions: noise must be >= 0");
-  if (horizon < 1 || horizon > kChunkHorizonMax)
-    return Status::InvalidArgument("ExpertServeOptions: horizon must be within 1..30");
-  if (max_robots < 1) return Status::InvalidArgument("ExpertServeOptions: max_robots must be >= 1");
-  if (max_answers < 0)
-    return Status::InvalidArgument("ExpertServeOptions: max_answers must be >= 0");
-  return Status::Ok();
-}
-
-namespace {
-
-// What the expert reads of an observation (the images are not needed).
-struct PendingObs {
-  std::string robot_id, scene_id;
-  uint64_t episode_id = 0, seq = 0;
-  msg::Time stamp;
-  uint32_t step = 0;
-};
-
-struct Session {
-  uint64_t episode_id = 0;
-  std::string scene_id;
-  std::unique_ptr<Expert> expert;  // null: the scene could not be planned
-  uint64_t chunk_seq = 0;
-  int64_t last_used = 0;
-};
-
-class ExpertServer {
- public:
-  ExpertServer(dds::Participant& p, const ExpertServeOptions& o) : participant_(p), o_(o) {}
-
-  Status Open() {
-    WLA3_ASSIGN_OR_RETURN(chunk_writer_,
-                          dds::Writer<msg::ActionChunkPubSubType>::Create(
-                              participant_, kActionChunkTopic, ChunkQos(kChunkHistory)));
-    WLA3_ASSIGN_OR_RETURN(
-        obs_reader_, dds::Reader<msg::ObservationPubSubType>::Create(
-                         participant_, kObservationTopic, ObservationQos(kChunkHistory),
-                         [this](const msg::Observation& o, const dds::SampleMeta&) { OnObs(o); }));
-    WLA3_ASSIGN_OR_RETURN(result_reader_, dds::Reader<msg::EpisodeResultPubSubType>::Create(
-                                              participant_, kEpisodeResultTopic, LiveResultQos(),
-                                              [this](const msg::EpisodeResult& r,
-                                                     const dds::SampleMeta&) { OnResult(r); }));
-    return Status::Ok();
-  }
-
-  Expected<ExpertServeCounters> Run(const std::atomic<bool>& stop) {
-    std::cout << "expert-serve ready on domain " << participant_.options().domain << std::endl;
-    while (!stop.load() && (o_.max_answers == 0 || counters_.answered < o_.max_answers)) {
-      std::vector<PendingObs> work;
-      std::vector<std::string> finished;
-      {
-        std::unique_lock<std::mutex> lock(mu_);
-        cv_.wait_for(lock, std::chrono::milliseconds(50),
-                     [&] { return !pending_.empty() || !finished_.empty(); });
-        for (auto& [robot, obs] : pending_) work.push_back(std::move(obs));
-        pending_.clear();
-        finished.swap(finished_);
-      }
-      for (const auto& line : finished) std::cout << line << std::endl;
-      for (const PendingObs& obs : work) Answer(obs);
-    }
-    std::lock_guard<std::mutex> lock(mu_);
-    return counters_;
-  }
-
- private:
-  void OnObs(const msg::Observation& o) {
-    PendingObs p;
-    p.robot_id = o.robot_id();
-    p.scene_id = o.scene_id();
-    p.episode_id = o.episode_id();
-    p.seq = o.seq();
-    p.stamp = o.stamp();
-    p.step = o.step();
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      ++counters_.observations;
-      // Keep only the newest observation per robot: an older one is already stale.
-      auto it = pending_.find(p.robot_id);
-      if (it == pending_.end() && pending_.size() >= static_cast<size_t>(o_.max_robots) * 2) return;
-      pending_[p.robot_id] = std::move(p);
-    }
-    cv_.notify_all();
-  }
-
-  void OnResult(const msg::EpisodeResult& r) {
-    std::ostringstream line;
-    line << "result robot " << r.robot_id() << " episode " << r.episode_id() << " task " << r.task()
-         << " setting " << r.setting() << " seed " << r.seed() << " success "
-         << (r.success() ? 1 : 0) << " steps " << r.steps() << " reason " << r.reason();
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      ++counters_.results;
-      finished_.push_back(line.str());
-      done_.push_back({r.robot_id(), r.episode_id()});
-    }
-    cv_.notify_all();
-  }
-
-  Session* SessionFor(const PendingObs& obs) {
-    {
-      // Episodes that reported a result free their session.
-      std::lock_guard<std::mutex> lock(mu_);
-      for (const auto& [robot, episode] : done_) {
-        auto it = sessions_.find(robot);
-        if (it != sessions_.end() && it->second.episode_id == episode) sessions_.erase(it);
-      }
-      done_.clear();
-    }
-    Session& s = sessions_[obs.robot_id];
-    s.last_used = ++clock_;
-    if (s.episode_id == obs.episode_id && s.scene_id == obs.scene_id && s.expert) return &s;
-    if (s.episode_id == obs.episode_id && s.scene_id == obs.scene_id && !s.expert) return nullptr;
-    s = Session{};
-    s.episode_id = obs.episode_id;
-    s.scene_id = obs.scene_id;
-    s.last_used = clock_;
-    if (sessions_.size() > static_cast<size_t>(o_.max_robots)) {
-      auto oldest = sessions_.end();
-      for (auto it = sessions_.begin(); it != sessions_.end(); ++it)
-        if (it->first != obs.robot_id &&
-            (oldest == sessions_.end() || it->second.last_used < oldest->second.last_used))
-          oldest = it;
-      if (oldest != sessions_.end()) sessions_.erase(oldest);
-    }
-    Session& fresh = sessions_[obs.robot_id];
-    auto ref = ParseSceneId(obs.scene_id);
-    if (!ref.ok()) {
-      WLA3_LOG(kWarning, "expert-serve")
-          << "robot " << obs.robot_id << ": " << ref.status().ToString();
-      return nullptr;
-    }
-    // Rebuild the robot's scene from its seed, settle it as the robot did, and plan.
-    auto sim = Sim::Create(MakeScene(ref->task, ref->setting, Family::kG1, ref->seed), {});
-    if (!sim.ok()) {
-      WLA3_LOG(kWarning, "expert-serve") << sim.status().ToString();
-      return nullptr;
-    }
-    Settle(**sim);
-    ExpertOptions eo;
-    eo.seed = ref->seed;
-    eo.noise = o_.noise;
-    auto expert = Expert::Plan(**sim, eo);
-    if (!expert.ok()) {
-      WLA3_LOG(kWarning, "expert-serve") << obs.scene_id << ": " << expert.status().ToString();
-      return nullptr;
-    }
-    fresh.expert = std::move(*expert);
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      ++counters_.plans;
-    }
-    WLA3_LOG(kInfo, "expert-serve")
-        << "robot " << obs.robot_id << " episode " << obs.episode_id << ": planned " << obs.scene_id
-        << " (" << fresh.expert->size() << " steps)";
-    return &fresh;
-  }
-
-  void Answer(const PendingObs& obs) {
-    Session* s = SessionFor(obs);
-    if (s == nullptr) {
-      std::lock_guard<std::mutex> lock(mu_);
-      ++counters_.bad_scene;
-      return;
-    }
-    msg::ActionChunk& c = chunk_;
-    c.version(1);
-    c.robot_id(obs.robot_id);
-    c.episode_id(obs.episode_id);
-    c.seq(++s->chunk_seq);
-    c.obs_seq(obs.seq);
-    c.obs_stamp(obs.stamp);
-    c.obs_step(obs.step);
-    c.horizon(static_cast<uint16_t>(o_.horizon));
-    c.action_dim(static_cast<uint16_t>(kNativeDim));
-    auto& actions = c.actions();
-    auto& valid = c.valid();
-    for (auto& row : actions) row.fill(0.f);
-    for (auto& row : valid) row.fill(false);
-    for (int i = 0; i < o_.horizon; ++i) {
-      // Any step past the plan (even a garbage one) holds the plan's last action.
-      const int64_t t = std::min<int64_t>(static_cast<int64_t>(obs.step) + i, 1 << 30);
-      const NativeVector& a = s->expert->At(static_cast<int>(t)).action;
-      for (int j = 0; j < kNativeDim; ++j) {
-        actions[i][j] = static_cast<float>(a[j]);
-        valid[i][j] = true;
-      }
-    }
-    c.latents_valid(false);
-    c.stamp(WallTime());
-    if (Status st = chunk_writer_->Write(c); !st.ok()) {
-      WLA3_LOG(kWarning, "expert-serve") << "chunk for " << obs.robot_id << ": " << st.ToString();
-      return;
-    }
-    std::lock_guard<std::mutex> lock(mu_);
-    ++counters_.answered;
-  }
-
-  dds::Participant& participant_;
-  ExpertServeOptions o_;
-  std::unique_ptr<dds::Writer<msg::ActionChunkPubSubType>> chunk_writer_;
-  std::unique_ptr<dds::Reader<msg::ObservationPubSubType>> obs_reader_;
-  std::unique_ptr<dds::Reader<msg::EpisodeResultPubSubType>> result_reader_;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::map<std::string, PendingObs> pending_;           // by robot id
-  std::vector<std::string> finished_;                   // result lines to print
-  std::vector<std::pair<std::string, uint64_t>> done_;  // (robot, episode) ended
-  ExpertServeCounters counters_;
-  std::map<std::string, Session> sessions_;  // worker thread only
-  int64_t clock_ = 0;
-  msg::ActionChunk chunk_;
-};
-
-}  // namespace
-
-Expected<ExpertServeCounters> ServeExpert(dds::Participant& participant,
-                                          const ExpertServeOptions& options,
-                                          const std::atomic<bool>& stop) {
-  WLA3_RETURN_IF_ERROR(options.Validate());
-  ExpertServer server(participant, options);
-  WLA3_RETURN_IF_ERROR(server.Open());
-  return server.Run(stop);
 }
 
 }  // namespace wla3::g1sim
