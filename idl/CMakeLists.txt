@@ -10,3 +10,7 @@ foreach(idl IN LISTS wla3_ros2_idl_files)
   get_filename_component(stem ${idl} NAME_WE)
   wla3_idl(TARGET wla3_idl_${stem} IDL ${idl} ROS2)
 endforeach()
+
+# wla3_robot_topics: the robot-facing topic names (header only, no Fast DDS types).
+add_library(wla3_robot_topics INTERFACE)
+target_include_directories(wla3_robot_topics INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/ros2/include)

@@ -23,13 +23,13 @@ wla3_library(wla3_g1sim
 # wla3_g1sim_robot: the simulator as a DDS robot and the expert as a DDS policy.
 wla3_library(wla3_g1sim_robot
   SOURCES src/robot_client.cc src/robot_client_values.cc src/expert_server.cc src/robot_topics.cc
-  PUBLIC_LIBS wla3_g1sim wla3_g1sim_loop wla3_common
+  PUBLIC_LIBS wla3_g1sim wla3_g1sim_loop wla3_common wla3_robot_topics
   PRIVATE_LIBS wla3_dds wla3_idl_robot)
 
 # wla3_g1sim_replay: recorded episodes through the robot loop's chunk path, in process.
 wla3_library(wla3_g1sim_replay
   SOURCES src/replay.cc
-  PUBLIC_LIBS wla3_g1sim wla3_g1sim_loop wla3_data wla3_common)
+  PUBLIC_LIBS wla3_g1sim wla3_g1sim_loop wla3_data wla3_common wla3_robot_topics)
 
 wla3_executable(wla3-g1sim SOURCES src/main.cc
   LIBS wla3_g1sim_robot wla3_g1sim_replay wla3_dds CLI11::CLI11)

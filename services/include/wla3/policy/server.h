@@ -20,6 +20,7 @@
 #include <string>
 
 #include "wla3/common/status.h"
+#include "wla3/idl/robot_topics.h"
 #include "wla3/policy/engine.h"
 #include "wla3/policy/policy.h"
 
@@ -29,10 +30,10 @@ class Participant;
 
 namespace wla3::policy {
 
-inline constexpr char kObservationTopic[] = "rt/wla3/observations";
-inline constexpr char kActionChunkTopic[] = "rt/wla3/action_chunks";
-inline constexpr char kPolicyStatusTopic[] = "rt/wla3/policy_status";
-inline constexpr char kChunkTimingTopic[] = "rt/wla3/chunk_timing";
+using idl::kActionChunkTopic;
+using idl::kChunkTimingTopic;
+using idl::kObservationTopic;
+using idl::kPolicyStatusTopic;
 
 struct ServerOptions {
   EngineOptions engine;

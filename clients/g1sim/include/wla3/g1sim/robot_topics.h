@@ -13,12 +13,13 @@
 
 #include "wla3/common/status.h"
 #include "wla3/g1sim/task.h"
+#include "wla3/idl/robot_topics.h"
 
 namespace wla3::g1sim {
 
-inline constexpr char kObservationTopic[] = "rt/wla3/observations";
-inline constexpr char kActionChunkTopic[] = "rt/wla3/action_chunks";
-inline constexpr char kEpisodeResultTopic[] = "rt/wla3/episode_results";
+using idl::kActionChunkTopic;
+using idl::kEpisodeResultTopic;
+using idl::kObservationTopic;
 
 // "eraser/standard/3": the Observation::scene_id of a simulated episode.
 std::string SceneId(Task task, Setting setting, uint64_t seed);
