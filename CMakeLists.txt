@@ -41,7 +41,7 @@ endif()
 # so that the tree builds at every stage of its growth.
 set(WLA3_FOLDERS
   idl
-  core/common core/http core/dds core/tensor core/nn core/models core/data core/collective
+  core/common core/catalogue core/http core/dds core/tensor core/nn core/models core/data core/collective
   core/stages
   core/jobs coordinator worker services clients/cli clients/g1sim)
 foreach(folder IN LISTS WLA3_FOLDERS)

@@ -2,7 +2,7 @@
 # A folder is picked up as soon as it has a CMakeLists.txt.
 set(WLA3_TEST_FOLDERS
   support
-  unit/core/common unit/core/http unit/core/dds unit/core/tensor unit/core/nn unit/core/models
+  unit/core/common unit/core/catalogue unit/core/http unit/core/dds unit/core/tensor unit/core/nn unit/core/models
   unit/core/models/lacwm unit/core/models/gpm
   unit/core/data unit/core/collective unit/core/stages unit/coordinator unit/worker
   unit/core/jobs unit/services unit/clients/cli unit/clients/g1sim

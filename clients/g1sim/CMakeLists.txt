@@ -17,7 +17,7 @@ wla3_library(wla3_g1sim
   SOURCES
     src/task.cc src/scene.cc src/sim.cc src/renderer.cc src/contact_sheet.cc src/ik.cc
     src/expert.cc src/recorder.cc src/video.cc src/rollout_video.cc
-  PUBLIC_LIBS wla3_common wla3_data
+  PUBLIC_LIBS wla3_common wla3_data wla3_catalogue
   PRIVATE_LIBS mujoco::mujoco PkgConfig::OSMESA Ceres::ceres ${OpenCV_LIBS})
 
 # wla3_g1sim_robot: the simulator as a DDS robot and the expert as a DDS policy.

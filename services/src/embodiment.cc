@@ -1,5 +1,7 @@
 #include "wla3/policy/embodiment.h"
 
+#include "wla3/catalogue/embodiment.h"
+
 namespace wla3::policy {
 namespace {
 
@@ -9,19 +11,17 @@ Embodiment MakeG1() {
   e.state_dim = 16;
   e.action_dim = 16;
   e.joint_dims = 14;
-  e.cameras = {"head", "hand_left", "hand_right"};
-  // One arm's seven joint ranges (rad), the same for left and right (scene.cc builds both
-  // arms from one template and mirrors only the home pose), then two gripper widths (m).
-  const float arm_low[7] = {-3.0f, -1.7f, -2.9f, -2.7f, -2.9f, -2.6f, -2.9f};
-  const float arm_high[7] = {1.2f, 1.7f, 2.9f, 0.05f, 2.9f, 2.6f, 2.9f};
+  e.cameras.assign(catalogue::kCameraSlotNames,
+                   catalogue::kCameraSlotNames + catalogue::kNumCameraSlots);
+  // Both arms' joint ranges (rad), then the two gripper widths (m).
   for (int arm = 0; arm < 2; ++arm)
-    for (int j = 0; j < 7; ++j) {
-      e.low.push_back(arm_low[j]);
-      e.high.push_back(arm_high[j]);
+    for (const catalogue::JointRange& r : catalogue::kG1ArmJointRange) {
+      e.low.push_back(static_cast<float>(r.low));
+      e.high.push_back(static_cast<float>(r.high));
     }
   for (int g = 0; g < 2; ++g) {
     e.low.push_back(0.0f);
-    e.high.push_back(0.08f);
+    e.high.push_back(static_cast<float>(catalogue::kG1GripperMaxWidth));
   }
   return e;
 }

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "wla3/catalogue/embodiment.h"
 #include "wla3/common/hash.h"
 
 namespace wla3::g1sim {
@@ -255,13 +256,18 @@ void WriteArm(std::ostringstream& x, const SceneSpec& s, bool left) {
   x << F("<body name=\"%s_shoulder\" pos=\"%.3f %.3f %.3f\">", p, Geometry::kShoulderX,
          sy * Geometry::kShoulderY, Geometry::kShoulderZ - 0.55);
   x << F("<geom type=\"sphere\" size=\"0.055\" group=\"3\" %s %s/>", kShell, dark);
-  x << F("<joint name=\"%s_j1\" axis=\"0 1 0\" range=\"-3.0 1.2\"/>", p);
-  x << F("<joint name=\"%s_j2\" axis=\"1 0 0\" range=\"-1.7 1.7\"/>", p);
-  x << F("<joint name=\"%s_j3\" axis=\"0 0 1\" range=\"-2.9 2.9\"/>", p);
+  // Joint j (1-based, as named) with axis `axis` and the catalogue's range.
+  auto joint = [&](int j, const char* axis) {
+    const catalogue::JointRange& r = catalogue::kG1ArmJointRange[j - 1];
+    x << F("<joint name=\"%s_j%d\" axis=\"%s\" range=\"%g %g\"/>", p, j, axis, r.low, r.high);
+  };
+  joint(1, "0 1 0");
+  joint(2, "1 0 0");
+  joint(3, "0 0 1");
   x << F("<geom type=\"capsule\" fromto=\"0 0 0 0 0 %.3f\" size=\"0.042\" group=\"3\" %s %s/>", -ua,
          kRobot, white);
   x << F("<body name=\"%s_elbow\" pos=\"0 0 %.3f\">", p, -ua);
-  x << F("<joint name=\"%s_j4\" axis=\"0 1 0\" range=\"-2.7 0.05\"/>", p);
+  joint(4, "0 1 0");
   x << F("<geom type=\"sphere\" size=\"0.045\" group=\"3\" %s %s/>", kShell, dark);
   x << F("<geom type=\"capsule\" fromto=\"0 0 0 0 0 %.3f\" size=\"0.036\" group=\"3\" %s %s/>", -fa,
          kRobot, white);
@@ -269,11 +275,11 @@ void WriteArm(std::ostringstream& x, const SceneSpec& s, bool left) {
   x << F("<geom type=\"capsule\" fromto=\"0 0 -0.06 0 0 %.3f\" size=\"0.032\" group=\"5\" %s %s/>",
          -fa, kVisual, skin);
   x << F("<body name=\"%s_wrist\" pos=\"0 0 %.3f\">", p, -fa);
-  x << F("<joint name=\"%s_j5\" axis=\"0 0 1\" range=\"-2.9 2.9\"/>", p);
-  x << F("<joint name=\"%s_j6\" axis=\"0 1 0\" range=\"-2.6 2.6\"/>", p);
+  joint(5, "0 0 1");
+  joint(6, "0 1 0");
   x << F("<geom type=\"sphere\" size=\"0.036\" group=\"3\" %s %s/>", kShell, dark);
   x << F("<body name=\"%s_hand\" pos=\"0 0 -0.05\">", p);
-  x << F("<joint name=\"%s_j7\" axis=\"0 0 1\" range=\"-2.9 2.9\"/>", p);
+  joint(7, "0 0 1");
   x << F(
       "<geom name=\"%s_palm\" type=\"box\" size=\"0.028 0.05 0.02\" pos=\"0 0 -0.02\" "
       "group=\"4\" %s %s/>",
@@ -292,9 +298,9 @@ void WriteArm(std::ostringstream& x, const SceneSpec& s, bool left) {
     const double fy = f == 0 ? 1 : -1;
     x << F("<body name=\"%s_finger_%c\" pos=\"0 0 -0.04\">", p, f == 0 ? 'a' : 'b');
     x << F(
-        "<joint name=\"%s_finger_%c\" type=\"slide\" axis=\"0 %.0f 0\" range=\"0 0.04\" "
+        "<joint name=\"%s_finger_%c\" type=\"slide\" axis=\"0 %.0f 0\" range=\"0 %g\" "
         "damping=\"4\" armature=\"0.01\"/>",
-        p, f == 0 ? 'a' : 'b', fy);
+        p, f == 0 ? 'a' : 'b', fy, catalogue::kG1FingerTravel);
     x << F(
         "<geom name=\"%s_pad_%c\" type=\"box\" size=\"0.01 0.006 0.02\" pos=\"0 %.3f -0.02\" "
         "group=\"4\" friction=\"1.5 0.02 0.002\" %s rgba=\"0.35 0.36 0.4 1\"/>",

@@ -42,7 +42,7 @@ Expected<WlamEpisode> ReadWlamEpisode(const std::string& path) {
   ep.path = path;
   ep.attrs = r.attributes();
   ep.steps = r.num_steps();
-  ep.profile = wlam::ProfileIndex(ep.attrs.embodiment);
+  ep.profile = wlam::EmbodimentIndex(ep.attrs.embodiment);
   if (ep.profile < 0)
     return Status::InvalidArgument(path + ": unknown embodiment profile '" + ep.attrs.embodiment +
                                    "'");

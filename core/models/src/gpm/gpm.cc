@@ -12,20 +12,6 @@ namespace wla3::models::gpm {
 
 using tensor::Shape;
 
-int CameraSlot(const std::string& camera) {
-  for (int s = 0; s < kNumCameraSlots; ++s) {
-    if (camera == kCameraSlotNames[s]) return s;
-  }
-  return -1;
-}
-
-int EmbodimentIndex(const std::string& e) {
-  if (e == "agibot_g1") return 0;
-  if (e == "human_hand") return 1;
-  if (e == "umi_gripper") return 2;
-  return -1;
-}
-
 bool IsRelativeActionCoordinate(int embodiment, int j) {
   switch (embodiment) {
     case 0:

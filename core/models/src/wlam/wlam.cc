@@ -9,19 +9,6 @@ namespace wla3::models::wlam {
 
 using tensor::Shape;
 
-int CameraSlot(const std::string& camera) {
-  for (int s = 0; s < kNumCameraSlots; ++s)
-    if (camera == kCameraSlotNames[s]) return s;
-  return -1;
-}
-
-int ProfileIndex(const std::string& embodiment) {
-  if (embodiment == "agibot_g1") return 0;
-  if (embodiment == "human_hand") return 1;
-  if (embodiment == "umi_gripper") return 2;
-  return -1;
-}
-
 std::string InputVariantName(InputVariant v) {
   switch (v) {
     case InputVariant::kPrimary:
@@ -188,7 +175,7 @@ WlamModel::WlamModel(nn::ParameterArena& arena, const WlamOptions& options)
   arena.SetFrozen("wlam.norm.");
   const nn::Init token_init = nn::Init::Normal(0.0f, 0.02f);
   cls_ = arena.Add("wlam.enc.cls", {1, d}, token_init, false);
-  enc_profile_ = arena.Add("wlam.enc.profile", {kNumProfiles, d}, token_init, false);
+  enc_profile_ = arena.Add("wlam.enc.profile", {kNumEmbodiments, d}, token_init, false);
   endpoint_ = arena.Add("wlam.enc.endpoint", {2, d}, token_init, false);
   nn::PatchEmbedOptions pe;
   pe.channels = 3, pe.height = pe.width = options.image_size, pe.patch = options.patch, pe.dim = d;
@@ -212,7 +199,7 @@ WlamModel::WlamModel(nn::ParameterArena& arena, const WlamOptions& options)
   mu_head_ = nn::Linear(arena, "wlam.enc.mu", d, kLatentDim);
   log_sigma_head_ = nn::Linear(arena, "wlam.enc.log_sigma", d, kLatentDim);
 
-  dec_profile_ = arena.Add("wlam.dec.profile", {kNumProfiles, d}, token_init, false);
+  dec_profile_ = arena.Add("wlam.dec.profile", {kNumEmbodiments, d}, token_init, false);
   dec_state_ = nn::Linear(arena, "wlam.dec.state", 2 * kStateDim, d);
   z_token_ = nn::Linear(arena, "wlam.dec.z_token", kLatentDim, d);
   z_shift_ = nn::Linear(arena, "wlam.dec.z_shift", kLatentDim, d);

@@ -1,7 +1,7 @@
 // Embodiments the policy service knows: native dimensions, cameras and action limits.
 //
-// The limits are the G1 simulator's joint ranges (clients/g1sim/src/scene.cc) and gripper
-// widths (0..0.08 m); the service checks chunks against them before publishing, and the
+// The limits are the G1's joint ranges and gripper widths of the catalogue
+// (catalogue/embodiment.h), from which the simulator builds its arms; the service checks chunks against them before publishing, and the
 // robot checks them again on receipt (docs/topics.md). Pure data, thread-safe.
 #pragma once
 

@@ -20,6 +20,22 @@ TEST(Sim, ObjectRestsWhileTheRobotHoldsHome) {
   EXPECT_FALSE((*sim)->TaskSuccess());
 }
 
+// The compiled model's joint ranges are the catalogue's, which the policy service checks
+// chunks against (services/src/embodiment.cc): the simulator's arms are built from it.
+TEST(Sim, LimitsAreTheCataloguesJointRangesAndGripperWidth) {
+  auto sim = Sim::Create(MakeScene(Task::kEraser, Setting::kStandard, Family::kG1, 0), {});
+  ASSERT_TRUE(sim.ok()) << sim.status().ToString();
+  for (int arm = 0; arm < 2; ++arm)
+    for (int j = 0; j < kArmJoints; ++j) {
+      EXPECT_DOUBLE_EQ((*sim)->Low()[arm * kArmJoints + j], catalogue::kG1ArmJointRange[j].low);
+      EXPECT_DOUBLE_EQ((*sim)->High()[arm * kArmJoints + j], catalogue::kG1ArmJointRange[j].high);
+    }
+  for (int g = 14; g < 16; ++g) {
+    EXPECT_DOUBLE_EQ((*sim)->Low()[g], 0.0);
+    EXPECT_DOUBLE_EQ((*sim)->High()[g], catalogue::kG1GripperMaxWidth);
+  }
+}
+
 TEST(Sim, ClosingAnEmptyHandNeverWelds) {
   auto sim = Sim::Create(MakeScene(Task::kEraser, Setting::kStandard, Family::kG1, 2), {});
   ASSERT_TRUE(sim.ok());

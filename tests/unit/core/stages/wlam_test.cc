@@ -55,7 +55,7 @@ WlamEpisode SyntheticEpisode(const std::string& family, int steps, int seed) {
   ep.attrs.embodiment = family == "g1"      ? "agibot_g1"
                         : family == "human" ? "human_hand"
                                             : "umi_gripper";
-  ep.profile = wlam::ProfileIndex(ep.attrs.embodiment);
+  ep.profile = wlam::EmbodimentIndex(ep.attrs.embodiment);
   ep.steps = steps;
   const size_t frame = kSize * kSize;
   for (int s = 0; s < wlam::kNumCameraSlots; ++s) {
@@ -232,11 +232,11 @@ TEST(WlamDataset, TheStateTargetIsTheChangeInUnitsOfItsSpread) {
 // mean square of that average for the sample's embodiment and camera.
 TEST(WlamDataset, ThePatchFlowTargetIsThePatchMeanInUnitsOfItsSpread) {
   WlamDataset ds = SyntheticDataset(2);
-  float rms[wlam::kNumProfiles * wlam::kNumCameraSlots];
+  float rms[wlam::kNumEmbodiments * wlam::kNumCameraSlots];
   ds.FlowPatchStatistics(8, rms);
   // Recomputed here from the cached flow (1/256 px, HW2) of every episode.
   const int grid = kSize / 8;
-  std::array<double, wlam::kNumProfiles * wlam::kNumCameraSlots> sq{}, count{};
+  std::array<double, wlam::kNumEmbodiments * wlam::kNumCameraSlots> sq{}, count{};
   for (const WlamEpisode& ep : ds.episodes())
     for (int s = 0; s < wlam::kNumCameraSlots; ++s) {
       const size_t pairs = ep.flow[s].size() / (kSize * kSize * 2);
@@ -253,7 +253,7 @@ TEST(WlamDataset, ThePatchFlowTargetIsThePatchMeanInUnitsOfItsSpread) {
             count[ep.profile * 3 + s] += 1;
           }
     }
-  for (int k = 0; k < wlam::kNumProfiles * wlam::kNumCameraSlots; ++k) {
+  for (int k = 0; k < wlam::kNumEmbodiments * wlam::kNumCameraSlots; ++k) {
     if (count[k] == 0) {
       EXPECT_EQ(rms[k], 1.0f) << k;  // nobody records this camera
       continue;

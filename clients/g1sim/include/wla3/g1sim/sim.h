@@ -19,14 +19,15 @@
 #include <array>
 #include <memory>
 
+#include "wla3/catalogue/embodiment.h"
 #include "wla3/common/status.h"
 #include "wla3/g1sim/scene.h"
 
 namespace wla3::g1sim {
 
-constexpr int kArmJoints = 7;
+constexpr int kArmJoints = catalogue::kG1ArmJoints;
 constexpr int kNativeDim = 16;
-constexpr double kGripperOpen = 0.08;  // fully open width, m
+constexpr double kGripperOpen = catalogue::kG1GripperMaxWidth;  // fully open width, m
 using NativeVector = std::array<double, kNativeDim>;
 using Quat = std::array<double, 4>;  // w, x, y, z
 

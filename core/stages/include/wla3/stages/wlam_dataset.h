@@ -46,7 +46,7 @@ inline constexpr int kProbeActionDim = 16;  // g1: 14 joint + 2 gripper target c
 struct WlamEpisode {
   std::string path;
   data::EpisodeAttributes attrs;
-  int profile = 0;  // wlam::ProfileIndex
+  int profile = 0;  // wlam::EmbodimentIndex
   int steps = 0;
   // Per camera slot: steps x S x S x 3 RGB (empty where not recorded).
   std::array<std::vector<uint8_t>, wlam::kNumCameraSlots> images;

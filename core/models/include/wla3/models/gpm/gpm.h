@@ -50,6 +50,7 @@
 #include <string>
 #include <vector>
 
+#include "wla3/catalogue/embodiment.h"
 #include "wla3/common/status.h"
 #include "wla3/models/frame_crop.h"
 #include "wla3/models/gpm/inference.h"
@@ -65,13 +66,13 @@ namespace wla3::models::gpm {
 
 using tensor::Tensor;
 
-inline constexpr int kNumCameraSlots = 3;  // 0 head (primary), 1 hand_left, 2 hand_right
-inline constexpr const char* kCameraSlotNames[kNumCameraSlots] = {"head", "hand_left",
-                                                                  "hand_right"};
-inline constexpr int kNumEmbodiments = 3;  // 0 agibot_g1, 1 human_hand, 2 umi_gripper
-// -1 when unknown.
-int CameraSlot(const std::string& camera);
-int EmbodimentIndex(const std::string& embodiment);
+// Camera slots (0 head, the primary view; 1 hand_left; 2 hand_right) and embodiment
+// profiles (0 agibot_g1, 1 human_hand, 2 umi_gripper): catalogue/embodiment.h.
+using catalogue::CameraSlot;
+using catalogue::EmbodimentIndex;
+using catalogue::kCameraSlotNames;
+using catalogue::kNumCameraSlots;
+using catalogue::kNumEmbodiments;
 // Native action coordinates that GpmOptions::relative_actions predicts as a change from
 // the state's coordinate of the same index: g1's 14 arm joints and UMI's tool position
 // (state and action share one layout, data.h). Gripper widths and orientations stay
@@ -82,7 +83,7 @@ bool IsRelativeActionCoordinate(int embodiment, int j);
 inline constexpr int kBranchLatent = 0;
 inline constexpr int kBranchRobot = 1;
 inline constexpr int kBranchSemantic = 2;
-inline constexpr int kBranchObject = 3;  // locate_object's auxiliary regression
+inline constexpr int kBranchObject = 3;               // locate_object's auxiliary regression
 inline constexpr float kObjectRestTolerance = 0.01f;  // m; GpmOptions::locate_at_rest
 inline constexpr int kNumBranches = 4;
 
@@ -164,18 +165,18 @@ struct GpmBatch {
   std::array<std::vector<float>, kNumCameraSlots> images;  // [n, 3, S, S] in [0, 1]
   std::vector<float> camera_present;                       // [n, 3]
   std::vector<int64_t> words;                              // [n, max_words]
-  std::vector<float> state;           // [n, 32] r_pol, standardised; zeros for human
-  std::vector<float> latents;         // [n, 30, 32] standardised z_bar targets
-  std::vector<float> latent_mask;     // [n, 30] 1 where z_bar_{t+k} exists
-  std::vector<float> actions;         // [n, 30, 32] standardised robot-action interface
-  std::vector<float> action_mask;     // [n, 30, 32] m_rob (valid coordinates and steps)
-  std::vector<float> c_seg;           // [n, sla_dim] SLA target
-  std::vector<float> sla_mask;        // [n] 1 where c_seg exists
+  std::vector<float> state;            // [n, 32] r_pol, standardised; zeros for human
+  std::vector<float> latents;          // [n, 30, 32] standardised z_bar targets
+  std::vector<float> latent_mask;      // [n, 30] 1 where z_bar_{t+k} exists
+  std::vector<float> actions;          // [n, 30, 32] standardised robot-action interface
+  std::vector<float> action_mask;      // [n, 30, 32] m_rob (valid coordinates and steps)
+  std::vector<float> c_seg;            // [n, sla_dim] SLA target
+  std::vector<float> sla_mask;         // [n] 1 where c_seg exists
   std::vector<float> object_position;  // [n, 3] standardised; locate_object only
   std::vector<float> object_mask;      // [n] 1 where the sample has it
-  std::vector<float> tau;             // [n]
-  std::vector<float> noise;           // [n, 30, W] epsilon
-  int primary_slot(int64_t i) const;  // head when present, else the first present slot
+  std::vector<float> tau;              // [n]
+  std::vector<float> noise;            // [n, 30, W] epsilon
+  int primary_slot(int64_t i) const;   // head when present, else the first present slot
 };
 
 // Guidance of Sample toward a partly known chunk: real-time chunking as inpainting
@@ -195,9 +196,9 @@ struct SampleGuide {
 };
 
 struct GpmForward {
-  Tensor v_hat;   // [n, 30, W]
-  Tensor v_star;  // [n, 30, W], no gradient
-  Tensor c_hat;   // [n, sla_dim]; undefined without the semantic head
+  Tensor v_hat;       // [n, 30, W]
+  Tensor v_star;      // [n, 30, W], no gradient
+  Tensor c_hat;       // [n, sla_dim]; undefined without the semantic head
   Tensor object_hat;  // [n, 3]; undefined without locate_object
 };
 
@@ -264,9 +265,9 @@ class GpmModel {
 
  private:
   struct Context {
-    Tensor tokens;  // [n, S, dim]
-    Tensor keep;    // [n, 1, S]
-    Tensor c_hat;   // [n, sla_dim] or undefined
+    Tensor tokens;      // [n, S, dim]
+    Tensor keep;        // [n, 1, S]
+    Tensor c_hat;       // [n, sla_dim] or undefined
     Tensor object_hat;  // [n, 3] or undefined
   };
   Context Encode(const GpmBatch& batch) const;

@@ -40,6 +40,7 @@
 #include <string>
 #include <vector>
 
+#include "wla3/catalogue/embodiment.h"
 #include "wla3/common/status.h"
 #include "wla3/nn/attention.h"
 #include "wla3/nn/embedding.h"
@@ -51,17 +52,14 @@ namespace wla3::models::wlam {
 
 using tensor::Tensor;
 
-inline constexpr int kNumCameraSlots = 3;
 inline constexpr int kStateDim = 32;
 inline constexpr int kLatentDim = 32;
-inline constexpr int kNumProfiles = 3;  // agibot_g1, human_hand, umi_gripper
-inline constexpr const char* kCameraSlotNames[kNumCameraSlots] = {"head", "hand_left",
-                                                                  "hand_right"};
-
-// Camera slot index of a camera name, or -1.
-int CameraSlot(const std::string& camera);
-// Embodiment-profile index of a profile name ("agibot_g1" ...), or -1.
-int ProfileIndex(const std::string& embodiment);
+// Camera slots and embodiment profiles (catalogue/embodiment.h).
+using catalogue::CameraSlot;
+using catalogue::EmbodimentIndex;
+using catalogue::kCameraSlotNames;
+using catalogue::kNumCameraSlots;
+using catalogue::kNumEmbodiments;
 
 // Which recorded streams a variant may use (paper Table 5).
 enum class InputVariant {
@@ -129,7 +127,7 @@ struct TransitionBatch {
   std::vector<float> state_change;
   // [n] 1 where state is recorded; [n] 1 where the encoder sees it.
   std::vector<float> state_recorded, state_input;
-  std::vector<int64_t> profile;  // [n] ProfileIndex
+  std::vector<int64_t> profile;  // [n] EmbodimentIndex
   std::vector<float> noise;      // [n, 32] standard normal (reparameterisation)
 
   // Sets camera_input / state_input to the recorded streams the variant uses (the
@@ -157,7 +155,7 @@ std::vector<float> PooledFrameChange(const std::vector<float>& image0,
 
 // WlamModel::flow_patch_rms holds one value per embodiment profile and camera slot, at
 // this index.
-inline constexpr int kNumFlowPatchStats = kNumProfiles * kNumCameraSlots;
+inline constexpr int kNumFlowPatchStats = kNumEmbodiments * kNumCameraSlots;
 inline int FlowPatchStatIndex(int profile, int slot) { return profile * kNumCameraSlots + slot; }
 
 // One flow unit is this many pixels (keeps flow targets O(1) at 32-64 px frames).

@@ -1,0 +1,1 @@
+wla3_unit_test(catalogue_embodiment_test SOURCES embodiment_test.cc LIBS wla3_catalogue)
