@@ -8,7 +8,7 @@ wla3_library(wla3_stages
 # Training stages build on the model, optimiser and collective libraries (DESIGN.md §2:
 # tensor <- nn <- models <- stages; dds <- collective <- stages). Only the worker links
 # wla3_stages; the coordinator never does.
-foreach(lib wla3_tensor wla3_nn wla3_models wla3_data wla3_collective wla3_dds)
+foreach(lib wla3_catalogue wla3_tensor wla3_nn wla3_models wla3_data wla3_collective wla3_dds)
   if(TARGET ${lib})
     target_link_libraries(wla3_stages PUBLIC ${lib})
   endif()

@@ -1,6 +1,10 @@
 #include "wla3/g1sim/task.h"
 
 #include <cctype>
+#include <iterator>
+
+#include "wla3/catalogue/embodiment.h"
+#include "wla3/catalogue/tasks.h"
 
 namespace wla3::g1sim {
 namespace {
@@ -66,47 +70,17 @@ const std::vector<Family>& AllFamilies() {
   return v;
 }
 
-std::string_view TaskName(Task t) {
-  switch (t) {
-    case Task::kEraser:
-      return "eraser";
-    case Task::kCharger:
-      return "charger";
-    case Task::kPencilCase:
-      return "pencil_case";
-    case Task::kStapler:
-      return "stapler";
-    case Task::kBook:
-      return "book";
-    case Task::kTrash:
-      return "trash";
-  }
-  return "?";
-}
-std::string_view SettingName(Setting s) {
-  switch (s) {
-    case Setting::kStandard:
-      return "standard";
-    case Setting::kSpatial:
-      return "spatial";
-    case Setting::kIllumination:
-      return "illumination";
-    case Setting::kBackground:
-      return "background";
-  }
-  return "?";
-}
-std::string_view FamilyName(Family f) {
-  switch (f) {
-    case Family::kG1:
-      return "g1";
-    case Family::kHuman:
-      return "human";
-    case Family::kUmi:
-      return "umi";
-  }
-  return "?";
-}
+// The enums count from 0 in the catalogue's orders.
+static_assert(static_cast<int>(Task::kTrash) == catalogue::kNumTasks - 1);
+static_assert(static_cast<int>(Setting::kBackground) == catalogue::kNumSettings - 1);
+static_assert(static_cast<int>(Family::kUmi) == catalogue::kNumFamilies - 1);
+static_assert(catalogue::kNumFamilies == catalogue::kNumEmbodiments);
+
+std::string_view TaskName(Task t) { return catalogue::kTaskNames[static_cast<int>(t)]; }
+
+std::string_view SettingName(Setting s) { return catalogue::kSettingNames[static_cast<int>(s)]; }
+
+std::string_view FamilyName(Family f) { return catalogue::kFamilyNames[static_cast<int>(f)]; }
 std::string_view ArmName(Arm a) { return a == Arm::kLeft ? "left" : "right"; }
 
 Expected<Task> ParseTask(std::string_view name) {
@@ -126,32 +100,16 @@ Expected<std::vector<Setting>> ParseSettingList(std::string_view names) {
 }
 
 std::string_view EmbodimentProfile(Family f) {
-  switch (f) {
-    case Family::kG1:
-      return "agibot_g1";
-    case Family::kHuman:
-      return "human_hand";
-    case Family::kUmi:
-      return "umi_gripper";
-  }
-  return "?";
+  return catalogue::kEmbodimentNames[static_cast<int>(f)];
 }
 
 const std::vector<std::string>& InstructionPhrasings(Task t) {
-  static const std::vector<std::vector<std::string>> kAll = {
-      {"place the eraser on the shelf", "put the eraser onto the shelf",
-       "pick up the eraser and set it on the shelf", "move the eraser to the shelf"},
-      {"place the charger on the shelf", "put the charger onto the shelf",
-       "pick up the phone charger and put it on the shelf", "move the charger to the shelf"},
-      {"place the pencil case on the shelf", "put the pencil case onto the shelf",
-       "pick up the pencil case and set it on the shelf", "move the pencil case to the shelf"},
-      {"place the stapler on the shelf", "put the stapler onto the shelf",
-       "pick up the stapler and set it on the shelf", "move the stapler to the shelf"},
-      {"move the book to the bookshelf", "put the book into the bookshelf",
-       "pick up the book and stand it in the bookshelf", "place the book on the bookshelf"},
-      {"discard the trash in the bin", "throw the trash into the bin",
-       "pick up the paper ball and drop it in the bin", "put the rubbish in the trash bin"},
-  };
+  static const std::vector<std::vector<std::string>> kAll = [] {
+    std::vector<std::vector<std::string>> all;
+    for (const auto& phrasings : catalogue::kTaskPhrasings)
+      all.emplace_back(std::begin(phrasings), std::end(phrasings));
+    return all;
+  }();
   return kAll[static_cast<int>(t)];
 }
 

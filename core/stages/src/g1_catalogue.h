@@ -1,20 +1,23 @@
-// The names the simulated G1 tabletop knows (clients/g1sim), as stages spell them in
-// their options, and the comma-list parsing those options share. Kept here rather than
-// linked from the simulator library: stages start the simulator as a child process and
-// must not depend on MuJoCo.
+// The names the simulated G1 tabletop knows (catalogue/tasks.h), as lists the stages'
+// options are checked against, and the comma-list parsing those options share.
 #pragma once
 
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "wla3/catalogue/tasks.h"
+
 namespace wla3::stages {
 
-inline const std::vector<std::string> kAllTasks = {"eraser",  "charger", "pencil_case",
-                                                   "stapler", "book",    "trash"};
-inline const std::vector<std::string> kAllSettings = {"standard", "spatial", "illumination",
-                                                      "background"};
-inline const std::vector<std::string> kAllFamilies = {"g1", "human", "umi"};
+inline const std::vector<std::string> kAllTasks(catalogue::kTaskNames,
+                                                catalogue::kTaskNames + catalogue::kNumTasks);
+inline const std::vector<std::string> kAllSettings(catalogue::kSettingNames,
+                                                   catalogue::kSettingNames +
+                                                       catalogue::kNumSettings);
+inline const std::vector<std::string> kAllFamilies(catalogue::kFamilyNames,
+                                                   catalogue::kFamilyNames +
+                                                       catalogue::kNumFamilies);
 
 // The items of a comma list; "" or "all" means every item of `all`.
 inline std::vector<std::string> SplitList(const std::string& s,

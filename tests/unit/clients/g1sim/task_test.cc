@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include "wla3/catalogue/embodiment.h"
+#include "wla3/catalogue/tasks.h"
 #include "wla3/g1sim/scene.h"
 #include "wla3/g1sim/task.h"
 
@@ -18,6 +20,29 @@ TEST(Task, UnknownNamesListTheValidOnes) {
   auto f = ParseFamily("robot");
   ASSERT_FALSE(f.ok());
   EXPECT_NE(f.status().message().find("g1, human, umi"), std::string::npos);
+}
+
+// Every enum value is named by the catalogue entry of its index, and every name parses
+// back to it: the stages check their options against the same catalogue.
+TEST(Task, EnumsAreNamedByTheCatalogue) {
+  ASSERT_EQ(AllTasks().size(), static_cast<size_t>(catalogue::kNumTasks));
+  for (size_t i = 0; i < AllTasks().size(); ++i) {
+    EXPECT_EQ(TaskName(AllTasks()[i]), catalogue::kTaskNames[i]);
+    EXPECT_EQ(*ParseTask(catalogue::kTaskNames[i]), AllTasks()[i]);
+    EXPECT_EQ(InstructionPhrasings(AllTasks()[i]).size(),
+              static_cast<size_t>(catalogue::kPhrasingsPerTask));
+    EXPECT_EQ(InstructionPhrasings(AllTasks()[i])[0], catalogue::kTaskPhrasings[i][0]);
+  }
+  ASSERT_EQ(AllSettings().size(), static_cast<size_t>(catalogue::kNumSettings));
+  for (size_t i = 0; i < AllSettings().size(); ++i)
+    EXPECT_EQ(SettingName(AllSettings()[i]), catalogue::kSettingNames[i]);
+  ASSERT_EQ(AllFamilies().size(), static_cast<size_t>(catalogue::kNumFamilies));
+  for (size_t i = 0; i < AllFamilies().size(); ++i) {
+    EXPECT_EQ(FamilyName(AllFamilies()[i]), catalogue::kFamilyNames[i]);
+    EXPECT_EQ(EmbodimentProfile(AllFamilies()[i]), catalogue::kEmbodimentNames[i]);
+  }
+  EXPECT_EQ(EmbodimentProfile(Family::kG1), "agibot_g1");
+  EXPECT_EQ(Instruction(Task::kBook, 0), InstructionPhrasings(Task::kBook)[0]);
 }
 
 TEST(Task, NamesParseLeniently) {
