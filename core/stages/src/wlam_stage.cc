@@ -176,14 +176,6 @@ void WlamTrainModel::Backward(const float* weights) {
 
 namespace {
 
-// NaN (a branch without any target in the batch) is not JSON: null.
-std::string JsonNumber(double v) {
-  if (!std::isfinite(v)) return "null";
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
 class WlamStage final : public Stage {
  public:
   Expected<std::string> Run(StageContext& ctx) override {
@@ -228,8 +220,8 @@ class WlamStage final : public Stage {
         << wlam::InputVariantName(to.model.inputs) << "\", \"dim\": " << to.model.dim;
     for (int b = 0; b < wlam::kNumBranches; ++b) {
       out << ", \"first_" << wlam::BranchName(b)
-          << "\": " << JsonNumber(first_loss.empty() ? NAN : first_loss[b]) << ", \"loss_"
-          << wlam::BranchName(b) << "\": " << JsonNumber(r.branch_loss[b]);
+          << "\": " << JsonValue(first_loss.empty() ? NAN : first_loss[b]) << ", \"loss_"
+          << wlam::BranchName(b) << "\": " << JsonValue(r.branch_loss[b]);
     }
     out << ", \"param_hash\": \"" << Hex64(r.param_hash)
         << "\", \"samples_per_s\": " << r.samples_per_s << ", \"checkpoint\": \"" << final_path
