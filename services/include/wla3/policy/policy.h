@@ -112,7 +112,7 @@ class Policy {
  public:
   virtual ~Policy() = default;
   virtual const PolicyMetadata& metadata() const = 0;
-  // Computes the chunk for an observation that passed CheckObservation (input_check.h).
+  // Computes the chunk for an observation that passed CheckObservation (checks.h).
   // `seed` fixes every random draw (the same observation and seed give the same chunk);
   // `guide` is null unless real-time chunking is on and a previous chunk exists; a policy
   // that applies it sets `*guided` (may be null) to true. Errors: Internal with what failed.

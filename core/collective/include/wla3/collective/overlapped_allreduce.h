@@ -5,7 +5,7 @@
 //   OverlappedAllreduce exchange(&allreduce);          // same buckets as allreduce.Run
 //   exchange.Start(grads, n, step);
 //   ... exchange.MarkFinal(begin, end);               // as ranges become final
-//   Status s = exchange.Finish(timeout_ms);           // the rest is final: wait for all
+//   Status s = exchange.Finish();                     // the rest is final: wait for all
 //
 // Same result as Allreduce::Run: the buffer is cut into the same fixed buckets
 // [k B, (k+1) B), B = allreduce options' bucket_floats, and each bucket is reduced by

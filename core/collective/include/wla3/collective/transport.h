@@ -10,7 +10,8 @@
 // source sent them, which is the order every deterministic algorithm consumes them.
 //
 // Implementations: InprocTransport (transport/inproc.h, ranks as threads, fault
-// injection for tests) and DdsTransport (transport/dds.h, Fast DDS data-sharing on one
+// injection for tests), ShmTransport (transport/shm.h, POSIX shared memory between the
+// processes of one host) and DdsTransport (transport/dds.h, Fast DDS data-sharing on one
 // host, UDP between hosts).
 //
 // Thread-safety: one thread drives the collectives of a Transport (Send, Receive,
