@@ -103,7 +103,6 @@ select_episodes=${SELECT_EPISODES:-3}
 read -r -a seeds <<<"${SEEDS:-1 2}"
 human_eraser=${HUMAN_ERASER:-40}
 keypoints=${KEYPOINTS:-16}
-model=${MODEL:-small}
 locate=false
 [[ ${LOCATE:-1} == 1 && $keypoints != 0 ]] && locate=true
 lockstep=true

@@ -55,7 +55,6 @@ demos=${DEMOS:-40}
 partial=${PARTIAL:-80}
 other=${OTHER:-3}
 variant=${VARIANT:-baseline}
-model=${MODEL:-small}
 keypoints=${KEYPOINTS:-16}
 mid_steps=${MID_STEPS:-6000}
 post_steps=${POST_STEPS:-6000}
