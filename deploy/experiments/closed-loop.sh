@@ -68,7 +68,7 @@
 # follows the jobs already submitted (stages checkpoint and resume).
 #
 # Knobs (environment): DEMOS (40), PARTIAL (80), OTHER (3), MID_STEPS (6000), POST_STEPS
-# (3000), POST_STEPS_LIST ("6000 9000"), POST_SETTINGS (standard), EVAL_EPISODES (10),
+# (6000; both as policy.sh, from policy-stages.sh), POST_STEPS_LIST ("3000 9000"), POST_SETTINGS (standard), EVAL_EPISODES (10),
 # FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS ("1 2"; the other modes use
 # the first), VARIANT (scaling: baseline, the recipe), ALIGN_VARIANT (full), HUMAN_ERASER
 # (40), SETTINGS_WHOLE (4), SETTINGS_PARTIAL (24), DAGGER_ROUNDS (2), DAGGER_SEEDS (20),
@@ -93,8 +93,6 @@ done
 demos=${DEMOS:-40}
 partial=${PARTIAL:-80}
 other=${OTHER:-3}
-mid_steps=${MID_STEPS:-6000}
-post_steps=${POST_STEPS:-3000}
 eval_episodes=${EVAL_EPISODES:-10}
 default_fit=5
 [[ $mode == alignment ]] && default_fit=0
@@ -306,8 +304,9 @@ SPEC
     done ;;
   post-steps)
     seed=$shared_seed
-    rows+=("post-$post_steps|$seed|baseline|$from_mid,$from_post,$from_eval|$all_data")
-    for n in ${POST_STEPS_LIST:-6000 9000}; do
+    main_post=$(last_step "$from_post")  # the length the SHARED (FROM) run trained
+    rows+=("post-${main_post:-$post_steps}|$seed|baseline|$from_mid,$from_post,$from_eval|$all_data")
+    for n in ${POST_STEPS_LIST:-3000 9000}; do
       post_steps=$n
       a=$(run_post "post-$n" "$seed" "$from_mid/gpm_mid.ckpt" "$all_data" \
         "${POST_SETTINGS:-standard}")

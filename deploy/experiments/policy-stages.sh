@@ -6,14 +6,18 @@
 # prints the three stages' spec lines. DATA: gpm_mid's episodes (and gpm_post's);
 # SETTINGS, EPISODES, FIT: the eval's settings, episodes per task x setting and fit
 # episodes per task on training seeds 0..; FIRST: the index gpm_mid gets in its job.
-# Reads: variant, keypoints, annotations, lacwm, mid_steps, post_steps, mid_families,
+# Reads: variant, keypoints, annotations, lacwm, mid_families,
 # head_crop, locate, lockstep, select_episodes; and, when set, post_data (gpm_post's
 # episodes instead of DATA), post_families (gpm_post's family_weights; g1=1) and
 # eval_tasks (the eval's tasks; all) and post_extra (more gpm_post options, ", key: value").
 #
-# Sets model, gpm_mid's model widths (gpm_post inherits them), from MODEL: small unless
-# set, the recipe docs/gpm.md chose; a caller may change it per job.
+# Sets the recipe's defaults that docs/gpm.md chose, one place for both scripts (a caller
+# may change them per job): model, gpm_mid's model widths (gpm_post inherits them), from
+# MODEL (small); mid_steps and post_steps, the two schedules' lengths, from MID_STEPS
+# (6000) and POST_STEPS (6000: the plateau of docs/results.md "Longer post-training").
 model=${MODEL:-small}
+mid_steps=${MID_STEPS:-6000}
+post_steps=${POST_STEPS:-6000}
 policy_stages() {
   mid_stage "$1"
   post_eval_stages "../$5-gpm_mid/gpm_mid.ckpt" "${post_data:-$1}" "$2" "$3" "$4" "$(($5 + 1))"
