@@ -1,5 +1,5 @@
-// Faults of the data-parallel training loop across real processes (shared-memory
-// transport, presence over DDS): kill -9 of a worker, a worker joining mid-run, too few
+// Faults of the data-parallel training loop across real processes (presence over DDS):
+// kill -9 of a worker under each collective transport, a worker joining mid-run, too few
 // workers left, and NaN in one rank's gradients.
 #include <gtest/gtest.h>
 
@@ -51,13 +51,21 @@ int64_t FirstStepOnWorld(const std::vector<std::map<std::string, std::string>>& 
   return -1;
 }
 
-TEST(CollectiveFaults, KillNineOfOneWorkerOfThreeTrainingContinuesOnTwo) {
+// kill -9 of one member of three, under each collective transport: the shared-memory
+// segments ("shm"), DDS data-sharing ("dds") and DDS over UDP ("net"). A transport's
+// readers and writers die with the process in the middle of a reduction; the survivors
+// never crash, re-form on two within the lease and finish the uninterrupted run's result.
+class KillNineUnder : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(KillNineUnder, OneWorkerOfThreeAndTrainingContinuesOnTwo) {
+  const std::string mode = GetParam();
   const int steps = 60;
-  RegressRun reference = RunRegress({.name = "killref", .world = 1, .steps = steps});
+  RegressRun reference = RunRegress({.name = "killref" + mode, .world = 1, .steps = steps});
   ASSERT_EQ(0, reference.exit_codes[0]) << reference.logs[0];
 
-  Cluster c({.name = "kill9",
+  Cluster c({.name = "kill9" + mode,
              .world = 3,
+             .mode = mode,
              .steps = steps,
              .flags = SlowSteps({"--min-world", "2", "--max-world", "3"})});
   for (int m = 0; m < 3; ++m) c.Start(m);
@@ -87,6 +95,9 @@ TEST(CollectiveFaults, KillNineOfOneWorkerOfThreeTrainingContinuesOnTwo) {
   // the uninterrupted single-worker run's, up to round-off.
   EXPECT_LE(RelativeDifference(reference.params[0], p0), 1e-5);
 }
+
+INSTANTIATE_TEST_SUITE_P(CollectiveFaults, KillNineUnder, ::testing::Values("shm", "dds", "net"),
+                         [](const auto& info) { return info.param; });
 
 // A straggler: one member of three is stopped (SIGSTOP) for three leases, then continued.
 // The two others re-form without it within a lease. The stopped member, fenced, finds

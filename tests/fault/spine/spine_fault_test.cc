@@ -4,6 +4,7 @@
 
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <set>
 #include <thread>
 
@@ -16,6 +17,11 @@ namespace {
 using nlohmann::json;
 using testing::ProcessCluster;
 using testing::RepoDir;
+
+// The crash loop's kills, and the steps of its job: more training than the kills' gaps
+// (3 to 10 s each) last on a fast host, about 10 000 steps a second on two workers.
+constexpr int kCrashLoopKills = 4;
+constexpr int kCrashLoopSteps = 500000;
 
 json J(const std::string& text) {
   json j = json::parse(text, nullptr, false);
@@ -144,6 +150,52 @@ TEST(SpineFault, SigtermDrainsAWorkerAndItsAttemptMovesOn) {
   ASSERT_EQ(st["attempts"].size(), 2u) << st.dump(2);
   EXPECT_EQ(st["attempts"][0]["state"], "handed_back");
   EXPECT_EQ(st["stages"][0]["attempts_used"], 0);  // a drain is not the stage's failure
+  ExpectAGoodHistory(c, {"job-1"});
+}
+
+// A coordinator in a crash loop: killed (kill -9) every 3 to 10 s, at times drawn from a
+// fixed seed, and restarted on the same jobs.db 0.3 s later, kCrashLoopKills times while a
+// two-worker training job runs. The workers train on through each outage and report to
+// the next coordinator, which adopts their attempt; the job ends succeeded, its replicas
+// agree, and the history holds every guarantee.
+TEST(SpineFault, CoordinatorInACrashLoopWhileTrainingTheJobCompletes) {
+  ProcessCluster c(2);
+  ASSERT_TRUE(c.Start().ok()) << c.Logs();
+  const std::string spec =
+      "version: 1\nname: crash-loop\nseed: 5\npipeline:\n"
+      "  - stage: regress\n    world_size: 2\n    max_attempts: 5\n"
+      "    options: {steps: " +
+      std::to_string(kCrashLoopSteps) + ", hidden: 16, global_batch: 16, hash_every: 50}\n";
+  auto sub = c.Cli({"submit", WriteFile(c.dir(), "loop.yaml", spec)});
+  ASSERT_EQ(sub.exit_code, 0) << sub.output;
+  ASSERT_TRUE(WaitForStep(c, "job-1", 1, Deadline::InMillis(30000))) << c.Logs();
+  std::mt19937 draw(7);
+  std::uniform_int_distribution<int> gap_ms(3000, 10000);
+  const Deadline bound = Deadline::InMillis(240000);
+  int kills = 0;
+  std::string state;
+  while (!bound.Expired()) {
+    const Deadline next = kills < kCrashLoopKills ? Deadline::InMillis(gap_ms(draw)) : bound;
+    while (!next.Expired()) {
+      state = Status(c, "job-1").value("state", "");
+      if (state == "succeeded" || state == "failed" || state == "cancelled") break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+    if (state == "succeeded" || state == "failed" || state == "cancelled") break;
+    c.KillCoordinator();
+    ++kills;
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    ASSERT_TRUE(c.StartCoordinator().ok()) << "restart " << kills << "\n" << c.Logs();
+  }
+  ASSERT_EQ(state, "succeeded") << "after " << kills << " kills\n" << c.Logs();
+  std::printf("coordinator killed %d times while the job trained\n", kills);
+  EXPECT_EQ(kills, kCrashLoopKills) << "the job ended before the loop had finished killing";
+  json st = Status(c, "job-1");
+  // Each new coordinator adopted the running attempt from its workers' reports: it was
+  // never declared lost and run again.
+  ASSERT_EQ(st["attempts"].size(), 1u) << st.dump(2);
+  EXPECT_EQ(st["attempts"][0]["state"], "succeeded");
+  EXPECT_EQ(st["result"]["stages"][0]["result"]["ranks"].size(), 2u) << st.dump(2);
   ExpectAGoodHistory(c, {"job-1"});
 }
 
