@@ -32,7 +32,8 @@
 # and about half the depth, succeeded less than half as often, docs/results.md "Model
 # size"),
 # KEYPOINTS (16: the gpm_mid keypoint stem; 0 for patch tokens only), MID_STEPS (6000),
-# POST_STEPS (6000: the plateau of docs/results.md "Longer post-training"), MID_FAMILIES (the gpm_mid family_weights; g1=1 for baseline, whose
+# POST_STEPS (6000: the plateau of docs/results.md "Longer post-training"; both set in
+# policy-stages.sh), MID_FAMILIES (the gpm_mid family_weights; g1=1 for baseline, whose
 # loss has no term for human demos, else g1=1,human=1), EVAL_EPISODES (10),
 # FIT_EPISODES (5), HEAD_CROP ("": the whole frame; e.g. "0.1,0.3,0.9,0.75", the
 # head_crop of lacwm and gpm_mid, docs/gpm.md), SELECT_EPISODES (3; 0: evaluate the final
@@ -119,7 +120,9 @@ main=$(run_job main)
 grep -q '^main_done_s ' "$out/wall.txt" 2>/dev/null ||
   echo "main_done_s $(($(date +%s) - started))" >>"$out/wall.txt"
 main_wall=$(sed -n 's/^main_done_s //p' "$out/wall.txt" | head -1)
-curves_started=$(date +%s)
+# Like the total, the curves' wall time counts from the first run that reached them.
+[[ -f $out/curves_started_s ]] || date +%s >"$out/curves_started_s"
+curves_started=$(cat "$out/curves_started_s")
 
 curve_rows=()
 if [[ ${CURVES:-1} != 0 ]]; then
