@@ -5,3 +5,12 @@ wla3_unit_test(collective_fault_test
   LABELS fault
   TIMEOUT 180)
 add_dependencies(collective_fault_test wla3_train_node)
+
+# The collective link between hosts damaged: loss, delay and reordering, a partition of
+# one host (network namespaces; skipped where they cannot be made).
+wla3_unit_test(collective_network_fault_test
+  SOURCES ${CMAKE_CURRENT_LIST_DIR}/collective/network_test.cc
+  LIBS wla3_common
+  LABELS fault
+  TIMEOUT 300)
+add_dependencies(collective_network_fault_test wla3_train_node)

@@ -6,50 +6,10 @@
 #include <csignal>
 #include <thread>
 
-#include "../../integration/collective/regress_runs.h"
+#include "fault_cluster.h"
 
 namespace wla3::testing {
 namespace {
-
-constexpr int kLeaseMs = 1000;
-
-struct Cluster {
-  RegressConfig config;
-  int domain = 0;
-  std::string dir;
-  Processes procs;
-  std::map<int, pid_t> pids;
-
-  explicit Cluster(RegressConfig c) : config(std::move(c)) {
-    domain = TestDomain(config.name);
-    dir = TempDir(config.name);
-  }
-  std::string Log(int m) const { return dir + "/m" + std::to_string(m) + ".log"; }
-  void Start(int member) {
-    pids[member] = procs.Start(RegressArgs(config, member, domain, dir), Log(member));
-    ASSERT_GT(pids[member], 0);
-  }
-  int Wait(int member, int seconds) {
-    return procs.Wait(pids[member], std::chrono::seconds(seconds));
-  }
-};
-
-std::vector<std::string> SlowSteps(std::vector<std::string> extra = {}, int step_sleep_ms = 25) {
-  std::vector<std::string> f = {"--lease-ms",      std::to_string(kLeaseMs),
-                                "--step-sleep-ms", std::to_string(step_sleep_ms),
-                                "--timeout-ms",    "4000"};
-  f.insert(f.end(), extra.begin(), extra.end());
-  return f;
-}
-
-// The wall time (t_ms) of the first logged step run by a world of `world` members; -1
-// when none was.
-int64_t FirstStepOnWorld(const std::vector<std::map<std::string, std::string>>& lines,
-                         const std::string& world) {
-  for (const auto& l : lines)
-    if (l.at("world") == world) return std::stoll(l.at("t_ms"));
-  return -1;
-}
 
 // kill -9 of one member of three, under each collective transport: the shared-memory
 // segments ("shm"), DDS data-sharing ("dds") and DDS over UDP ("net"). A transport's

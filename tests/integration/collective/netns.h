@@ -1,10 +1,12 @@
 // Network namespaces as stand-in hosts: N namespaces joined by a bridge in an extra
-// namespace, addresses 10.231.<subnet>.<i+1>/24, optional tc shaping. Everything is
+// namespace, addresses 10.231.<subnet>.<i+1>/24, optional tc shaping, commands run in a
+// member's namespace (fault tests: nftables drops, tc netem). Everything is
 // created by the test itself and removed by the destructor.
 #pragma once
 
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -63,6 +65,20 @@ class NetNamespaces {
     return "10.231." + std::to_string(subnet_) + "." + std::to_string(i + 1);
   }
   std::vector<std::string> Prefix(int i) const { return {"ip", "netns", "exec", names_[i]}; }
+  // Member i's end of its link (a veth in its namespace), for tc and nftables.
+  std::string Link(int i) const { return "v" + tag_ + std::to_string(i); }
+  // Runs the shell command `cmd` in member i's namespace; true when it exits 0. With
+  // `output`, its stdout and stderr go there (else nowhere).
+  bool Exec(int i, const std::string& cmd, std::string* output = nullptr) const {
+    const std::string full = In(names_[i]) + cmd;
+    if (!output) return Run(full);
+    output->clear();
+    FILE* f = ::popen((full + " 2>&1").c_str(), "r");
+    if (!f) return false;
+    char buf[512];
+    while (size_t n = std::fread(buf, 1, sizeof buf, f)) output->append(buf, n);
+    return ::pclose(f) == 0;
+  }
 
  private:
   static bool Run(const std::string& cmd) {
