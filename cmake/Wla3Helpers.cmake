@@ -26,6 +26,11 @@ if(WLA3_SANITIZE)
   add_compile_options(-fsanitize=${_wla3_san} -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=${_wla3_san})
 endif()
+# Fuzzing: coverage for libFuzzer in every translation unit; the fuzz targets alone link
+# the fuzzer's main (tests/fuzz/CMakeLists.txt).
+if(WLA3_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 function(wla3_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_LIBS;PRIVATE_LIBS" ${ARGN})

@@ -2,6 +2,7 @@
 # Installs what wla3 needs from Debian 12's apt, and only what is missing (idempotent).
 #   deploy/install-deps.sh           build + test + run dependencies
 #   deploy/install-deps.sh --bench   also the benchmark yardsticks (OpenMPI, PyTorch)
+#   deploy/install-deps.sh --fuzz    also clang-14 with libFuzzer (tests/fuzz)
 # Every package is justified in docs/dependencies.md.
 set -euo pipefail
 
@@ -17,6 +18,9 @@ packages=(
 )
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(openmpi-bin libopenmpi-dev python3-torch python3-numpy python3-h5py iproute2)
+fi
+if [[ "${1:-}" == "--fuzz" ]]; then
+  packages+=(clang-14 libclang-rt-14-dev libomp-14-dev)
 fi
 
 missing=()

@@ -831,8 +831,10 @@ const std::string& StageOptions::GetString(std::string_view name) const {
 
 std::string StageOptions::ToJson() const {
   nlohmann::json j = nlohmann::json::object();
-  for (const auto& [k, v] : values_) {
-    std::visit([&](const auto& x) { j[k] = x; }, v);
+  // Not a structured binding: clang 14 (the fuzz preset) cannot capture one.
+  for (const auto& entry : values_) {
+    const std::string& key = entry.first;
+    std::visit([&](const auto& x) { j[key] = x; }, entry.second);
   }
   return j.dump();
 }

@@ -25,6 +25,7 @@
 #include "wla3/common/check.h"
 #include "wla3/common/hash.h"
 #include "wla3/common/log.h"
+#include "wla3/dds/checked_type.h"
 #include "wla3_idl/collective.h"
 #include "wla3_idl/collectivePubSubTypes.h"
 
@@ -199,9 +200,9 @@ class DdsTransport final : public Transport {
     if (publisher_ == nullptr || subscriber_ == nullptr) {
       return Status::Unavailable("collective: Fast DDS refused a publisher/subscriber");
     }
-    chunk_type_ = fdds::TypeSupport(new msg::ChunkPubSubType());
-    net_type_ = fdds::TypeSupport(new msg::NetChunkPubSubType());
-    presence_type_ = fdds::TypeSupport(new msg::PresencePubSubType());
+    chunk_type_ = fdds::TypeSupport(new dds::CheckedType<msg::ChunkPubSubType>());
+    net_type_ = fdds::TypeSupport(new dds::CheckedType<msg::NetChunkPubSubType>());
+    presence_type_ = fdds::TypeSupport(new dds::CheckedType<msg::PresencePubSubType>());
     for (fdds::TypeSupport* t : {&chunk_type_, &net_type_, &presence_type_}) {
       (void)t->register_type(participant_);
     }

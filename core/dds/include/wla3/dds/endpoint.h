@@ -34,6 +34,7 @@
 
 #include "wla3/common/clock.h"
 #include "wla3/common/status.h"
+#include "wla3/dds/checked_type.h"
 #include "wla3/dds/participant.h"
 #include "wla3/dds/topic_qos.h"
 
@@ -76,7 +77,8 @@ class Writer : private eprosima::fastdds::dds::DataWriterListener {
   static Expected<std::unique_ptr<Writer>> Create(Participant& participant,
                                                   const std::string& topic_name,
                                                   const TopicQos& qos) {
-    WLA3_ASSIGN_OR_RETURN(auto* topic, participant.GetTopic(topic_name, new PubSubT()));
+    WLA3_ASSIGN_OR_RETURN(auto* topic,
+                          participant.GetTopic(topic_name, new CheckedType<PubSubT>()));
     std::unique_ptr<Writer> w(new Writer(participant));
     w->writer_ = participant.publisher()->create_datawriter(
         topic, internal::MakeWriterQos(participant.publisher(), qos), w.get(),
@@ -157,7 +159,8 @@ class Reader : private eprosima::fastdds::dds::DataReaderListener {
                                                   const std::string& topic_name,
                                                   const TopicQos& qos, Callback on_sample = {},
                                                   ReaderEvents events = {}) {
-    WLA3_ASSIGN_OR_RETURN(auto* topic, participant.GetTopic(topic_name, new PubSubT()));
+    WLA3_ASSIGN_OR_RETURN(auto* topic,
+                          participant.GetTopic(topic_name, new CheckedType<PubSubT>()));
     std::unique_ptr<Reader> r(new Reader(participant, std::move(on_sample), std::move(events)));
     r->reader_ = participant.subscriber()->create_datareader(
         topic, internal::MakeReaderQos(participant.subscriber(), qos), r.get(),
