@@ -3,6 +3,8 @@
 # DDS domain:
 #  1. expert-serve and a broken policy (g1sim_bad_policy --mode flood) answer together:
 #     the episodes still succeed, and every kind of bad chunk is rejected and counted;
+#     the chunks whose CDR bytes are malformed (a boolean of 2) are dropped by DDS, and
+#     the robot process lives on;
 #  2. only a policy whose answers are all later than the chunk deadline: the run ends
 #     with a clear error and a non-zero exit, having counted the late chunks;
 #  3. no policy at all: a clear error within the bound, non-zero exit;

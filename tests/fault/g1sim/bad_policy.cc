@@ -2,7 +2,10 @@
 // broken action chunks, to check that `wla3-g1sim run` rejects and counts them and
 // never crashes.
 //
-//   g1sim_bad_policy --domain D --mode flood   every kind of malformed chunk per observation
+//   g1sim_bad_policy --domain D --mode flood   every kind of malformed chunk per observation,
+//                                              and one whose bytes no serializer would
+//                                              write (a boolean of 2), from a second
+//                                              participant that publishes raw CDR
 //   g1sim_bad_policy --domain D --mode late    well-formed chunks, sent after --delay-ms
 //   g1sim_bad_policy --domain D --mode alternate  a robot's 1st, 3rd, ... observation gets
 //                                                 a non-finite chunk, the others a hold
@@ -24,6 +27,9 @@
 #include <thread>
 
 #include <CLI/CLI.hpp>
+
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/topic/TopicDataType.hpp>
 
 #include "wla3/dds/endpoint.h"
 #include "wla3/dds/participant.h"
@@ -62,6 +68,50 @@ msg::ActionChunk Hold(const Obs& o, uint64_t seq) {
       c.valid()[i][j] = true;
     }
   return c;
+}
+
+// Publishes bytes as they are under another type's name: how a hostile or broken
+// participant puts a payload on the wire that no generated serializer would write.
+class RawBytesType : public eprosima::fastdds::dds::TopicDataType {
+ public:
+  using Payload = eprosima::fastrtps::rtps::SerializedPayload_t;
+  RawBytesType(const std::string& name, uint32_t max_size) {
+    setName(name.c_str());
+    m_typeSize = max_size;
+    m_isGetKeyDefined = false;
+  }
+  bool serialize(void* data, Payload* payload) override {
+    const auto* b = static_cast<const std::vector<uint8_t>*>(data);
+    if (b->size() > payload->max_size) return false;
+    std::memcpy(payload->data, b->data(), b->size());
+    payload->length = static_cast<uint32_t>(b->size());
+    payload->encapsulation = CDR_LE;
+    return true;
+  }
+  bool deserialize(Payload*, void*) override { return false; }
+  std::function<uint32_t()> getSerializedSizeProvider(void* data) override {
+    const uint32_t n = static_cast<uint32_t>(static_cast<std::vector<uint8_t>*>(data)->size());
+    return [n] { return n; };
+  }
+  void* createData() override { return new std::vector<uint8_t>(); }
+  void deleteData(void* data) override { delete static_cast<std::vector<uint8_t>*>(data); }
+  bool getKey(void*, eprosima::fastrtps::rtps::InstanceHandle_t*, bool) override { return false; }
+};
+
+// The chunk's CDR bytes with its last boolean (latents_valid, set to true) made 2: a
+// fastcdr BadParamException for a reader that does not refuse it.
+std::vector<uint8_t> BadBoolean(msg::ActionChunk c) {
+  c.latents_valid(true);
+  msg::ActionChunkPubSubType type;
+  eprosima::fastrtps::rtps::SerializedPayload_t out(type.getSerializedSizeProvider(&c)());
+  if (!type.serialize(&c, &out)) return {};
+  std::vector<uint8_t> b(out.data, out.data + out.length);
+  for (size_t i = b.size(); i-- > 0;)
+    if (b[i] == 1) {
+      b[i] = 2;
+      break;
+    }
+  return b;
 }
 
 }  // namespace
@@ -107,6 +157,31 @@ int main(int argc, char** argv) {
       });
   if (!writer.ok() || !reader.ok()) {
     std::cerr << "cannot create endpoints\n";
+    return 2;
+  }
+  // The raw writer needs a participant of its own: a topic has one type per participant.
+  po.name = "g1sim-bad-policy-raw";
+  auto raw_participant = wla3::dds::Participant::Create(po);
+  if (!raw_participant.ok()) {
+    std::cerr << raw_participant.status().ToString() << "\n";
+    return 2;
+  }
+  msg::ActionChunkPubSubType chunk_type;
+  auto raw_topic = (*raw_participant)
+                       ->GetTopic("rt/wla3/action_chunks",
+                                  new RawBytesType(chunk_type.getName(), chunk_type.m_typeSize));
+  if (!raw_topic.ok()) {
+    std::cerr << raw_topic.status().ToString() << "\n";
+    return 2;
+  }
+  auto* raw_writer =
+      (*raw_participant)
+          ->publisher()
+          ->create_datawriter(*raw_topic, wla3::dds::internal::MakeWriterQos(
+                                              (*raw_participant)->publisher(),
+                                              {.reliable = true, .history_depth = 8}));
+  if (raw_writer == nullptr) {
+    std::cerr << "cannot create the raw writer\n";
     return 2;
   }
   std::cout << "bad-policy ready" << std::endl;
@@ -196,6 +271,9 @@ int main(int argc, char** argv) {
     c = Hold(o, ++seq);
     c.episode_id(o.episode_id + 12345);
     send(c);
+    // Bytes no serializer writes: a boolean of 2.
+    std::vector<uint8_t> raw = BadBoolean(Hold(o, ++seq));
+    if (!raw.empty() && raw_writer->write(&raw)) ++sent;
     // A well-formed answer to an observation three requests back: older than what the
     // robot already executes.
     if (h.size() >= 4) send(Hold(h[h.size() - 4], ++seq));

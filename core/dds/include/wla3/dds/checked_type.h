@@ -11,7 +11,7 @@
 //   fdds::TypeSupport support(new CheckedType<msg::ChunkPubSubType>());
 #pragma once
 
-#include <fastcdr/exceptions/Exception.h>
+#include <exception>
 
 #include <fastdds/rtps/common/SerializedPayload.h>
 
@@ -23,7 +23,9 @@ class CheckedType : public PubSubT {
   bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
     try {
       return PubSubT::deserialize(payload, data);
-    } catch (const eprosima::fastcdr::exception::Exception&) {
+    } catch (const std::exception&) {
+      // fastcdr's errors (eprosima::fastcdr::exception::Exception), and std::bad_alloc
+      // or std::length_error from a hostile sequence or string length.
       return false;
     }
   }
