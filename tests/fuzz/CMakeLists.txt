@@ -18,3 +18,4 @@ wla3_fuzz_target(job_spec SOURCE job_spec_fuzz.cc LIBS wla3_jobs)
 wla3_fuzz_target(checkpoint SOURCE checkpoint_fuzz.cc LIBS wla3_nn)
 wla3_fuzz_target(cdr SOURCE cdr_fuzz.cc
   LIBS wla3_dds wla3_idl_collective wla3_idl_control wla3_idl_policy wla3_idl_robot)
+wla3_fuzz_target(episode SOURCE episode_fuzz.cc LIBS wla3_data)
