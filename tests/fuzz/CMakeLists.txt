@@ -19,3 +19,4 @@ wla3_fuzz_target(checkpoint SOURCE checkpoint_fuzz.cc LIBS wla3_nn)
 wla3_fuzz_target(cdr SOURCE cdr_fuzz.cc
   LIBS wla3_dds wla3_idl_collective wla3_idl_control wla3_idl_policy wla3_idl_robot)
 wla3_fuzz_target(episode SOURCE episode_fuzz.cc LIBS wla3_data)
+wla3_fuzz_target(annotation SOURCE annotation_fuzz.cc LIBS wla3_data)

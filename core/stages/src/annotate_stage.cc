@@ -14,18 +14,6 @@
 
 namespace wla3::stages {
 
-namespace {
-
-constexpr char kMagic[8] = {'W', 'L', 'A', '3', 'A', 'N', 'N', 'O'};
-constexpr uint32_t kAnnotationVersion = 1;
-
-template <typename T>
-void Put(std::string* out, const T& v) {
-  out->append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-
-}  // namespace
-
 std::vector<float> SegmentMeans(const std::vector<float>& g, int transitions, int dim,
                                 int segment) {
   WLA3_CHECK(segment >= 1 && static_cast<int64_t>(g.size()) == int64_t{transitions} * dim)
@@ -52,6 +40,7 @@ EpisodeAnnotation AnnotateEpisode(const wlam::WlamModel& model, const WlamDatase
   const wlam::WlamOptions& o = model.options();
   EpisodeAnnotation a;
   a.episode = ep.path;
+  a.latent_dim = wlam::kLatentDim;
   a.transitions = ep.steps - 1;
   a.feature_dim = static_cast<int>(o.dim);
   a.segment = segment;
@@ -70,58 +59,6 @@ EpisodeAnnotation AnnotateEpisode(const wlam::WlamModel& model, const WlamDatase
                 sizeof(float) * size_t(n) * a.feature_dim);
   }
   a.c_seg = SegmentMeans(a.g, a.transitions, a.feature_dim, segment);
-  return a;
-}
-
-Status WriteAnnotation(const std::string& path, const EpisodeAnnotation& a) {
-  nlohmann::json h = {{"episode", a.episode},       {"transitions", a.transitions},
-                      {"latent_dim", a.latent_dim}, {"feature_dim", a.feature_dim},
-                      {"segment", a.segment},       {"model_config", a.model_config}};
-  const std::string header = h.dump();
-  std::string out(kMagic, sizeof(kMagic));
-  Put(&out, kAnnotationVersion);
-  Put(&out, static_cast<uint32_t>(header.size()));
-  out += header;
-  for (const auto* v : {&a.z_bar, &a.g, &a.c_seg})
-    out.append(reinterpret_cast<const char*>(v->data()), v->size() * sizeof(float));
-  Put(&out, Hash64(out.data(), out.size()));
-  return WriteFileAtomic(path, out);
-}
-
-Expected<EpisodeAnnotation> ReadAnnotation(const std::string& path) {
-  WLA3_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
-  auto corrupt = [&](const std::string& what) {
-    return Status::Corruption("annotation " + path + ": " + what);
-  };
-  if (bytes.size() < sizeof(kMagic) + 16 || std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0)
-    return corrupt("not a WLAM annotation file");
-  uint64_t stored = 0;
-  std::memcpy(&stored, bytes.data() + bytes.size() - 8, 8);
-  if (Hash64(bytes.data(), bytes.size() - 8) != stored)
-    return corrupt("checksum mismatch (truncated or corrupt)");
-  uint32_t version = 0, header_len = 0;
-  std::memcpy(&version, bytes.data() + 8, 4);
-  std::memcpy(&header_len, bytes.data() + 12, 4);
-  if (version != kAnnotationVersion) return corrupt("version " + std::to_string(version));
-  if (16 + size_t(header_len) + 8 > bytes.size()) return corrupt("header past the end");
-  nlohmann::json h = nlohmann::json::parse(bytes.substr(16, header_len), nullptr, false);
-  if (!h.is_object()) return corrupt("header is not JSON");
-  EpisodeAnnotation a;
-  a.episode = h.value("episode", "");
-  a.transitions = h.value("transitions", 0);
-  a.latent_dim = h.value("latent_dim", 0);
-  a.feature_dim = h.value("feature_dim", 0);
-  a.segment = h.value("segment", 0);
-  a.model_config = h.value("model_config", "");
-  const size_t nz = size_t(a.transitions) * a.latent_dim,
-               ng = size_t(a.transitions) * a.feature_dim;
-  if (16 + size_t(header_len) + 4 * (nz + 2 * ng) + 8 != bytes.size())
-    return corrupt("sizes do not match the header");
-  const char* p = bytes.data() + 16 + header_len;
-  a.z_bar.resize(nz), a.g.resize(ng), a.c_seg.resize(ng);
-  std::memcpy(a.z_bar.data(), p, 4 * nz);
-  std::memcpy(a.g.data(), p + 4 * nz, 4 * ng);
-  std::memcpy(a.c_seg.data(), p + 4 * (nz + ng), 4 * ng);
   return a;
 }
 

@@ -9,34 +9,23 @@
 //              (the paper's mean over a segment of `segment` = 30 steps with h = 1; near
 //              the end of an episode the segment is cut at the last transition)
 //
-// Annotation file (<artifact_dir>/<episode file stem>.wlam; little-endian):
-//   "WLA3ANNO" | u32 version (1) | u32 header length | header (JSON: episode, steps,
-//   transitions, latent_dim, feature_dim, segment, model_config, checkpoint) |
-//   f32 z_bar[T-1][32] | f32 g[T-1][dim] | f32 c_seg[T-1][dim] | u64 Hash64 of
-//   everything before it.
-// Files are written atomically; the stage also writes index.json listing them.
+// Annotation files (the format, WriteAnnotation, ReadAnnotation) are core/data's
+// (wla3/data/annotation.h); the stage writes one per episode and index.json listing them.
 #pragma once
 
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "wla3/data/annotation.h"
 #include "wla3/stages/stage.h"
 #include "wla3/stages/wlam_dataset.h"
 
 namespace wla3::stages {
 
-struct EpisodeAnnotation {
-  std::string episode;  // source episode path
-  int transitions = 0;  // T - 1
-  int latent_dim = wlam::kLatentDim;
-  int feature_dim = 0;
-  int segment = 30;
-  std::string model_config;
-  std::vector<float> z_bar;  // transitions x latent_dim
-  std::vector<float> g;      // transitions x feature_dim
-  std::vector<float> c_seg;  // transitions x feature_dim
-};
+using data::EpisodeAnnotation;
+using data::ReadAnnotation;
+using data::WriteAnnotation;
 
 // Runs the frozen model over every transition (t, t + 1) of `ep` (batches of
 // `batch` transitions, no tape, no dropout). REQUIRES: ep.steps >= 2.
@@ -45,10 +34,6 @@ EpisodeAnnotation AnnotateEpisode(const wlam::WlamModel& model, const WlamDatase
 
 // c_seg from g as defined above (exposed for tests).
 std::vector<float> SegmentMeans(const std::vector<float>& g, int transitions, int dim, int segment);
-
-Status WriteAnnotation(const std::string& path, const EpisodeAnnotation& a);
-// Corruption (bad magic, checksum, sizes) or IoError naming the file.
-Expected<EpisodeAnnotation> ReadAnnotation(const std::string& path);
 
 // Loads a WLAM checkpoint written by the wlam stage into a new arena + model.
 struct LoadedWlam {

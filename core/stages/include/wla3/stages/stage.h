@@ -39,6 +39,7 @@
 #include <vector>
 
 #include "wla3/common/clock.h"
+#include "wla3/common/file.h"  // WriteFileAtomic, ReadFile: what stages write and read
 #include "wla3/common/status.h"
 #include "wla3/jobs/control_messages.h"
 #include "wla3/jobs/stage_schema.h"
@@ -163,10 +164,6 @@ class StageRegistry {
 // Adds every built-in stage (doctor, ...). Each kind here must have a schema in
 // core/jobs (jobs::FindStageSchema) and vice versa; a unit test checks both ways.
 void RegisterBuiltinStages(StageRegistry& registry);
-
-// Writes `data` to `path` atomically (temporary file, fsync, rename).
-Status WriteFileAtomic(const std::string& path, const std::string& data);
-Expected<std::string> ReadFile(const std::string& path);
 
 // Resolves a path option: absolute as given, relative against `base` (a stage's artifact
 // folder, so that "../0-record" names an earlier stage's output).

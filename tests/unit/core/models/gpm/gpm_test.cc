@@ -763,8 +763,9 @@ void WriteDatasetEpisode(const std::string& dir, const std::string& family,
   stages::EpisodeAnnotation a;
   a.episode = name;
   a.transitions = T - 1;
+  a.latent_dim = kLatentDim;
   a.feature_dim = 12;
-  a.z_bar.assign((T - 1) * 32, 0.25f);
+  a.z_bar.assign((T - 1) * kLatentDim, 0.25f);
   a.g.assign((T - 1) * 12, 1.0f);
   a.c_seg.assign((T - 1) * 12, 2.0f);
   ASSERT_TRUE(stages::WriteAnnotation(dir + "/" + name + ".wlam", a).ok());
