@@ -15,6 +15,8 @@
 namespace wla3::nn {
 namespace {
 
+// The most elements a parameter of a checkpoint may have (2^40 floats: 4 TiB).
+constexpr int64_t kMaxElements = int64_t{1} << 40;
 constexpr char kMagic[8] = {'W', 'L', 'A', '3', 'C', 'K', 'P', 'T'};
 
 constexpr uint32_t Tag(const char (&s)[5]) {
@@ -144,11 +146,16 @@ Status ParseHead(std::string_view payload, Parsed* p) {
                                 std::to_string(rank));
     }
     int64_t dims[tensor::kMaxRank] = {};
+    int64_t elements = 1;  // bounded as it grows: Shape::numel must not overflow
     for (uint32_t d = 0; d < rank; ++d) {
       WLA3_RETURN_IF_ERROR(r.Get(&dims[d]));
-      if (dims[d] < 0 || dims[d] > (int64_t{1} << 40)) {
+      if (dims[d] < 0 || dims[d] > kMaxElements) {
         return Status::Corruption("section HEAD: parameter " + info.name + " has dim " +
                                   std::to_string(dims[d]));
+      }
+      if (__builtin_mul_overflow(elements, dims[d], &elements) || elements > kMaxElements) {
+        return Status::Corruption("section HEAD: parameter " + info.name +
+                                  " has more than 2^40 elements");
       }
     }
     info.shape = Shape(dims, int(rank));
