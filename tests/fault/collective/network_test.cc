@@ -80,10 +80,15 @@ void ExpectIdenticalReplicas(const RegressRun& run, int steps) {
   }
 }
 
-std::string NftablesMissing() {
-  return std::system("command -v nft >/dev/null 2>&1") == 0
-             ? ""
-             : "nft (nftables) is not installed: apt-get install nftables";
+// Why nftables cannot be used in the test's namespaces ("" when it can): not installed,
+// or a kernel without nf_tables.
+std::string NftablesUnusable(const NetNamespaces& hosts) {
+  if (std::system("command -v nft >/dev/null 2>&1") != 0)
+    return "nft (nftables) is not installed: apt-get install nftables";
+  std::string why;
+  if (!hosts.Exec(0, "nft 'add table inet probe; delete table inet probe'", &why))
+    return "nftables does not work in a network namespace here: " + why;
+  return "";
 }
 
 class LossOnEveryLink : public ::testing::TestWithParam<int> {};
@@ -96,7 +101,7 @@ TEST_P(LossOnEveryLink, TrainingCompletesExactly) {
   const int percent = GetParam();
   NetNamespaces hosts(3);
   if (!hosts.ok()) GTEST_SKIP() << "skipped: " << hosts.error();
-  if (const std::string why = NftablesMissing(); !why.empty()) GTEST_SKIP() << why;
+  if (const std::string why = NftablesUnusable(hosts); !why.empty()) GTEST_SKIP() << why;
   const int steps = 40;
   RegressRun one = RunRegress({.name = "lossref", .world = 1, .steps = steps});
   ASSERT_EQ(0, one.exit_codes[0]) << one.logs[0];
@@ -170,7 +175,7 @@ TEST_P(PartitionOfOneHost, TheGroupReformsAndNothingStaleIsAdded) {
   const int cut_ms = GetParam().cut_ms;
   NetNamespaces hosts(3);
   if (!hosts.ok()) GTEST_SKIP() << "skipped: " << hosts.error();
-  if (const std::string why = NftablesMissing(); !why.empty()) GTEST_SKIP() << why;
+  if (const std::string why = NftablesUnusable(hosts); !why.empty()) GTEST_SKIP() << why;
   const int steps = 300;
   RegressRun one = RunRegress({.name = "cutref", .world = 1, .steps = steps});
   ASSERT_EQ(0, one.exit_codes[0]) << one.logs[0];
