@@ -159,7 +159,12 @@ TEST(SpineFault, SigtermDrainsAWorkerAndItsAttemptMovesOn) {
 // the next coordinator, which adopts their attempt; the job ends succeeded, its replicas
 // agree, and the history holds every guarantee.
 TEST(SpineFault, CoordinatorInACrashLoopWhileTrainingTheJobCompletes) {
-  ProcessCluster c(2);
+  ProcessCluster::Options o = ProcessCluster::WithWorkers(2);
+  // Adoption is what this test checks, not how fast it is: on a loaded host a restarted
+  // coordinator's discovery of the workers took longer than the default grace (twice the
+  // lease), and it declared a running attempt lost.
+  o.coordinator_args = {"--adopt-grace-ms", "30000"};
+  ProcessCluster c(o);
   ASSERT_TRUE(c.Start().ok()) << c.Logs();
   const std::string spec =
       "version: 1\nname: crash-loop\nseed: 5\npipeline:\n"
