@@ -161,8 +161,8 @@ TEST(SpineFault, SigtermDrainsAWorkerAndItsAttemptMovesOn) {
 TEST(SpineFault, CoordinatorInACrashLoopWhileTrainingTheJobCompletes) {
   ProcessCluster::Options o = ProcessCluster::WithWorkers(2);
   // Adoption is what this test checks, not how fast it is: on a loaded host a restarted
-  // coordinator's discovery of the workers took longer than the default grace (twice the
-  // lease), and it declared a running attempt lost.
+  // coordinator's discovery of the workers can take longer than the default grace (twice
+  // the lease), and a running attempt would be declared lost.
   o.coordinator_args = {"--adopt-grace-ms", "30000"};
   ProcessCluster c(o);
   ASSERT_TRUE(c.Start().ok()) << c.Logs();
