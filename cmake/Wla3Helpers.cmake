@@ -4,8 +4,8 @@
 #   wla3_library(NAME SOURCES ... [PUBLIC_LIBS ...] [PRIVATE_LIBS ...])
 #       a static library whose public headers live in <folder>/include
 #   wla3_executable(NAME SOURCES ... [LIBS ...])   a binary under build/bin
-#   wla3_unit_test(NAME SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s])
-#       a GoogleTest binary, every TEST registered with ctest
+#   wla3_unit_test(NAME SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s] [SERIAL])
+#       a GoogleTest binary, every TEST registered with ctest (SERIAL: run alone)
 
 set(WLA3_REPO_DIR ${CMAKE_SOURCE_DIR} CACHE INTERNAL "")
 
@@ -49,9 +49,15 @@ function(wla3_executable name)
 endfunction()
 
 function(wla3_unit_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "SERIAL" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 120)
+  endif()
+  # SERIAL: ctest runs these tests alone (RUN_SERIAL), for tests that load every core
+  # and would starve the latency bounds of the tests beside them.
+  set(serial FALSE)
+  if(ARG_SERIAL)
+    set(serial TRUE)
   endif()
   if(NOT ARG_LABELS)
     set(ARG_LABELS unit)
@@ -62,7 +68,7 @@ function(wla3_unit_test name)
   wla3_apply_flags(${name})
   gtest_discover_tests(${name}
     DISCOVERY_TIMEOUT 60
-    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL ${serial}
                ENVIRONMENT "WLA3_REPO_DIR=${WLA3_REPO_DIR}")
   # One variable only: gtest_discover_tests passes PROPERTIES through as separate
   # arguments, so a ';'-list would be read as a property name. Tests find the build's

@@ -1,10 +1,13 @@
-# Control-plane fault tests: kill -9 of coordinator and workers, SIGTERM drains, and a
-# multi-host run in network namespaces (skipped where namespaces are not permitted).
+# Control-plane fault tests: kill -9 of coordinator and workers, SIGTERM drains, a
+# coordinator in a crash loop, and a multi-host run in network namespaces (skipped where
+# namespaces are not permitted). Serial: the crash loop's training job takes both cores
+# for a minute, and beside it other tests missed their latency bounds.
 wla3_unit_test(wla3_spine_fault_test
   SOURCES ${CMAKE_CURRENT_LIST_DIR}/spine/spine_fault_test.cc
   LIBS wla3_test_support wla3_test_history nlohmann_json::nlohmann_json
   LABELS fault
-  TIMEOUT 300)
+  TIMEOUT 300
+  SERIAL)
 add_dependencies(wla3_spine_fault_test wla3 wla3-coordinator wla3-worker)
 
 # The coordinator's database on a 1 MiB tmpfs that fills up (skipped where mounting in a
