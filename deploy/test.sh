@@ -12,9 +12,10 @@ cmake --build --preset ci -j "$(nproc)"
 ctest --preset ci -j "$(nproc)" "$@"
 fuzz_seconds=${WLA3_FUZZ_SECONDS:-20}
 if [[ $fuzz_seconds != 0 ]]; then
-  # Not episode: within seconds it finds a use-after-free inside Debian 12's HDF5
-  # (docs/reliability.md "Fuzzing"), a defect wla3 cannot fix.
-  for target in job_spec checkpoint cdr annotation; do
+  for target in $(tests/fuzz/run --list); do
+    # Not episode: within seconds it finds a use-after-free inside Debian 12's HDF5
+    # (docs/reliability.md "Fuzzing"), a defect wla3 cannot fix.
+    [[ $target == episode ]] && continue
     WLA3_FUZZ_SEED=1 tests/fuzz/run "$target" "$fuzz_seconds"
   done
 fi

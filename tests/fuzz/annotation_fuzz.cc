@@ -3,28 +3,22 @@
 // recomputed, so that mutations reach the header and size checks behind it. Any input
 // must be read or refused with a Status; an exception, a crash or a sanitizer report is
 // a bug.
-#include <unistd.h>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <string>
 
-#include "wla3/common/file.h"
+#include "fuzz_files.h"
 #include "wla3/common/hash.h"
 #include "wla3/data/annotation.h"
 
 namespace {
 
-const std::string& InputPath() {
-  static const std::string path =
-      "/dev/shm/wla3-fuzz-annotation-" + std::to_string(getpid()) + ".wlam";
-  return path;
-}
-
 void TryRead(const std::string& bytes) {
-  if (!wla3::WriteFileAtomic(InputPath(), bytes).ok()) __builtin_trap();
-  auto a = wla3::data::ReadAnnotation(InputPath());
+  const std::string& path = wla3::fuzz::WriteInput(
+      "annotation", reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+  auto a = wla3::data::ReadAnnotation(path);
   if (a.ok() && a->z_bar.size() != size_t(a->transitions) * size_t(a->latent_dim))
     __builtin_trap();  // accepted, but not what its header says
 }
@@ -33,8 +27,7 @@ void TryRead(const std::string& bytes) {
 
 // With WLA3_FUZZ_SEEDS set (tests/fuzz/run sets it), writes a valid annotation there.
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  std::atexit([] { std::remove(InputPath().c_str()); });
-  const char* dir = std::getenv("WLA3_FUZZ_SEEDS");
+  const char* dir = wla3::fuzz::SeedDir();
   if (!dir) return 0;
   wla3::data::EpisodeAnnotation a;
   a.episode = "eraser_standard_g1_3.h5";

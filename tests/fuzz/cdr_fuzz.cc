@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "fuzz_files.h"
 #include "wla3/dds/checked_type.h"
 #include "wla3_idl/collectivePubSubTypes.h"
 #include "wla3_idl/controlPubSubTypes.h"
@@ -81,7 +82,7 @@ constexpr size_t kNumTypes = sizeof kTypes / sizeof kTypes[0];
 // With WLA3_FUZZ_SEEDS set (tests/fuzz/run sets it), writes one serialized default
 // sample of each type there, behind the byte that picks it.
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  const char* dir = std::getenv("WLA3_FUZZ_SEEDS");
+  const char* dir = wla3::fuzz::SeedDir();
   if (!dir) return 0;
   for (size_t i = 0; i < kNumTypes; ++i) {
     std::vector<uint8_t> bytes = kTypes[i].seed();

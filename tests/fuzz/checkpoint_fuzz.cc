@@ -4,16 +4,13 @@
 // fuzzer reaches the parsing behind the checksums (the table, the shapes, the state)
 // instead of stopping at the first checksum. Any input must be loaded or refused with a
 // Status, leaving the arena as it was when refused.
-#include <sys/mman.h>
-#include <unistd.h>
-
 #include <cstddef>
 #include <cstdint>
-#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
 
+#include "fuzz_files.h"
 #include "wla3/common/hash.h"
 #include "wla3/nn/checkpoint.h"
 
@@ -33,15 +30,6 @@ void FixChecksums(std::vector<uint8_t>& b) {
   }
 }
 
-// The bytes as a file: a memfd named by its /proc path (no disk, no cleanup).
-std::string AsFile(const std::vector<uint8_t>& b, int* fd) {
-  *fd = memfd_create("ckpt", 0);
-  if (*fd < 0) __builtin_trap();
-  if (!b.empty() && write(*fd, b.data(), b.size()) != static_cast<ssize_t>(b.size()))
-    __builtin_trap();
-  return "/proc/self/fd/" + std::to_string(*fd);
-}
-
 // The model every input is loaded into: two parameters, sealed as a model's are.
 void MakeArena(wla3::nn::ParameterArena& arena) {
   arena.Add("a", {3, 4}, wla3::nn::Init::Uniform(-1, 1));
@@ -49,9 +37,7 @@ void MakeArena(wla3::nn::ParameterArena& arena) {
   (void)arena.View(0);
 }
 
-void TryLoad(const std::vector<uint8_t>& bytes, bool with_targets) {
-  int fd = -1;
-  const std::string path = AsFile(bytes, &fd);
+void TryLoad(const std::string& path, bool with_targets) {
   (void)wla3::nn::InspectCheckpoint(path);
   wla3::nn::ParameterArena arena(1);
   MakeArena(arena);
@@ -64,7 +50,6 @@ void TryLoad(const std::vector<uint8_t>& bytes, bool with_targets) {
   wla3::Status s = wla3::nn::LoadCheckpoint(path, "fuzz", arena, &state, targets);
   if (!s.ok() && std::memcmp(before.data(), arena.data(), before.size() * sizeof(float)) != 0)
     __builtin_trap();  // a refused checkpoint changed the arena
-  close(fd);
 }
 
 }  // namespace
@@ -73,7 +58,7 @@ void TryLoad(const std::vector<uint8_t>& bytes, bool with_targets) {
 // fuzzed model there, with and without optimiser moments and EMA: the seeds the
 // mutations start from.
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  const char* dir = std::getenv("WLA3_FUZZ_SEEDS");
+  const char* dir = wla3::fuzz::SeedDir();
   if (!dir) return 0;
   wla3::nn::ParameterArena arena(1);
   MakeArena(arena);
@@ -91,10 +76,11 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  TryLoad(wla3::fuzz::WriteInput("checkpoint", data, size), false);
   std::vector<uint8_t> bytes(data, data + size);
-  TryLoad(bytes, false);
   FixChecksums(bytes);
-  TryLoad(bytes, false);
-  TryLoad(bytes, true);
+  const std::string& fixed = wla3::fuzz::WriteInput("checkpoint", bytes.data(), bytes.size());
+  TryLoad(fixed, false);
+  TryLoad(fixed, true);
   return 0;
 }

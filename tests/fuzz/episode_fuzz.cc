@@ -4,15 +4,12 @@
 // does. Any input must be read or refused with a Status. HDF5 itself is Debian's,
 // uninstrumented: the fuzzer steers by wla3's code, and a crash inside HDF5 is reported
 // like any other.
-#include <unistd.h>
-
 #include <cstddef>
 #include <cstdint>
-#include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <string>
 
+#include "fuzz_files.h"
 #include "wla3/data/episode.h"
 
 namespace {
@@ -46,36 +43,21 @@ wla3::data::Episode SeedEpisode() {
   return ep;
 }
 
-// Where each input is written: a real file on tmpfs (HDF5 refuses a memfd's
-// /proc/self/fd path as a corrupt file), removed at exit.
-const std::string& InputPath() {
-  static const std::string path = "/dev/shm/wla3-fuzz-episode-" + std::to_string(getpid()) + ".h5";
-  return path;
-}
-
 }  // namespace
 
 // With WLA3_FUZZ_SEEDS set (tests/fuzz/run sets it), writes the seed episode there.
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  std::atexit([] { std::remove(InputPath().c_str()); });
-  const char* dir = std::getenv("WLA3_FUZZ_SEEDS");
+  const char* dir = wla3::fuzz::SeedDir();
   if (dir && !wla3::data::WriteEpisode(std::string(dir) + "/g1.h5", SeedEpisode()).ok())
     __builtin_trap();
   return 0;
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const std::string& path = InputPath();
-  {
-    std::ofstream f(path, std::ios::binary | std::ios::trunc);
-    f.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
-    if (!f) __builtin_trap();
-  }
+  const std::string& path = wla3::fuzz::WriteInput("episode", data, size);
   wla3::data::ValidationReport report = wla3::data::ValidateEpisodeFile(path);
   // A file the validator rejects must say why.
   if (!report.ok() && report.problems.front().empty()) __builtin_trap();
-  if (std::getenv("WLA3_FUZZ_VERBOSE"))
-    for (const auto& p : report.problems) std::fprintf(stderr, "problem: %s\n", p.c_str());
   (void)wla3::data::ReadEpisode(path);
   return 0;
 }

@@ -2,13 +2,11 @@
 
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "wla3/common/check.h"
-#include "wla3/common/hash.h"
 #include "wla3/nn/checkpoint.h"
 #include "wla3/stages/wlam_stage.h"
 

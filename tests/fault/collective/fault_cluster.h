@@ -32,6 +32,18 @@ struct Cluster {
   int Wait(int member, int seconds) {
     return procs.Wait(pids[member], std::chrono::seconds(seconds));
   }
+  // Waits for members 0 .. world - 1 (each up to `seconds`) and reads back what each
+  // wrote: exit code, log, parameters, step lines.
+  RegressRun Collect(int seconds) {
+    RegressRun run;
+    for (int m = 0; m < config.world; ++m) {
+      run.exit_codes.push_back(Wait(m, seconds));
+      run.logs.push_back(ReadAll(Log(m)));
+      run.params.push_back(ReadFloats(dir + "/m" + std::to_string(m) + ".params"));
+      run.steps.push_back(Lines(run.logs.back(), "step="));
+    }
+    return run;
+  }
 };
 
 // The lease, a per-step sleep and a bounded collective wait: a run slow enough for a

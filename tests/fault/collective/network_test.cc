@@ -57,12 +57,7 @@ Timed RunAll(Cluster& c) {
   Timed t;
   const int64_t t0 = NowMs();
   for (int m = 0; m < c.config.world; ++m) c.Start(m);
-  for (int m = 0; m < c.config.world; ++m) {
-    t.run.exit_codes.push_back(c.Wait(m, c.config.timeout_s));
-    t.run.logs.push_back(ReadAll(c.Log(m)));
-    t.run.params.push_back(ReadFloats(c.dir + "/m" + std::to_string(m) + ".params"));
-    t.run.steps.push_back(Lines(t.run.logs.back(), "step="));
-  }
+  t.run = c.Collect(c.config.timeout_s);
   t.wall_ms = NowMs() - t0;
   return t;
 }
@@ -191,13 +186,7 @@ TEST_P(PartitionOfOneHost, TheGroupReformsAndNothingStaleIsAdded) {
   const int64_t cut_at = NowMs();
   std::this_thread::sleep_for(std::chrono::milliseconds(cut_ms));
   ASSERT_TRUE(Heal(hosts, 2, "cut"));
-  RegressRun run;
-  for (int m = 0; m < 3; ++m) {
-    run.exit_codes.push_back(c.Wait(m, 120));
-    run.logs.push_back(ReadAll(c.Log(m)));
-    run.params.push_back(ReadFloats(c.dir + "/m" + std::to_string(m) + ".params"));
-    run.steps.push_back(Lines(run.logs.back(), "step="));
-  }
+  const RegressRun run = c.Collect(120);
   ExpectIdenticalReplicas(run, steps);
   ASSERT_FALSE(HasFailure());
   if (cut_ms < kLeaseMs) {

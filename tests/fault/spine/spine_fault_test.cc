@@ -179,14 +179,15 @@ TEST(SpineFault, CoordinatorInACrashLoopWhileTrainingTheJobCompletes) {
   const Deadline bound = Deadline::InMillis(240000);
   int kills = 0;
   std::string state;
+  auto ended = [&] { return state == "succeeded" || state == "failed" || state == "cancelled"; };
   while (!bound.Expired()) {
     const Deadline next = kills < kCrashLoopKills ? Deadline::InMillis(gap_ms(draw)) : bound;
     while (!next.Expired()) {
       state = Status(c, "job-1").value("state", "");
-      if (state == "succeeded" || state == "failed" || state == "cancelled") break;
+      if (ended()) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(200));
     }
-    if (state == "succeeded" || state == "failed" || state == "cancelled") break;
+    if (ended()) break;
     c.KillCoordinator();
     ++kills;
     std::this_thread::sleep_for(std::chrono::milliseconds(300));

@@ -1,8 +1,9 @@
 // Embodiments the policy service knows: native dimensions, cameras and action limits.
 //
 // The limits are the G1's joint ranges and gripper widths of the catalogue
-// (catalogue/embodiment.h), from which the simulator builds its arms; the service checks chunks against them before publishing, and the
-// robot checks them again on receipt (docs/topics.md). Pure data, thread-safe.
+// (catalogue/embodiment.h), from which the simulator builds its arms; the service checks
+// chunks against them before publishing, and the robot checks them again on receipt
+// (docs/topics.md). Pure data, thread-safe.
 #pragma once
 
 #include <string>

@@ -2,4 +2,4 @@
 # older version.
 find_package(HDF5 REQUIRED COMPONENTS C)
 wla3_unit_test(data_episode_test SOURCES episode_test.cc LIBS wla3_data HDF5::HDF5)
-wla3_unit_test(data_annotation_test SOURCES annotation_test.cc LIBS wla3_data)
+wla3_unit_test(data_annotation_test SOURCES annotation_test.cc LIBS wla3_data wla3_test_support)

@@ -6,21 +6,18 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
-#include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "wla3/common/file.h"
 #include "wla3/common/hash.h"
+#include "wla3/testing/support.h"
 
 namespace wla3::data {
 namespace {
 
+// One folder for the whole test program, removed at its end.
 std::string TempPath(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("wla3-annotation-test-" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  return (dir / name).string();
+  static const testing::TempDir dir("wla3-annotation-test");
+  return dir.File(name);
 }
 
 EpisodeAnnotation Small() {
