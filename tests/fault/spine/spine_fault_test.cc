@@ -2,6 +2,7 @@
 // drains, and several "hosts" in network namespaces with a discovery server.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -18,8 +19,8 @@ using nlohmann::json;
 using testing::ProcessCluster;
 using testing::RepoDir;
 
-// The crash loop's kills, and the steps of its job: more training than the kills' gaps
-// (3 to 10 s each) last on a fast host, about 10 000 steps a second on two workers.
+// The crash loop's kills, and the steps of its job. The kills follow the job's progress,
+// not the clock: a fast host trained these steps in 17 s, a loaded one takes 120 s.
 constexpr int kCrashLoopKills = 4;
 constexpr int kCrashLoopSteps = 500000;
 
@@ -153,9 +154,10 @@ TEST(SpineFault, SigtermDrainsAWorkerAndItsAttemptMovesOn) {
   ExpectAGoodHistory(c, {"job-1"});
 }
 
-// A coordinator in a crash loop: killed (kill -9) every 3 to 10 s, at times drawn from a
-// fixed seed, and restarted on the same jobs.db 0.3 s later, kCrashLoopKills times while a
-// two-worker training job runs. The workers train on through each outage and report to
+// A coordinator in a crash loop: killed (kill -9) kCrashLoopKills times while a two-worker
+// training job runs, once in each of equal shares of its steps, at a point of the share
+// drawn from a fixed seed, at least 1 s after the last restart, and restarted on the same
+// jobs.db 0.3 s later. The workers train on through each outage and report to
 // the next coordinator, which adopts their attempt; the job ends succeeded, its replicas
 // agree, and the history holds every guarantee.
 TEST(SpineFault, CoordinatorInACrashLoopWhileTrainingTheJobCompletes) {
@@ -175,23 +177,32 @@ TEST(SpineFault, CoordinatorInACrashLoopWhileTrainingTheJobCompletes) {
   ASSERT_EQ(sub.exit_code, 0) << sub.output;
   ASSERT_TRUE(WaitForStep(c, "job-1", 1, Deadline::InMillis(30000))) << c.Logs();
   std::mt19937 draw(7);
-  std::uniform_int_distribution<int> gap_ms(3000, 10000);
+  std::uniform_real_distribution<double> within_share(0.1, 0.9);
   const Deadline bound = Deadline::InMillis(240000);
+  const int share = kCrashLoopSteps / (kCrashLoopKills + 1);
   int kills = 0;
   std::string state;
   auto ended = [&] { return state == "succeeded" || state == "failed" || state == "cancelled"; };
-  while (!bound.Expired()) {
-    const Deadline next = kills < kCrashLoopKills ? Deadline::InMillis(gap_ms(draw)) : bound;
-    while (!next.Expired()) {
-      state = Status(c, "job-1").value("state", "");
-      if (ended()) break;
+  while (!bound.Expired() && kills < kCrashLoopKills) {
+    const int64_t kill_at = int64_t(share) * kills + int64_t(within_share(draw) * share);
+    const Deadline settled = Deadline::InMillis(1000);
+    int64_t step = 0;
+    while (!bound.Expired()) {
+      json st = Status(c, "job-1");
+      state = st.value("state", "");
+      if (st.contains("stages")) step = std::max<int64_t>(step, st["stages"][0].value("step", 0));
+      if (ended() || (step >= kill_at && settled.Expired())) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(200));
     }
-    if (ended()) break;
+    if (ended() || bound.Expired()) break;
     c.KillCoordinator();
     ++kills;
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     ASSERT_TRUE(c.StartCoordinator().ok()) << "restart " << kills << "\n" << c.Logs();
+  }
+  while (!bound.Expired() && !ended()) {
+    state = Status(c, "job-1").value("state", "");
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
   ASSERT_EQ(state, "succeeded") << "after " << kills << " kills\n" << c.Logs();
   std::printf("coordinator killed %d times while the job trained\n", kills);

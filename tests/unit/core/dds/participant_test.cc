@@ -2,6 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+
+#include <cstdlib>
+#include <memory>
+#include <set>
+#include <vector>
+
 #include "test_domain.h"
 
 namespace wla3::dds {
@@ -45,6 +53,49 @@ TEST(Participant, LocalProfileCreatesAParticipant) {
   auto p = Participant::Create(o);
   ASSERT_TRUE(p.ok()) << p.status().ToString();
   EXPECT_EQ((*p)->guid_prefix().size(), 35u);  // 12 bytes as "xx.xx.…"
+}
+
+// The participant id is the 9th byte of the GUID prefix (Fast DDS puts it in bytes 8..11).
+int IdOf(const Participant& p) { return p.raw()->guid().guidPrefix.value[8]; }
+
+// Fast DDS alone gives a process's first participant the lowest id whose ports are free,
+// so a process that replaces a killed one takes its id and its shared-memory port, and
+// peers still writing into the dead one's segment go unheard. Ids are drawn instead. Each
+// replacement is a fresh process (gtest's threadsafe death-test style re-executes this
+// binary) that dies without closing its participant, as kill -9 leaves it, and reports
+// its id as its exit code. All five equal by chance: about 1 in 10^8.
+TEST(ParticipantDeathTest, AProcessInAKilledOnesPlaceTakesADrawnId) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  ParticipantOptions o;
+  o.domain = testing::UniqueDomain();
+  std::set<int> ids;
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EXIT(
+        {
+          auto p = Participant::Create(o);
+          std::_Exit(p.ok() ? IdOf(**p) : 255);
+        },
+        [&](int status) {
+          ids.insert(WEXITSTATUS(status));
+          return WIFEXITED(status) && WEXITSTATUS(status) != 255;
+        },
+        "");
+  }
+  EXPECT_GE(ids.size(), 2u);
+}
+
+TEST(Participant, LiveParticipantsOfOneProcessHoldDistinctIds) {
+  ParticipantOptions o;
+  o.domain = testing::UniqueDomain();
+  std::vector<std::unique_ptr<Participant>> live;
+  std::set<int> ids;
+  for (int i = 0; i < 4; ++i) {
+    auto p = Participant::Create(o);
+    ASSERT_TRUE(p.ok()) << p.status().ToString();
+    ids.insert(IdOf(**p));
+    live.push_back(std::move(*p));
+  }
+  EXPECT_EQ(ids.size(), 4u);
 }
 
 TEST(ParticipantOptionsFromEnv, ReadsTheWla3Variables) {

@@ -95,6 +95,7 @@ class Participant {
 
   ParticipantOptions options_;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  int participant_id_ = -1;  // chosen by PickParticipantId; -1 lets Fast DDS choose
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::mutex topics_mu_;
