@@ -1,6 +1,7 @@
 // POSIX shared-memory chunk streams (see include/wla3/collective/transport/shm.h).
 #include <fcntl.h>
 #include <immintrin.h>
+#include <sys/file.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -8,12 +9,16 @@
 #include <atomic>
 #include <cerrno>
 #include <cstring>
+#include <ctime>
+#include <filesystem>
 #include <map>
+#include <mutex>
 #include <sstream>
 #include <thread>
 
 #include "wla3/collective/transport/shm.h"
 #include "wla3/common/check.h"
+#include "wla3/common/log.h"
 
 namespace wla3::collective {
 
@@ -55,12 +60,14 @@ size_t SlotBytes(size_t chunk_floats) {
   return (sizeof(SlotHeader) + chunk_floats * sizeof(float) + 63) / 64 * 64;
 }
 
-// A mapped ring; the creator (writer) unlinks it on destruction.
+// A mapped ring; the creator (writer) holds an exclusive flock(2) on it for its life
+// (RemoveDeadShmRings's sign of a live writer) and unlinks it on destruction.
 class Ring {
  public:
   ~Ring() {
     if (base_ != nullptr) munmap(base_, bytes_);
     if (owner_) shm_unlink(name_.c_str());
+    if (lock_fd_ >= 0) close(lock_fd_);
   }
 
   static Expected<std::unique_ptr<Ring>> Create(const std::string& name, int depth,
@@ -69,15 +76,15 @@ class Ring {
     r->name_ = name;
     r->bytes_ = sizeof(RingHeader) + depth * SlotBytes(chunk_floats);
     shm_unlink(name.c_str());  // a segment left by a killed writer of the same name
-    int fd = shm_open(name.c_str(), O_CREAT | O_EXCL | O_RDWR, 0600);
+    int fd = shm_open(name.c_str(), O_CREAT | O_EXCL | O_RDWR | O_CLOEXEC, 0600);
     if (fd < 0) return Status::IoError("shm_open " + name + ": " + std::strerror(errno));
     r->owner_ = true;
-    if (ftruncate(fd, static_cast<off_t>(r->bytes_)) != 0) {
-      close(fd);
+    r->lock_fd_ = fd;
+    if (flock(fd, LOCK_EX | LOCK_NB) != 0)
+      return Status::IoError("flock " + name + ": " + std::strerror(errno));
+    if (ftruncate(fd, static_cast<off_t>(r->bytes_)) != 0)
       return Status::IoError("ftruncate " + name + ": " + std::strerror(errno));
-    }
     void* p = mmap(nullptr, r->bytes_, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
-    close(fd);
     if (p == MAP_FAILED) return Status::IoError("mmap " + name + ": " + std::strerror(errno));
     r->base_ = static_cast<char*>(p);
     // Touch every page now, so that no chunk ever pays a first-touch fault.
@@ -130,6 +137,7 @@ class Ring {
   char* base_ = nullptr;
   size_t bytes_ = 0;
   bool owner_ = false;
+  int lock_fd_ = -1;  // the writer's open descriptor, which holds the flock
 };
 
 // Spins for spin_ns, then yields up to 10 ms, then sleeps, until `ready()` or the deadline.
@@ -343,8 +351,38 @@ class ShmTransport final : public Transport {
 
 }  // namespace
 
+ShmRingCleanup RemoveDeadShmRings(const std::string& dir, std::chrono::seconds min_age) {
+  ShmRingCleanup out;
+  std::error_code ec;
+  const std::time_t now = std::time(nullptr);
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind("wla3c.", 0) != 0) continue;
+    const std::string path = dir + "/" + name;
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK);
+    if (fd < 0) continue;
+    struct stat st {};
+    const bool dead = fstat(fd, &st) == 0 && S_ISREG(st.st_mode) &&
+                      now - st.st_mtime >= min_age.count() && flock(fd, LOCK_EX | LOCK_NB) == 0;
+    if (dead) {
+      out.bytes_freed += uint64_t(st.st_blocks) * 512u;
+      if (::unlink(path.c_str()) == 0) ++out.rings_removed;
+    }
+    close(fd);  // releases the lock we may have taken
+  }
+  return out;
+}
+
 Expected<std::unique_ptr<Transport>> CreateShmTransport(const ShmTransportOptions& options) {
   WLA3_RETURN_IF_ERROR(options.Validate());
+  static std::once_flag once;
+  std::call_once(once, [] {
+    const ShmRingCleanup c = RemoveDeadShmRings();
+    if (c.rings_removed > 0)
+      WLA3_LOG(kInfo, "collective") << "removed " << c.rings_removed
+                                    << " shared-memory rings of dead members ("
+                                    << c.bytes_freed / (1024 * 1024) << " MiB freed)";
+  });
   DdsTransportOptions d = options.dds;
   d.mode = DdsMode::kSharedMemory;
   // The DDS side carries only heartbeats; keep its chunk pools small.

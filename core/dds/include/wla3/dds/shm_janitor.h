@@ -18,8 +18,10 @@
 //   - Ports ("fastrtps_port<N>") are never removed. Port numbers are reused: the next
 //     participant on that number takes over the dead owner's files in place, while live
 //     peers that sent to the dead owner may still map them. An unlinked port could leave
-//     those peers writing to memory nobody reads. They are small; Fast DDS reclaims a
-//     zombie port when it opens that number again.
+//     those peers writing to memory nobody reads. They are small (52 KiB); Fast DDS
+//     reclaims a zombie port when it opens that number again, with the same hazard,
+//     which is why participants draw their ids (participant.cc): a restarted process
+//     rarely opens its dead predecessor's port. A domain holds at most two ports per id.
 //   - Files it cannot inspect are left alone. Never throws; never blocks (non-blocking
 //     lock attempts only).
 #pragma once

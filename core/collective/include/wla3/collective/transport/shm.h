@@ -12,13 +12,17 @@
 // write sequence and one read cursor per member. The writer reuses a slot only after
 // every reader of the generation has released it, so there is no overwrite hazard.
 // Segments are touched when created (no page faults later) and unlinked by their writer
-// on destruction; a killed writer's segments are removed by the next writer of the
-// same name.
+// on destruction. A killed writer's segments are removed by the next writer of the same
+// name, or by RemoveDeadShmRings, which the first transport of every process runs: the
+// rings are RAM (4 MiB each by default), and jobs rarely run again under the same id.
 //
 // Thread-safety: as Transport (transport.h).
 #pragma once
 
+#include <chrono>
+#include <cstdint>
 #include <memory>
+#include <string>
 
 #include "wla3/collective/transport.h"
 #include "wla3/collective/transport/dds.h"
@@ -44,5 +48,19 @@ struct ShmTransportOptions {
 
 // Errors: InvalidArgument, IoError (shm_open/mmap), Unavailable (DDS).
 Expected<std::unique_ptr<Transport>> CreateShmTransport(const ShmTransportOptions& options);
+
+struct ShmRingCleanup {
+  int rings_removed = 0;
+  uint64_t bytes_freed = 0;  // allocated bytes of the removed rings
+};
+
+// Removes the rings ("wla3c.*" in `dir`) whose writer is dead. A writer holds an
+// exclusive flock(2) on its ring for as long as it lives, and the kernel drops it when
+// the process dies, however it dies; a ring is removed only when that lock can be taken
+// AND the ring is at least `min_age` old (the window between a writer creating the file
+// and locking it). A reader that still maps a removed ring keeps its mapping. Files it
+// cannot open are left alone. Never blocks.
+ShmRingCleanup RemoveDeadShmRings(const std::string& dir = "/dev/shm",
+                                  std::chrono::seconds min_age = std::chrono::seconds(10));
 
 }  // namespace wla3::collective
