@@ -164,12 +164,12 @@ Status Scheduler::Start() {
   {
     std::lock_guard<std::mutex> lock(mu_);
     WLA3_ASSIGN_OR_RETURN(auto running, store_->RunningAttempts());
-    int64_t now = WallMillis();
+    const int64_t steady = MonotonicMillis();
     for (auto& a : running) {
       Running r;
       for (const auto& rk : a.ranks) r.unclaimed.insert(rk.rank);
-      r.adopt_deadline_ms = now + options_.adopt_grace_ms;
-      r.last_persist_ms = now;
+      r.adopt_deadline_ms = steady + options_.adopt_grace_ms;
+      r.last_persist_ms = steady;
       WLA3_LOG(kInfo, kLog) << "attempt " << a.id << " was running before the restart; waiting "
                             << options_.adopt_grace_ms << " ms for its workers";
       auto stages = store_->GetStages(a.job_id);
@@ -239,7 +239,8 @@ std::string Scheduler::StageDir(const std::string& job_id, int index,
       .string();
 }
 
-void Scheduler::RetryUncommittedEnds(int64_t now) {
+void Scheduler::RetryUncommittedEnds() {
+  const int64_t steady = MonotonicMillis();
   std::vector<std::string> ended;
   for (const auto& [id, r] : running_)
     if (r.end) ended.push_back(id);
@@ -249,19 +250,20 @@ void Scheduler::RetryUncommittedEnds(int64_t now) {
     auto it = running_.find(id);
     if (s.ok() || it == running_.end()) continue;
     // A full disk fails every tick: say so every 10 s, not every 100 ms.
-    if (now - it->second.end->logged_ms >= 10000) {
-      it->second.end->logged_ms = now;
+    if (steady - it->second.end->logged_ms >= 10000) {
+      it->second.end->logged_ms = steady;
       WLA3_LOG(kError, kLog) << s.ToString();
     }
   }
 }
 
 void Scheduler::TickLocked(int64_t now) {
-  RetryUncommittedEnds(now);
+  RetryUncommittedEnds();
+  const int64_t steady = MonotonicMillis();
   // Attempts left over from before a restart that nobody claimed in time.
   std::vector<std::pair<std::string, std::string>> expired;
   for (auto& [id, r] : running_) {
-    if (!r.end && !r.unclaimed.empty() && now >= r.adopt_deadline_ms) {
+    if (!r.end && !r.unclaimed.empty() && steady >= r.adopt_deadline_ms) {
       int rank = *r.unclaimed.begin();
       expired.emplace_back(id, "no worker claimed rank " + std::to_string(rank) + " (" +
                                    r.rec.ranks[size_t(rank)].worker_id +
@@ -331,8 +333,9 @@ Status Scheduler::TrySchedule(const JobRecord& job, std::set<std::string>& free,
         ++finishing;
     }
     if (finishing > 0) {
-      const int64_t since = finishing_wait_since_.emplace(job.id, now).first->second;
-      if (now - since < options_.finishing_grace_ms) return Status::Ok();
+      const int64_t steady = MonotonicMillis();
+      const int64_t since = finishing_wait_since_.emplace(job.id, steady).first->second;
+      if (steady - since < options_.finishing_grace_ms) return Status::Ok();
     }
   }
   finishing_wait_since_.erase(job.id);
@@ -357,6 +360,8 @@ Status Scheduler::TrySchedule(const JobRecord& job, std::set<std::string>& free,
     rk.rank = rank;
     rk.worker_id = chosen[size_t(rank)];
     a.ranks.push_back(rk);
+    if (const WorkerInfo* w = members_.Find(rk.worker_id))
+      run.incarnation[rk.worker_id] = w->status.started_ms;
   }
   next->state = kJobRunning;
   next->message = "";
@@ -401,7 +406,7 @@ Status Scheduler::TrySchedule(const JobRecord& job, std::set<std::string>& free,
   m.resume_path = next->checkpoint_path;
   m.resume_step = next->checkpoint_step;
   m.issued_ms = now;
-  run.last_persist_ms = now;
+  run.last_persist_ms = MonotonicMillis();
   running_[a.id] = run;
   for (int rank = 0; rank < world; ++rank) {
     m.rank = rank;
@@ -574,9 +579,13 @@ void Scheduler::HandleWorkerStatus(const jobs::WorkerStatusMsg& s) {
       if (rk.worker_id != s.worker_id) continue;
       if (s.attempt_id == id && s.rank == rk.rank) {
         r.unclaimed.erase(rk.rank);  // adopted after a restart
-      } else if (s.started_ms > r.rec.started_ms) {
-        // The process started after the attempt was placed: it is a new incarnation
-        // that never ran (or forgot) its rank.
+        r.incarnation.emplace(s.worker_id, s.started_ms);
+      } else if (auto placed = r.incarnation.find(s.worker_id);
+                 placed != r.incarnation.end() && placed->second != s.started_ms) {
+        // Another process under the worker's name (its start time, on its own clock, is
+        // not the one it had when it took the rank): a new incarnation that never ran (or
+        // forgot) its rank. Compared for equality, never against this host's clock, so
+        // that hosts whose clocks disagree are not taken for restarted ones.
         lost.emplace_back(id, "worker " + s.worker_id + " restarted while holding rank " +
                                   std::to_string(rk.rank));
       }
@@ -687,13 +696,13 @@ void Scheduler::HandleReport(const jobs::AttemptReportMsg& r) {
     bool dirty = false;
     if (progress) {
       const auto [step, total] = LiveProgress(run.rec.ranks, run.shares_work);
-      run.rate.Add(now, step);
+      run.rate.Add(MonotonicMillis(), step);
       st.step = step;
       st.total = total;
       if (!r.unit.empty()) st.unit = r.unit;
       // Metrics stay rank 0's (a shared-work stage's ranks report their own shares).
       if (r.rank == 0) st.metrics_json = r.metrics_json.empty() ? "{}" : r.metrics_json;
-      if (now - run.last_persist_ms >= options_.progress_persist_ms) dirty = true;
+      if (MonotonicMillis() - run.last_persist_ms >= options_.progress_persist_ms) dirty = true;
     }
     if (r.rank == 0 && !r.checkpoint_path.empty() && r.checkpoint_step > st.checkpoint_step) {
       st.checkpoint_path = r.checkpoint_path;
@@ -716,7 +725,7 @@ void Scheduler::HandleReport(const jobs::AttemptReportMsg& r) {
       dirty = true;
     }
     if (dirty) {
-      run.last_persist_ms = now;
+      run.last_persist_ms = MonotonicMillis();
       Status s = store_->UpdateStage(st);
       if (!s.ok()) {
         WLA3_LOG(kError, kLog) << s.ToString();

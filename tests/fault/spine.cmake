@@ -17,3 +17,14 @@ wla3_unit_test(wla3_full_disk_fault_test
   LIBS wla3_test_cluster wla3_test_history nlohmann_json::nlohmann_json
   LABELS fault
   TIMEOUT 120)
+
+# Wall-clock skew between hosts and steps of the coordinator's wall clock, with
+# libfaketime preloaded into chosen processes (skipped without it). Serial: the adoption
+# test stops and kills workers on timing bounds.
+wla3_unit_test(wla3_clock_fault_test
+  SOURCES ${CMAKE_CURRENT_LIST_DIR}/spine/clock_fault_test.cc
+  LIBS wla3_test_support wla3_test_history nlohmann_json::nlohmann_json
+  LABELS fault
+  TIMEOUT 300
+  SERIAL)
+add_dependencies(wla3_clock_fault_test wla3 wla3-coordinator wla3-worker)

@@ -234,7 +234,7 @@ class Robot {
     obs.extra_state(std::vector<float>(extra.begin(), extra.end()));
     WLA3_RETURN_IF_ERROR(obs_writer_->Write(obs));
     ++counters_.observations;
-    sent_[obs.seq()] = {step, TimeNanos(obs.stamp())};
+    sent_[obs.seq()] = {step, MonotonicNanos()};
     while (sent_.size() > 256) sent_.erase(sent_.begin());
     return Status::Ok();
   }
@@ -288,14 +288,16 @@ class Robot {
         continue;
       }
       // The chunk must name an observation this robot sent, with that observation's
-      // step; its age is measured from the stamp this robot put on it.
+      // step; its age is measured on this robot's monotonic clock from the moment it sent
+      // that observation: neither another host's clock nor a step of this one's wall
+      // clock (the stamp in the message is wall time, for logs and replays) moves it.
       auto sent = sent_.find(c.obs_seq);
       if (sent == sent_.end() || sent->second.first != static_cast<int64_t>(c.obs_step)) {
         ++counters_.unknown_observation;
         continue;
       }
       // In lockstep the simulator waited for the answer: it is never late.
-      const int64_t age_ms = o_.lockstep ? 0 : (WallNanosNow() - sent->second.second) / 1000000;
+      const int64_t age_ms = o_.lockstep ? 0 : (MonotonicNanos() - sent->second.second) / 1000000;
       if (auto drop = gate->Admit(c.obs_seq, age_ms)) {
         ++counters_.rejected[static_cast<int>(*drop)];
         ++*rejected;
@@ -498,7 +500,7 @@ class Robot {
   std::unique_ptr<dds::Reader<msg::ActionChunkPubSubType>> chunk_reader_;
   RobotCounters counters_;
   uint64_t obs_seq_ = 0;
-  std::map<uint64_t, std::pair<int64_t, int64_t>> sent_;  // obs seq -> (step, stamp ns)
+  std::map<uint64_t, std::pair<int64_t, int64_t>> sent_;  // obs seq -> (step, sent, monotonic ns)
   msg::Observation obs_;
   CameraFrame frame_;
 };

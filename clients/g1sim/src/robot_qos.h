@@ -30,8 +30,6 @@ inline int64_t TimeNanos(const msg::Time& t) {
   return static_cast<int64_t>(t.sec()) * 1000000000 + static_cast<int64_t>(t.nanosec());
 }
 
-inline int64_t WallNanosNow() { return TimeNanos(WallTime()); }
-
 inline dds::TopicQos ObservationQos(int depth) {
   return {.reliable = false, .transient_local = false, .history_depth = depth};
 }

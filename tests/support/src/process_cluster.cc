@@ -42,6 +42,7 @@ Status ProcessCluster::StartCoordinator() {
   p.args = {"--db", dir_.File("jobs.db"), "--artifacts", dir_.File("artifacts")};
   for (const auto& a : options_.coordinator_args) p.args.push_back(a);
   p.env = Env();
+  for (const auto& [k, v] : options_.coordinator_env) p.env[k] = v;
   p.output_path = dir_.File("coordinator." + std::to_string(++coordinator_runs_) + ".log");
   WLA3_ASSIGN_OR_RETURN(coordinator_, ChildProcess::Spawn(p));
   if (!coordinator_->WaitForOutput("ready:", Deadline::InMillis(20000)))
@@ -58,7 +59,8 @@ std::string ProcessCluster::CoordinatorHttpUrl() const {
   return end == std::string::npos ? "" : out.substr(begin, end - begin);
 }
 
-Status ProcessCluster::StartWorker(const std::string& name, const std::vector<std::string>& extra) {
+Status ProcessCluster::StartWorker(const std::string& name, const std::vector<std::string>& extra,
+                                   const std::map<std::string, std::string>& env) {
   auto& slot = workers_[name];
   if (slot) {
     if (slot->Running()) return Status::FailedPrecondition("worker " + name + " already running");
@@ -70,6 +72,7 @@ Status ProcessCluster::StartWorker(const std::string& name, const std::vector<st
   for (const auto& a : options_.worker_args) p.args.push_back(a);
   for (const auto& a : extra) p.args.push_back(a);
   p.env = Env();
+  for (const auto& [k, v] : env) p.env[k] = v;
   // As deploy/cluster.sh does: each worker's compute core gets its share of the cores
   // (oversubscribed OpenMP threads wait at every op's barrier for a descheduled peer).
   if (!p.env.count("OMP_NUM_THREADS")) {

@@ -111,6 +111,13 @@ class Scheduler {
   struct Running {
     AttemptRecord rec;
     std::set<int> unclaimed;  // ranks not heard of since a restart
+    // Worker -> its WorkerStatus::started_ms when it took its rank (at placement, or at
+    // its claim after a coordinator restart): a status with another value comes from a
+    // restarted process.
+    std::map<std::string, int64_t> incarnation;
+    // In-memory timers are on the monotonic clock (MonotonicMillis), so that a step of
+    // the wall clock neither expires them early nor holds them back; what is stored or
+    // sent (at_ms, issued_ms, the store's times) is wall time.
     int64_t adopt_deadline_ms = 0;
     int64_t last_persist_ms = 0;
     RateMeter rate;  // of the stage's progress (LiveProgress)
@@ -164,7 +171,7 @@ class Scheduler {
   Status CommitEnd(const AttemptRecord& a, const StageRecord& st, const JobRecord& job,
                    const char* event_kind, const std::string& event);
   // Retries the end of every attempt whose end the store has not committed.
-  void RetryUncommittedEnds(int64_t now);
+  void RetryUncommittedEnds();
   void SendCancel(const std::string& worker_id, const AttemptRecord& a);
   void PublishJob(const std::string& job_id);
   std::set<std::string> BusyWorkers() const;
@@ -179,7 +186,7 @@ class Scheduler {
   std::map<std::string, Running> running_;  // by attempt id
   uint64_t state_seq_ = 0;
   std::map<std::string, std::string> waiting_msg_;  // job -> last "waiting for" message
-  std::map<std::string, int64_t> finishing_wait_since_;  // job -> when it began to wait
+  std::map<std::string, int64_t> finishing_wait_since_;  // job -> when it began to wait (monotonic)
 
   std::mutex requests_mu_;
   std::map<std::pair<std::string, std::string>, uint64_t> request_counts_;

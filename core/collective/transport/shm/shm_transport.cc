@@ -384,8 +384,10 @@ Expected<std::unique_ptr<Transport>> CreateShmTransport(const ShmTransportOption
                                     << c.bytes_freed / (1024 * 1024) << " MiB freed)";
   });
   DdsTransportOptions d = options.dds;
-  d.mode = DdsMode::kSharedMemory;
-  // The DDS side carries only heartbeats; keep its chunk pools small.
+  // The DDS side carries only heartbeats. Its unused chunk streams are of the network
+  // kind: a data-sharing writer maps a pool in /dev/shm that a killed member leaves
+  // behind (Fast DDS removes it only on a clean exit, and no lock shows a dead owner).
+  d.mode = DdsMode::kNetwork;
   d.depth = 2;
   d.chunk_floats = 1;
   WLA3_ASSIGN_OR_RETURN(std::unique_ptr<Transport> control, CreateDdsTransport(d));

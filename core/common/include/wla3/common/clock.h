@@ -14,6 +14,7 @@ inline int64_t MonotonicNanos() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(SteadyClock::now().time_since_epoch())
       .count();
 }
+inline int64_t MonotonicMillis() { return MonotonicNanos() / 1000000; }
 // Milliseconds since the Unix epoch (for timestamps stored or sent to peers).
 int64_t WallMillis();
 // "2026-12-12T00:40:01.123Z" for a WallMillis value.

@@ -30,6 +30,7 @@ class ProcessCluster {
     std::map<std::string, std::string> env;  // extra environment for every process
     std::vector<std::string> worker_args;    // extra flags for every worker
     std::vector<std::string> coordinator_args;  // extra flags for the coordinator
+    std::map<std::string, std::string> coordinator_env;  // and its extra environment
   };
   explicit ProcessCluster(Options options);
   // Default options with `workers` workers.
@@ -46,7 +47,9 @@ class ProcessCluster {
   Status Start();
   // Waits for the process's "ready" line (bounded, 20 s).
   Status StartCoordinator();
-  Status StartWorker(const std::string& name, const std::vector<std::string>& extra = {});
+  // `extra` flags and `env` (over Options::env) for this worker only.
+  Status StartWorker(const std::string& name, const std::vector<std::string>& extra = {},
+                     const std::map<std::string, std::string>& env = {});
   void KillCoordinator();  // SIGKILL, reaped
   ChildProcess* coordinator() { return coordinator_.get(); }
   // With coordinator_args "--http HOST:0": the URL its log names ("http://HOST:PORT"), or
