@@ -176,15 +176,25 @@ else
 fi
 
 # subset NAME KEEP: a folder of links to the episodes of $all_data (plus EXTRA, a folder
-# of more episodes, when set) that `KEEP STEM` accepts.
+# of more episodes, when set) that `KEEP STEM` accepts. Built aside and swapped in only
+# when it differs: on a rerun, the jobs already submitted resume as soon as the cluster
+# is up, and a stage listing the folder while it is rebuilt would miss episodes.
 subset() {
   local name=$1 keep=$2 f
-  rm -rf "$out/data/$name"
-  mkdir -p "$out/data/$name"
+  local dir=$out/data/$name new=$out/data/.$name.new
+  rm -rf "$new"
+  mkdir -p "$new"
   for f in "$all_data"/*.h5 ${extra:+"$extra"/*.h5}; do
-    if "$keep" "$(basename "$f" .h5)"; then ln -sf "$f" "$out/data/$name/"; fi
+    if "$keep" "$(basename "$f" .h5)"; then ln -sf "$f" "$new/"; fi
   done
-  echo "$out/data/$name"
+  if [[ -d $dir ]] && diff -q <(ls -l "$dir" | awk '{print $9, $11}') \
+    <(ls -l "$new" | awk '{print $9, $11}') >/dev/null; then
+    rm -rf "$new"
+  else
+    rm -rf "$dir"
+    mv "$new" "$dir"
+  fi
+  echo "$dir"
 }
 # Episode stems are TASK_SETTING_FAMILY_SEED; g1 seeds below DEMOS are whole demos, the
 # next PARTIAL partial ones; seed % 10 == 9 is held out (never trained on) and kept.
