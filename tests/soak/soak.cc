@@ -41,7 +41,9 @@ using nlohmann::json;
 using testing::ProcessCluster;
 
 constexpr int kWorkers = 3;
-constexpr int kJobSteps = 2000000;            // about a minute of training per job here
+// A job must fit between kills: the regress stage keeps no checkpoint, so a killed
+// worker restarts its attempt from step 0 (about 2000 steps/s on a loaded 2-core host).
+constexpr int kJobSteps = 30000;
 constexpr int64_t kWarmupMs = 30000;          // a coordinator's RSS counts after this
 constexpr int64_t kLastJobBoundMs = 600000;   // the job running at the end must end by then
 constexpr int64_t kJanitorAgeS = 61;          // the oldest age either janitor waits for
@@ -184,7 +186,17 @@ class Soak {
       if (current_.empty()) {
         if (submit_more) Submit(c);
       } else {
-        const std::string state = JobStatus(c, current_).value("state", "");
+        const json st = JobStatus(c, current_);
+        const std::string state = st.value("state", "");
+        if (MonotonicNanos() - last_progress_ > 30'000'000'000 && st.contains("stages")) {
+          last_progress_ = MonotonicNanos();
+          const json& stage = st["stages"][0];
+          std::printf("%6.0f s  %s %s, step %lld of %lld, %zu attempts\n", Elapsed(),
+                      current_.c_str(), stage.value("state", "").c_str(),
+                      (long long)stage.value("step", int64_t(0)),
+                      (long long)stage.value("total", int64_t(0)),
+                      st.value("attempts", json::array()).size());
+        }
         if (state == "succeeded" || state == "failed" || state == "cancelled") {
           std::printf("%6.0f s  %s %s\n", Elapsed(), current_.c_str(), state.c_str());
           if (state == "succeeded") ++f_.jobs_succeeded;
@@ -310,7 +322,7 @@ class Soak {
   Figures f_;
   std::set<std::string> accepted_;
   std::string current_, last_submit_error_;
-  int64_t t0_ = 0, coordinator_started_ = 0;
+  int64_t t0_ = 0, coordinator_started_ = 0, last_progress_ = 0;
 };
 
 }  // namespace
