@@ -18,4 +18,11 @@ if(TARGET wla3-g1sim)
   set_tests_properties(g1sim_fault_policy_kill PROPERTIES
     LABELS fault TIMEOUT 180
     ENVIRONMENT "WLA3_BIN_DIR=${CMAKE_BINARY_DIR}/bin;WLA3_REPO_DIR=${WLA3_REPO_DIR}")
+  # The robot's wall clock steps 30 s at a time during an episode (libfaketime; skipped
+  # without it): no chunk is aged or freshened by it.
+  add_test(NAME g1sim_fault_clock_step
+    COMMAND ${CMAKE_CURRENT_LIST_DIR}/g1sim/clock_step_test.sh)
+  set_tests_properties(g1sim_fault_clock_step PROPERTIES
+    LABELS fault TIMEOUT 180 SKIP_RETURN_CODE 77
+    ENVIRONMENT "WLA3_BIN_DIR=${CMAKE_BINARY_DIR}/bin;WLA3_REPO_DIR=${WLA3_REPO_DIR}")
 endif()
