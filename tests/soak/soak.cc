@@ -42,8 +42,8 @@ using testing::ProcessCluster;
 
 constexpr int kWorkers = 3;
 // A job must fit between kills: the regress stage keeps no checkpoint, so a killed
-// worker restarts its attempt from step 0 (about 2000 steps/s on a loaded 2-core host).
-constexpr int kJobSteps = 30000;
+// worker restarts its attempt from step 0 (300-2000 steps/s on a loaded 2-core host).
+constexpr int kJobSteps = 5000;
 constexpr int64_t kWarmupMs = 30000;          // a coordinator's RSS counts after this
 constexpr int64_t kLastJobBoundMs = 600000;   // the job running at the end must end by then
 constexpr int64_t kJanitorAgeS = 61;          // the oldest age either janitor waits for
