@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "cluster_queries.h"
 #include "wla3/testing/history_checker.h"
 #include "wla3/testing/process_cluster.h"
 
@@ -19,7 +20,9 @@ namespace wla3 {
 namespace {
 
 using nlohmann::json;
+using testing::JobStatus;
 using testing::ProcessCluster;
+using testing::WaitForStep;
 
 constexpr const char* kFaketime = "/usr/lib/x86_64-linux-gnu/faketime/libfaketimeMT.so.1";
 
@@ -39,13 +42,6 @@ std::map<std::string, std::string> Steppable(const std::string& file) {
           {"FAKETIME_DONT_FAKE_MONOTONIC", "1"}};
 }
 
-json J(const std::string& text) {
-  json j = json::parse(text, nullptr, false);
-  return j.is_discarded() ? json::object() : j;
-}
-
-json Status(ProcessCluster& c, const std::string& id) { return J(c.CliJson({"status", id})); }
-
 std::string Submit(ProcessCluster& c, const std::string& yaml) {
   const std::string path = c.dir() + "/job-" + std::to_string(std::rand()) + ".yaml";
   std::ofstream(path) << yaml;
@@ -58,15 +54,6 @@ std::string Regress(int world, int steps) {
   return "version: 1\nname: clock\nseed: 3\npipeline:\n  - stage: regress\n    world_size: " +
          std::to_string(world) + "\n    max_attempts: 3\n    options: {steps: " +
          std::to_string(steps) + ", hidden: 8, global_batch: 8, hash_every: 50}\n";
-}
-
-bool WaitForStep(ProcessCluster& c, const std::string& id, int step, Deadline d) {
-  while (!d.Expired()) {
-    json st = Status(c, id);
-    if (st.contains("stages") && st["stages"][0].value("step", 0) >= step) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  return false;
 }
 
 class ClockFault : public ::testing::Test {
@@ -104,7 +91,7 @@ TEST_P(ClockSkew, WorkersAheadAndBehindTheCoordinatorTrainAndAreNeverLost) {
   for (const std::string& id : {both, one, other}) {
     auto w = c.Cli({"watch", "--no-tty", id}, 120000);
     ASSERT_EQ(w.exit_code, 0) << w.output << c.Logs();
-    json st = Status(c, id);
+    json st = JobStatus(c, id);
     EXPECT_EQ(st["state"], "succeeded") << st.dump(2);
     EXPECT_EQ(st["attempts"].size(), 1u) << st.dump(2) << c.Logs();
   }
@@ -147,7 +134,7 @@ TEST_F(ClockFault, ACoordinatorsWallClockStepDoesNotMoveItsAdoptionDeadline) {
   c.worker("w1")->Signal(SIGCONT);
   c.worker("w2")->Signal(SIGCONT);
   ASSERT_TRUE(WaitForStep(c, job, 200, Deadline::InMillis(30000))) << c.Logs();
-  json st = Status(c, job);
+  json st = JobStatus(c, job);
   ASSERT_EQ(st["attempts"].size(), 1u) << "the forward step expired the adoption\n"
                                        << st.dump(2) << c.Logs();
   EXPECT_EQ(c.Cli({"cancel", job}).exit_code, 0);
@@ -168,14 +155,14 @@ TEST_F(ClockFault, ACoordinatorsWallClockStepDoesNotMoveItsAdoptionDeadline) {
   const Deadline bound = Deadline::InMillis(15000 + 10000);
   bool lost = false;
   while (!bound.Expired() && !lost) {
-    json s = Status(c, second);
+    json s = JobStatus(c, second);
     for (const auto& a : s.value("attempts", json::array()))
       if (a.value("state", "") == "lost") lost = true;
     std::this_thread::sleep_for(std::chrono::milliseconds(250));
   }
   EXPECT_TRUE(lost) << "the attempt was not declared lost within the grace + 10 s after a "
                        "60 s backward step\n"
-                    << Status(c, second).dump(2);
+                    << JobStatus(c, second).dump(2);
   std::printf("declared lost %lld ms after the restart (grace 15000 ms)\n",
               (long long)(MonotonicMillis() - restarted));
 }

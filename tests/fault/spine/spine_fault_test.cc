@@ -9,6 +9,7 @@
 #include <set>
 #include <thread>
 
+#include "cluster_queries.h"
 #include "wla3/testing/history_checker.h"
 #include "wla3/testing/process_cluster.h"
 
@@ -16,18 +17,15 @@ namespace wla3 {
 namespace {
 
 using nlohmann::json;
+using testing::JobStatus;
 using testing::ProcessCluster;
 using testing::RepoDir;
+using testing::WaitForStep;
 
 // The crash loop's kills, and the steps of its job. The kills follow the job's progress,
 // not the clock: a fast host trained these steps in 17 s, a loaded one takes 120 s.
 constexpr int kCrashLoopKills = 4;
 constexpr int kCrashLoopSteps = 500000;
-
-json J(const std::string& text) {
-  json j = json::parse(text, nullptr, false);
-  return j.is_discarded() ? json::object() : j;
-}
 
 std::string WriteFile(const std::string& dir, const std::string& name, const std::string& text) {
   std::string path = dir + "/" + name;
@@ -55,20 +53,6 @@ void ExpectAGoodHistory(ProcessCluster& c, const std::set<std::string>& accepted
     ADD_FAILURE() << broken;
 }
 
-json Status(ProcessCluster& c, const std::string& id) {
-  int rc = 0;
-  return J(c.CliJson({"status", id}, &rc));
-}
-
-bool WaitForStep(ProcessCluster& c, const std::string& id, int step, Deadline d) {
-  while (!d.Expired()) {
-    json st = Status(c, id);
-    if (st.contains("stages") && st["stages"][0].value("step", 0) >= step) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  return false;
-}
-
 TEST(SpineFault, CoordinatorKill9AndRestartLosesAndDuplicatesNothing) {
   ProcessCluster c(2);
   ASSERT_TRUE(c.Start().ok()) << c.Logs();
@@ -84,20 +68,20 @@ TEST(SpineFault, CoordinatorKill9AndRestartLosesAndDuplicatesNothing) {
   // Both jobs are still there, with their states.
   int rc = 0;
   const std::string listed = c.CliJson({"status"}, &rc);
-  json list = J(listed);
+  json list = testing::ParseJsonOrEmpty(listed);
   ASSERT_EQ(list["jobs"].size(), 2u) << "exit " << rc << ": " << listed << c.Logs();
-  EXPECT_EQ(Status(c, "job-1")["state"], "running");
+  EXPECT_EQ(JobStatus(c, "job-1")["state"], "running");
   auto w1 = c.Cli({"watch", "--no-tty", "job-1"}, 120000);
   EXPECT_EQ(w1.exit_code, 0) << w1.output << c.Logs();
   auto w2 = c.Cli({"watch", "--no-tty", "job-2"}, 120000);
   EXPECT_EQ(w2.exit_code, 0) << w2.output << c.Logs();
-  json st = Status(c, "job-1");
+  json st = JobStatus(c, "job-1");
   // The running attempt was adopted (its worker kept going), not run again.
   ASSERT_EQ(st["attempts"].size(), 1u) << st.dump(2);
   EXPECT_EQ(st["attempts"][0]["state"], "succeeded");
   EXPECT_EQ(st["result"]["stages"][0]["result"]["ranks"][0]["rounds"], 40);
   const std::string final_list = c.CliJson({"status"}, &rc);
-  list = J(final_list);
+  list = testing::ParseJsonOrEmpty(final_list);
   EXPECT_EQ(list["jobs"].size(), 2u) << "exit " << rc << ": " << final_list;  // no duplicate
   ExpectAGoodHistory(c, {"job-1", "job-2"});
 }
@@ -111,13 +95,13 @@ TEST(SpineFault, Kill9OfABusyWorkerIsNoticedWithinTheLeaseAndRescheduled) {
   auto sub = c.Cli({"submit", WriteFile(c.dir(), "k.yaml", SlowDoctor("k", 1, 40, 150))});
   ASSERT_EQ(sub.exit_code, 0) << sub.output;
   ASSERT_TRUE(WaitForStep(c, "job-1", 4, Deadline::InMillis(30000))) << c.Logs();
-  json st = Status(c, "job-1");
+  json st = JobStatus(c, "job-1");
   std::string victim = st["attempts"][0]["ranks"][0]["worker"];
   int64_t killed_ms = WallMillis();
   c.worker(victim)->Kill9();
   auto watch = c.Cli({"watch", "--no-tty", "job-1"}, 120000);
   ASSERT_EQ(watch.exit_code, 0) << watch.output << c.Logs();
-  st = Status(c, "job-1");
+  st = JobStatus(c, "job-1");
   ASSERT_EQ(st["attempts"].size(), 2u) << st.dump(2);
   EXPECT_EQ(st["attempts"][0]["state"], "lost");
   EXPECT_LE(st["attempts"][0]["ended_ms"].get<int64_t>() - killed_ms, 5000)
@@ -147,7 +131,7 @@ TEST(SpineFault, SigtermDrainsAWorkerAndItsAttemptMovesOn) {
   EXPECT_EQ(*rc, 0);
   auto watch = c.Cli({"watch", "--no-tty", "job-1"}, 120000);
   ASSERT_EQ(watch.exit_code, 0) << watch.output << c.Logs();
-  json st = Status(c, "job-1");
+  json st = JobStatus(c, "job-1");
   ASSERT_EQ(st["attempts"].size(), 2u) << st.dump(2);
   EXPECT_EQ(st["attempts"][0]["state"], "handed_back");
   EXPECT_EQ(st["stages"][0]["attempts_used"], 0);  // a drain is not the stage's failure
@@ -188,7 +172,7 @@ TEST(SpineFault, CoordinatorInACrashLoopWhileTrainingTheJobCompletes) {
     const Deadline settled = Deadline::InMillis(1000);
     int64_t step = 0;
     while (!bound.Expired()) {
-      json st = Status(c, "job-1");
+      json st = JobStatus(c, "job-1");
       state = st.value("state", "");
       if (st.contains("stages")) step = std::max<int64_t>(step, st["stages"][0].value("step", 0));
       if (ended() || (step >= kill_at && settled.Expired())) break;
@@ -201,13 +185,13 @@ TEST(SpineFault, CoordinatorInACrashLoopWhileTrainingTheJobCompletes) {
     ASSERT_TRUE(c.StartCoordinator().ok()) << "restart " << kills << "\n" << c.Logs();
   }
   while (!bound.Expired() && !ended()) {
-    state = Status(c, "job-1").value("state", "");
+    state = JobStatus(c, "job-1").value("state", "");
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
   ASSERT_EQ(state, "succeeded") << "after " << kills << " kills\n" << c.Logs();
   std::printf("coordinator killed %d times while the job trained\n", kills);
   EXPECT_EQ(kills, kCrashLoopKills) << "the job ended before the loop had finished killing";
-  json st = Status(c, "job-1");
+  json st = JobStatus(c, "job-1");
   // Each new coordinator adopted the running attempt from its workers' reports: it was
   // never declared lost and run again.
   ASSERT_EQ(st["attempts"].size(), 1u) << st.dump(2);
@@ -290,7 +274,7 @@ TEST(SpineFault, DoctorAcrossNetworkNamespacesWithADiscoveryServer) {
   int alive = 0;
   while (!d.Expired()) {
     auto r = cli({"--json", "workers"}, 15000);
-    json w = J(r.output);
+    json w = testing::ParseJsonOrEmpty(r.output);
     alive = 0;
     for (const auto& x : w.value("workers", json::array()))
       alive += x.value("alive", false) ? 1 : 0;
@@ -302,7 +286,7 @@ TEST(SpineFault, DoctorAcrossNetworkNamespacesWithADiscoveryServer) {
   ASSERT_EQ(sub.exit_code, 0) << sub.output << logs();
   auto watch = cli({"watch", "--no-tty", "job-1"}, 120000);
   ASSERT_EQ(watch.exit_code, 0) << watch.output << logs();
-  json st = J(cli({"--json", "status", "job-1"}, 20000).output);
+  json st = testing::ParseJsonOrEmpty(cli({"--json", "status", "job-1"}, 20000).output);
   const json& ranks = st["result"]["stages"][0]["result"]["ranks"];
   ASSERT_EQ(ranks.size(), 2u) << st.dump(2);
   for (const auto& row : ranks) EXPECT_GT(row["bandwidth_MBps"].get<double>(), 0);
