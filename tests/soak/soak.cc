@@ -9,7 +9,8 @@
 //     collective rings of the domain, Fast DDS participant segments and data-sharing
 //     pools made during the run (Fast DDS ports are reused by number and bounded per
 //     domain; they are counted, not required to go);
-//   - the driver's own descriptors are back to their count before the cluster;
+//   - the driver's own descriptors (but the test-domain locks it holds to exit, by design)
+//     are back to their count before the cluster;
 //   - the coordinator's resident memory, sampled after each restart's warm-up, stays
 //     within 10 % of the first warm-up's.
 //
@@ -58,7 +59,19 @@ std::set<std::string> ListDir(const std::string& dir) {
   return out;
 }
 
-int OpenDescriptors() { return int(ListDir("/proc/self/fd").size()); }
+// This process's open descriptors, without the test-domain locks (UniqueDomain holds each
+// domain it hands out until the process exits, by design).
+int OpenDescriptors() {
+  int n = 0;
+  for (const std::string& fd : ListDir("/proc/self/fd")) {
+    char target[4096];
+    const ssize_t len = readlink(("/proc/self/fd/" + fd).c_str(), target, sizeof(target) - 1);
+    if (len > 0 && std::string(target, size_t(len)).rfind("/tmp/wla3-test-domains/", 0) == 0)
+      continue;
+    ++n;
+  }
+  return n;
+}
 
 int64_t RssKiB(pid_t pid) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");

@@ -75,6 +75,47 @@ Status LoadProfileFile(const std::string& path) {
 
 }  // namespace
 
+namespace {
+
+// The ids that this process's live participants hold (Fast DDS refuses a second one).
+std::mutex ids_mu;
+std::set<int> ids_in_use;
+
+}  // namespace
+
+// A participant's id sets its ports, its shared-memory port among them. Fast DDS's own
+// choice is the lowest id whose ports are free, and kill -9 frees a process's ports: the
+// process restarted in its place takes the dead one's id, finds its shared-memory port,
+// resets it as a zombie and creates it afresh, while every peer that was writing to the
+// dead process keeps writing into the old, unlinked segment (Fast DDS 2.9;
+// eProsima/Fast-DDS#4728). A restarted coordinator then hears none of its running workers
+// and declares their attempts lost. A random id gives the restarted process other ports;
+// where an id's ports are taken, Fast DDS moves on to the next id's (port mutation). The
+// ids stay inside the domain's share of the port range and below port 65536.
+int DrawParticipantId(int domain) {
+  const frtps::PortParameters port;
+  const int64_t first_port = int64_t(port.portBase) + int64_t(port.domainIDGain) * domain;
+  const int64_t span = std::max<int64_t>(port.offsetd1, port.offsetd3);
+  const int64_t gain = std::max<int64_t>(1, port.participantIDGain);
+  const int64_t in_domain = (int64_t(port.domainIDGain) - 1 - span) / gain;
+  const int64_t below_max = (65535 - first_port - span) / gain;
+  const int count = int(std::max<int64_t>(1, std::min(in_domain, below_max) + 1));
+  static std::mt19937 draw{std::random_device{}()};
+  std::lock_guard<std::mutex> lock(ids_mu);
+  const int start = int(draw() % uint32_t(count));
+  for (int i = 0; i < count; ++i) {
+    const int id = (start + i) % count;
+    if (ids_in_use.insert(id).second) return id;
+  }
+  return -1;
+}
+
+void ReleaseParticipantId(int id) {
+  if (id < 0) return;
+  std::lock_guard<std::mutex> lock(ids_mu);
+  ids_in_use.erase(id);
+}
+
 Status ParticipantOptions::Validate() const {
   if (domain < 0 || domain > 232)
     return Status::InvalidArgument("ParticipantOptions::domain " + std::to_string(domain) +
@@ -135,41 +176,6 @@ void SetIntraprocessDelivery(const std::string& profile) {
     settings.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
     eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(settings);
   });
-}
-
-// The ids that this process's live participants hold (Fast DDS refuses a second one).
-std::mutex ids_mu;
-std::set<int> ids_in_use;
-
-// A participant's id sets its ports, its shared-memory port among them. Fast DDS's own
-// choice is the lowest id whose ports are free, and kill -9 frees a process's ports: the
-// process restarted in its place takes the dead one's id, finds its shared-memory port,
-// resets it as a zombie and creates it afresh, while every peer that was writing to the
-// dead process keeps writing into the old, unlinked segment (Fast DDS 2.9;
-// eProsima/Fast-DDS#4728). A restarted coordinator then hears none of its running workers
-// and declares their attempts lost. A random id gives the restarted process other ports;
-// where an id's ports are taken, Fast DDS moves on to the next id's (port mutation). The
-// ids stay inside the domain's share of the port range and below port 65536.
-int PickParticipantId(const eprosima::fastrtps::rtps::PortParameters& port, int domain) {
-  const int64_t first_port = int64_t(port.portBase) + int64_t(port.domainIDGain) * domain;
-  const int64_t span = std::max<int64_t>(port.offsetd1, port.offsetd3);
-  const int64_t gain = std::max<int64_t>(1, port.participantIDGain);
-  const int64_t in_domain = (int64_t(port.domainIDGain) - 1 - span) / gain;
-  const int64_t below_max = (65535 - first_port - span) / gain;
-  const int count = int(std::max<int64_t>(1, std::min(in_domain, below_max) + 1));
-  static std::mt19937 draw{std::random_device{}()};
-  std::lock_guard<std::mutex> lock(ids_mu);
-  const int start = int(draw() % uint32_t(count));
-  for (int i = 0; i < count; ++i) {
-    const int id = (start + i) % count;
-    if (ids_in_use.insert(id).second) return id;
-  }
-  return -1;  // every id taken in this process: let Fast DDS choose
-}
-
-void ReleaseParticipantId(int id) {
-  std::lock_guard<std::mutex> lock(ids_mu);
-  ids_in_use.erase(id);
 }
 
 // Fast DDS's own log is silent unless WLA3_DDS_LOG is error, warning or info.
@@ -249,7 +255,7 @@ Expected<std::unique_ptr<Participant>> Participant::Create(const ParticipantOpti
   }
 
   std::unique_ptr<Participant> p(new Participant(options));
-  p->participant_id_ = PickParticipantId(qos.wire_protocol().port, options.domain);
+  p->participant_id_ = DrawParticipantId(options.domain);
   qos.wire_protocol().participant_id = p->participant_id_;
   p->participant_ = factory->create_participant(options.domain, qos);
   if (p->participant_ == nullptr)
@@ -270,7 +276,7 @@ Participant::~Participant() {
     participant_->delete_contained_entities();
     fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
   }
-  if (participant_id_ >= 0) ReleaseParticipantId(participant_id_);
+  ReleaseParticipantId(participant_id_);
 }
 
 std::string Participant::guid_prefix() const {

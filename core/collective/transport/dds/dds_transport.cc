@@ -26,6 +26,7 @@
 #include "wla3/common/hash.h"
 #include "wla3/common/log.h"
 #include "wla3/dds/checked_type.h"
+#include "wla3/dds/participant.h"
 #include "wla3_idl/collective.h"
 #include "wla3_idl/collectivePubSubTypes.h"
 
@@ -161,6 +162,7 @@ class DdsTransport final : public Transport {
     if (own_participant_) {
       fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
     }
+    dds::ReleaseParticipantId(own_id_);
   }
 
   Status Init() {
@@ -187,6 +189,9 @@ class DdsTransport final : public Transport {
       disc.leaseDuration = Millis(o_.participant_lease_ms);
       disc.leaseDuration_announcementperiod =
           Millis(std::max<int64_t>(50, o_.participant_lease_ms / 4));
+      // A drawn id, as every wla3 participant has (dds::DrawParticipantId says why).
+      own_id_ = dds::DrawParticipantId(o_.domain);
+      pq.wire_protocol().participant_id = own_id_;
       participant_ =
           fdds::DomainParticipantFactory::get_instance()->create_participant(o_.domain, pq);
       if (participant_ == nullptr) {
@@ -607,6 +612,7 @@ class DdsTransport final : public Transport {
   const int64_t spin_ns_ = 20000;
   std::string prefix_;
   bool shm_ = true;
+  int own_id_ = -1;  // the id of the participant this transport made, if it made one
   fdds::DomainParticipant* participant_ = nullptr;
   bool own_participant_ = false;
   fdds::Publisher* publisher_ = nullptr;

@@ -388,6 +388,8 @@ Expected<std::unique_ptr<Transport>> CreateShmTransport(const ShmTransportOption
   // kind: a data-sharing writer maps a pool in /dev/shm that a killed member leaves
   // behind (Fast DDS removes it only on a clean exit, and no lock shows a dead owner).
   d.mode = DdsMode::kNetwork;
+  // Every member is on this host.
+  if (d.interfaces.empty()) d.interfaces = {"127.0.0.1"};
   d.depth = 2;
   d.chunk_floats = 1;
   WLA3_ASSIGN_OR_RETURN(std::unique_ptr<Transport> control, CreateDdsTransport(d));

@@ -98,6 +98,25 @@ TEST(Participant, LiveParticipantsOfOneProcessHoldDistinctIds) {
   EXPECT_EQ(ids.size(), 4u);
 }
 
+// Ids keep every port of the participant inside its domain's share of the port range and
+// below 65536 (Fast DDS's default parameters: 7400 + 250 * domain + 11 + 2 * id), and an
+// id stays held until it is released.
+TEST(DrawParticipantId, IdsFitTheDomainsPortsAndAreHeldUntilReleased) {
+  std::set<int> held;
+  for (int domain : {0, 100, 232}) {
+    for (int i = 0; i < 50; ++i) {
+      const int id = DrawParticipantId(domain);
+      ASSERT_GE(id, 0);
+      EXPECT_LE(11 + 2 * id, 249) << "id " << id << " leaves domain " << domain << "'s ports";
+      EXPECT_LE(7400 + 250 * domain + 11 + 2 * id, 65535) << "id " << id << ", domain " << domain;
+      EXPECT_TRUE(held.insert(id).second) << "id " << id << " handed out twice";
+      if (domain == 232 && held.size() >= 60) break;  // domain 232 has 63 ids
+    }
+    for (int id : held) ReleaseParticipantId(id);
+    held.clear();
+  }
+}
+
 TEST(ParticipantOptionsFromEnv, ReadsTheWla3Variables) {
   setenv("WLA3_DOMAIN", "17", 1);
   setenv("WLA3_DDS_PROFILE", "lan", 1);

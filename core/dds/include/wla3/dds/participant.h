@@ -67,6 +67,15 @@ struct ParticipantOptions {
 // Defaults overridden by the WLA3_* environment variables named above.
 ParticipantOptions ParticipantOptionsFromEnv();
 
+// A participant id for `domain`, drawn at random among the ids whose ports (Fast DDS's
+// default port parameters) fit the domain's share of the port range, and held for this
+// process until ReleaseParticipantId. Participant::Create uses it, and so must any code
+// that creates a Fast DDS participant itself: Fast DDS's own choice, the lowest id whose
+// ports are free, makes a process restarted after kill -9 take the dead one's
+// shared-memory port and go unheard (participant.cc). -1 when every id is held.
+int DrawParticipantId(int domain);
+void ReleaseParticipantId(int id);
+
 class Participant {
  public:
   // Loads the profile, applies the options and creates the participant, one publisher
@@ -95,7 +104,7 @@ class Participant {
 
   ParticipantOptions options_;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
-  int participant_id_ = -1;  // chosen by PickParticipantId; -1 lets Fast DDS choose
+  int participant_id_ = -1;  // from DrawParticipantId; -1 lets Fast DDS choose
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::mutex topics_mu_;
