@@ -6,9 +6,9 @@
 //     succeeded with identical replicas (the checker's replica rule);
 //   - no process of the cluster's domain is left once the cluster is stopped;
 //   - no shared-memory file of a dead process is left once the next process has started:
-//     collective rings of the domain, Fast DDS participant segments and data-sharing
-//     pools made during the run (Fast DDS ports are reused by number and bounded per
-//     domain; they are counted, not required to go);
+//     collective rings of the domain, Fast DDS participant segments, and data-sharing
+//     pools of the cluster's processes (told by the pid bits in their names) (Fast DDS ports are
+//     reused by number and bounded per domain; they are counted, not required to go);
 //   - the driver's own descriptors (but the test-domain locks it holds to exit, by design)
 //     are back to their count before the cluster;
 //   - the coordinator's resident memory, sampled after each restart's warm-up, stays
@@ -150,6 +150,7 @@ class Soak {
         f_.broken.push_back("the cluster did not start: " + s.ToString() + "\n" + c.Logs());
         return f_;
       }
+      NotePids(c);
       Drive(c);
       CheckHistory(c);
       std::printf("cluster logs in %s (removed with it)\n", c.dir().c_str());
@@ -246,6 +247,7 @@ class Soak {
           return;
         }
         coordinator_started_ = MonotonicNanos();
+        NotePids(c);
         std::printf("%6.0f s  killed and restarted the coordinator\n", Elapsed());
       } else {
         const std::string name = "w" + std::to_string(v);
@@ -257,6 +259,7 @@ class Soak {
           f_.broken.push_back("worker " + name + " restart failed: " + s.ToString());
           return;
         }
+        NotePids(c);
         std::printf("%6.0f s  killed and restarted %s\n", Elapsed(), name.c_str());
       }
     }
@@ -264,6 +267,26 @@ class Soak {
     if (!current_.empty())
       f_.broken.push_back(current_ + " did not end within " +
                           std::to_string(kLastJobBoundMs / 1000) + " s of the soak's end");
+  }
+
+  // The low 16 bits of the pid of every process the cluster ran: Fast DDS writes them
+  // into bytes 4..5 of its participants' GUID prefixes, which name its data-sharing
+  // pools, so that pools of other processes on the host are not counted as ours.
+  void NotePids(ProcessCluster& c) {
+    if (c.coordinator() != nullptr) pids_.insert(uint16_t(c.coordinator()->pid()));
+    for (int i = 1; i <= kWorkers; ++i)
+      if (auto* w = c.worker("w" + std::to_string(i))) pids_.insert(uint16_t(w->pid()));
+  }
+
+  // The pid bits of a pool "fast_datasharing_01.0f.XX.XX.LO.HI.…", or -1.
+  static int PoolPid(const std::string& name) {
+    const std::string prefix = "fast_datasharing_";
+    if (name.size() < prefix.size() + 17) return -1;
+    const std::string lo = name.substr(prefix.size() + 12, 2),
+                      hi = name.substr(prefix.size() + 15, 2);
+    char* end = nullptr;
+    const long l = std::strtol(lo.c_str(), &end, 16), h = std::strtol(hi.c_str(), &end, 16);
+    return int(l | (h << 8));
   }
 
   void CheckHistory(ProcessCluster& c) {
@@ -316,7 +339,8 @@ class Soak {
       } else if (name.rfind("fastrtps_", 0) == 0 && name.size() == 25) {
         if (OwnerDead(path + "_el")) ++f_.leftover_segments;
       } else if (name.rfind("fast_datasharing_", 0) == 0) {
-        ++f_.leftover_datasharing;
+        const int pid = PoolPid(name);
+        if (pid >= 0 && pids_.count(uint16_t(pid))) ++f_.leftover_datasharing;
       }
     }
     if (f_.leftover_rings > 0)
@@ -334,6 +358,7 @@ class Soak {
   std::mt19937 draw_;
   Figures f_;
   std::set<std::string> accepted_;
+  std::set<uint16_t> pids_;
   std::string current_, last_submit_error_;
   int64_t t0_ = 0, coordinator_started_ = 0, last_progress_ = 0;
 };
