@@ -14,7 +14,7 @@
 #include "wla3/common/build_info.h"
 #include "wla3/common/command_line.h"
 #include "wla3/common/log.h"
-#include "wla3/dds/participant.h"
+#include "wla3/dds/participant_flags.h"
 #include "wla3/policy/server.h"
 #include "wla3/policy/zero_policy.h"
 #ifdef WLA3_POLICY_HAVE_GPM
@@ -38,18 +38,17 @@ int Fail(const Status& s, int code) {
 int main(int argc, char** argv) {
   CLI::App app{"wla3-policy: serve a trained GPM to robots over DDS"};
   app.set_version_flag("--version", VersionString("wla3-policy"));
-  std::string log_level = "warning", profile, policy_kind = "gpm", rtc = "off",
-              embodiment = "agibot_g1";
+  std::string log_level = "warning", policy_kind = "gpm", rtc = "off", embodiment = "agibot_g1";
   std::string checkpoint;
-  int domain = -1, flow_steps = 10, threads = 1;
+  int flow_steps = 10, threads = 1;
+  dds::ParticipantFlags dds_flags;
   float rtc_max_guidance = 5.0f, noise_scale = 1.0f;
   policy::ServerOptions so;
   app.add_option("--checkpoint", checkpoint, "gpm_post or gpm_mid checkpoint to serve");
   app.add_option("--policy", policy_kind,
                  "gpm (needs --checkpoint) or zero (zero-compute transport yardstick, no model)")
       ->capture_default_str();
-  app.add_option("--domain", domain, "DDS domain (default: env WLA3_DOMAIN or 0)");
-  app.add_option("--profile", profile, "DDS profile: local, lan or tcp (default: env or local)");
+  dds_flags.Add(app);
   app.add_option("--log-level", log_level, "debug, info, warning, error, off")
       ->capture_default_str();
   app.add_option("--flow-steps", flow_steps, "Euler steps per chunk (1..1000)")
@@ -138,11 +137,9 @@ int main(int argc, char** argv) {
                 2);
   }
 
-  dds::ParticipantOptions opts = dds::ParticipantOptionsFromEnv();
-  if (domain >= 0) opts.domain = domain;
-  if (!profile.empty()) opts.profile = profile;
-  opts.name = "wla3-policy";
-  auto participant = dds::Participant::Create(opts);
+  auto opts = dds_flags.Resolve("wla3-policy");
+  if (!opts.ok()) return Fail(opts.status(), 2);
+  auto participant = dds::Participant::Create(*opts);
   if (!participant.ok()) return Fail(participant.status(), 4);
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);

@@ -19,7 +19,12 @@ if(TARGET wla3-g1sim)
   # Expert takeovers of a policy's episodes (DAgger data), against real policy processes.
   add_test(NAME g1sim_takeover
     COMMAND ${CMAKE_CURRENT_LIST_DIR}/g1sim/takeover_test.sh)
-  set_tests_properties(g1sim_cli g1sim_expert_success g1sim_closed_loop_success
+  # The robot and the expert on different hosts (network namespaces) over the lan
+  # profile; skipped where namespaces are not permitted.
+  add_test(NAME g1sim_lan
+    COMMAND ${CMAKE_CURRENT_LIST_DIR}/g1sim/lan_test.sh)
+  set_tests_properties(g1sim_lan PROPERTIES SKIP_RETURN_CODE 77)
+  set_tests_properties(g1sim_cli g1sim_expert_success g1sim_closed_loop_success g1sim_lan
     g1sim_closed_loop_two_robots g1sim_replay g1sim_takeover PROPERTIES
     LABELS integration TIMEOUT 240
     ENVIRONMENT "WLA3_BIN_DIR=${CMAKE_BINARY_DIR}/bin;WLA3_REPO_DIR=${WLA3_REPO_DIR}")

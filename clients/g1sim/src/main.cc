@@ -19,10 +19,10 @@
 #include "wla3/common/command_line.h"
 #include "wla3/common/log.h"
 #include "wla3/data/episode.h"
-#include "wla3/dds/participant.h"
+#include "wla3/dds/participant_flags.h"
+#include "wla3/g1sim/expert_server.h"
 #include "wla3/g1sim/recorder.h"
 #include "wla3/g1sim/replay.h"
-#include "wla3/g1sim/expert_server.h"
 #include "wla3/g1sim/robot_client.h"
 #include "wla3/g1sim/video.h"
 
@@ -192,17 +192,9 @@ int Inspect(const std::vector<std::string>& files) {
   return bad == 0 ? 0 : 1;
 }
 
-struct DdsArgs {
-  int domain = -1;  // -1: env WLA3_DOMAIN or 0
-  std::string profile;
-};
-
-Expected<std::unique_ptr<dds::Participant>> MakeParticipant(const DdsArgs& a,
+Expected<std::unique_ptr<dds::Participant>> MakeParticipant(const dds::ParticipantFlags& f,
                                                             const std::string& name) {
-  dds::ParticipantOptions opts = dds::ParticipantOptionsFromEnv();
-  if (a.domain >= 0) opts.domain = a.domain;
-  if (!a.profile.empty()) opts.profile = a.profile;
-  opts.name = name;
+  WLA3_ASSIGN_OR_RETURN(dds::ParticipantOptions opts, f.Resolve(name));
   return dds::Participant::Create(opts);
 }
 
@@ -212,7 +204,7 @@ struct RunArgs {
   double min_rate = 0;
 };
 
-int Run(const DdsArgs& d, RunArgs& a) {
+int Run(const dds::ParticipantFlags& d, RunArgs& a) {
   auto tasks = ParseTaskList(a.task);
   if (!tasks.ok()) return Fail(tasks.status());
   auto settings = ParseSettingList(a.setting);
@@ -249,7 +241,7 @@ int Run(const DdsArgs& d, RunArgs& a) {
   return 0;
 }
 
-int Serve(const DdsArgs& d, const ExpertServeOptions& o) {
+int Serve(const dds::ParticipantFlags& d, const ExpertServeOptions& o) {
   if (auto st = o.Validate(); !st.ok()) return Fail(st);
   auto participant = MakeParticipant(d, "wla3-g1sim-expert");
   if (!participant.ok()) return Fail(participant.status());
@@ -341,10 +333,8 @@ int main(int argc, char** argv) {
   auto* ins = app.add_subcommand("inspect", "validate episode files and print their contents");
   ins->add_option("files", files, "episode .h5 files")->required();
 
-  DdsArgs dds_args;
-  app.add_option("--domain", dds_args.domain, "DDS domain (default: env WLA3_DOMAIN or 0)");
-  app.add_option("--profile", dds_args.profile,
-                 "DDS profile local, lan or tcp (default: env WLA3_DDS_PROFILE or local)");
+  dds::ParticipantFlags dds_args;
+  dds_args.Add(app);
 
   RunArgs runa;
   RobotOptions& ro = runa.robot;
