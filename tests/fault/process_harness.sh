@@ -1,7 +1,7 @@
 # Sourced by the fault tests that run real processes from a shell: a scratch folder
 # ($dir, the working directory, since MuJoCo writes its warning log there), a private DDS
 # domain ($domain), the started processes ($pids, killed -9 on exit) and the helpers
-# fail, wait_for and count. Needs WLA3_REPO_DIR.
+# fail, wait_for, count and field. Needs WLA3_REPO_DIR.
 dir="$(mktemp -d)"
 source "${WLA3_REPO_DIR:?}/clients/g1sim/scripts/private_domain.sh"
 take_private_domain || exit 1
@@ -21,4 +21,6 @@ wait_for() {
 }
 # count NAME FILE: the last NAME=N of FILE (the robot's counters line).
 count() { grep -o "$1=[0-9]*" "$2" | tail -1 | cut -d= -f2; }
+# field NAME FILE: the word after the last "NAME " of FILE (state_hash, success).
+field() { grep -o "$1 [^ ]*" "$2" | tail -1 | cut -d' ' -f2; }
 cd "$dir" || exit 1

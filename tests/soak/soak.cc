@@ -32,6 +32,7 @@
 #include <thread>
 
 #include "wla3/common/clock.h"
+#include "wla3/common/file.h"
 #include "wla3/testing/history_checker.h"
 #include "wla3/testing/process_cluster.h"
 
@@ -104,16 +105,6 @@ std::vector<pid_t> ProcessesOfDomain(int domain) {
       }
   }
   return out;
-}
-
-// True when `path` exists and nobody holds a flock on it (`lock` is the file that the
-// owner locks: the file itself for rings, the "_el" companion for Fast DDS segments).
-bool OwnerDead(const std::string& lock) {
-  const int fd = open(lock.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
-  if (fd < 0) return false;
-  const bool free = flock(fd, LOCK_EX | LOCK_NB) == 0;
-  close(fd);
-  return free;
 }
 
 std::string RegressSpec(int n) {
@@ -337,7 +328,7 @@ class Soak {
         if (port >= first_port && port <= last_port && name.find('_', 13) == std::string::npos)
           ++f_.ports_of_domain;
       } else if (name.rfind("fastrtps_", 0) == 0 && name.size() == 25) {
-        if (OwnerDead(path + "_el")) ++f_.leftover_segments;
+        if (NobodyHoldsLock(path + "_el")) ++f_.leftover_segments;  // its owner is dead
       } else if (name.rfind("fast_datasharing_", 0) == 0) {
         const int pid = PoolPid(name);
         if (pid >= 0 && pids_.count(uint16_t(pid))) ++f_.leftover_datasharing;

@@ -11,6 +11,7 @@
 #include <mutex>
 #include <vector>
 
+#include "wla3/common/file.h"
 #include "wla3/common/log.h"
 
 namespace wla3::dds {
@@ -25,16 +26,6 @@ std::string SegmentOfLock(const std::string& name) {
   for (size_t i = prefix.size(); i < prefix.size() + 16; ++i)
     if (!std::isxdigit(static_cast<unsigned char>(name[i]))) return "";
   return name.substr(0, name.size() - suffix.size());
-}
-
-// True when nobody holds the lock: the owner is dead. A file that cannot be opened
-// counts as held (leave it alone).
-bool OwnerIsDead(const std::string& lock_path) {
-  const int fd = ::open(lock_path.c_str(), O_RDWR | O_CLOEXEC | O_NOFOLLOW);
-  if (fd < 0) return false;
-  const bool free = ::flock(fd, LOCK_EX | LOCK_NB) == 0;
-  ::close(fd);  // releases the lock we may have taken
-  return free;
 }
 
 uint64_t AllocatedBytes(const std::string& path) {
@@ -58,7 +49,7 @@ ShmCleanup RemoveDeadFastDdsFiles(const std::string& dir, std::chrono::seconds m
     struct stat st {};
     if (::lstat(lock_path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) continue;
     if (now - st.st_mtime < min_age.count()) continue;  // maybe still starting up
-    if (!OwnerIsDead(lock_path)) continue;
+    if (!NobodyHoldsLock(lock_path)) continue;          // alive, or not ours to inspect
     out.bytes_freed += AllocatedBytes(data_path);
     ::unlink(data_path.c_str());
     ::unlink(lock_path.c_str());

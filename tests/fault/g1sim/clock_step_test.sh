@@ -16,7 +16,6 @@ faketime=/usr/lib/x86_64-linux-gnu/faketime/libfaketimeMT.so.1
 [[ -f $faketime ]] || { echo "SKIP: $faketime is missing (Debian package faketime)"; exit 77; }
 bin="${WLA3_BIN_DIR:?}/wla3-g1sim"
 source "${WLA3_REPO_DIR:?}/tests/fault/process_harness.sh"
-field() { grep -o "$1 [^ ]*" "$2" | tail -1 | cut -d' ' -f2; }
 episode=(--task eraser --episodes 1 --seed 4 --chunk-deadline-ms 1000 --policy-timeout-ms 20000)
 
 "$bin" --domain $domain expert-serve > serve.log 2>&1 & pids+=($!)

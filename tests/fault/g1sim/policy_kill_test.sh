@@ -13,7 +13,6 @@
 set -uo pipefail
 bin="${WLA3_BIN_DIR:?}/wla3-g1sim"
 source "${WLA3_REPO_DIR:?}/tests/fault/process_harness.sh"
-field() { grep -o "$1 [^ ]*" "$2" | tail -1 | cut -d' ' -f2; }
 now_ms() { date +%s%3N; }
 episode=(--task eraser --episodes 1 --seed 4 --chunk-deadline-ms 1000 --policy-timeout-ms 20000)
 

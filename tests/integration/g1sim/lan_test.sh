@@ -10,7 +10,6 @@ netns="${WLA3_REPO_DIR:?}/tests/support/netns.sh"
 "$netns" check || exit 77
 bin="${WLA3_BIN_DIR:?}/wla3-g1sim"
 source "${WLA3_REPO_DIR:?}/tests/fault/process_harness.sh"
-field() { grep -o "$1 [^ ]*" "$2" | tail -1 | cut -d' ' -f2; }
 prefix="w3g$domain"
 subnet=$domain
 "$netns" up "$prefix" "$subnet" 3 > /dev/null || fail "netns.sh up failed"

@@ -18,6 +18,7 @@
 
 #include "wla3/collective/transport/shm.h"
 #include "wla3/common/check.h"
+#include "wla3/common/file.h"
 #include "wla3/common/log.h"
 
 namespace wla3::collective {
@@ -359,16 +360,14 @@ ShmRingCleanup RemoveDeadShmRings(const std::string& dir, std::chrono::seconds m
     const std::string name = entry.path().filename().string();
     if (name.rfind("wla3c.", 0) != 0) continue;
     const std::string path = dir + "/" + name;
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK);
-    if (fd < 0) continue;
     struct stat st {};
-    const bool dead = fstat(fd, &st) == 0 && S_ISREG(st.st_mode) &&
-                      now - st.st_mtime >= min_age.count() && flock(fd, LOCK_EX | LOCK_NB) == 0;
-    if (dead) {
+    if (::lstat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) continue;
+    if (now - st.st_mtime < min_age.count()) continue;  // perhaps not yet locked
+    if (!NobodyHoldsLock(path)) continue;               // its writer lives
+    if (::unlink(path.c_str()) == 0) {
+      ++out.rings_removed;
       out.bytes_freed += uint64_t(st.st_blocks) * 512u;
-      if (::unlink(path.c_str()) == 0) ++out.rings_removed;
     }
-    close(fd);  // releases the lock we may have taken
   }
   return out;
 }

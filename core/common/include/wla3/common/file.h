@@ -1,5 +1,5 @@
 // Whole-file reads and atomic writes, for the small files wla3 keeps beside its
-// artifacts (annotations, reports, specs).
+// artifacts (annotations, reports, specs); and the liveness test of a file's owner.
 //
 //   WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/report.json", text));
 //   WLA3_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
@@ -17,5 +17,11 @@ namespace wla3 {
 Status WriteFileAtomic(const std::string& path, const std::string& data);
 // The whole file. NotFound when it cannot be opened.
 Expected<std::string> ReadFile(const std::string& path);
+// True when `path` (a regular file, not followed if a symlink) can be locked
+// exclusively with flock(2) now, that is, when no live process holds a lock on it: the
+// sign wla3 and Fast DDS use for a shared-memory file's owner being dead, since the
+// kernel drops a process's locks when it dies, however it dies. False when it cannot be
+// opened or someone holds a lock. Never blocks; the lock taken to test is released.
+bool NobodyHoldsLock(const std::string& path);
 
 }  // namespace wla3
