@@ -3,8 +3,14 @@
 # with their database, artifacts, logs and pid files in one folder.
 #
 #   deploy/cluster.sh start DIR [--workers N] [--domain D] [--profile P] [--http HOST:PORT]
+#                               [--secure PKI_DIR]
 #                                       (--http: the coordinator's dashboard, JSON API and
 #                                       /metrics; port 0 picks one, named in coordinator.log)
+#                                       (--secure: the secure profile on the bundle in
+#                                       PKI_DIR, made there by deploy/security/make-pki if
+#                                       it has no identity for a worker; the workers are
+#                                       named worker-1..N after their identities, the CLI
+#                                       of `env` is cli-1)
 #   deploy/cluster.sh wait DIR          until every worker is listed idle (bounded, 60 s)
 #   deploy/cluster.sh stop DIR          SIGTERM (workers drain, then the coordinator);
 #                                       SIGKILL after a bound; idempotent
@@ -15,17 +21,18 @@ set -euo pipefail
 
 repo=$(cd "$(dirname "$0")/.." && pwd)
 bin=${WLA3_BIN_DIR:-$repo/build/bin}
-usage() { echo "usage: deploy/cluster.sh start|wait|stop|env DIR [--workers N] [--domain D] [--profile P] [--http HOST:PORT]" >&2; exit 2; }
+usage() { echo "usage: deploy/cluster.sh start|wait|stop|env DIR [--workers N] [--domain D] [--profile P] [--http HOST:PORT] [--secure PKI_DIR]" >&2; exit 2; }
 
 [[ $# -ge 2 ]] || usage
 cmd=$1; dir=$2; shift 2
-workers=2; domain=${WLA3_DOMAIN:-0}; profile=${WLA3_DDS_PROFILE:-local}; http=()
+workers=2; domain=${WLA3_DOMAIN:-0}; profile=${WLA3_DDS_PROFILE:-local}; http=(); pki=
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --workers) workers=$2; shift 2 ;;
     --domain) domain=$2; shift 2 ;;
     --profile) profile=$2; shift 2 ;;
     --http) http=(--http "$2"); shift 2 ;;
+    --secure) pki=$2; profile=secure; shift 2 ;;
     *) usage ;;
   esac
 done
@@ -49,12 +56,23 @@ case "$cmd" in
     if [[ -f "$dir/run/coordinator.pid" ]] && kill -0 "$(cat "$dir/run/coordinator.pid")" 2>/dev/null; then
       echo "cluster.sh: a cluster is already running in $dir" >&2; exit 1
     fi
+    prefix=w
+    if [[ -n $pki ]]; then
+      if [[ ! -f $pki/identities/worker-$workers/cert.pem ]]; then
+        WLA3_BIN_DIR=$bin "$repo/deploy/security/make-pki" "$pki" --workers "$workers" >/dev/null
+      fi
+      pki=$(cd "$pki" && pwd)
+      "$bin/wla3" security check "$pki" >/dev/null || exit 1
+      prefix=worker-
+    fi
     cat > "$dir/env" <<ENV
 export WLA3_DOMAIN=$domain
 export WLA3_DDS_PROFILE=$profile
 export WLA3_BIN_DIR=$bin
 ENV
+    [[ -z $pki ]] || printf 'export WLA3_SECURITY_DIR=%s\nexport WLA3_IDENTITY=cli-1\n' "$pki" >> "$dir/env"
     export WLA3_DOMAIN=$domain WLA3_DDS_PROFILE=$profile
+    [[ -z $pki ]] || export WLA3_SECURITY_DIR=$pki
     # The domain is claimed in the host-wide registry that the test suite's allocator
     # also uses (tests/support UniqueDomain): an flock on /tmp/wla3-test-domains/D.lock,
     # held by the cluster's processes (they inherit the descriptor) while any runs.
@@ -68,16 +86,17 @@ ENV
            "($locks/$domain.lock is locked); choose another with --domain" >&2
       exit 1
     fi
-    "$bin/wla3-coordinator" --db "$dir/jobs.db" --artifacts "$dir/artifacts" "${http[@]}" \
-      >"$dir/logs/coordinator.log" 2>&1 &
+    WLA3_IDENTITY=coordinator "$bin/wla3-coordinator" --db "$dir/jobs.db" \
+      --artifacts "$dir/artifacts" "${http[@]}" >"$dir/logs/coordinator.log" 2>&1 &
     echo $! >"$dir/run/coordinator.pid"
     # Each worker's compute core gets its share of this host's cores: two workers with
     # two threads each on two cores wait at every op's barrier for a descheduled thread,
     # which made a training step several times slower than one thread each.
     threads=${OMP_NUM_THREADS:-$(( $(nproc) / workers > 0 ? $(nproc) / workers : 1 ))}
     for ((i = 1; i <= workers; i++)); do
-      OMP_NUM_THREADS=$threads "$bin/wla3-worker" --name "w$i" >"$dir/logs/w$i.log" 2>&1 &
-      echo $! >"$dir/run/w$i.pid"
+      OMP_NUM_THREADS=$threads WLA3_IDENTITY=$prefix$i "$bin/wla3-worker" --name "$prefix$i" \
+        >"$dir/logs/$prefix$i.log" 2>&1 &
+      echo $! >"$dir/run/$prefix$i.pid"
     done
     exec {lock_fd}>&-  # the processes keep the lock; this shell's copy goes
     echo "cluster: coordinator + $workers workers ($threads compute threads each) on DDS domain $domain ($profile profile); logs in $dir/logs"

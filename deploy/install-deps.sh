@@ -14,6 +14,7 @@ packages=(
   libhdf5-dev libsqlite3-dev sqlite3 libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox iproute2 nftables procps faketime
+  openssl libssl-dev libtinyxml2-dev
   libcpp-httplib-dev chromium python3-prometheus-client
 )
 if [[ "${1:-}" == "--bench" ]]; then

@@ -14,3 +14,7 @@ endforeach()
 # wla3_robot_topics: the robot-facing topic names (header only, no Fast DDS types).
 add_library(wla3_robot_topics INTERFACE)
 target_include_directories(wla3_robot_topics INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/ros2/include)
+
+# wla3_control_topics: the control-plane and collective topic names (header only).
+add_library(wla3_control_topics INTERFACE)
+target_include_directories(wla3_control_topics INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -10,5 +10,5 @@ wla3_library(wla3_collective
     transport/dds/dds_transport.cc
     transport/shm/shm_transport.cc
   PUBLIC_LIBS wla3_common
-  PRIVATE_LIBS wla3_dds wla3_idl_collective fastrtps fastcdr rt)
+  PRIVATE_LIBS wla3_dds wla3_idl_collective wla3_control_topics fastrtps fastcdr rt)
 

@@ -1,7 +1,8 @@
 # wla3_dds: participant factory over the deploy/dds XML profiles, typed writers and
-# readers, request/reply. Knows nothing of jobs, models or collectives.
+# readers, request/reply, DDS Security bundles (OpenSSL). Knows nothing of jobs, models or collectives.
 wla3_library(wla3_dds
-  SOURCES src/participant.cc src/endpoint.cc src/shm_janitor.cc
-  PUBLIC_LIBS wla3_common fastrtps fastcdr)
+  SOURCES src/participant.cc src/endpoint.cc src/shm_janitor.cc src/security.cc
+  PUBLIC_LIBS wla3_common fastrtps fastcdr
+  PRIVATE_LIBS OpenSSL::Crypto tinyxml2::tinyxml2)
 target_compile_definitions(wla3_dds PRIVATE
   WLA3_DDS_PROFILES_DIR="${CMAKE_SOURCE_DIR}/deploy/dds")

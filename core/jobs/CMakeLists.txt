@@ -11,5 +11,5 @@ if(TARGET wla3_dds)
   wla3_library(wla3_jobs_dds
     SOURCES src/dds_transport.cc
     PUBLIC_LIBS wla3_jobs wla3_dds
-    PRIVATE_LIBS wla3_idl_control)
+    PRIVATE_LIBS wla3_idl_control wla3_control_topics)
 endif()

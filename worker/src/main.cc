@@ -48,6 +48,15 @@ int main(int argc, char** argv) {
     std::cerr << "wla3-worker: " << s.ToString() << "\n";
     return 2;
   }
+  // The coordinator takes a worker's statuses and reports only from the identity of its
+  // name (core/jobs/dds_transport.cc).
+  if (dds_opts->participant.profile == "secure" &&
+      dds_opts->participant.identity != opts.worker_id) {
+    std::cerr
+        << "wla3-worker: under the secure profile a worker's --name is its identity; got --name '"
+        << opts.worker_id << "' and --identity '" << dds_opts->participant.identity << "'\n";
+    return 2;
+  }
   opts.dds = &dds_opts->participant;
   auto transport = jobs::MakeDdsWorkerTransport(*dds_opts);
   if (!transport.ok()) {

@@ -7,6 +7,7 @@
 //   wla3 plot job-1 --out curves/            the same history as labelled PNG curves
 //   wla3 artifacts job-1 [PATH] [--get]      a job's files, listed or downloaded over DDS
 //   wla3 validate deploy/jobs/quickstart.yaml   the submit checks, offline
+//   wla3 security check DIR                  what is wrong with a DDS Security bundle
 #include <sys/ioctl.h>
 #include <unistd.h>
 
@@ -15,6 +16,7 @@
 #include <CLI/CLI.hpp>
 
 #include "wla3/cli/cli.h"
+#include "wla3/cli/security_command.h"
 #include "wla3/jobs/process_flags.h"
 
 int main(int argc, char** argv) {
@@ -100,6 +102,21 @@ int main(int argc, char** argv) {
       "validate", "check a job spec as submit does, without a coordinator; prints its stages");
   validate->add_option("file", file, "job spec file")->required();
   validate->add_option("--set", overrides, set_help)->allow_extra_args(false);
+  auto* security = app.add_subcommand(
+      "security", "DDS Security bundles (deploy/security/make-pki, docs/security.md)");
+  security->require_subcommand(1);
+  std::string bundle;
+  int doc_days = 365;
+  auto* sec_check = security->add_subcommand(
+      "check", "what is wrong with a bundle: each file and the reason; exit 0 if nothing");
+  sec_check->add_option("dir", bundle, "bundle folder")->required();
+  sec_check->add_flag("--json", opts.json, "machine-readable output");
+  auto* sec_docs = security->add_subcommand(
+      "documents", "write the governance and each identity's permissions (unsigned XML)");
+  sec_docs->add_option("dir", bundle, "bundle folder with identities/NAME/cert.pem")->required();
+  sec_docs->add_option("--days", doc_days, "validity of the permissions")
+      ->check(CLI::Range(1, 36500))
+      ->capture_default_str();
   for (auto* sub :
        {workers, submit, status, watch, cancel, logs, metrics, plot, artifacts, validate}) {
     sub->add_flag("--json", opts.json, "machine-readable output");
@@ -113,6 +130,8 @@ int main(int argc, char** argv) {
   opts.watch_timeout_ms = watch_timeout_s * 1000;
   // Offline: no DDS participant, no coordinator.
   if (*validate) return cli::Validate(file, overrides, opts.json, std::cout, std::cerr);
+  if (*sec_check) return cli::SecurityCheck(bundle, opts.json, std::cout, std::cerr);
+  if (*sec_docs) return cli::SecurityDocuments(bundle, doc_days, std::cout, std::cerr);
   auto dds_opts = flags.Resolve();
   if (!dds_opts.ok()) {
     std::cerr << "wla3: " << dds_opts.status().message() << "\n";

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <mutex>
 #include <random>
@@ -23,6 +24,7 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include "wla3/common/log.h"
+#include "wla3/dds/security.h"
 #include "wla3/dds/shm_janitor.h"
 
 namespace wla3::dds {
@@ -120,9 +122,13 @@ Status ParticipantOptions::Validate() const {
   if (domain < 0 || domain > 232)
     return Status::InvalidArgument("ParticipantOptions::domain " + std::to_string(domain) +
                                    " violates 0 <= domain <= 232");
-  if (profile != "local" && profile != "lan" && profile != "tcp")
+  if (profile != "local" && profile != "lan" && profile != "tcp" && profile != "secure")
     return Status::InvalidArgument("unknown DDS profile '" + profile +
-                                   "' (valid: local, lan, tcp)");
+                                   "' (valid: local, lan, tcp, secure)");
+  if (profile == "secure" && (security_dir.empty() || identity.empty()))
+    return Status::InvalidArgument(
+        "DDS profile 'secure' needs a bundle and an identity in it (--security-dir DIR "
+        "--identity NAME, or WLA3_SECURITY_DIR and WLA3_IDENTITY; deploy/security/make-pki)");
   if (tcp_listen_port < 0 || tcp_listen_port > 65535)
     return Status::InvalidArgument("ParticipantOptions::tcp_listen_port " +
                                    std::to_string(tcp_listen_port) +
@@ -150,6 +156,8 @@ ParticipantOptions ParticipantOptionsFromEnv() {
   o.domain = std::atoi(EnvOr("WLA3_DOMAIN", "0").c_str());
   o.profile = EnvOr("WLA3_DDS_PROFILE", o.profile);
   o.profiles_dir = EnvOr("WLA3_DDS_DIR", "");
+  o.security_dir = EnvOr("WLA3_SECURITY_DIR", "");
+  o.identity = EnvOr("WLA3_IDENTITY", "");
   o.discovery_server = EnvOr("WLA3_DISCOVERY_SERVER", "");
   o.interfaces = SplitCommas(EnvOr("WLA3_DDS_INTERFACES", ""));
   o.tcp_listen_port = std::atoi(EnvOr("WLA3_TCP_PORT", "0").c_str());
@@ -206,6 +214,18 @@ Expected<std::unique_ptr<Participant>> Participant::Create(const ParticipantOpti
       ReturnCode_t::RETCODE_OK)
     return Status::InvalidArgument("profile 'wla3_" + options.profile + "' missing in " + dir);
   qos.name(options.name);
+  if (options.profile == "secure") {
+    const std::vector<BundleProblem> problems =
+        CheckIdentity(options.security_dir, options.identity, std::time(nullptr));
+    if (!problems.empty()) {
+      std::string why;
+      for (const auto& p : problems) why += (why.empty() ? "" : "; ") + p.file + ": " + p.reason;
+      return Status::InvalidArgument("security bundle refused for identity '" + options.identity +
+                                     "': " + why);
+    }
+    for (const auto& [name, value] : SecurityProperties(options.security_dir, options.identity))
+      qos.properties().properties().emplace_back(name, value);
+  }
 
   auto& builtin = qos.wire_protocol().builtin;
   builtin.discovery_config.leaseDuration =

@@ -5,11 +5,14 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <thread>
 
 #include "wla3/common/log.h"
 #include "wla3/dds/endpoint.h"
 #include "wla3/dds/rpc.h"
+#include "wla3/dds/security.h"
+#include "wla3/idl/control_topics.h"
 #include "wla3_idl/control.h"
 #include "wla3_idl/controlPubSubTypes.h"
 
@@ -19,12 +22,12 @@ namespace {
 namespace ctl = ::wla3::control;
 constexpr const char* kLog = "control";
 
-constexpr const char* kWorkerStatusTopic = "wla3/control/worker_status";
-constexpr const char* kAssignmentTopic = "wla3/control/assignment";
-constexpr const char* kReportTopic = "wla3/control/attempt_report";
-constexpr const char* kJobStateTopic = "wla3/control/job_state";
-constexpr const char* kJobsService = "wla3/control/jobs";
-constexpr const char* kEchoService = "wla3/control/echo";
+using idl::kAssignmentTopic;
+using idl::kEchoService;
+using idl::kJobsService;
+using idl::kJobStateTopic;
+using idl::kReportTopic;
+using idl::kWorkerStatusTopic;
 
 static_assert(kControlVersion == ctl::kControlVersion,
               "control_messages.h and idl/control.idl disagree on the version");
@@ -401,6 +404,8 @@ class DdsCoordinator final : public CoordinatorTransport {
                               p, kWorkerStatusTopic, LatestPerKey(options_.liveliness_lease_ms),
                               [this](const ctl::WorkerStatus& s, const dds::SampleMeta& meta) {
                                 if (s.version() != kControlVersion) return;
+                                if (!FromWorker(meta.writer_guid, s.worker_id(), "a worker status"))
+                                  return;
                                 WorkerStatusMsg m = FromIdl(s);
                                 {
                                   std::lock_guard<std::mutex> lock(mu_);
@@ -414,8 +419,10 @@ class DdsCoordinator final : public CoordinatorTransport {
     WLA3_ASSIGN_OR_RETURN(
         report_r_,
         ReportR::Create(p, kReportTopic, LatestPerKey(),
-                        [this](const ctl::AttemptReport& r, const dds::SampleMeta&) {
+                        [this](const ctl::AttemptReport& r, const dds::SampleMeta& meta) {
                           if (r.version() != kControlVersion) return;
+                          if (!FromWorker(meta.writer_guid, r.worker_id(), "an attempt report"))
+                            return;
                           dispatcher_->Post([this, m = FromIdl(r)] { handlers_.on_report(m); });
                         }));
     WLA3_ASSIGN_OR_RETURN(jobs_s_,
@@ -451,9 +458,28 @@ class DdsCoordinator final : public CoordinatorTransport {
   }
 
  private:
+  // Under the secure profile a worker writes only as itself: DDS access control lets
+  // every worker identity write statuses and reports, so the coordinator checks that the
+  // writer authenticated as the worker the sample names (dds::GuidBelongsTo). A refusal
+  // is logged, once per writer and claim, with the identity the writer proved.
+  bool FromWorker(const std::string& writer_guid, const std::string& worker_id, const char* what) {
+    if (participant_->options().profile != "secure") return true;
+    if (dds::GuidBelongsTo(writer_guid, worker_id)) return true;
+    std::string proved = "an identity that is no known worker";
+    std::lock_guard<std::mutex> lock(mu_);
+    for (const auto& [guid, worker] : guid_to_worker_)
+      if (dds::GuidBelongsTo(writer_guid, worker)) proved = "identity '" + worker + "'";
+    if (refused_.insert(writer_guid + "/" + worker_id + "/" + what).second)
+      WLA3_LOG(kWarning, kLog) << "refused " << what << " naming worker '" << worker_id
+                               << "' from writer " << writer_guid << ", authenticated as " << proved
+                               << " (a worker writes only as itself)";
+    return false;
+  }
+
   DdsTransportOptions options_;
   Handlers handlers_;
   std::mutex mu_;
+  std::set<std::string> refused_;  // FromWorker's logged refusals
   std::map<std::string, std::string> guid_to_worker_;
   std::map<std::string, std::string> worker_guid_;
   std::map<std::string, WorkerStatusMsg> last_status_;  // by writer guid

@@ -26,6 +26,10 @@ Expected<std::unique_ptr<collective::Transport>> MakeStageTransport(const StageC
   if (ctx.dds != nullptr) {
     dto.domain = ctx.dds->domain;
     dto.interfaces = ctx.dds->interfaces;
+    if (ctx.dds->profile == "secure") {
+      dto.security_dir = ctx.dds->security_dir;
+      dto.identity = ctx.dds->identity;
+    }
   }
   if (network) {
     dto.mode = collective::DdsMode::kNetwork;

@@ -27,6 +27,8 @@
 #include "wla3/common/log.h"
 #include "wla3/dds/checked_type.h"
 #include "wla3/dds/participant.h"
+#include "wla3/dds/security.h"
+#include "wla3/idl/control_topics.h"
 #include "wla3_idl/collective.h"
 #include "wla3_idl/collectivePubSubTypes.h"
 
@@ -110,7 +112,7 @@ class DdsTransport final : public Transport {
   explicit DdsTransport(const DdsTransportOptions& o) : o_(o), host_(HostHash()) {
     std::ostringstream job;
     job << std::hex << o.job;
-    prefix_ = "wla3c/" + job.str() + "/";
+    prefix_ = std::string(idl::kCollectiveTopicPrefix) + job.str() + "/";
     shm_ = o.mode == DdsMode::kSharedMemory;
     if (o_.chunk_floats == 0) o_.chunk_floats = shm_ ? kMaxChunkFloats : kNetChunkFloats;
     net_sample_.data().reserve(o_.chunk_floats);
@@ -189,6 +191,10 @@ class DdsTransport final : public Transport {
       disc.leaseDuration = Millis(o_.participant_lease_ms);
       disc.leaseDuration_announcementperiod =
           Millis(std::max<int64_t>(50, o_.participant_lease_ms / 4));
+      if (!o_.security_dir.empty()) {
+        for (const auto& [name, value] : dds::SecurityProperties(o_.security_dir, o_.identity))
+          pq.properties().properties().emplace_back(name, value);
+      }
       // A drawn id, as every wla3 participant has (dds::DrawParticipantId says why).
       own_id_ = dds::DrawParticipantId(o_.domain);
       pq.wire_protocol().participant_id = own_id_;

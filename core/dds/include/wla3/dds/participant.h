@@ -38,9 +38,15 @@ struct ParticipantOptions {
   int domain = 0;
   // Profile file deploy/dds/<profile>.xml: "local" (shared memory + UDP loopback, one
   // host), "lan" (UDP with a discovery server, several hosts), "tcp" (TCPv4 with a
-  // discovery server, for networks without multicast or UDP). Default: "local", or env
-  // WLA3_DDS_PROFILE.
+  // discovery server, for networks without multicast or UDP), "secure" (DDS Security:
+  // authenticated, access-controlled and encrypted; lan's transports; needs
+  // security_dir and identity). Default: "local", or env WLA3_DDS_PROFILE.
   std::string profile = "local";
+  // secure profile: the bundle folder made by deploy/security/make-pki (security.h) and
+  // the identity in it this participant authenticates as ("worker-1"). Default: env
+  // WLA3_SECURITY_DIR, WLA3_IDENTITY.
+  std::string security_dir;
+  std::string identity;
   // Participant name shown to DDS tools. Default: "wla3".
   std::string name = "wla3";
   // Folder with the profile XML files. Default: env WLA3_DDS_DIR, else the source
@@ -79,8 +85,9 @@ void ReleaseParticipantId(int id);
 class Participant {
  public:
   // Loads the profile, applies the options and creates the participant, one publisher
-  // and one subscriber. Errors: InvalidArgument (options), NotFound (profile file),
-  // Unavailable (Fast DDS refused to create an entity).
+  // and one subscriber. Errors: InvalidArgument (options; a secure bundle that fails
+  // CheckIdentity, naming each file and reason), NotFound (profile file), Unavailable
+  // (Fast DDS refused to create an entity).
   static Expected<std::unique_ptr<Participant>> Create(const ParticipantOptions& options);
   ~Participant();
   Participant(const Participant&) = delete;

@@ -1,6 +1,7 @@
-// The DDS flags every wla3 process shares: --domain, --profile, --discovery-server and
-// --interfaces, with the environment (WLA3_DOMAIN, WLA3_DDS_PROFILE,
-// WLA3_DISCOVERY_SERVER, WLA3_DDS_INTERFACES) as their defaults. Read once at the edge
+// The DDS flags every wla3 process shares: --domain, --profile, --discovery-server,
+// --interfaces, --security-dir and --identity, with the environment (WLA3_DOMAIN,
+// WLA3_DDS_PROFILE, WLA3_DISCOVERY_SERVER, WLA3_DDS_INTERFACES, WLA3_SECURITY_DIR,
+// WLA3_IDENTITY) as their defaults. Read once at the edge
 // (main). Header-only, so that only the binaries see CLI11. The control-plane processes
 // add their own flags around it (jobs/process_flags.h).
 //
@@ -31,8 +32,14 @@ struct ParticipantFlags {
     app.add_option("--domain", participant.domain, "DDS domain id (env WLA3_DOMAIN)")
         ->capture_default_str();
     app.add_option("--profile", participant.profile,
-                   "DDS profile from deploy/dds: local, lan, tcp (env WLA3_DDS_PROFILE)")
+                   "DDS profile from deploy/dds: local, lan, tcp, secure (env WLA3_DDS_PROFILE)")
         ->capture_default_str();
+    app.add_option("--security-dir", participant.security_dir,
+                   "secure profile: the bundle from deploy/security/make-pki (env "
+                   "WLA3_SECURITY_DIR)");
+    app.add_option("--identity", participant.identity,
+                   "secure profile: this process's identity in the bundle, e.g. worker-1 (env "
+                   "WLA3_IDENTITY)");
     app.add_option("--discovery-server", participant.discovery_server,
                    "IPv4:port of the discovery server, for lan/tcp (env WLA3_DISCOVERY_SERVER)");
     app.add_option("--interfaces", interfaces,

@@ -80,6 +80,11 @@ struct DdsTransportOptions {
   // member's streams is deleted, because a peer may still be reading a loaned chunk after
   // acknowledging it (see the header comment). Unit: ms. Default: 2000. REQUIRES: >= 0.
   int64_t linger_ms = 2000;
+  // DDS Security (the secure profile, dds/security.h): the bundle folder and this
+  // member's identity in it, for the participant the transport creates. Both empty:
+  // unsecured. Ignored when `participant` is given (it has its own).
+  std::string security_dir;
+  std::string identity;
   // An existing participant to create the entities in (for instance
   // wla3::dds::Participant::raw()); not owned. Null: create one from the options above.
   eprosima::fastdds::dds::DomainParticipant* participant = nullptr;
