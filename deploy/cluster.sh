@@ -3,9 +3,12 @@
 # with their database, artifacts, logs and pid files in one folder.
 #
 #   deploy/cluster.sh start DIR [--workers N] [--domain D] [--profile P] [--http HOST:PORT]
-#                               [--secure PKI_DIR]
+#                               [--secure PKI_DIR] [--data-root DIR]...
 #                                       (--http: the coordinator's dashboard, JSON API and
 #                                       /metrics; port 0 picks one, named in coordinator.log)
+#                                       (--data-root: a folder whose files job specs may
+#                                       name by absolute path, for the coordinator and
+#                                       every worker; repeatable; docs/job-spec.md)
 #                                       (--secure: the secure profile on the bundle in
 #                                       PKI_DIR, made there by deploy/security/make-pki if
 #                                       it has no identity for a worker; the workers are
@@ -21,11 +24,11 @@ set -euo pipefail
 
 repo=$(cd "$(dirname "$0")/.." && pwd)
 bin=${WLA3_BIN_DIR:-$repo/build/bin}
-usage() { echo "usage: deploy/cluster.sh start|wait|stop|env DIR [--workers N] [--domain D] [--profile P] [--http HOST:PORT] [--secure PKI_DIR]" >&2; exit 2; }
+usage() { echo "usage: deploy/cluster.sh start|wait|stop|env DIR [--workers N] [--domain D] [--profile P] [--http HOST:PORT] [--secure PKI_DIR] [--data-root DIR]..." >&2; exit 2; }
 
 [[ $# -ge 2 ]] || usage
 cmd=$1; dir=$2; shift 2
-workers=2; domain=${WLA3_DOMAIN:-0}; profile=${WLA3_DDS_PROFILE:-local}; http=(); pki=
+workers=2; domain=${WLA3_DOMAIN:-0}; profile=${WLA3_DDS_PROFILE:-local}; http=(); pki=; roots=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --workers) workers=$2; shift 2 ;;
@@ -33,6 +36,7 @@ while [[ $# -gt 0 ]]; do
     --profile) profile=$2; shift 2 ;;
     --http) http=(--http "$2"); shift 2 ;;
     --secure) pki=$2; profile=secure; shift 2 ;;
+    --data-root) roots+=(--data-root "$(realpath "$2")"); shift 2 ;;
     *) usage ;;
   esac
 done
@@ -87,7 +91,7 @@ ENV
       exit 1
     fi
     WLA3_IDENTITY=coordinator "$bin/wla3-coordinator" --db "$dir/jobs.db" \
-      --artifacts "$dir/artifacts" "${http[@]}" >"$dir/logs/coordinator.log" 2>&1 &
+      --artifacts "$dir/artifacts" "${http[@]}" "${roots[@]}" >"$dir/logs/coordinator.log" 2>&1 &
     echo $! >"$dir/run/coordinator.pid"
     # Each worker's compute core gets its share of this host's cores: two workers with
     # two threads each on two cores wait at every op's barrier for a descheduled thread,
@@ -95,7 +99,7 @@ ENV
     threads=${OMP_NUM_THREADS:-$(( $(nproc) / workers > 0 ? $(nproc) / workers : 1 ))}
     for ((i = 1; i <= workers; i++)); do
       OMP_NUM_THREADS=$threads WLA3_IDENTITY=$prefix$i "$bin/wla3-worker" --name "$prefix$i" \
-        >"$dir/logs/$prefix$i.log" 2>&1 &
+        "${roots[@]}" >"$dir/logs/$prefix$i.log" 2>&1 &
       echo $! >"$dir/run/$prefix$i.pid"
     done
     exec {lock_fd}>&-  # the processes keep the lock; this shell's copy goes

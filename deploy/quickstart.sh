@@ -13,18 +13,22 @@
 #   deploy/quickstart.sh                 the pipeline above
 #   deploy/quickstart.sh --doctor        only the doctor job (cluster health, ~1 minute)
 #   deploy/quickstart.sh --out DIR       outputs in DIR instead of ./wla3-quickstart
+#   deploy/quickstart.sh --secure        everything on the secure DDS profile, with a PKI
+#                                        made in DIR/pki (docs/security.md)
 # Everything stays in the output folder: the cluster (job store, logs, every stage's
 # artifacts) under cluster/, the loss curves (`wla3 plot`) under curves/, the rollout
 # videos of the eval (videos/) and of the live run (live-videos/), and links to the eval
 # report and the trained checkpoint; a second run replaces the folder.
 set -euo pipefail
-usage="usage: deploy/quickstart.sh [--doctor] [--out DIR]"
+usage="usage: deploy/quickstart.sh [--doctor] [--out DIR] [--secure]"
 job_file=deploy/jobs/quickstart.yaml
 out=wla3-quickstart
+secure=0
 while (($# > 0)); do
   case "$1" in
     --doctor) job_file=deploy/jobs/doctor.yaml ;;
     --out) out=${2:?$usage}; shift ;;
+    --secure) secure=1 ;;
     -h | --help) echo "$usage"; exit 0 ;;
     *) echo "$usage" >&2; exit 2 ;;
   esac
@@ -63,8 +67,14 @@ cleanup() {
 }
 trap cleanup EXIT
 
+secure_args=()
+if ((secure)); then
+  echo "== making a PKI in $out/pki (deploy/security/make-pki) =="
+  deploy/security/make-pki "$out/pki" --workers 2
+  secure_args=(--secure "$out/pki")
+fi
 echo "== starting a local cluster =="
-deploy/cluster.sh start "$dir" --workers 2 --domain "$domain" --http 127.0.0.1:0
+deploy/cluster.sh start "$dir" --workers 2 --domain "$domain" --http 127.0.0.1:0 "${secure_args[@]}"
 deploy/cluster.sh wait "$dir"
 dashboard=$(grep -o 'dashboard on http://[^ ]*' "$dir/logs/coordinator.log" | head -1 | cut -d' ' -f3)
 [[ -n $dashboard ]] && echo "dashboard: $dashboard (live progress and loss curves; /metrics for Prometheus)"
@@ -101,7 +111,9 @@ ln -sfn "cluster/artifacts/$job/6-gpm_post/gpm_post.ckpt" "$out/gpm_post.ckpt"
 echo "== live: wla3-policy serving the trained policy, a simulated G1 driven over DDS =="
 live=$dir/live
 mkdir -p "$live"
-build/bin/wla3-policy --checkpoint "$artifacts/6-gpm_post/gpm_post.ckpt" \
+# On the secure profile the service and the robot are identities of their own
+# (WLA3_IDENTITY; the cluster's env names the CLI's); elsewhere it is ignored.
+WLA3_IDENTITY=policy-1 build/bin/wla3-policy --checkpoint "$artifacts/6-gpm_post/gpm_post.ckpt" \
   --service-id quickstart-policy >"$live/policy.log" 2>&1 &
 policy_pid=$!
 for ((i = 0; i < 600; i++)); do
@@ -112,7 +124,7 @@ done
 grep -q "wla3-policy ready" "$live/policy.log" || { echo "wla3-policy was not ready within 60 s" >&2; exit 1; }
 # One episode per task in the standard setting at the robot's own 30 Hz, each chunk
 # requested and executed over DDS; the simulator prints every episode and the table.
-build/bin/wla3-g1sim run --task all --setting standard --episodes 1 --seed 2000 \
+WLA3_IDENTITY=robot-1 build/bin/wla3-g1sim run --task all --setting standard --episodes 1 --seed 2000 \
   --rate-hz 30 --robot-id quickstart-g1 --video "$out/live-videos" ||
   echo "(the live run ended with exit code $?)"
 echo "== done in $((SECONDS - started)) s; in $out: =="

@@ -71,7 +71,7 @@ jobs::ControlReplyMsg Scheduler::Answer(const jobs::ControlRequestMsg& r) {
 
 jobs::ControlReplyMsg Scheduler::Submit(const jobs::ControlRequestMsg& r) {
   std::string name = r.spec_name.empty() ? "<submitted spec>" : r.spec_name;
-  auto spec = jobs::ParseJobSpec(r.spec_text, name);
+  auto spec = jobs::ParseJobSpec(r.spec_text, name, &options_.paths);
   if (!spec.ok()) return Reply(r, spec.status());
   std::lock_guard<std::mutex> lock(mu_);
   // A client that retries a submit after a timeout sends the same submit_key, so the

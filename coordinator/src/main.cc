@@ -37,6 +37,9 @@ int main(int argc, char** argv) {
   app.add_option("--db", db, "SQLite job store (created if missing)")->required();
   app.add_option("--artifacts", opts.artifact_dir, "artifact folder reachable by every worker")
       ->required();
+  app.add_option("--data-root", opts.paths.data_roots,
+                 "a folder whose files job specs may name by absolute path (repeatable); "
+                 "relative paths name the job's own artifacts");
   app.add_option("--adopt-grace-ms", opts.adopt_grace_ms,
                  "after a restart, how long running attempts wait for their workers")
       ->capture_default_str();

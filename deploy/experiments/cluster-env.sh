@@ -6,7 +6,10 @@ cluster=$out/cluster
 domain=${WLA3_DOMAIN:-$((100 + $$ % 100))}
 cleanup() { "$repo/deploy/cluster.sh" stop "$cluster" >/dev/null || true; }
 trap cleanup EXIT
-"$repo/deploy/cluster.sh" start "$cluster" --workers 2 --domain "$domain"
+# Jobs name earlier jobs' artifacts, this folder's data and a SHARED run's by absolute
+# path: those are the cluster's data roots (docs/job-spec.md).
+"$repo/deploy/cluster.sh" start "$cluster" --workers 2 --domain "$domain" --data-root "$out" \
+  ${shared_out:+--data-root "$shared_out"}
 "$repo/deploy/cluster.sh" wait "$cluster"
 # shellcheck disable=SC1091
 source "$cluster/env"

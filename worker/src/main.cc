@@ -30,6 +30,9 @@ int main(int argc, char** argv) {
   worker::WorkerOptions opts;
   int64_t drain_ms = 30000;
   app.add_option("--name", opts.worker_id, "worker id, unique in the cluster")->required();
+  app.add_option("--data-root", opts.paths.data_roots,
+                 "a folder whose files stages may read by absolute path (repeatable); "
+                 "relative paths name the job's own artifacts");
   app.add_option("--drain-timeout-ms", drain_ms,
                  "on SIGTERM, how long the running attempt may take before it is handed back")
       ->capture_default_str();

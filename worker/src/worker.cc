@@ -1,6 +1,7 @@
 #include "wla3/worker/worker.h"
 
 #include <unistd.h>
+#include <filesystem>
 
 #include <optional>
 
@@ -8,6 +9,7 @@
 
 #include "wla3/common/check.h"
 #include "wla3/common/log.h"
+#include "wla3/jobs/path_rules.h"
 #include "wla3/stages/metrics_log.h"
 
 namespace wla3::worker {
@@ -197,6 +199,24 @@ void Worker::OnAssignment(const jobs::AssignmentMsg& a) {
   if (old.joinable()) old.join();
 }
 
+// Every path option of the stage, resolved as the stage will resolve it and with its
+// symlinks followed, must lie inside the job's folder or a data root of this worker
+// (jobs/path_rules.h): the coordinator checked the spec's text, this checks the disk.
+Status Worker::CheckPaths(const jobs::StageSchema& schema, const jobs::StageOptions& options,
+                          const std::string& artifact_dir) const {
+  const std::string job_dir = std::filesystem::path(artifact_dir).parent_path().string();
+  for (const auto& o : schema.options) {
+    if (!o.path) continue;
+    for (const std::string& item : jobs::PathItems(options.GetString(o.name))) {
+      Status s =
+          jobs::CheckResolvedPath(stages::ResolvePath(artifact_dir, item), job_dir, options_.paths);
+      if (!s.ok())
+        return Status::InvalidArgument("option " + o.name + " '" + item + "': " + s.message());
+    }
+  }
+  return Status::Ok();
+}
+
 void Worker::RunAttempt(jobs::AssignmentMsg a, std::shared_ptr<stages::CancellationToken> cancel) {
   WLA3_LOG(kInfo, kLog) << "running " << a.attempt_id << " (" << a.stage_kind << ", rank " << a.rank
                         << " of " << a.world << ")";
@@ -219,8 +239,11 @@ void Worker::RunAttempt(jobs::AssignmentMsg a, std::shared_ptr<stages::Cancellat
   } else {
     auto options = jobs::StageOptions::FromJson(a.options_json, *schema);
     auto stage = registry_->Create(a.stage_kind);
+    Status confined = options.ok() ? CheckPaths(*schema, *options, a.artifact_dir) : Status::Ok();
     if (!options.ok()) {
       fail(options.status());
+    } else if (!confined.ok()) {
+      fail(confined);
     } else if (!stage.ok()) {
       fail(stage.status());
     } else {

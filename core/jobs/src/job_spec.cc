@@ -13,7 +13,7 @@ namespace {
 // Parsing context: the file name for error messages.
 class Parser {
  public:
-  explicit Parser(std::string_view source) : source_(source) {}
+  Parser(std::string_view source, const PathRoots* roots) : source_(source), roots_(roots) {}
 
   Status Error(Code code, const YAML::Node& node, const std::string& path,
                const std::string& what) const {
@@ -36,6 +36,11 @@ class Parser {
       if (!it->first.IsScalar())
         return Error(Code::kInvalidArgument, it->first, path, "keys must be plain strings");
       std::string key = it->first.Scalar();
+      if (key == "bin_dir")
+        return Error(Code::kInvalidArgument, it->first, Join(path, key),
+                     "not a job option: a worker starts the programs of its own installation "
+                     "(WLA3_BIN_DIR where the worker runs, else the worker's own folder), never "
+                     "ones a spec names");
       if (!seen.insert(key).second)
         return Error(Code::kInvalidArgument, it->first, Join(path, key), "duplicate key");
       bool ok = false;
@@ -205,6 +210,15 @@ class Parser {
     for (const auto& o : schema->options) {
       if (opts && opts.IsMap() && opts[o.name]) {
         WLA3_ASSIGN_OR_RETURN(OptionValue v, Option(opts[o.name], Join(op, o.name), o));
+        if (o.path) {
+          PathRoots none;
+          const PathRoots& roots = roots_ != nullptr ? *roots_ : none;
+          for (const std::string& item : PathItems(std::get<std::string>(v))) {
+            if (roots_ == nullptr && !item.empty() && item[0] == '/') continue;
+            if (Status s = CheckPathOption(item, roots); !s.ok())
+              return Error(Code::kInvalidArgument, opts[o.name], Join(op, o.name), s.message());
+          }
+        }
         st.options.Set(o.name, std::move(v));
       } else {
         st.options.Set(o.name, o.DefaultFor(job.preset));
@@ -291,12 +305,14 @@ class Parser {
 
  private:
   std::string source_;
+  const PathRoots* roots_;  // null: absolute paths are not judged
 };
 
 }  // namespace
 
-Expected<JobSpec> ParseJobSpec(std::string_view yaml, std::string_view source_name) {
-  Parser parser(source_name);
+Expected<JobSpec> ParseJobSpec(std::string_view yaml, std::string_view source_name,
+                               const PathRoots* roots) {
+  Parser parser(source_name, roots);
   if (yaml.size() > kMaxJobSpecBytes)
     return parser.Error(Code::kOutOfRange, YAML::Mark::null_mark(), "",
                         "spec is " + std::to_string(yaml.size()) +

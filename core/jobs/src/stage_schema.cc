@@ -47,6 +47,14 @@ OptionSchema Text(std::string name, std::string def, std::string description) {
   return o;
 }
 
+// A file or folder the stage reads or writes: confined to the job's artifacts and the
+// data roots (jobs/path_rules.h), a comma-separated list where the stage takes several.
+OptionSchema Path(std::string name, std::string def, std::string description) {
+  OptionSchema o = Text(std::move(name), std::move(def), std::move(description));
+  o.path = true;
+  return o;
+}
+
 // `head_crop` of lacwm and gpm_mid: empty, or four fractions (models/frame_crop.h; the
 // stage checks their order).
 OptionSchema HeadCrop(std::string description) {
@@ -145,7 +153,7 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
   w.default_world_min = 1;
   w.default_world_max = 8;
   w.options = {
-      Text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+      Path("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
       Choice("model", "tiny", {"tiny", "small", "paper"},
              "Model widths (g): tiny 64, small 256, paper 1024.",
              {{"small", std::string("small")}, {"paper", std::string("paper")}}),
@@ -201,8 +209,8 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
   a.default_world_min = 1;
   a.default_world_max = 8;
   a.options = {
-      Text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
-      Text("checkpoint", "../0-wlam/wlam.ckpt",
+      Path("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+      Path("checkpoint", "../0-wlam/wlam.ckpt",
            "WLAM checkpoint (the wlam stage's wlam.ckpt)." + paths),
       Int("segment", 30, 1, 100000, "steps", "Segment length T of c_seg."),
       Int("batch", 64, 1, 65536, "transitions", "Transitions per encoder batch."),
@@ -222,9 +230,9 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
   p.default_world_min = 1;
   p.default_world_max = 1;
   p.options = {
-      Text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
-      Text("annotations", "../1-annotate", "The annotate stage's folder." + paths),
-      Text("checkpoint", "../0-wlam/wlam.ckpt",
+      Path("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+      Path("annotations", "../1-annotate", "The annotate stage's folder." + paths),
+      Path("checkpoint", "../0-wlam/wlam.ckpt",
            "The WLAM checkpoint (architecture and state statistics)." + paths),
       Int("test_seed_mod", 3, 2, 1000, "", "An episode is a test episode when seed % m == m - 1."),
       Int("random_seed", 12345, 0, 1000000000, "", "Seed of the random-init WLAM baseline."),
@@ -292,8 +300,8 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
   l.default_world_min = 1;
   l.default_world_max = 8;
   l.options = {
-      Text("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
-      Text("annotations", "../1-annotate", "The annotate stage's folder (<episode>.wlam)." + paths),
+      Path("data", "episodes", "Folder of recorded episodes (*.h5)." + paths),
+      Path("annotations", "../1-annotate", "The annotate stage's folder (<episode>.wlam)." + paths),
       Choice("model", "tiny", models, "Widths: tiny dim 64, 2 layers; small dim 128, 4 layers.",
              small_model),
       Int("horizon", 4, 2, 64, "steps", "H_v: future frames predicted."),
@@ -313,12 +321,12 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
 
   auto policy = [&](StageSchema* s) {
     append(s, {
-                  Text("data", "episodes",
+                  Path("data", "episodes",
                        "Folder of recorded episodes (*.h5), or several, comma-separated "
                        "(\"../0-record,../6-eval/takeover\": demonstrations and expert "
                        "takeovers)." +
                            paths),
-                  Text("annotations", "../1-annotate",
+                  Path("annotations", "../1-annotate",
                        "The annotate stage's folder (<episode>.wlam)." + paths),
                   Float("ema_rho", 0.99, 0.0, 0.999999, "",
                         "EMA factor rho of the branch-loss normalisers."),
@@ -364,7 +372,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
              "Cumulative ablation: baseline (VLM + flow expert, robot actions only), + LAC-WM, "
              "+ LARA latent branch, + SLA (full)."),
       Choice("model", "tiny", models, "Widths: tiny dims 64; small dims 128.", small_model),
-      Text("lacwm", "../2-lacwm/lacwm.ckpt",
+      Path("lacwm", "../2-lacwm/lacwm.ckpt",
            "The lacwm stage's checkpoint (unused by baseline)." + paths),
       Float("lambda_sem", 0.1, 0.0, 1e6, "", "Weight of the SLA loss L_sem."),
       Int("image_size", 0, 0, 512, "px",
@@ -415,7 +423,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
   p.default_world_min = 1;
   p.default_world_max = 8;
   p.options = {
-      Text("init", "../3-gpm_mid/gpm_mid.ckpt", "The gpm_mid checkpoint to start from." + paths),
+      Path("init", "../3-gpm_mid/gpm_mid.ckpt", "The gpm_mid checkpoint to start from." + paths),
       Text("tasks", "", "Comma-separated task names to train on; empty: every task."),
       Int("eval_stride", 10, 1, 100000, "steps", "Open-loop evaluation: every k-th step."),
       Int("eval_flow_steps", 10, 1, 1000, "steps", "Euler steps of evaluation chunks."),
@@ -463,8 +471,6 @@ void AddRecordSchema(std::vector<StageSchema>* all) {
           {{"small", int64_t{64}}, {"paper", int64_t{128}}}),
       Int("max_steps", 450, 1, 100000, "steps", "Control-step bound per episode."),
       Float("episode_timeout_s", 300, 1, 36000, "s", "Wall-clock bound per episode."),
-      Text("bin_dir", "",
-           "Folder of wla3-g1sim; empty: env WLA3_BIN_DIR, else the worker's own folder."),
   };
   all->push_back(std::move(r));
 }
@@ -498,7 +504,7 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
   e.default_world_max = 24;
   e.options = {
       policy,
-      Text("checkpoint", "../4-gpm_post/gpm_post.ckpt",
+      Path("checkpoint", "../4-gpm_post/gpm_post.ckpt",
            "The gpm_post (or gpm_mid) checkpoint served with policy gpm. Relative paths are "
            "relative to the stage's artifact folder."),
       Text("tasks", "all",
@@ -515,7 +521,7 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
           "fit_seed.. and report that fit beside the unseen seeds; 0: none."),
       Int("fit_seed", 0, 0, 1000000000, "",
           "First training seed of the fit episodes (the record stage's first seed)."),
-      Text("select_from", "",
+      Path("select_from", "",
            "Checkpoint selection: a folder of step-<N>/ checkpoints (gpm_post's "
            "checkpoints/); each, and `checkpoint` itself, runs select_episodes "
            "standard-setting episodes per task on the validation seeds select_seed.., and the "
@@ -568,9 +574,6 @@ void AddEvalSchema(std::vector<StageSchema>* all) {
           "Bound on the policy service's start (checkpoint load, DDS)."),
       Int("gather_timeout_ms", 3600000, 1000, 86400000, "ms",
           "How long rank 0 waits for the other ranks' episodes."),
-      Text("bin_dir", "",
-           "Folder of wla3-policy and wla3-g1sim; empty: env WLA3_BIN_DIR, else "
-           "the worker's own folder."),
   };
   all->push_back(std::move(e));
 }

@@ -5,8 +5,7 @@
 
 namespace wla3::stages {
 
-std::string BinDir(const std::string& option) {
-  if (!option.empty()) return option;
+std::string BinDir() {
   if (const char* env = std::getenv("WLA3_BIN_DIR"); env != nullptr && *env) return env;
   std::error_code ec;
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);

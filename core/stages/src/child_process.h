@@ -10,8 +10,9 @@ namespace wla3::stages {
 
 using wla3::Child;
 
-// The folder of the wla3 programs a stage starts: `option` when set, else the
-// environment's WLA3_BIN_DIR, else the folder of the running executable.
-std::string BinDir(const std::string& option);
+// The folder of the wla3 programs a stage starts: the worker's environment's
+// WLA3_BIN_DIR, else the folder of the running executable. Never a job option: a spec
+// does not choose the programs a worker runs.
+std::string BinDir();
 
 }  // namespace wla3::stages

@@ -63,7 +63,7 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
   if (cells.empty()) return run;
   const jobs::StageOptions& so = ctx.options;
   const double episode_timeout_s = so.GetFloat("episode_timeout_s");
-  const std::string bin = BinDir(so.GetString("bin_dir"));
+  const std::string bin = BinDir();
   WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
   DomainLock domain;
   WLA3_RETURN_IF_ERROR(domain.Take(Hash64(ctx.attempt.attempt_id + "/" + tag) ^ ::getpid()));

@@ -100,7 +100,7 @@ class RecordStage final : public Stage {
           ") exceeds max_steps (" + std::to_string(so.GetInt("max_steps")) + ")");
     int64_t total = 0;
     for (const Batch& b : batches) total += b.episodes;
-    const std::string bin = BinDir(so.GetString("bin_dir"));
+    const std::string bin = BinDir();
     WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
     const std::string done_dir = dir + "/.recorded";
     std::error_code ec;

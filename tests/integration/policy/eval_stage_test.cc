@@ -162,7 +162,7 @@ TEST(EvalStage, RunsSeededEpisodesThroughTheDdsLoopAndWritesTheReport) {
   o.Set("episodes", int64_t{2});
   o.Set("max_steps", int64_t{20});
   o.Set("fit_episodes", int64_t{1});  // one more per task on training seed 0
-  o.Set("bin_dir", testing::BinDir());
+  ::setenv("WLA3_BIN_DIR", testing::BinDir().c_str(), 1);
   auto stage = StageRegistry::Builtin().Create("eval");
   ASSERT_TRUE(stage.ok()) << stage.status().ToString();
   testing::RecordingReporter reporter;
@@ -258,7 +258,7 @@ jobs::StageOptions ShortEval() {
   o.Set("settings", std::string("standard"));
   o.Set("episodes", int64_t{1});
   o.Set("max_steps", int64_t{10});
-  o.Set("bin_dir", testing::BinDir());
+  ::setenv("WLA3_BIN_DIR", testing::BinDir().c_str(), 1);
   return o;
 }
 

@@ -34,7 +34,7 @@ void RunRecord(const std::string& dir, const std::string& bin_dir, RecordRun* ru
   o.Set("episodes", int64_t{1});
   o.Set("image_size", int64_t{16});
   o.Set("max_steps", int64_t{25});
-  o.Set("bin_dir", bin_dir);
+  ::setenv("WLA3_BIN_DIR", bin_dir.c_str(), 1);  // where the worker finds wla3-g1sim
   if (change) change(&o);
   auto stage = StageRegistry::Builtin().Create("record");
   ASSERT_TRUE(stage.ok()) << stage.status().ToString();

@@ -1,7 +1,11 @@
 // A cluster on the secure profile (docs/security.md): real coordinator, worker and CLI
 // processes with identities from deploy/security/make-pki, and probes in this process
-// that try what an outsider, or an insider outside its role, would.
+// that try what an outsider, or an insider outside its role, would. Then confined job
+// specs (core/jobs/path_rules.h) against a real coordinator and worker.
 #include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
 
 #include <nlohmann/json.hpp>
 
@@ -185,6 +189,66 @@ TEST_F(SecureCluster, AnIdentityOutsideItsRoleHasNoEffect) {
   const auto& workers = listed["workers"];
   ASSERT_EQ(workers.size(), 1u) << workers.dump();
   EXPECT_EQ(workers[0].value("id", ""), "worker-1");
+}
+
+}  // namespace
+}  // namespace wla3
+
+namespace wla3 {
+namespace {
+
+// A spec whose first stage reads `key: value`.
+std::string WlamSpec(const std::string& key, const std::string& value) {
+  return "version: 1\nname: hostile\npipeline:\n  - stage: wlam\n    max_attempts: 1\n"
+         "    options:\n      steps: 1\n      " +
+         key + ": " + value + "\n";
+}
+
+TEST(ConfinedSpecs, TheHostileCorpusIsRefusedAtSubmitAndNoneBecomesAJob) {
+  testing::TempDir roots("wla3-roots");
+  std::filesystem::create_directories(roots.File("data/episodes"));
+  std::filesystem::create_directory_symlink("/etc", roots.File("data/out"));
+  ProcessCluster::Options o = ProcessCluster::WithWorkers(1);
+  o.coordinator_args = {"--data-root", roots.File("data")};
+  o.worker_args = {"--data-root", roots.File("data")};
+  ProcessCluster c(o);
+  ASSERT_TRUE(c.Start().ok()) << c.Logs();
+  const std::pair<std::string, std::string> corpus[] = {
+      {"data", "../../etc/passwd"},     {"data", "/etc"}, {"data", "/proc/self/environ"},
+      {"data", roots.File("data/out")},  // a link in the data root leading out
+      {"bin_dir", roots.File("data")},
+  };
+  int n = 0;
+  for (const auto& [key, value] : corpus) {
+    const std::string path = roots.File("hostile-" + std::to_string(n++) + ".yaml");
+    std::ofstream(path) << WlamSpec(key, value);
+    testing::RunResult r = c.Cli({"submit", path});
+    EXPECT_EQ(r.exit_code, 4) << value << ": " << r.output;
+    EXPECT_NE(r.output.find(path + ":8:"), std::string::npos) << r.output;
+    EXPECT_TRUE(r.output.find("outside the data roots") != std::string::npos ||
+                r.output.find("leaves the job's artifact folder") != std::string::npos ||
+                r.output.find("not a job option") != std::string::npos)
+        << r.output;
+  }
+  int rc = 0;
+  const auto listed = nlohmann::json::parse(c.CliJson({"status"}, &rc), nullptr, false);
+  EXPECT_EQ(listed.value("jobs", nlohmann::json::array()).size(), 0u) << listed.dump();
+}
+
+TEST(ConfinedSpecs, AWorkerRefusesALinkInTheArtifactsThatLeadsOut) {
+  ProcessCluster c(1);
+  ASSERT_TRUE(c.Start().ok()) << c.Logs();
+  // The job's folder holds a link out before its stage runs; the spec's text is clean.
+  const std::string job = c.dir() + "/artifacts/job-1";
+  std::filesystem::create_directories(job);
+  std::filesystem::create_directory_symlink("/etc", job + "/link");
+  const std::string path = c.dir() + "/linked.yaml";
+  std::ofstream(path) << WlamSpec("data", "../link");
+  testing::RunResult r = c.Cli({"submit", path, "--wait"}, 120000);
+  EXPECT_EQ(r.exit_code, 1) << r.output;  // the job failed
+  int rc = 0;
+  const std::string status = c.CliJson({"status", "job-1"}, &rc);
+  EXPECT_NE(status.find("leads to /etc"), std::string::npos) << status;
 }
 
 }  // namespace

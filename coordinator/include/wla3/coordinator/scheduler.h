@@ -28,6 +28,7 @@
 #include "wla3/coordinator/job_store.h"
 #include "wla3/coordinator/membership.h"
 #include "wla3/coordinator/rate_meter.h"
+#include "wla3/jobs/path_rules.h"
 #include "wla3/jobs/transport.h"
 
 namespace wla3::coordinator {
@@ -53,6 +54,9 @@ struct SchedulerOptions {
   // Most rows of metric history kept per stage (JobStore::AddMetricRow thins past it).
   // Default: 2000. REQUIRES: 4..1000000.
   int metric_rows_per_stage = 2000;
+  // Where a submitted spec's absolute path options may point (jobs/path_rules.h);
+  // relative ones name the job's own artifacts. Default: no data root.
+  jobs::PathRoots paths;
 
   Status Validate() const;
 };

@@ -19,6 +19,7 @@
 #include <string>
 #include <thread>
 
+#include "wla3/jobs/path_rules.h"
 #include "wla3/jobs/transport.h"
 #include "wla3/stages/stage.h"
 
@@ -37,6 +38,9 @@ struct WorkerOptions {
   int64_t cancel_grace_ms = 30000;
   // The worker's DDS settings, handed to stages (nullptr: no DDS). Not owned.
   const dds::ParticipantOptions* dds = nullptr;
+  // Where a stage's absolute path options may point (jobs/path_rules.h), besides the
+  // job's own folder. Default: none.
+  jobs::PathRoots paths;
 
   Status Validate() const;
 };
@@ -70,6 +74,8 @@ class Worker {
 
   void OnAssignment(const jobs::AssignmentMsg& a);
   void RunAttempt(jobs::AssignmentMsg a, std::shared_ptr<stages::CancellationToken> cancel);
+  Status CheckPaths(const jobs::StageSchema& schema, const jobs::StageOptions& options,
+                    const std::string& artifact_dir) const;
   void PublishStatusLocked();
   void ReportFinal(const jobs::AssignmentMsg& a, const std::string& state,
                    const std::string& message, const std::string& result);

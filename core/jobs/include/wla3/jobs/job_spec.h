@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "wla3/common/status.h"
+#include "wla3/jobs/path_rules.h"
 #include "wla3/jobs/stage_schema.h"
 
 namespace wla3::jobs {
@@ -53,9 +54,13 @@ struct JobSpec {
 };
 
 // Parses and validates `yaml`. `source_name` (a file name) prefixes every error.
-// Errors: InvalidArgument (syntax, unknown key, wrong type, missing key), OutOfRange
-// (a value outside its rule), NotFound (unknown stage kind).
-Expected<JobSpec> ParseJobSpec(std::string_view yaml, std::string_view source_name);
+// Errors: InvalidArgument (syntax, unknown key, wrong type, missing key, a path option
+// outside the roots), OutOfRange (a value outside its rule), NotFound (unknown stage
+// kind). Path options (OptionSchema::path) are checked with CheckPathOption against
+// `roots`; without roots (offline validation) only relative ones, which must stay
+// inside the job's artifacts.
+Expected<JobSpec> ParseJobSpec(std::string_view yaml, std::string_view source_name,
+                               const PathRoots* roots = nullptr);
 // Reads the file, then ParseJobSpec. Errors as above plus IoError.
 Expected<JobSpec> LoadJobSpecFile(const std::string& path);
 // Upper bound on a spec's size in bytes; larger texts are refused before parsing.

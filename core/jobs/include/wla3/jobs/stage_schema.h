@@ -47,6 +47,9 @@ struct OptionSchema {
   std::string pattern;
   std::string form;
   std::string description;
+  // kString: a path, or comma-separated paths, that must stay inside the job's
+  // artifacts or a data root (jobs/path_rules.h), at submit and again at the worker.
+  bool path = false;
 
   // The rule as a person reads it: "16 <= gemm_n <= 4096", "one of: a, b", "any".
   std::string Rule() const;
