@@ -26,15 +26,6 @@ bool HasNumberedPrefix(const std::string& name, const std::string& prefix) {
   return true;
 }
 
-std::string XmlTime(int64_t t) {
-  std::time_t tt = static_cast<std::time_t>(t);
-  std::tm tm{};
-  gmtime_r(&tt, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
-  return buf;
-}
-
 constexpr const char* kDomains =
     "<domains><id_range><min>0</min><max>232</max></id_range></domains>";
 
@@ -110,8 +101,9 @@ Expected<std::string> PermissionsXml(const std::string& name, int64_t not_before
        "xsi:noNamespaceSchemaLocation=\"http://www.omg.org/spec/DDS-SECURITY/20170901/"
        "omg_shared_ca_permissions.xsd\">\n<permissions><grant name=\""
     << name << "\">\n<subject_name>" << dds::SubjectFor(name)
-    << "</subject_name>\n<validity><not_before>" << XmlTime(not_before_s)
-    << "</not_before><not_after>" << XmlTime(not_after_s) << "</not_after></validity>\n";
+    << "</subject_name>\n<validity><not_before>" << dds::PermissionsTime(not_before_s)
+    << "</not_before><not_after>" << dds::PermissionsTime(not_after_s)
+    << "</not_after></validity>\n";
   if (!grant.publish.empty() || !grant.subscribe.empty()) {
     x << "<allow_rule>" << kDomains;
     if (!grant.publish.empty()) x << "<publish>" << TopicList(grant.publish) << "</publish>";

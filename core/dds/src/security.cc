@@ -41,14 +41,19 @@ std::string OpenSslError() {
   return buf;
 }
 
-std::string UtcText(int64_t t) {
+// The format of permissions' <validity> times.
+constexpr const char* kPermissionsTimeFormat = "%Y-%m-%dT%H:%M:%S";
+
+std::string FormatUtc(int64_t t, const char* format) {
   std::time_t tt = static_cast<std::time_t>(t);
   std::tm tm{};
   gmtime_r(&tt, &tm);
   char buf[64];
-  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S UTC", &tm);
+  std::strftime(buf, sizeof buf, format, &tm);
   return buf;
 }
+
+std::string UtcText(int64_t t) { return FormatUtc(t, "%Y-%m-%d %H:%M:%S UTC"); }
 
 std::string AsnTimeText(const ASN1_TIME* t) {
   std::tm tm{};
@@ -144,7 +149,7 @@ bool VerifiedDocument(const std::string& path, X509* ca, int64_t now_s, std::str
 int64_t ParseXmlTime(const char* text) {
   if (text == nullptr) return -1;
   std::tm tm{};
-  const char* end = strptime(text, "%Y-%m-%dT%H:%M:%S", &tm);
+  const char* end = strptime(text, kPermissionsTimeFormat, &tm);
   if (end == nullptr) return -1;
   return static_cast<int64_t>(timegm(&tm));
 }
@@ -263,6 +268,8 @@ void CheckGovernance(const BundlePaths& b, X509* ca, int64_t now_s,
 }  // namespace
 
 std::string SubjectFor(const std::string& name) { return "CN=" + name + ",O=wla3"; }
+
+std::string PermissionsTime(int64_t unix_s) { return FormatUtc(unix_s, kPermissionsTimeFormat); }
 
 std::vector<BundleProblem> CheckIdentity(const std::string& dir, const std::string& identity,
                                          int64_t now_s) {

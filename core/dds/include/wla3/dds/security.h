@@ -46,6 +46,10 @@ struct BundlePaths {
 // The subject make-pki gives identity `name`, in RFC 2253 order, as permissions name it.
 std::string SubjectFor(const std::string& name);
 
+// A time as permissions' <validity> writes it ("2027-01-01T00:00:00", UTC), the form
+// CheckIdentity reads.
+std::string PermissionsTime(int64_t unix_s);
+
 struct BundleProblem {
   std::string file;    // the file at fault
   std::string reason;  // what is wrong with it, e.g. "expired on 2026-01-01 00:00:00 UTC"
