@@ -207,11 +207,9 @@ Status Worker::CheckPaths(const jobs::StageSchema& schema, const jobs::StageOpti
   const std::string job_dir = std::filesystem::path(artifact_dir).parent_path().string();
   for (const auto& o : schema.options) {
     if (!o.path) continue;
-    for (const std::string& item : jobs::PathItems(options.GetString(o.name))) {
-      Status s =
-          jobs::CheckResolvedPath(stages::ResolvePath(artifact_dir, item), job_dir, options_.paths);
-      if (!s.ok())
-        return Status::InvalidArgument("option " + o.name + " '" + item + "': " + s.message());
+    for (const std::string& path : stages::ResolvePaths(artifact_dir, options.GetString(o.name))) {
+      Status s = jobs::CheckResolvedPath(path, job_dir, options_.paths);
+      if (!s.ok()) return Status::InvalidArgument("option " + o.name + ": " + s.message());
     }
   }
   return Status::Ok();

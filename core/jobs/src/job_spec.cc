@@ -211,13 +211,8 @@ class Parser {
       if (opts && opts.IsMap() && opts[o.name]) {
         WLA3_ASSIGN_OR_RETURN(OptionValue v, Option(opts[o.name], Join(op, o.name), o));
         if (o.path) {
-          PathRoots none;
-          const PathRoots& roots = roots_ != nullptr ? *roots_ : none;
-          for (const std::string& item : PathItems(std::get<std::string>(v))) {
-            if (roots_ == nullptr && !item.empty() && item[0] == '/') continue;
-            if (Status s = CheckPathOption(item, roots); !s.ok())
-              return Error(Code::kInvalidArgument, opts[o.name], Join(op, o.name), s.message());
-          }
+          if (Status s = CheckPathOption(std::get<std::string>(v), roots_); !s.ok())
+            return Error(Code::kInvalidArgument, opts[o.name], Join(op, o.name), s.message());
         }
         st.options.Set(o.name, std::move(v));
       } else {

@@ -33,8 +33,7 @@ std::string RootList(const PathRoots& roots) {
   return out;
 }
 
-}  // namespace
-
+// A path option's items: its value split at commas, empty ones skipped.
 std::vector<std::string> PathItems(const std::string& value) {
   std::vector<std::string> out;
   std::stringstream in(value);
@@ -44,7 +43,9 @@ std::vector<std::string> PathItems(const std::string& value) {
   return out;
 }
 
-Status CheckPathOption(const std::string& value, const PathRoots& roots) {
+}  // namespace
+
+Status CheckPathOption(const std::string& value, const PathRoots* roots) {
   for (const std::string& item : PathItems(value)) {
     const fs::path p(item);
     if (p.is_relative()) {
@@ -56,14 +57,15 @@ Status CheckPathOption(const std::string& value, const PathRoots& roots) {
                                        "names the job's own artifacts)");
       continue;
     }
+    if (roots == nullptr) continue;
     const fs::path target = Resolved(p);
     bool ok = false;
-    for (const auto& root : roots.data_roots) ok = ok || Inside(target, Resolved(root));
+    for (const auto& root : roots->data_roots) ok = ok || Inside(target, Resolved(root));
     if (!ok)
       return Status::InvalidArgument(
           "'" + item + "'" + (target != p.lexically_normal() ? " (" + target.string() + ")" : "") +
           " is outside the data roots (rule: an absolute path lies inside a data root; roots: " +
-          RootList(roots) + ")");
+          RootList(*roots) + ")");
   }
   return Status::Ok();
 }

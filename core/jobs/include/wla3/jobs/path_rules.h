@@ -25,17 +25,16 @@ struct PathRoots {
   std::vector<std::string> data_roots;
 };
 
-// OK, or InvalidArgument stating the rule `value` breaks (no location; the caller adds
-// the option's file:line:column). Relative values are resolved against a stage folder
-// of the job ("<job>/<index>-<stage>/") and must stay inside the job's folder.
-Status CheckPathOption(const std::string& value, const PathRoots& roots);
+// OK, or InvalidArgument stating the rule `value` (one path, or several comma-separated)
+// breaks (no location; the caller adds the option's file:line:column). Relative values
+// are resolved against a stage folder of the job ("<job>/<index>-<stage>/") and must stay
+// inside the job's folder. `roots` null: absolute values are not judged (offline
+// validation, which does not know the coordinator's roots).
+Status CheckPathOption(const std::string& value, const PathRoots* roots);
 
 // OK when `resolved` (absolute), with its symlinks followed, lies inside `job_dir` or a
 // data root; InvalidArgument naming the path, where it leads and the roots otherwise.
 Status CheckResolvedPath(const std::string& resolved, const std::string& job_dir,
                          const PathRoots& roots);
-
-// Splits a path option's value at commas, skipping empty items.
-std::vector<std::string> PathItems(const std::string& value);
 
 }  // namespace wla3::jobs
