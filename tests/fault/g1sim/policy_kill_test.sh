@@ -7,7 +7,8 @@
 # Asserts:
 #  - the episode succeeds, with the final state_hash of the uninterrupted run: the robot
 #    executed nothing during the outage (no stale or invented action) and lost nothing;
-#  - it waited at least the outage (it held position instead of running on);
+#  - it waited through the outage, less the chunk it may still have been executing when the
+#    policy died (it held position instead of running on);
 #  - it resumed within a bound of the new policy's start: wait_ms <= outage + 2 chunk
 #    deadlines (the re-request interval).
 set -uo pipefail
@@ -47,7 +48,10 @@ got=$(field state_hash run1.log)
 [[ "$got" == "$want" ]] || fail "final state $got differs from the uninterrupted run's $want"
 waited=$(count wait_ms run1.log)
 [[ -n "$waited" ]] || fail "no wait_ms counter"
-(( waited >= outage - 500 )) || fail "waited $waited ms through an outage of $outage ms"
+# The robot may hold up to one chunk (30 steps at 30 Hz, 1 s) queued at the kill, and
+# executes it before it starts to wait; the outage also counts the harness' 0.1 s poll.
+queued_ms=1000
+(( waited >= outage - queued_ms - 100 )) || fail "waited $waited ms through an outage of $outage ms"
 (( waited <= outage + 2000 + 1000 )) ||
   fail "resumed too late: waited $waited ms for an outage of $outage ms"
 grep -q "planned" serve2.log || fail "the new policy never answered the robot"
