@@ -23,13 +23,16 @@
 # stages and data) is one job, unless SHARED names the OUT of a policy.sh run: then its
 # main job's stages are reused, and (ablation) its main run is the baseline at its seed.
 # Each variant is then one job on those artifacts:
+#   Every variant of these three runs at every job seed of SEEDS; the first seed's jobs
+#   are named for the variant alone, the others' NAME-sSEED.
 #   ablation: gpm_mid's variant baseline, lacwm (+ LAC-WM), lara (+ LARA), full (+ SLA);
-#     the baseline and the full model at every seed of SEEDS, the other two at the first;
 #     gpm_post and eval as policy.sh.
 #   scaling: gpm_mid on the first quarter, half or all of the g1 demos per task (whole and
 #     partial alike; human and UMI kept), gpm_post on all of them with the same schedule;
-#     with SHARED, the main run is the "all" row at its seed.
-#   alignment: one gpm_mid on everything (variant ALIGN_VARIANT: full, whose latent branch
+#     with SHARED, the main run is the "all" row at its seed; with ABLATION=OUT of an
+#     ablation run on the same SHARED, its baseline at a seed is the "all" row at that
+#     seed (the same recipe on the same data), once that job has finished.
+#   alignment: per seed, one gpm_mid on everything (variant ALIGN_VARIANT: full, whose latent branch
 #     is what human demos train), then gpm_post on the g1 demos of the other five tasks
 #     with 100 % of the Eraser g1 demos, 5 % of them, or that 5 % plus HUMAN_ERASER human
 #     Eraser demos (recorded by a job of its own; latent branch only, the robot loss
@@ -69,8 +72,8 @@
 #
 # Knobs (environment): DEMOS (40), PARTIAL (80), OTHER (3), MID_STEPS (6000), POST_STEPS
 # (6000; both as policy.sh, from policy-stages.sh), POST_STEPS_LIST ("3000 9000"), POST_SETTINGS (standard), EVAL_EPISODES (10),
-# FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS ("1 2"; the other modes use
-# the first), VARIANT (scaling: baseline, the recipe), ALIGN_VARIANT (full), HUMAN_ERASER
+# FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS ("1 2 3"; the other modes use
+# the first), ABLATION (scaling: ""), VARIANT (scaling: baseline, the recipe), ALIGN_VARIANT (full), HUMAN_ERASER
 # (40), SETTINGS_WHOLE (4), SETTINGS_PARTIAL (24), DAGGER_ROUNDS (2), DAGGER_SEEDS (20),
 # DAGGER_STEPS (30,70,110,150,200,260), DAGGER_POST_STEPS (6000), TAKEOVER_SHARE (""),
 # NOISE_SCALES
@@ -98,7 +101,7 @@ default_fit=5
 [[ $mode == alignment ]] && default_fit=0
 fit_episodes=${FIT_EPISODES:-$default_fit}
 select_episodes=${SELECT_EPISODES:-3}
-read -r -a seeds <<<"${SEEDS:-1 2}"
+read -r -a seeds <<<"${SEEDS:-1 2 3}"
 human_eraser=${HUMAN_ERASER:-40}
 keypoints=${KEYPOINTS:-16}
 locate=false
@@ -217,6 +220,9 @@ robot_all() { [[ $(family_of "$1") == g1 ]]; }
 robot_5pct() { robot_all "$1" && eraser_g1_5pct "$1"; }
 robot_5pct_human() { robot_5pct "$1" || [[ $(family_of "$1") == human && $(task_of "$1") == eraser ]]; }
 
+# seeded NAME SEED: a job's name, NAME at the first seed of SEEDS, NAME-sSEED at the others.
+seeded() { if [[ $2 == "${seeds[0]}" ]]; then echo "$1"; else echo "$1-s$2"; fi; }
+
 # run_variant NAME SEED VARIANT MID_DATA: one job of the three policy stages.
 run_variant() {
   local name=$1 seed=$2
@@ -255,9 +261,7 @@ rows=()
 case "$mode" in
   ablation)
     for seed in "${seeds[@]}"; do
-      names=(baseline full)
-      [[ $seed == "${seeds[0]}" ]] && names=(baseline lacwm lara full)
-      for v in "${names[@]}"; do
+      for v in baseline lacwm lara full; do
         if [[ $v == baseline && -n $shared_out && $seed == "$shared_seed" ]]; then
           a=$base  # the policy.sh main run: this recipe at this seed
           rows+=("$v|$seed|$v|$a/4-gpm_mid,$a/5-gpm_post,$a/6-eval|$all_data")
@@ -268,19 +272,32 @@ case "$mode" in
       done
     done ;;
   scaling)
-    for part in quarter half everything; do
-      post_data=$all_data
-      d=$(subset "$part" "$part")
-      if [[ $part == everything && ${VARIANT:-baseline} == baseline && -n $shared_out \
-            && ${seeds[0]} == "$shared_seed" ]]; then
-        a=$base  # the policy.sh main run is this row: all the data, the recipe, this seed
-        rows+=("$part|${seeds[0]}|baseline|$a/4-gpm_mid,$a/5-gpm_post,$a/6-eval|$d")
-        continue
-      fi
-      a=$(run_variant "$part" "${seeds[0]}" "${VARIANT:-baseline}" "$d")
-      rows+=("$part|${seeds[0]}|${VARIANT:-baseline}|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$d")
+    ablation_out=${ABLATION:+$(realpath "$ABLATION")}
+    for seed in "${seeds[@]}"; do
+      for part in quarter half everything; do
+        post_data=$all_data
+        d=$(subset "$part" "$part")
+        if [[ $part == everything && ${VARIANT:-baseline} == baseline && -n $shared_out ]]; then
+          if [[ $seed == "$shared_seed" ]]; then
+            a=$base  # the policy.sh main run is this row: all the data, the recipe, this seed
+            rows+=("$part|$seed|baseline|$a/4-gpm_mid,$a/5-gpm_post,$a/6-eval|$d")
+            continue
+          fi
+          # The ablation's baseline at this seed is this row, once it has finished.
+          j=${ablation_out:+$ablation_out/specs/baseline-s$seed.job}
+          if [[ -n $j && -f $j && -f $ablation_out/cluster/artifacts/$(cat "$j")/2-eval/report.json ]]; then
+            a=$ablation_out/cluster/artifacts/$(cat "$j")
+            rows+=("$part|$seed|baseline|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$d")
+            continue
+          fi
+        fi
+        a=$(run_variant "$(seeded "$part" "$seed")" "$seed" "${VARIANT:-baseline}" "$d")
+        rows+=("$part|$seed|${VARIANT:-baseline}|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$d")
+      done
     done ;;
   alignment)
+    # The human Eraser demos are recorded once (scene seeds from OTHER, whatever the job
+    # seed) and annotated by the SHARED run's WLAM.
     seed=${seeds[0]}
     { spec_head alignment-human-eraser "$seed"
       cat <<SPEC
@@ -299,18 +316,21 @@ SPEC
     mkdir -p "$out/data/annotations"
     for f in "$annotations"/*.wlam "$h/1-annotate"/*.wlam; do [[ -e $f ]] && ln -sf "$f" "$out/data/annotations/"; done
     annotations=$out/data/annotations
-    variant=${ALIGN_VARIANT:-full} mid_families=g1=1,human=1
-    { spec_head alignment-mid "$seed"; mid_stage "$all_data"; } >"$out/specs/mid.yaml"
-    m=$(run_job mid)
-    mid_ckpt=$m/0-gpm_mid/gpm_mid.ckpt
     extra=$h/0-record
-    for v in robot_all robot_5pct robot_5pct_human; do
-      d=$(subset "$v" "$v")
-      post_families=g1=1
-      [[ $v == robot_5pct_human ]] && post_families=g1=3,human=1
-      eval_tasks=eraser
-      a=$(run_post "$v" "$seed" "$mid_ckpt" "$d" all)
-      rows+=("$v|$seed|$variant|$m/0-gpm_mid,$a/0-gpm_post,$a/1-eval|$d")
+    for seed in "${seeds[@]}"; do
+      variant=${ALIGN_VARIANT:-full} mid_families=g1=1,human=1
+      mid=$(seeded mid "$seed")
+      { spec_head "alignment-$mid" "$seed"; mid_stage "$all_data"; } >"$out/specs/$mid.yaml"
+      m=$(run_job "$mid")
+      mid_ckpt=$m/0-gpm_mid/gpm_mid.ckpt
+      for v in robot_all robot_5pct robot_5pct_human; do
+        d=$(subset "$v" "$v")
+        post_families=g1=1
+        [[ $v == robot_5pct_human ]] && post_families=g1=3,human=1
+        eval_tasks=eraser
+        a=$(run_post "$(seeded "$v" "$seed")" "$seed" "$mid_ckpt" "$d" all)
+        rows+=("$v|$seed|$variant|$m/0-gpm_mid,$a/0-gpm_post,$a/1-eval|$d")
+      done
     done ;;
   post-steps)
     seed=$shared_seed
@@ -436,7 +456,19 @@ for row in rows:
 head = ["| run | seed | gpm_mid variant | g1 episodes trained on | open-loop joint RMSE rad | standard % | spatial % "
         "| illumination % | background % | macro (spatial, illumination, background) % | fit % | episodes |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-open(f"{out}/{mode}.md", "w").write("\n".join(head + table) + "\n")
+# Each run over its seeds: the mean, and the seeds' own figures beside it.
+mean = lambda xs: None if any(x is None for x in xs) else sum(xs) / len(xs)
+over = ["", "| run | seeds | standard %, mean (per seed) | macro (s, i, b) %, mean (per seed) "
+        "| fit %, mean |", "| --- | --- | --- | --- | --- |"]
+for name in dict.fromkeys(r["run"] for r in records):
+    rs = [r for r in records if r["run"] == name]
+    std = [r["per_setting"].get("standard") for r in rs]
+    mac = [r["macro_spatial_illumination_background"] for r in rs]
+    each = lambda xs: ", ".join(pct(x) for x in xs)
+    over.append(f"| {name} | {', '.join(str(r['seed']) for r in rs)} | **{pct(mean(std))}** ({each(std)}) "
+                f"| **{pct(mean(mac))}** ({each(mac)}) | {pct(mean([r['fit'] for r in rs]))} |")
+lines = head + table + (over if len(records) > len({r["run"] for r in records}) else [])
+open(f"{out}/{mode}.md", "w").write("\n".join(lines) + "\n")
 json.dump(records, open(f"{out}/{mode}.json", "w"), indent=1)
-print("\n".join(head + table))
+print("\n".join(lines))
 PY
