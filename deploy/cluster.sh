@@ -77,13 +77,16 @@ ENV
     [[ -z $pki ]] || printf 'export WLA3_SECURITY_DIR=%s\nexport WLA3_IDENTITY=cli-1\n' "$pki" >> "$dir/env"
     export WLA3_DOMAIN=$domain WLA3_DDS_PROFILE=$profile
     [[ -z $pki ]] || export WLA3_SECURITY_DIR=$pki
-    # The domain is claimed in the host-wide registry that the test suite's allocator
-    # also uses (tests/support UniqueDomain): an flock on /tmp/wla3-test-domains/D.lock,
-    # held by the cluster's processes (they inherit the descriptor) while any runs.
-    # So no test's participants join this cluster's domain, and no second cluster starts
-    # on it: a status request would otherwise be answered by the other coordinator.
-    locks=/tmp/wla3-test-domains
-    mkdir -p "$locks" && chmod 0777 "$locks" 2>/dev/null || true
+    # The domain is claimed in the registry of private domains that the tests and the
+    # eval stage also use (deploy/private_domain.sh): an flock on D.lock in the user's
+    # private claims folder, held by the cluster's processes (they inherit the
+    # descriptor) while any runs. So no test's participants join this cluster's domain,
+    # and no second cluster starts on it: a status request would otherwise be answered
+    # by the other coordinator.
+    # shellcheck source=deploy/private_domain.sh
+    source "$repo/deploy/private_domain.sh"
+    locks=$(domain_lock_dir) || { echo "cluster.sh: cannot claim DDS domain $domain" >&2; exit 1; }
+    [[ ! -L $locks/$domain.lock ]] || { echo "cluster.sh: $locks/$domain.lock is a link; remove it" >&2; exit 1; }
     exec {lock_fd}>>"$locks/$domain.lock"
     if ! flock -n "$lock_fd"; then
       echo "cluster.sh: DDS domain $domain is in use by a running wla3 test or cluster" \

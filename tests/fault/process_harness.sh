@@ -3,7 +3,7 @@
 # domain ($domain), the started processes ($pids, killed -9 on exit) and the helpers
 # fail, wait_for, count and field. Needs WLA3_REPO_DIR.
 dir="$(mktemp -d)"
-source "${WLA3_REPO_DIR:?}/clients/g1sim/scripts/private_domain.sh"
+source "${WLA3_REPO_DIR:?}/deploy/private_domain.sh"
 take_private_domain || exit 1
 pids=()
 cleanup() {

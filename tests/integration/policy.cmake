@@ -33,6 +33,15 @@ if(TARGET wla3_models)
       ENVIRONMENT "WLA3_BIN_DIR=${CMAKE_BINARY_DIR}/bin;WLA3_REPO_DIR=${WLA3_REPO_DIR}")
   endif()
 endif()
+# The robot executes chunks only from the policy service it trusts, by service id and,
+# under the secure profile, by authenticated identity (make-pki needs the CLI).
+if(TARGET wla3-policy AND TARGET wla3-g1sim AND TARGET wla3)
+  add_test(NAME g1sim_trusted_service
+    COMMAND ${CMAKE_CURRENT_LIST_DIR}/g1sim/trust_test.sh)
+  set_tests_properties(g1sim_trusted_service PROPERTIES
+    LABELS integration TIMEOUT 240
+    ENVIRONMENT "WLA3_BIN_DIR=${CMAKE_BINARY_DIR}/bin;WLA3_REPO_DIR=${WLA3_REPO_DIR}")
+endif()
 # The eval stage in-process: aggregation, report files, and one rank's real run of
 # wla3-policy (zero-compute) and wla3-g1sim over a private domain.
 if(TARGET wla3_stages AND TARGET wla3-policy AND TARGET wla3-g1sim)

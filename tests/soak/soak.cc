@@ -32,6 +32,7 @@
 #include <thread>
 
 #include "wla3/common/clock.h"
+#include "wla3/common/domain_lock.h"
 #include "wla3/common/file.h"
 #include "wla3/testing/history_checker.h"
 #include "wla3/testing/process_cluster.h"
@@ -63,11 +64,13 @@ std::set<std::string> ListDir(const std::string& dir) {
 // This process's open descriptors, without the test-domain locks (UniqueDomain holds each
 // domain it hands out until the process exits, by design).
 int OpenDescriptors() {
+  const auto dir = DomainLockDir();
+  const std::string claims = dir.ok() ? *dir + "/" : "";
   int n = 0;
   for (const std::string& fd : ListDir("/proc/self/fd")) {
     char target[4096];
     const ssize_t len = readlink(("/proc/self/fd/" + fd).c_str(), target, sizeof(target) - 1);
-    if (len > 0 && std::string(target, size_t(len)).rfind("/tmp/wla3-test-domains/", 0) == 0)
+    if (len > 0 && !claims.empty() && std::string(target, size_t(len)).rfind(claims, 0) == 0)
       continue;
     ++n;
   }

@@ -23,7 +23,7 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 dir="$(mktemp -d)"
-source "$repo/clients/g1sim/scripts/private_domain.sh"
+source "$repo/deploy/private_domain.sh"
 take_private_domain || exit 3
 serve=""
 cleanup() {

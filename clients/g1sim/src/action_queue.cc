@@ -1,5 +1,6 @@
 #include "wla3/g1sim/action_queue.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <utility>
@@ -20,6 +21,10 @@ std::string_view ChunkRejectName(ChunkReject r) {
       return "late";
     case ChunkReject::kOldObservation:
       return "old_observation";
+    case ChunkReject::kJump:
+      return "jump";
+    case ChunkReject::kUntrusted:
+      return "untrusted";
   }
   return "unknown";
 }
@@ -32,6 +37,10 @@ Status ChunkLimits::Validate() const {
   for (int i = 0; i < dim; ++i)
     if (!(low[i] <= high[i])) return Status::InvalidArgument("ChunkLimits: low > high");
   if (!(tolerance >= 0)) return Status::InvalidArgument("ChunkLimits: tolerance must be >= 0");
+  if (joint_dims < 0 || joint_dims > dim)
+    return Status::InvalidArgument("ChunkLimits: joint_dims must be within 0..dim");
+  if (!(max_step_jump > 0) || !(max_jump > 0))
+    return Status::InvalidArgument("ChunkLimits: max_step_jump and max_jump must be > 0");
   return Status::Ok();
 }
 
@@ -80,6 +89,16 @@ ChunkCheck CheckChunk(const ChunkView& v, const ChunkLimits& limits) {
         return reject(ChunkReject::kOutOfLimits, why.str());
       }
     }
+  for (int i = 1; i < v.horizon; ++i)
+    for (int j = 0; j < limits.joint_dims; ++j) {
+      const double d = std::fabs(static_cast<double>(act[i][j]) - act[i - 1][j]);
+      if (d > limits.max_step_jump) {
+        std::ostringstream why;
+        why << "joint " << j << " moves " << d << " rad between steps " << i - 1 << " and " << i
+            << " (this robot allows " << limits.max_step_jump << ")";
+        return reject(ChunkReject::kJump, why.str());
+      }
+    }
   Chunk c;
   c.seq = v.seq;
   c.obs_seq = v.obs_seq;
@@ -91,6 +110,23 @@ ChunkCheck CheckChunk(const ChunkView& v, const ChunkLimits& limits) {
     for (int j = 0; j < limits.dim; ++j) c.actions[static_cast<size_t>(i) * c.dim + j] = act[i][j];
   out.chunk = std::move(c);
   return out;
+}
+
+std::optional<std::string> CheckJumpFrom(const Chunk& chunk, int64_t step, const double* state,
+                                         const ChunkLimits& limits) {
+  const int64_t row = std::max<int64_t>(0, step - chunk.first_step);
+  if (row >= chunk.horizon) return std::nullopt;
+  const double* next = chunk.Row(static_cast<int>(row));
+  for (int j = 0; j < limits.joint_dims && j < chunk.dim; ++j) {
+    const double d = std::fabs(next[j] - state[j]);
+    if (d > limits.max_jump) {
+      std::ostringstream why;
+      why << "joint " << j << " would move " << d << " rad from its state " << state[j]
+          << " at step " << step << " (this robot allows " << limits.max_jump << ")";
+      return why.str();
+    }
+  }
+  return std::nullopt;
 }
 
 void LatestBlend::Blend(int dim, int, const double* incoming, double* queued) const {

@@ -1,6 +1,9 @@
 #include "wla3/g1sim/expert_server.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <chrono>
 #include <condition_variable>
 #include <iostream>
 #include <map>
@@ -17,6 +20,8 @@
 #include "wla3/g1sim/episode_rules.h"
 #include "wla3/g1sim/expert.h"
 #include "wla3/g1sim/sim.h"
+#include "wla3/idl/robot_topics.h"
+#include "wla3_idl/policyPubSubTypes.h"
 #include "wla3_idl/robotPubSubTypes.h"
 
 namespace wla3::g1sim {
@@ -32,6 +37,12 @@ Status ExpertServeOptions::Validate() const {
 }
 
 namespace {
+
+std::string DefaultServiceId() {
+  char host[256] = {0};
+  ::gethostname(host, sizeof(host) - 1);
+  return "expert-serve-" + std::string(host) + "-" + std::to_string(::getpid());
+}
 
 // What the expert reads of an observation (the images are not needed).
 struct PendingObs {
@@ -65,7 +76,22 @@ class ExpertServer {
                                               participant_, kEpisodeResultTopic, LiveResultQos(),
                                               [this](const msg::EpisodeResult& r,
                                                      const dds::SampleMeta&) { OnResult(r); }));
-    return Status::Ok();
+    WLA3_ASSIGN_OR_RETURN(status_writer_,
+                          dds::Writer<wla3_msgs::msg::PolicyStatusPubSubType>::Create(
+                              participant_, idl::kPolicyStatusTopic, PolicyStatusQos()));
+    wla3_msgs::msg::PolicyStatus s;
+    s.version(1);
+    s.service_id(o_.service_id.empty() ? DefaultServiceId() : o_.service_id);
+    s.policy_kind("scripted-expert");
+    s.embodiment(std::string(EmbodimentProfile(Family::kG1)));
+    s.state_dim(kNativeDim);
+    s.action_dim(kNativeDim);
+    s.horizon(static_cast<uint16_t>(o_.horizon));
+    s.fps(30);
+    s.stamp_ns(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                   std::chrono::system_clock::now().time_since_epoch())
+                   .count());
+    return status_writer_->Write(s).WithContext("policy status");
   }
 
   Expected<ExpertServeCounters> Run(const std::atomic<bool>& stop) {
@@ -224,6 +250,7 @@ class ExpertServer {
   dds::Participant& participant_;
   ExpertServeOptions o_;
   std::unique_ptr<dds::Writer<msg::ActionChunkPubSubType>> chunk_writer_;
+  std::unique_ptr<dds::Writer<wla3_msgs::msg::PolicyStatusPubSubType>> status_writer_;
   std::unique_ptr<dds::Reader<msg::ObservationPubSubType>> obs_reader_;
   std::unique_ptr<dds::Reader<msg::EpisodeResultPubSubType>> result_reader_;
   std::mutex mu_;

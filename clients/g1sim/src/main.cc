@@ -230,6 +230,9 @@ int Run(const dds::ParticipantFlags& d, RunArgs& a) {
   auto report = RunRobot(**participant, a.robot, &g_stop);
   if (!report.ok()) {
     Fail(report.status());
+    // Options only the robot's participant can judge (a trust that needs the secure
+    // profile) are usage errors like the rest.
+    if (report.status().code() == Code::kInvalidArgument) return 2;
     return report.status().code() == Code::kCancelled ? 130 : 3;
   }
   std::cout << "\n"
@@ -359,6 +362,18 @@ int main(int argc, char** argv) {
   run->add_option("--policy-timeout-ms", ro.policy_timeout_ms,
                   "fail when no policy answers for this long")
       ->capture_default_str();
+  run->add_option("--trust-service", ro.trust_service,
+                  "execute chunks only from the participant whose policy status carries this "
+                  "service id (wla3-policy --service-id)");
+  run->add_option("--trust-identity", ro.trust_identity,
+                  "secure profile: execute chunks only from a participant authenticated as "
+                  "this identity (e.g. policy-1)");
+  run->add_option("--max-jump", ro.max_jump,
+                  "rad: refuse a chunk whose next row moves a joint further from its state")
+      ->capture_default_str();
+  run->add_option("--max-step-jump", ro.max_step_jump,
+                  "rad: refuse a chunk that moves a joint further between two rows")
+      ->capture_default_str();
   run->add_option("--result-readers", ro.result_readers,
                   "wait for this many subscribers of episode results before starting")
       ->capture_default_str();
@@ -395,6 +410,9 @@ int main(int argc, char** argv) {
   serve->add_option("--noise", so.noise, "expert noise")->capture_default_str();
   serve->add_option("--horizon", so.horizon, "steps per chunk (1..30)")->capture_default_str();
   serve->add_option("--max-robots", so.max_robots, "sessions kept at once")->capture_default_str();
+  serve->add_option("--service-id", so.service_id,
+                    "the id announced on the policy status topic (default "
+                    "expert-serve-<host>-<pid>)");
   serve->add_option("--max-answers", so.max_answers, "stop after this many answers (0: never)")
       ->capture_default_str();
 

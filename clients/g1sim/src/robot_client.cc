@@ -12,6 +12,7 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -20,10 +21,13 @@
 #include "wla3/common/hash.h"
 #include "wla3/common/log.h"
 #include "wla3/dds/endpoint.h"
+#include "wla3/dds/security.h"
 #include "wla3/g1sim/episode_rules.h"
 #include "wla3/g1sim/expert.h"
 #include "wla3/g1sim/recorder.h"
 #include "wla3/g1sim/sim.h"
+#include "wla3/idl/robot_topics.h"
+#include "wla3_idl/policyPubSubTypes.h"
 #include "wla3_idl/robotPubSubTypes.h"
 
 namespace wla3::g1sim {
@@ -33,6 +37,7 @@ namespace {
 // The chunk fields the robot needs, copied off the listener thread.
 struct InboxChunk {
   std::string robot_id;
+  std::string writer_guid;  // SampleMeta::writer_guid: who wrote it
   uint64_t episode_id = 0;
   uint32_t version = 0;
   uint64_t seq = 0, obs_seq = 0;
@@ -116,7 +121,20 @@ class Robot {
         chunk_reader_,
         dds::Reader<msg::ActionChunkPubSubType>::Create(
             participant_, kActionChunkTopic, ChunkQos(kChunkHistory),
-            [this](const msg::ActionChunk& c, const dds::SampleMeta&) { OnChunk(c); }));
+            [this](const msg::ActionChunk& c, const dds::SampleMeta& m) { OnChunk(c, m); }));
+    if (!o_.trust_identity.empty() && participant_.options().profile != "secure")
+      return Status::InvalidArgument("trusting policy identity '" + o_.trust_identity +
+                                     "' needs --profile secure (this "
+                                     "participant runs '" +
+                                     participant_.options().profile +
+                                     "', where no participant is authenticated)");
+    if (!o_.trust_service.empty()) {
+      WLA3_ASSIGN_OR_RETURN(
+          status_reader_,
+          dds::Reader<msg::PolicyStatusPubSubType>::Create(
+              participant_, idl::kPolicyStatusTopic, PolicyStatusQos(),
+              [this](const msg::PolicyStatus& s, const dds::SampleMeta& m) { OnStatus(s, m); }));
+    }
     if (!obs_writer_->WaitForReaders(1, Deadline::InMillis(o_.policy_timeout_ms)))
       return Status::Unavailable(
           "no policy subscribed to " + std::string(kObservationTopic) + " on domain " +
@@ -173,10 +191,47 @@ class Robot {
   }
 
  private:
-  void OnChunk(const msg::ActionChunk& c) {
+  // The participant part of a writer's GUID (its first 12 of 16 bytes).
+  static std::string ParticipantOf(const std::string& writer_guid) {
+    return writer_guid.substr(0, 24);
+  }
+
+  void OnStatus(const msg::PolicyStatus& s, const dds::SampleMeta& m) {
+    if (s.service_id() != o_.trust_service) return;
+    std::lock_guard<std::mutex> lock(trust_mu_);
+    const std::string p = ParticipantOf(m.writer_guid);
+    if (p == trusted_participant_) return;
+    WLA3_LOG(kInfo, "g1sim") << "trusting policy service '" << o_.trust_service
+                             << "' of participant " << p
+                             << (trusted_participant_.empty()
+                                     ? ""
+                                     : " (it was " + trusted_participant_ + ")");
+    trusted_participant_ = p;
+  }
+
+  // Whether the writer of a chunk is the policy service this robot trusts (RobotOptions).
+  bool Trusted(const std::string& writer_guid) {
+    const std::string p = ParticipantOf(writer_guid);
+    if (!o_.trust_service.empty()) {
+      std::lock_guard<std::mutex> lock(trust_mu_);
+      if (p != trusted_participant_) return false;
+    }
+    if (!o_.trust_identity.empty()) {
+      auto known = identity_checked_.find(p);
+      if (known == identity_checked_.end()) {
+        if (identity_checked_.size() >= 256) identity_checked_.clear();  // bounded
+        known = identity_checked_.emplace(p, dds::GuidBelongsTo(p, o_.trust_identity)).first;
+      }
+      if (!known->second) return false;
+    }
+    return true;
+  }
+
+  void OnChunk(const msg::ActionChunk& c, const dds::SampleMeta& m) {
     // Runs on the listener thread: copy and hand off, nothing else.
     InboxChunk in;
     in.robot_id = c.robot_id();
+    in.writer_guid = m.writer_guid;
     in.episode_id = c.episode_id();
     in.version = c.version();
     in.seq = c.seq();
@@ -256,11 +311,25 @@ class Robot {
 
   // Checks and queues what arrived; returns how many chunks were pushed. `rejected`
   // counts this episode's chunks that failed the checks or the gate.
-  int Absorb(std::vector<InboxChunk>& chunks, uint64_t episode_id, int64_t step, ActionQueue* queue,
-             ChunkGate* gate, const ChunkLimits& limits, int* rejected) {
+  int Absorb(std::vector<InboxChunk>& chunks, uint64_t episode_id, int64_t step, const Sim& sim,
+             ActionQueue* queue, ChunkGate* gate, const ChunkLimits& limits, int* rejected) {
     int pushed = 0;
     *rejected = 0;
     for (InboxChunk& c : chunks) {
+      // Not an answer at all: it does not count as a refused one (no request is repeated).
+      if (!Trusted(c.writer_guid)) {
+        ++counters_.rejected[static_cast<int>(ChunkReject::kUntrusted)];
+        const std::string p = ParticipantOf(c.writer_guid);
+        if (untrusted_logged_.size() < 64 && untrusted_logged_.insert(p).second)
+          WLA3_LOG(kWarning, "g1sim")
+              << "dropped a chunk for robot '" << c.robot_id << "' from participant " << p
+              << ": not the trusted policy service ("
+              << (o_.trust_service.empty() ? "" : "service '" + o_.trust_service + "'")
+              << (o_.trust_service.empty() || o_.trust_identity.empty() ? "" : ", ")
+              << (o_.trust_identity.empty() ? "" : "identity '" + o_.trust_identity + "'")
+              << "); later ones from it are counted, not logged";
+        continue;
+      }
       if (c.robot_id != o_.robot_id) {
         ++counters_.other_robot;
         continue;
@@ -305,6 +374,13 @@ class Robot {
                                  << ", age " << age_ms << " ms)";
         continue;
       }
+      const NativeVector state = sim.State();
+      if (auto jump = CheckJumpFrom(*check.chunk, step, state.data(), limits)) {
+        ++counters_.rejected[static_cast<int>(ChunkReject::kJump)];
+        ++*rejected;
+        WLA3_LOG(kInfo, "g1sim") << "rejected chunk " << c.seq << " (jump): " << *jump;
+        continue;
+      }
       gate->Accepted(c.obs_seq);
       queue->Push(*check.chunk, step);
       ++counters_.chunks_accepted;
@@ -343,6 +419,9 @@ class Robot {
     limits.dim = kNativeDim;
     limits.low.assign(sim->Low().begin(), sim->Low().end());
     limits.high.assign(sim->High().begin(), sim->High().end());
+    limits.joint_dims = 2 * kArmJoints;
+    limits.max_step_jump = o_.max_step_jump;
+    limits.max_jump = o_.max_jump;
     const std::string scene = SceneId(e->task, e->setting, e->seed);
     const std::string instruction = Instruction(e->task, e->seed);
     sent_.clear();
@@ -373,7 +452,7 @@ class Robot {
                        queue.Remaining(t) == 0;
       if (due) inbox_.Drain(&arrived, now);
       int rejected = 0;
-      if (Absorb(arrived, e->episode_id, t, &queue, &gate, limits, &rejected) > 0) {
+      if (Absorb(arrived, e->episode_id, t, *sim, &queue, &gate, limits, &rejected) > 0) {
         last_progress = now;
         outstanding = false;
         answer_rejected = false;
@@ -498,6 +577,11 @@ class Robot {
   std::unique_ptr<dds::Writer<msg::ObservationPubSubType>> obs_writer_;
   std::unique_ptr<dds::Writer<msg::EpisodeResultPubSubType>> result_writer_;
   std::unique_ptr<dds::Reader<msg::ActionChunkPubSubType>> chunk_reader_;
+  std::unique_ptr<dds::Reader<msg::PolicyStatusPubSubType>> status_reader_;
+  std::mutex trust_mu_;
+  std::string trusted_participant_;               // of trust_service's status; guarded by trust_mu_
+  std::map<std::string, bool> identity_checked_;  // participant -> is trust_identity
+  std::set<std::string> untrusted_logged_;        // participants already logged
   RobotCounters counters_;
   uint64_t obs_seq_ = 0;
   std::map<uint64_t, std::pair<int64_t, int64_t>> sent_;  // obs seq -> (step, sent, monotonic ns)

@@ -26,6 +26,8 @@ Status RobotOptions::Validate() const {
   if (success_hold < 1) return Status::InvalidArgument("RobotOptions: success_hold must be >= 1");
   if (policy_timeout_ms < 1)
     return Status::InvalidArgument("RobotOptions: policy_timeout_ms must be >= 1");
+  if (!(max_step_jump > 0) || !(max_jump > 0))
+    return Status::InvalidArgument("RobotOptions: max_step_jump and max_jump must be > 0");
   if (result_readers < 0)
     return Status::InvalidArgument("RobotOptions: result_readers must be >= 0");
   if (!(rate_hz >= 0)) return Status::InvalidArgument("RobotOptions: rate_hz must be >= 0");

@@ -41,6 +41,11 @@ inline dds::TopicQos ChunkQos(int depth) {
 inline dds::TopicQos ResultQos() {
   return {.reliable = true, .transient_local = true, .history_depth = 64};
 }
+// A policy service's status (docs/topics.md): the latest one per writer, kept for
+// late joiners, as wla3-policy writes it.
+inline dds::TopicQos PolicyStatusQos() {
+  return {.reliable = true, .transient_local = true, .history_depth = 1};
+}
 // The expert only reacts to results of live episodes; it does not want a robot's history.
 inline dds::TopicQos LiveResultQos() {
   return {.reliable = true, .transient_local = false, .history_depth = 16};

@@ -1,8 +1,5 @@
 #include "eval_runner.h"
 
-#include <fcntl.h>
-#include <sys/file.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -14,45 +11,13 @@
 #include <thread>
 
 #include "child_process.h"
+#include "wla3/common/domain_lock.h"
 #include "wla3/common/hash.h"
 
 namespace wla3::stages {
 namespace {
 
 using json = nlohmann::json;
-
-// A DDS domain no other process on this host holds (the lock files of the test support
-// library, so that eval ranks, jobs and tests never share one). Held until destruction.
-class DomainLock {
- public:
-  ~DomainLock() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  Status Take(uint64_t salt) {
-    const std::string dir = "/tmp/wla3-test-domains";
-    ::mkdir(dir.c_str(), 0777);
-    ::chmod(dir.c_str(), 0777);
-    const int start = static_cast<int>(salt % 130);
-    for (int i = 0; i < 130; ++i) {
-      const int d = 100 + (start + i) % 130;
-      const std::string path = dir + "/" + std::to_string(d) + ".lock";
-      const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-      if (fd < 0) continue;
-      if (::flock(fd, LOCK_EX | LOCK_NB) == 0) {
-        fd_ = fd;
-        domain_ = d;
-        return Status::Ok();
-      }
-      ::close(fd);
-    }
-    return Status::Unavailable("eval: no free DDS domain in 100..229 on this host");
-  }
-  int domain() const { return domain_; }
-
- private:
-  int fd_ = -1;
-  int domain_ = -1;
-};
 
 }  // namespace
 
@@ -65,9 +30,10 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
   const double episode_timeout_s = so.GetFloat("episode_timeout_s");
   const std::string bin = BinDir();
   WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
-  DomainLock domain;
-  WLA3_RETURN_IF_ERROR(domain.Take(Hash64(ctx.attempt.attempt_id + "/" + tag) ^ ::getpid()));
-  const std::string d = std::to_string(domain.domain());
+  // A domain no other eval rank, job or test of this user holds, until the cells end.
+  auto domain = DomainLock::TakeFree(Hash64(ctx.attempt.attempt_id + "/" + tag) ^ ::getpid());
+  if (!domain.ok()) return domain.status().WithContext("eval");
+  const std::string d = std::to_string(domain->domain());
   std::unique_ptr<Child> server;
   std::string ready;
   if (policy.kind == "expert") {

@@ -26,7 +26,7 @@ done
 for b in wla3-policy wla3_bench_policy; do
   [[ -x "$bin/$b" ]] || { echo "policy bench: $bin/$b is not built" >&2; exit 2; }
 done
-source "${WLA3_REPO_DIR:?}/clients/g1sim/scripts/private_domain.sh"
+source "${WLA3_REPO_DIR:?}/deploy/private_domain.sh"
 take_private_domain || exit 1
 dir="$(mktemp -d)"
 pid=""

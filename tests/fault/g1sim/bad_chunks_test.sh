@@ -2,7 +2,9 @@
 # Fault test of the robot client (`wla3-g1sim run`), as separate processes on a private
 # DDS domain:
 #  1. expert-serve and a broken policy (g1sim_bad_policy --mode flood) answer together:
-#     the episodes still succeed, and every kind of bad chunk is rejected and counted;
+#     the episodes still succeed, and every kind of bad chunk is rejected and counted,
+#     among them chunks within the joint limits that would swing a joint (the robot's
+#     own jump bounds);
 #     the chunks whose CDR bytes are malformed (a boolean of 2) are dropped by DDS, and
 #     the robot process lives on;
 #  2. only a policy whose answers are all later than the chunk deadline: the run ends
@@ -24,7 +26,7 @@ timeout 120 "$bin" --domain $domain run --task eraser,book --episodes 1 --seed 4
 rc=$?
 [[ $rc -eq 0 ]] || fail "run under a chunk flood exited $rc"
 [[ $(grep -c "success 1" run.log) -eq 2 ]] || fail "episodes did not succeed under the flood"
-for k in malformed non_finite out_of_limits old_observation; do
+for k in malformed non_finite out_of_limits old_observation jump; do
   n=$(count "rejected_$k" run.log)
   [[ -n "$n" && "$n" -gt 0 ]] || fail "no $k chunk was counted"
 done

@@ -1,6 +1,6 @@
 // g1sim_bad_policy: a policy that answers every observation on rt/wla3/observations with
-// broken action chunks, to check that `wla3-g1sim run` rejects and counts them and
-// never crashes.
+// broken (or, within every limit, dangerous) action chunks, to check that `wla3-g1sim run` rejects
+// and counts them and never crashes.
 //
 //   g1sim_bad_policy --domain D --mode flood   every kind of malformed chunk per observation,
 //                                              and one whose bytes no serializer would
@@ -230,6 +230,15 @@ int main(int argc, char** argv) {
     send(c);
     c = Hold(o, ++seq);
     c.actions()[0][15] = 0.5f;  // gripper 0.5 m wide
+    send(c);
+    // Within every limit, but a swing of the arm the robot refuses itself: a shoulder
+    // that moves 0.8 rad between two rows, and one 1.5 rad from where it is.
+    const float toward_zero = o.state.empty() || o.state[0] >= 0 ? -1.f : 1.f;
+    c = Hold(o, ++seq);
+    for (int i = 10; i < 30; ++i) c.actions()[i][0] += 0.8f * toward_zero;
+    send(c);
+    c = Hold(o, ++seq);
+    for (int i = 0; i < 30; ++i) c.actions()[i][0] += 1.5f * toward_zero;
     send(c);
     c = Hold(o, ++seq);
     c.horizon(0);

@@ -11,7 +11,7 @@
 set -uo pipefail
 bin="${WLA3_BIN_DIR:?}"
 dir="$(mktemp -d)"
-source "${WLA3_REPO_DIR:?}/clients/g1sim/scripts/private_domain.sh"
+source "${WLA3_REPO_DIR:?}/deploy/private_domain.sh"
 take_private_domain || exit 1
 source "$(dirname "$0")/background_processes.sh"
 cd "$dir"

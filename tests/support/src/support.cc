@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "wla3/common/check.h"
+#include "wla3/common/domain_lock.h"
 
 extern char** environ;
 
@@ -55,25 +56,14 @@ bool WaitFor(const std::function<bool()>& pred, int64_t timeout_ms, int64_t peri
 
 int UniqueDomain() {
   static std::mutex mu;
+  static std::vector<DomainLock> held;  // each claim lasts until the test process exits
   std::lock_guard<std::mutex> lock(mu);
-  // Shared with deploy/cluster.sh, which locks its cluster's domain here for the
-  // cluster's lifetime, so that no test joins a running experiment's domain.
-  const std::string dir = "/tmp/wla3-test-domains";
-  ::mkdir(dir.c_str(), 0777);
-  constexpr int kFirst = 100, kCount = 130;
-  // Start at a pid-dependent place so that concurrent tests rarely even try the same.
-  int start = int(::getpid() % kCount);
-  for (int i = 0; i < kCount; ++i) {
-    int domain = kFirst + (start + i) % kCount;
-    std::string path = dir + "/" + std::to_string(domain) + ".lock";
-    int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-    if (fd < 0) continue;
-    if (::flock(fd, LOCK_EX | LOCK_NB) == 0) return domain;  // fd stays open: lock held
-    ::close(fd);
-  }
-  WLA3_CHECK(false) << "all test DDS domains " << kFirst << ".." << kFirst + kCount - 1
-                    << " are held by other processes";
-  return -1;
+  // The registry deploy/cluster.sh claims its cluster's domain in, for the cluster's
+  // lifetime, so that no test joins a running experiment's domain.
+  auto claim = DomainLock::TakeFree(static_cast<uint64_t>(::getpid()));
+  WLA3_CHECK(claim.ok()) << claim.status().ToString();
+  held.push_back(std::move(claim).value());
+  return held.back().domain();
 }
 
 TempDir::TempDir(const std::string& prefix) {

@@ -125,6 +125,59 @@ TEST(CheckChunk, RejectsNonFiniteAndOutOfLimitActions) {
   EXPECT_TRUE(CheckChunk(pad.view, limits).chunk.has_value());
 }
 
+// A chunk that holds `value` on every coordinate, with the jump bounds of a robot whose
+// first `joints` coordinates are joints.
+ChunkLimits JointLimits(int dim, int joints) {
+  ChunkLimits l = Limits(dim);
+  l.joint_dims = joints;
+  l.max_step_jump = 0.5;
+  l.max_jump = 1.0;
+  return l;
+}
+
+TEST(CheckChunk, RejectsAJointThatJumpsBetweenRowsAndOnlyOnJoints) {
+  const ChunkLimits limits = JointLimits(16, 14);
+  RawChunk smooth(30, 16);
+  for (auto& row : smooth.actions)
+    for (int j = 0; j < 16; ++j) row[j] = 0.1f;
+  EXPECT_TRUE(CheckChunk(smooth.view, limits).chunk.has_value());
+  RawChunk jump = smooth;
+  jump.view.actions = &jump.actions;
+  jump.view.valid = &jump.valid;
+  for (int i = 10; i < 30; ++i) jump.actions[i][3] = 0.7f;  // +0.6 rad between rows 9 and 10
+  ChunkCheck c = CheckChunk(jump.view, limits);
+  EXPECT_FALSE(c.chunk.has_value());
+  EXPECT_EQ(c.reason, ChunkReject::kJump);
+  EXPECT_NE(c.detail.find("joint 3"), std::string::npos) << c.detail;
+  EXPECT_NE(c.detail.find("steps 9 and 10"), std::string::npos) << c.detail;
+  // A gripper (coordinate 14) may snap shut: the bounds are for joints.
+  RawChunk grip = smooth;
+  grip.view.actions = &grip.actions;
+  grip.view.valid = &grip.valid;
+  for (int i = 10; i < 30; ++i) grip.actions[i][14] = 0.9f;
+  EXPECT_TRUE(CheckChunk(grip.view, limits).chunk.has_value());
+  EXPECT_EQ(ChunkRejectName(ChunkReject::kJump), "jump");
+}
+
+TEST(CheckJumpFrom, ComparesTheRowExecutedNextWithTheState) {
+  const ChunkLimits limits = JointLimits(2, 2);
+  RawChunk raw(30, 2, 0.f, 1, /*obs_step=*/10);
+  for (int i = 0; i < 30; ++i) raw.actions[i][0] = raw.actions[i][1] = 0.01f * i;
+  const Chunk c = Checked(raw, limits);
+  const double near[2] = {0.1, 0.1};
+  EXPECT_FALSE(CheckJumpFrom(c, 12, near, limits).has_value()) << "row 2 is 0.02 from it";
+  const double far[2] = {0.1, 1.5};
+  auto why = CheckJumpFrom(c, 12, far, limits);
+  ASSERT_TRUE(why.has_value());
+  EXPECT_NE(why->find("joint 1"), std::string::npos) << *why;
+  // Before the chunk starts, its first row is what comes next; after it, nothing does.
+  const double start_far[2] = {1.2, 0};
+  EXPECT_TRUE(CheckJumpFrom(c, 5, start_far, limits).has_value());
+  EXPECT_FALSE(CheckJumpFrom(c, 40, far, limits).has_value());
+  // No joint bounds: nothing to check.
+  EXPECT_FALSE(CheckJumpFrom(c, 12, far, Limits(2)).has_value());
+}
+
 TEST(CheckChunk, GarbageNeverCrashes) {
   std::mt19937 rng(5);
   const ChunkLimits limits = Limits(16, -3, 3);

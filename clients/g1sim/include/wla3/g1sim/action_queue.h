@@ -20,6 +20,7 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -41,8 +42,11 @@ enum class ChunkReject : uint8_t {
   kOutOfLimits = 2,     // a valid action outside the joint/gripper limits
   kLate = 3,            // older than the chunk deadline (measured from its observation)
   kOldObservation = 4,  // answers an observation no newer than one already executed
+  kJump = 5,            // a joint moves further than the robot allows: between two rows,
+                        // or from the current state to the row it would execute next
+  kUntrusted = 6,       // written by a participant other than the trusted policy service
 };
-constexpr int kNumChunkRejects = 5;
+constexpr int kNumChunkRejects = 7;
 std::string_view ChunkRejectName(ChunkReject r);  // "malformed", "non_finite", ...
 
 // The fields of a received chunk that the robot checks; the arrays are the IDL's
@@ -62,6 +66,15 @@ struct ChunkLimits {
   int dim = 16;                   // the robot's native action dimension (the leading coordinates)
   std::vector<double> low, high;  // per coordinate, size dim
   double tolerance = 1e-3;        // allowed excess beyond a limit. Default: 1e-3
+  // The robot's own jump bounds, on the leading joint_dims coordinates (the joints; not
+  // the grippers): the largest change of a joint between consecutive rows, and from the
+  // current state to the row executed next (CheckJumpFrom), in rad. They repeat, on the
+  // robot, checks a policy service makes before it publishes, so that neither a broken
+  // service nor a participant posing as one can swing an arm. REQUIRES: > 0.
+  // Default: no joints, infinite bounds.
+  int joint_dims = 0;
+  double max_step_jump = std::numeric_limits<double>::infinity();
+  double max_jump = std::numeric_limits<double>::infinity();
   Status Validate() const;
 };
 
@@ -76,14 +89,22 @@ struct Chunk {
   const double* Row(int i) const { return actions.data() + static_cast<size_t>(i) * dim; }
 };
 
-// Checks shape, mask, finiteness and limits. Never reads outside the arrays whatever
-// horizon and action_dim say. Errors: the reason (kMalformed, kNonFinite, kOutOfLimits).
+// Checks shape, mask, finiteness, limits and the jumps between rows. Never reads outside
+// the arrays whatever horizon and action_dim say. Errors: the reason (kMalformed,
+// kNonFinite, kOutOfLimits, kJump).
 struct ChunkCheck {
   std::optional<Chunk> chunk;
   ChunkReject reason = ChunkReject::kMalformed;
   std::string detail;  // what was wrong, for logs
 };
 ChunkCheck CheckChunk(const ChunkView& view, const ChunkLimits& limits);
+
+// Whether executing `chunk` from `step` on, at joint positions `state` (limits.dim
+// entries), starts within limits.max_jump: the row for `step` (the chunk's first row if
+// it starts later) against the state. nullopt when it does (or when no row is left for
+// `step`); otherwise what jumped, for logs (the reason is kJump).
+std::optional<std::string> CheckJumpFrom(const Chunk& chunk, int64_t step, const double* state,
+                                         const ChunkLimits& limits);
 
 // How a new chunk's action for a step combines with the one already queued for it.
 class BlendRule {

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <string>
 
 #include "wla3/common/status.h"
 #include "wla3/g1sim/robot_topics.h"
@@ -24,6 +25,10 @@ struct ExpertServeOptions {
   int max_robots = 16;  // sessions kept at once (least recent evicted). Default: 16
   // Stop after answering this many observations (0: until `stop`). For tests.
   int64_t max_answers = 0;
+  // Announced once on rt/wla3/policy_status (policy_kind "scripted-expert"), so that a
+  // robot can be told to trust this service (RobotOptions::trust_service).
+  // Default: "expert-serve-<host>-<pid>".
+  std::string service_id;
   Status Validate() const;
 };
 

@@ -52,6 +52,28 @@ struct RobotOptions {
   // No accepted chunk for this long (or no policy subscribed at the start): the run
   // fails with Unavailable. Default: 20000.
   int64_t policy_timeout_ms = 20000;
+  // The policy service whose chunks the robot executes; a chunk written by any other
+  // participant is dropped and counted (rejected_untrusted), and the first from each
+  // such participant is logged with its GUID.
+  //  - trust_service: the participant whose PolicyStatus (rt/wla3/policy_status) carries
+  //    this service_id (wla3-policy --service-id); a service restarted with the same id
+  //    is trusted once its status arrives. On the plain profiles this keeps a robot from
+  //    acting on a neighbour's policy by mistake; it does not stop a participant that
+  //    forges the id (anyone may write there).
+  //  - trust_identity: under the secure profile only, a participant authenticated as
+  //    this identity ("policy-1"): its GUID is bound to its certificate
+  //    (dds::GuidBelongsTo), which no other participant can claim.
+  // Both set: both must hold. Default: none (chunks from any writer on the domain).
+  std::string trust_service;
+  std::string trust_identity;
+  // The robot's own joint bounds (ChunkLimits::max_step_jump, max_jump), rad: between
+  // consecutive rows of a chunk, and from the current state to the row executed next. A
+  // policy service checks tighter ones before it publishes (wla3-policy --max-jump,
+  // --max-step-jump); these are the robot's hard stop for a service that is broken or
+  // is not the one it trusts, looser so that they never second-guess a working one.
+  // REQUIRES: > 0. Default: 0.5 per step, 1.0 from the state.
+  double max_step_jump = 0.5;
+  double max_jump = 1.0;
   // Subscribers of rt/wla3/episode_results (an evaluator, a recorder of results) the
   // robot waits for, within policy_timeout_ms, before its first episode; a short run
   // could otherwise end before a consumer started at the same time has discovered it.

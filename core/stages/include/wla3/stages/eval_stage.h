@@ -2,8 +2,8 @@
 // (paper Figure 6; DESIGN.md §6, §8, §9).
 //
 // The cells (task × setting) are shared round-robin among the ranks: cell i belongs to
-// rank i % world. Each rank takes a private DDS domain (the machine-wide lock files that
-// tests use, /tmp/wla3-test-domains, so two ranks or jobs on a host never share one),
+// rank i % world. Each rank takes a private DDS domain (a claim of wla3/common/
+// domain_lock.h, the registry tests use, so two ranks or jobs on a host never share one),
 // starts a policy service for its share as a child process (`wla3-policy --checkpoint`,
 // or `--policy zero`, or the scripted expert `wla3-g1sim expert-serve` as an oracle),
 // and runs `wla3-g1sim run` once per cell: `episodes` seeded episodes (seeds seed ..

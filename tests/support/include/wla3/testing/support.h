@@ -39,10 +39,10 @@ std::string BinPath(const std::string& name);
 // Env WLA3_REPO_DIR (set by ctest), else the current directory.
 std::string RepoDir();
 
-// A DDS domain id in [100, 229] that no other test process on this machine holds:
-// each call takes a lock file under /tmp/wla3-test-domains that the OS releases when
-// the process exits, so concurrent ctest -j runs never share a domain. Aborts (a
-// broken test environment) when all are taken.
+// A private DDS domain id (wla3/common/domain_lock.h) that no other process of this
+// user on this machine holds: each call takes a claim that the OS releases when the
+// process exits, so concurrent ctest -j runs never share a domain. Aborts (a broken
+// test environment) when all are taken or the claims' folder is not private.
 int UniqueDomain();
 
 // Polls `pred` every `period_ms` until it holds or `timeout_ms` pass; its last answer.
