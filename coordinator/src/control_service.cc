@@ -83,6 +83,17 @@ jobs::ControlReplyMsg Scheduler::Submit(const jobs::ControlRequestMsg& r) {
     if (key.size() > 128)
       return Reply(r, Status::InvalidArgument("submit_key longer than 128 bytes"));
   }
+  auto counts = store_->CountJobsByState();
+  if (!counts.ok()) return Reply(r, counts.status());
+  int64_t unfinished = 0;
+  for (const auto& [state, n] : *counts)
+    if (!IsTerminalJobState(state)) unfinished += n;
+  if (unfinished >= options_.max_unfinished_jobs)
+    return Reply(r, Status::FailedPrecondition(
+                        "the coordinator already holds " + std::to_string(unfinished) +
+                        " unfinished jobs, its limit (wla3-coordinator --max-unfinished-jobs " +
+                        std::to_string(options_.max_unfinished_jobs) +
+                        "); wait for some to finish or cancel some"));
   auto job = store_->CreateJob(*spec, name, r.spec_text, key, WallMillis());
   if (!job.ok()) return Reply(r, job.status());
   WLA3_LOG(kInfo, kLog) << "job " << job->id << " (" << job->name << ") submitted";

@@ -43,6 +43,14 @@ int main(int argc, char** argv) {
   app.add_option("--adopt-grace-ms", opts.adopt_grace_ms,
                  "after a restart, how long running attempts wait for their workers")
       ->capture_default_str();
+  app.add_option("--max-unfinished-jobs", opts.max_unfinished_jobs,
+                 "most queued or running jobs at once; a submit beyond it is refused")
+      ->capture_default_str();
+  double max_requests_per_s = jobs::DdsTransportOptions{}.max_requests_per_s;
+  app.add_option("--max-requests-per-s", max_requests_per_s,
+                 "control requests handled per second from one client (twice that at once); "
+                 "0: unlimited")
+      ->capture_default_str();
   std::string http_listen;
   app.add_option("--http", http_listen,
                  "serve the dashboard, the JSON API and Prometheus /metrics on HOST:PORT "
@@ -57,6 +65,7 @@ int main(int argc, char** argv) {
     std::cerr << "wla3-coordinator: " << dds_opts.status().ToString() << "\n";
     return 2;
   }
+  dds_opts->max_requests_per_s = max_requests_per_s;
   // A restarted coordinator must wait longer than a worker's lease before declaring
   // an unclaimed attempt lost, or it would reschedule attempts whose workers live.
   if (app.count("--adopt-grace-ms") == 0) opts.adopt_grace_ms = 2 * dds_opts->liveliness_lease_ms;

@@ -35,6 +35,9 @@ Status SchedulerOptions::Validate() const {
   if (progress_persist_ms < 0)
     return Status::InvalidArgument(
         "Violated constraint: SchedulerOptions::progress_persist_ms >= 0");
+  if (max_unfinished_jobs < 1)
+    return Status::InvalidArgument(
+        "Violated constraint: SchedulerOptions::max_unfinished_jobs >= 1");
   if (max_request_bytes < 1024)
     return Status::InvalidArgument(
         "Violated constraint: SchedulerOptions::max_request_bytes >= 1024");

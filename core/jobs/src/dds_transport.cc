@@ -6,6 +6,7 @@
 #include <mutex>
 #include <optional>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "wla3/common/log.h"
@@ -425,10 +426,28 @@ class DdsCoordinator final : public CoordinatorTransport {
                             return;
                           dispatcher_->Post([this, m = FromIdl(r)] { handlers_.on_report(m); });
                         }));
-    WLA3_ASSIGN_OR_RETURN(jobs_s_,
-                          JobsServer::Create(p, kJobsService, [this](const ctl::ControlRequest& r) {
-                            return ToIdl(handlers_.on_request(FromIdl(r)));
-                          }));
+    const double rate = options_.max_requests_per_s;
+    WLA3_ASSIGN_OR_RETURN(
+        jobs_s_, JobsServer::Create(
+                     p, kJobsService,
+                     [this](const ctl::ControlRequest& r) {
+                       return ToIdl(handlers_.on_request(FromIdl(r)));
+                     },
+                     dds::RpcLimits{.requests_per_s = rate},
+                     [rate](const ctl::ControlRequest& r) {
+                       ctl::ControlReply rep;
+                       rep.version(kControlVersion);
+                       rep.code(std::string(CodeName(Code::kUnavailable)));
+                       std::ostringstream m;
+                       m << "too many requests from this client: more than " << rate
+                         << " per second (wla3-coordinator --max-requests-per-s); slow down and "
+                            "retry";
+                       rep.message(m.str());
+                       WLA3_LOG(kWarning, "coordinator")
+                           << "client " << r.client_id().substr(0, 64) << " sends more than "
+                           << rate << " requests per second; refusing the excess";
+                       return rep;
+                     }));
     WLA3_ASSIGN_OR_RETURN(echo_s_,
                           EchoServer::Create(p, kEchoService, [this](const ctl::EchoRequest& r) {
                             return ToIdl(handlers_.on_echo(FromIdl(r)));
@@ -640,6 +659,8 @@ Status DdsTransportOptions::Validate() const {
     return Status::InvalidArgument(
         "Violated constraint: 200 <= liveliness_lease_ms <= 600000 (got " +
         std::to_string(liveliness_lease_ms) + ")");
+  if (!(max_requests_per_s >= 0))
+    return Status::InvalidArgument("Violated constraint: max_requests_per_s >= 0");
   return Status::Ok();
 }
 

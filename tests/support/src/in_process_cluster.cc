@@ -23,6 +23,7 @@ Status InProcessCluster::StartCoordinator() {
   coordinator::SchedulerOptions so;
   so.artifact_dir = options_.artifact_dir;
   so.adopt_grace_ms = options_.adopt_grace_ms;
+  so.max_unfinished_jobs = options_.max_unfinished_jobs;
   so.tick_ms = options_.tick_ms;
   so.progress_persist_ms = 0;
   scheduler_ = std::make_unique<coordinator::Scheduler>(so, store_.get(), coord_transport_.get());

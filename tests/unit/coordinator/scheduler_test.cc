@@ -319,6 +319,24 @@ TEST_F(SchedulerTest, SubmitKeyMakesARetriedSubmitReturnTheSameJob) {
   EXPECT_EQ(json::parse(c.Call("list")->body_json)["jobs"].size(), 1u);
 }
 
+TEST_F(SchedulerTest, ASubmitBeyondTheUnfinishedJobLimitIsRefusedAndCreatesNothing) {
+  InProcessCluster::Options o = Opts(&gate_registry_);
+  o.max_unfinished_jobs = 2;
+  InProcessCluster c(o);
+  ASSERT_TRUE(c.StartCoordinator().ok());  // no worker: the jobs stay queued
+  ASSERT_TRUE(c.Submit(GateSpec(1, 1)).ok());
+  auto second = c.Submit(GateSpec(1, 1));
+  ASSERT_TRUE(second.ok());
+  auto third = c.Call("submit", "", GateSpec(1, 1));
+  ASSERT_TRUE(third.ok());
+  EXPECT_EQ(third->code, "failed_precondition");
+  EXPECT_NE(third->message.find("--max-unfinished-jobs 2"), std::string::npos) << third->message;
+  EXPECT_EQ(json::parse(c.Call("list")->body_json)["jobs"].size(), 2u);
+  // A finished job no longer counts.
+  ASSERT_EQ(c.Call("cancel", *second)->code, "ok");
+  EXPECT_TRUE(c.Submit(GateSpec(1, 1)).ok());
+}
+
 TEST(RateMeter, AveragesBurstyReportsOverItsWindow) {
   // Two ranks each finish an episode every 2 s, 5 ms apart: 1 episode/s in all. From
   // consecutive reports the rate would swing between 0.5 and 200 per second.

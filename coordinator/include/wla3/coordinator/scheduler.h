@@ -51,6 +51,10 @@ struct SchedulerOptions {
   int64_t finishing_grace_ms = 1000;
   // Largest accepted request field (spec text, ids). Unit: bytes. Default: 1 MiB.
   size_t max_request_bytes = 1 << 20;
+  // Most unfinished jobs (queued or running) held at once: a submit beyond it is refused
+  // (failed_precondition, naming the limit) and creates nothing, so a client cannot grow
+  // the store and the schedule without bound. Default: 1000. REQUIRES: >= 1.
+  int max_unfinished_jobs = 1000;
   // Most rows of metric history kept per stage (JobStore::AddMetricRow thins past it).
   // Default: 2000. REQUIRES: 4..1000000.
   int metric_rows_per_stage = 2000;

@@ -124,6 +124,57 @@ TEST(Rpc, AServerRunsTheHandlerOncePerRequestIdAndAnswersEveryCopy) {
   EXPECT_EQ((*server)->repeated_requests(), 2u);
 }
 
+// A client over its allowance is refused (the first time in a second) and then dropped,
+// without the handler running, while another client participant is served at once; the
+// first client's resends get through once its allowance refills.
+TEST(Rpc, AClientBeyondItsRateIsRefusedAndOthersAreServed) {
+  auto sp = MakeParticipant();
+  auto flooder_p = MakeParticipant();
+  auto other_p = MakeParticipant();
+  std::atomic<int> handled{0};
+  auto server = Server::Create(
+      *sp, "test/limited",
+      [&](const wla3_test::Echo& req) {
+        handled.fetch_add(1);
+        wla3_test::Echo rep;
+        rep.value(req.value() * 10);
+        rep.text("handled");
+        return rep;
+      },
+      RpcLimits{.requests_per_s = 2, .burst = 3},
+      [](const wla3_test::Echo&) {
+        wla3_test::Echo rep;
+        rep.text("refused");
+        return rep;
+      });
+  ASSERT_TRUE(server.ok()) << server.status().ToString();
+  auto flooder = Client::Create(*flooder_p, "test/limited");
+  auto other = Client::Create(*other_p, "test/limited");
+  ASSERT_TRUE(flooder.ok() && other.ok());
+  wla3_test::Echo req;
+  req.value(1);
+  for (int i = 0; i < 3; ++i) {  // the burst
+    auto rep = (*flooder)->Call(req, Deadline::InMillis(5000));
+    ASSERT_TRUE(rep.ok()) << rep.status().ToString();
+    EXPECT_EQ(rep->text(), "handled") << "call " << i;
+  }
+  auto refused = (*flooder)->Call(req, Deadline::InMillis(5000));
+  ASSERT_TRUE(refused.ok()) << refused.status().ToString();
+  EXPECT_EQ(refused->text(), "refused");
+  EXPECT_EQ(handled.load(), 3);
+  // At once again: dropped, not refused twice in a second; a resend gets through once
+  // the allowance refills (2/s).
+  auto later = (*flooder)->Call(req, Deadline::InMillis(5000));
+  ASSERT_TRUE(later.ok()) << later.status().ToString();
+  EXPECT_EQ(later->text(), "handled");
+  EXPECT_GE((*server)->limited_requests(), 2u);
+  // The other participant has an allowance of its own.
+  auto served = (*other)->Call(req, Deadline::InMillis(2000));
+  ASSERT_TRUE(served.ok()) << served.status().ToString();
+  EXPECT_EQ(served->text(), "handled");
+  EXPECT_FALSE(Server::Create(*sp, "test/bad", nullptr, RpcLimits{.requests_per_s = -1}).ok());
+}
+
 TEST(Rpc, NoServerIsUnavailableWithinTheDeadline) {
   auto cp = MakeParticipant();
   auto client = Client::Create(*cp, "test/nobody");

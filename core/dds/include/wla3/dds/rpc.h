@@ -18,8 +18,12 @@
 //
 // Thread-safety: Call() may be used from several threads at once. The server's handler
 // runs on the DDS listener thread, one request at a time, and must not block for long.
+//
+// Flow control (RpcLimits): a server may bound the requests it handles per client
+// participant, so that one client sending as fast as it can does not starve the others.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <deque>
@@ -41,6 +45,18 @@ inline TopicQos RpcQos() {
   return TopicQos{.reliable = true, .transient_local = false, .history_depth = 64};
 }
 
+// How many requests a server handles from one client participant: a token bucket of
+// `burst` requests that refills at `requests_per_s`. What is counted is the participant
+// that wrote the request (its GUID prefix), not the client_id the request carries, which
+// a client chooses itself; under the secure profile the participant is an authenticated
+// identity. A request beyond the allowance is not handled: the first of each second per
+// participant is answered by the server's `refuse` (a reply that says so), the others
+// are dropped, and a client's resends of a request get through once it refills.
+struct RpcLimits {
+  double requests_per_s = 0;  // 0: unlimited. REQUIRES: >= 0. Default: 0
+  double burst = 0;           // Default (0): twice requests_per_s, at least 1
+};
+
 template <typename ReqPS, typename RepPS>
 class RpcServer {
  public:
@@ -48,16 +64,23 @@ class RpcServer {
   using Reply = typename RepPS::type;
   using Handler = std::function<Reply(const Request&)>;
 
+  // `refuse` (optional) builds the reply to a request beyond `limits`.
   static Expected<std::unique_ptr<RpcServer>> Create(Participant& p, const std::string& service,
-                                                     Handler handler) {
+                                                     Handler handler, RpcLimits limits = {},
+                                                     Handler refuse = nullptr) {
+    if (!(limits.requests_per_s >= 0) || !(limits.burst >= 0))
+      return Status::InvalidArgument("RpcLimits: requests_per_s and burst must be >= 0");
     std::unique_ptr<RpcServer> s(new RpcServer());
+    s->limits_ = limits;
+    if (s->limits_.burst == 0) s->limits_.burst = std::max(1.0, 2 * limits.requests_per_s);
+    s->refuse_ = std::move(refuse);
     WLA3_ASSIGN_OR_RETURN(s->writer_, Writer<RepPS>::Create(p, service + "/reply", RpcQos()));
     auto* self = s.get();
     s->handler_ = std::move(handler);
     WLA3_ASSIGN_OR_RETURN(
-        s->reader_,
-        Reader<ReqPS>::Create(p, service + "/request", RpcQos(),
-                              [self](const Request& req, const SampleMeta&) { self->Serve(req); }));
+        s->reader_, Reader<ReqPS>::Create(
+                        p, service + "/request", RpcQos(),
+                        [self](const Request& req, const SampleMeta& m) { self->Serve(req, m); }));
     return s;
   }
 
@@ -65,6 +88,8 @@ class RpcServer {
   uint64_t failed_replies() const { return failed_replies_.load(); }
   // Resent requests answered from the cache (the handler did not run again).
   uint64_t repeated_requests() const { return repeated_requests_.load(); }
+  // Requests beyond RpcLimits, refused or dropped (the handler did not run).
+  uint64_t limited_requests() const { return limited_requests_.load(); }
 
   // How many recent replies are kept for resent requests. A client resends within its
   // deadline (seconds), so only the last few hundred requests can be resent.
@@ -73,13 +98,55 @@ class RpcServer {
  private:
   RpcServer() = default;
 
-  void Serve(const Request& req) {
+  struct Bucket {
+    double tokens = 0;
+    int64_t refilled_ns = 0;
+    int64_t refused_ns = 0;  // when the last refusal was answered
+  };
+  // Buckets kept at once: a participant beyond them evicts the longest idle one.
+  static constexpr size_t kMaxBuckets = 4096;
+
+  // True when `participant` may be served now (and takes its token); false when it is
+  // over its allowance, with *answer set when this refusal is the second's first.
+  bool Admit(const std::string& participant, bool* answer) {
+    const int64_t now = MonotonicNanos();
+    auto it = buckets_.find(participant);
+    if (it == buckets_.end()) {
+      if (buckets_.size() >= kMaxBuckets) {
+        auto idle = buckets_.begin();
+        for (auto b = buckets_.begin(); b != buckets_.end(); ++b)
+          if (b->second.refilled_ns < idle->second.refilled_ns) idle = b;
+        buckets_.erase(idle);
+      }
+      it = buckets_.emplace(participant, Bucket{limits_.burst, now, 0}).first;
+    }
+    Bucket& b = it->second;
+    b.tokens = std::min(limits_.burst,
+                        b.tokens + limits_.requests_per_s * double(now - b.refilled_ns) * 1e-9);
+    b.refilled_ns = now;
+    if (b.tokens >= 1) {
+      b.tokens -= 1;
+      return true;
+    }
+    *answer = now - b.refused_ns >= 1000000000;
+    if (*answer) b.refused_ns = now;
+    return false;
+  }
+
+  void Serve(const Request& req, const SampleMeta& meta) {
     const std::string key = req.client_id() + "\n" + req.request_id();
     Reply rep;
     auto cached = replies_.find(key);
+    bool answer = false;
     if (cached != replies_.end()) {
-      rep = cached->second;
+      rep = cached->second;  // a resend costs no more than its reply
       repeated_requests_.fetch_add(1);
+    } else if (limits_.requests_per_s > 0 && !Admit(meta.writer_guid.substr(0, 24), &answer)) {
+      limited_requests_.fetch_add(1);
+      if (!answer || !refuse_) return;
+      rep = refuse_(req);  // not cached: a resend once refilled is handled
+      rep.request_id(req.request_id());
+      rep.client_id(req.client_id());
     } else {
       rep = handler_(req);
       rep.request_id(req.request_id());
@@ -96,13 +163,17 @@ class RpcServer {
   }
 
   Handler handler_;
+  Handler refuse_;
+  RpcLimits limits_;
   // Touched only by Serve, which the listener thread runs one request at a time.
+  std::map<std::string, Bucket> buckets_;  // by client participant (GUID prefix)
   std::map<std::string, Reply> replies_;
   std::deque<std::string> order_;
   std::unique_ptr<Writer<RepPS>> writer_;
   std::unique_ptr<Reader<ReqPS>> reader_;  // declared last: destroyed first
   std::atomic<uint64_t> failed_replies_{0};
   std::atomic<uint64_t> repeated_requests_{0};
+  std::atomic<uint64_t> limited_requests_{0};
 };
 
 template <typename ReqPS, typename RepPS>

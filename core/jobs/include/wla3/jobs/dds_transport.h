@@ -30,6 +30,12 @@ struct DdsTransportOptions {
   // dies. Coordinator and workers must use the same value. Unit: ms. Default: 3000.
   // REQUIRES: 200 <= liveliness_lease_ms <= 600000.
   int64_t liveliness_lease_ms = 3000;
+  // Coordinator: control requests (submit, status, ...) handled per second from one
+  // client participant, with twice that at once (dds::RpcLimits). Beyond it a client is
+  // answered once a second with `unavailable` ("too many requests") and its other
+  // requests are dropped, so that a client sending as fast as it can does not starve
+  // the others. 0: unlimited. REQUIRES: >= 0. Default: 100.
+  double max_requests_per_s = 100;
 
   Status Validate() const;
 };

@@ -35,6 +35,7 @@ class InProcessCluster {
     std::string artifact_dir;  // REQUIRED
     int64_t adopt_grace_ms = 1000;
     int64_t tick_ms = 20;
+    int max_unfinished_jobs = 1000;  // SchedulerOptions::max_unfinished_jobs
     // Stage implementations for workers added without their own. Not owned.
     const stages::StageRegistry* registry = &stages::StageRegistry::Builtin();
   };
