@@ -1,10 +1,13 @@
 // Policy-service faults over DDS: bad observations (wrong image size, missing camera,
 // NaN state, unknown embodiment) put only that robot in an error state on the status
-// topic while another robot keeps being served; checkpoints the service cannot serve
-// are refused at start-up with a message that says why.
+// topic while another robot keeps being served; a flood of fake robots is refused within
+// a memory bound while a real robot keeps its chunks; checkpoints the service cannot
+// serve are refused at start-up with a message that says why.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
+#include <iostream>
 #include <limits>
 #include <thread>
 
@@ -105,6 +108,99 @@ TEST(PolicyFaults, BadObservationsAreErrorsForThatRobotWhileOthersAreServed) {
   const std::optional<int> rc = (*policy)->Wait(Deadline::InMillis(10000));
   ASSERT_TRUE(rc.has_value());
   EXPECT_EQ(*rc, 0) << (*policy)->Output();
+}
+
+// VmRSS of a process, KiB (-1 when unreadable).
+int64_t RssKiB(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string key;
+  while (in >> key) {
+    if (key == "VmRSS:") {
+      int64_t kib = -1;
+      in >> kib;
+      return kib;
+    }
+    in.ignore(std::numeric_limits<std::streamsize>::max(), '\n');
+  }
+  return -1;
+}
+
+// A flood of observations from 1000 robot keys that do not exist (128 px cameras, as
+// fast as the test can write them) while a real robot runs its episodes: the service
+// tracks at most --max-robots robots, refuses and counts the rest, stays within a memory
+// bound that holding every fake robot's observation breaks (1000 × 147 KiB of images;
+// with --max-robots 2000 the service grew by 157 MiB), and the real robot, tracked
+// first, keeps getting its chunks.
+TEST(PolicyFaults, AThousandFakeRobotsDoNotGrowTheServiceAndTheRealRobotKeepsItsChunks) {
+  TempDir dir("policy-flood");
+  const int domain = testing::UniqueDomain();
+  auto p = Command(BinPath("wla3-policy"), {"--policy", "zero", "--domain", std::to_string(domain),
+                                            "--status-period-ms", "200", "--max-robots", "8"});
+  p.output_path = dir.File("policy.log");
+  auto policy = ChildProcess::Spawn(p);
+  ASSERT_TRUE(policy.ok());
+  ASSERT_TRUE((*policy)->WaitForOutput("wla3-policy ready", Deadline::InMillis(20000)));
+  auto participant = dds::Participant::Create(ProbeOptions(domain));
+  ASSERT_TRUE(participant.ok()) << participant.status().ToString();
+  Collector seen;
+  ASSERT_TRUE(seen.Open(**participant).ok());
+
+  auto r =
+      Command(BinPath("wla3-g1sim"), {"--domain", std::to_string(domain), "run", "--robot-id",
+                                      "real", "--task", "eraser", "--episodes", "2", "--max-steps",
+                                      "150", "--rate-hz", "30", "--policy-timeout-ms", "5000"});
+  r.output_path = dir.File("robot.log");
+  auto robot = ChildProcess::Spawn(r);
+  ASSERT_TRUE(robot.ok());
+  auto real_served = [&](uint64_t at_least) {
+    return seen.Locked([&] {
+      const auto* real = seen.RobotLocked("real");
+      return real != nullptr && real->chunks_published() >= at_least;
+    });
+  };
+  ASSERT_TRUE(WaitUntil([&] { return real_served(1); }, 30000)) << (*robot)->Output();
+  const int64_t rss_before = RssKiB((*policy)->pid());
+  ASSERT_GT(rss_before, 0);
+
+  auto writer = dds::Writer<msg::ObservationPubSubType>::Create(
+      **participant, "rt/wla3/observations", {.reliable = false, .history_depth = 1});
+  ASSERT_TRUE(writer.ok());
+  ASSERT_TRUE((*writer)->WaitForReaders(1, Deadline::InMillis(10000)));
+  std::vector<msg::Observation> fakes;
+  for (int i = 0; i < 1000; ++i)
+    fakes.push_back(MakeObservation("fake-" + std::to_string(i), 1, 128));
+  int64_t rss_peak = rss_before, written = 0;
+  uint64_t real_chunks_at_start = 0;
+  seen.Locked([&] { real_chunks_at_start = seen.RobotLocked("real")->chunks_published(); });
+  const Deadline flood_end = Deadline::InMillis(4000);
+  for (uint64_t round = 1; !flood_end.Expired(); ++round) {
+    for (auto& o : fakes) {
+      o.seq(round);
+      o.step(static_cast<uint32_t>(round));
+      if ((*writer)->Write(o).ok()) ++written;
+    }
+    rss_peak = std::max(rss_peak, RssKiB((*policy)->pid()));
+  }
+  // The real robot kept being served through the flood and finishes its episodes.
+  EXPECT_TRUE(real_served(real_chunks_at_start + 3)) << (*robot)->Output();
+  const std::optional<int> rc = (*robot)->Wait(Deadline::InMillis(60000));
+  ASSERT_TRUE(rc.has_value()) << (*robot)->Output();
+  EXPECT_EQ(*rc, 0) << (*robot)->Output() << "\n--- policy:\n" << (*policy)->Output();
+  EXPECT_NE((*robot)->Output().find("steps 150 reason step_limit"), std::string::npos)
+      << (*robot)->Output();
+  rss_peak = std::max(rss_peak, RssKiB((*policy)->pid()));
+  EXPECT_LT(rss_peak - rss_before, 64 * 1024)
+      << "the service grew from " << rss_before << " to " << rss_peak << " KiB";
+  ASSERT_TRUE(WaitUntil(
+      [&] { return seen.Locked([&] { return seen.last_status.robots_refused() > 0; }); }, 5000));
+  seen.Locked([&] {
+    EXPECT_LE(seen.last_status.robots().size(), 8u);
+    std::cout << "flood: " << written << " observations of 1000 fake robots, "
+              << seen.last_status.robots_refused() << " refused; service RSS " << rss_before
+              << " -> " << rss_peak << " KiB\n";
+  });
+  (*policy)->Terminate();
+  ASSERT_TRUE((*policy)->Wait(Deadline::InMillis(10000)).has_value());
 }
 
 testing::RunResult RunPolicy(std::vector<std::string> args) {
