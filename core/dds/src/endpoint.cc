@@ -1,5 +1,7 @@
 #include "wla3/dds/endpoint.h"
 
+#include <algorithm>
+
 namespace wla3::dds {
 namespace fdds = eprosima::fastdds::dds;
 using eprosima::fastrtps::types::ReturnCode_t;
@@ -48,7 +50,11 @@ void ApplyCommon(const TopicQos& q, Qos* qos) {
   // Fast DDS reads a limit <= 0 as unlimited.
   qos->resource_limits().max_samples = q.max_samples > 0 ? q.max_samples : 0;
   qos->resource_limits().max_instances = q.max_instances > 0 ? q.max_instances : 0;
-  if (q.max_samples > 0) qos->resource_limits().max_samples_per_instance = q.max_samples;
+  // Per instance: the keep-last depth (or, keep-all, the whole bound). Fast DDS requires
+  // max_samples >= max_instances * max_samples_per_instance.
+  if (q.max_samples > 0)
+    qos->resource_limits().max_samples_per_instance =
+        q.history_depth > 0 ? std::min(q.history_depth, q.max_samples) : q.max_samples;
   if (q.liveliness_lease_ms > 0) {
     qos->liveliness().kind = fdds::AUTOMATIC_LIVELINESS_QOS;
     qos->liveliness().lease_duration = Millis(q.liveliness_lease_ms);

@@ -44,6 +44,17 @@ namespace wla3::dds {
 inline TopicQos RpcQos() {
   return TopicQos{.reliable = true, .transient_local = false, .history_depth = 64};
 }
+// Requests whose type is keyed by client_id (control.idl ControlRequest): the server's
+// reader keeps the latest 16 of each client, for at most 1024 clients and 16 384
+// samples at once, so a burst from one client only replaces its own requests (and it
+// resends what it lost). On an unkeyed type (the doctor's echo) it is one history of 16.
+inline TopicQos RpcRequestQos() {
+  return TopicQos{.reliable = true,
+                  .transient_local = false,
+                  .history_depth = 16,
+                  .max_samples = 16384,
+                  .max_instances = 1024};
+}
 
 // How many requests a server handles from one client participant: a token bucket of
 // `burst` requests that refills at `requests_per_s`. What is counted is the participant
@@ -79,7 +90,7 @@ class RpcServer {
     s->handler_ = std::move(handler);
     WLA3_ASSIGN_OR_RETURN(
         s->reader_, Reader<ReqPS>::Create(
-                        p, service + "/request", RpcQos(),
+                        p, service + "/request", RpcRequestQos(),
                         [self](const Request& req, const SampleMeta& m) { self->Serve(req, m); }));
     return s;
   }
@@ -186,7 +197,8 @@ class RpcClient {
     std::unique_ptr<RpcClient> c(new RpcClient());
     c->service_ = service;
     c->client_id_ = p.guid_prefix() + "/" + Hex64(Hash64(&c, sizeof(void*), MonotonicNanos()));
-    WLA3_ASSIGN_OR_RETURN(c->writer_, Writer<ReqPS>::Create(p, service + "/request", RpcQos()));
+    WLA3_ASSIGN_OR_RETURN(c->writer_,
+                          Writer<ReqPS>::Create(p, service + "/request", RpcRequestQos()));
     auto* self = c.get();
     WLA3_ASSIGN_OR_RETURN(
         c->reader_,
