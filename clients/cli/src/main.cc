@@ -117,6 +117,9 @@ int main(int argc, char** argv) {
   sec_docs->add_option("--days", doc_days, "validity of the permissions")
       ->check(CLI::Range(1, 36500))
       ->capture_default_str();
+  bool encrypt_collective = false;
+  sec_docs->add_flag("--encrypt-collective", encrypt_collective,
+                     "encrypt the collective's gradients too (default: signed only)");
   for (auto* sub :
        {workers, submit, status, watch, cancel, logs, metrics, plot, artifacts, validate}) {
     sub->add_flag("--json", opts.json, "machine-readable output");
@@ -131,7 +134,8 @@ int main(int argc, char** argv) {
   // Offline: no DDS participant, no coordinator.
   if (*validate) return cli::Validate(file, overrides, opts.json, std::cout, std::cerr);
   if (*sec_check) return cli::SecurityCheck(bundle, opts.json, std::cout, std::cerr);
-  if (*sec_docs) return cli::SecurityDocuments(bundle, doc_days, std::cout, std::cerr);
+  if (*sec_docs)
+    return cli::SecurityDocuments(bundle, doc_days, encrypt_collective, std::cout, std::cerr);
   auto dds_opts = flags.Resolve();
   if (!dds_opts.ok()) {
     std::cerr << "wla3: " << dds_opts.status().message() << "\n";

@@ -62,7 +62,7 @@ Expected<RoleGrant> RoleGrantFor(const std::string& name) {
                           "robot-N)");
 }
 
-std::string GovernanceXml() {
+std::string GovernanceXml(bool encrypt_collective) {
   auto rule = [](const std::string& expr, const char* metadata, const char* data) {
     return std::string("<topic_rule><topic_expression>") + expr +
            "</topic_expression>"
@@ -86,8 +86,10 @@ std::string GovernanceXml() {
        "<liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>"
        "<rtps_protection_kind>NONE</rtps_protection_kind>\n<topic_access_rules>\n"
     // Gradients: signed, so that only a worker of the cluster can add into a sum; not
-    // encrypted (docs/security.md "Costs").
-    << rule(Collective(), "SIGN", "NONE") << rule("*", "ENCRYPT", "ENCRYPT")
+    // encrypted by default (docs/security.md "Costs").
+    << (encrypt_collective ? rule(Collective(), "ENCRYPT", "ENCRYPT")
+                           : rule(Collective(), "SIGN", "NONE"))
+    << rule("*", "ENCRYPT", "ENCRYPT")
     << "</topic_access_rules></domain_rule></domain_access_rules>\n</dds>\n";
   return x.str();
 }
@@ -115,7 +117,8 @@ Expected<std::string> PermissionsXml(const std::string& name, int64_t not_before
   return x.str();
 }
 
-int SecurityDocuments(const std::string& dir, int days, std::ostream& out, std::ostream& err) {
+int SecurityDocuments(const std::string& dir, int days, bool encrypt_collective, std::ostream& out,
+                      std::ostream& err) {
   auto write = [&](const std::string& path, const std::string& text) {
     std::ofstream f(path, std::ios::trunc);
     f << text;
@@ -130,7 +133,7 @@ int SecurityDocuments(const std::string& dir, int days, std::ostream& out, std::
   }
   // An hour back, for hosts whose clocks run a little behind the one that made them.
   const int64_t now = std::time(nullptr);
-  if (!write(dir + "/governance.xml", GovernanceXml())) return kExitInternal;
+  if (!write(dir + "/governance.xml", GovernanceXml(encrypt_collective))) return kExitInternal;
   for (const auto& name : names) {
     Expected<std::string> xml = PermissionsXml(name, now - 3600, now + int64_t(days) * 86400);
     if (!xml.ok()) {

@@ -2,6 +2,7 @@
 //
 //   wla3_bench_allreduce --rank R --world N --domain D [--mode shm|dds|net]
 //       [--interfaces 10.231.0.1] [--sizes 4096,65536,...] [--seconds 0.5]
+//       [--security-dir PKI --identity worker-N]   (DDS Security, docs/security.md)
 //
 // Every rank runs the same schedule; rank 0 prints one line per size:
 //   size_bytes=4096 iters=2000 time_us=41.2 algbw_GBps=0.099 busbw_GBps=0.099
@@ -46,6 +47,7 @@ int main(int argc, char** argv) {
   size_t chunk_floats = 0;  // 0: the transport's default
   int depth = 0, window = 4;
   std::vector<std::string> interfaces;
+  std::string security_dir, identity;  // DDS Security (the secure profile's bundle)
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string k = argv[i], v = argv[i + 1];
     if (k == "--rank")
@@ -64,6 +66,10 @@ int main(int argc, char** argv) {
       algo = v;
     else if (k == "--interfaces")
       interfaces.push_back(v);
+    else if (k == "--security-dir")
+      security_dir = v;
+    else if (k == "--identity")
+      identity = v;
     else if (k == "--chunk-floats")
       chunk_floats = std::stoull(v);
     else if (k == "--depth")
@@ -83,6 +89,8 @@ int main(int argc, char** argv) {
   // net: Fast DDS over UDP (hosts or network namespaces).
   to.mode = mode == "net" ? DdsMode::kNetwork : DdsMode::kSharedMemory;
   to.interfaces = interfaces;
+  to.security_dir = security_dir;
+  to.identity = identity;
   ShmTransportOptions so;
   so.dds = to;
   if (chunk_floats) so.chunk_floats = to.chunk_floats = chunk_floats;

@@ -1,4 +1,5 @@
 #include "wla3/cli/cli.h"
+#include "wla3/cli/security_command.h"
 
 #include <gtest/gtest.h>
 
@@ -58,6 +59,31 @@ TEST(PlanPlotPanels, GroupsLossesTimingsAndRatesAndDrawsEveryOtherMetricAlone) {
   EXPECT_EQ(p[4].metrics, (std::vector<std::string>{"comm_ms", "compute_ms"}));
   EXPECT_EQ(p[4].ylabel, "ms");
   EXPECT_TRUE(PlanPlotPanels({"skipped", "time_ms"}).empty());
+}
+
+// The protection the governance gives the collective's topics: "METADATA/DATA".
+std::string CollectiveProtection(const std::string& governance) {
+  const size_t rule = governance.find("<topic_expression>wla3c");
+  if (rule == std::string::npos) return "no rule";
+  auto kind = [&](const std::string& tag) {
+    const size_t at = governance.find("<" + tag + ">", rule) + tag.size() + 2;
+    return governance.substr(at, governance.find('<', at) - at);
+  };
+  return kind("metadata_protection_kind") + "/" + kind("data_protection_kind");
+}
+
+TEST(GovernanceXml, SignsTheCollectiveByDefaultAndEncryptsItOnRequest) {
+  EXPECT_EQ(CollectiveProtection(cli::GovernanceXml()), "SIGN/NONE");
+  EXPECT_EQ(CollectiveProtection(cli::GovernanceXml(/*encrypt_collective=*/true)),
+            "ENCRYPT/ENCRYPT");
+  // Every other topic is encrypted either way.
+  for (bool encrypt : {false, true}) {
+    const std::string g = cli::GovernanceXml(encrypt);
+    const size_t rest = g.find("<topic_expression>*</topic_expression>");
+    ASSERT_NE(rest, std::string::npos);
+    EXPECT_NE(g.find("<data_protection_kind>ENCRYPT</data_protection_kind>", rest),
+              std::string::npos);
+  }
 }
 
 TEST(ExitCodeFor, SaysHowACommandEnded) {

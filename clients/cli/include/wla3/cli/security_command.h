@@ -27,15 +27,17 @@ Expected<RoleGrant> RoleGrantFor(const std::string& name);
 
 // The governance document: every domain 0..232 closed to unauthenticated participants;
 // discovery and liveliness encrypted; collective topics signed (origin-authenticated),
-// every other topic's data and metadata encrypted.
-std::string GovernanceXml();
+// or with `encrypt_collective` encrypted too; every other topic's data and metadata
+// encrypted. The default is the measured one (docs/security.md "Costs").
+std::string GovernanceXml(bool encrypt_collective = false);
 // The permissions document for identity `name`, valid from `not_before_s` to
 // `not_after_s` (Unix seconds).
 Expected<std::string> PermissionsXml(const std::string& name, int64_t not_before_s,
                                      int64_t not_after_s);
 
 // The two commands; the return value is the exit code (cli.h).
-int SecurityDocuments(const std::string& dir, int days, std::ostream& out, std::ostream& err);
+int SecurityDocuments(const std::string& dir, int days, bool encrypt_collective, std::ostream& out,
+                      std::ostream& err);
 int SecurityCheck(const std::string& dir, bool json, std::ostream& out, std::ostream& err);
 
 }  // namespace wla3::cli
