@@ -617,7 +617,23 @@ Status JobStore::AddEvent(const std::string& job_id, const std::string& kind,
   Stmt q(db_, "INSERT INTO events(job_id, time_ms, kind, message) VALUES(?,?,?,?)");
   WLA3_RETURN_IF_ERROR(q.Prepared());
   q.Bind(job_id).Bind(now_ms).Bind(kind).Bind(message);
-  return q.Run();
+  WLA3_RETURN_IF_ERROR(q.Run());
+  // Keep the first event and the newest max - 1: the event at offset max - 1 from the
+  // newest (NULL while there are fewer) and everything older, but the first, go.
+  Stmt trim(
+      db_,
+      "DELETE FROM events WHERE job_id = ?1 AND "
+      "seq > (SELECT MIN(seq) FROM events WHERE job_id = ?1) AND "
+      "seq <= (SELECT seq FROM events WHERE job_id = ?1 ORDER BY seq DESC LIMIT 1 OFFSET ?2)");
+  WLA3_RETURN_IF_ERROR(trim.Prepared());
+  trim.Bind(job_id).Bind(int64_t(max_events_per_job_ - 1));
+  return trim.Run();
+}
+
+void JobStore::set_max_events_per_job(int n) {
+  WLA3_CHECK(n >= 2) << "max_events_per_job " << n;
+  std::lock_guard<std::recursive_mutex> lock(mu_);
+  max_events_per_job_ = n;
 }
 
 Expected<std::vector<EventRecord>> JobStore::EventsOf(const std::string& job_id, int64_t after_seq,

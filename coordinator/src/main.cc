@@ -43,6 +43,9 @@ int main(int argc, char** argv) {
   app.add_option("--adopt-grace-ms", opts.adopt_grace_ms,
                  "after a restart, how long running attempts wait for their workers")
       ->capture_default_str();
+  app.add_option("--max-events-per-job", opts.max_events_per_job,
+                 "events kept per job: its first and the newest")
+      ->capture_default_str();
   app.add_option("--max-unfinished-jobs", opts.max_unfinished_jobs,
                  "most queued or running jobs at once; a submit beyond it is refused")
       ->capture_default_str();

@@ -35,6 +35,9 @@ Status SchedulerOptions::Validate() const {
   if (progress_persist_ms < 0)
     return Status::InvalidArgument(
         "Violated constraint: SchedulerOptions::progress_persist_ms >= 0");
+  if (max_events_per_job < 2)
+    return Status::InvalidArgument(
+        "Violated constraint: SchedulerOptions::max_events_per_job >= 2");
   if (max_unfinished_jobs < 1)
     return Status::InvalidArgument(
         "Violated constraint: SchedulerOptions::max_unfinished_jobs >= 1");
@@ -57,6 +60,7 @@ Scheduler::~Scheduler() { Stop(); }
 
 Status Scheduler::Start() {
   WLA3_RETURN_IF_ERROR(options_.Validate());
+  store_->set_max_events_per_job(options_.max_events_per_job);
   std::error_code ec;
   std::filesystem::create_directories(options_.artifact_dir, ec);
   if (ec) return Status::IoError("artifact dir " + options_.artifact_dir + ": " + ec.message());

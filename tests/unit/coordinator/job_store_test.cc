@@ -76,6 +76,25 @@ TEST(JobStore, FailedTransactionLeavesNoTrace) {
   EXPECT_EQ((*store)->EventsOf(job->id, 0, 0)->size(), 1u);
 }
 
+TEST(JobStore, AJobKeepsItsFirstEventAndTheNewestUpToTheBound) {
+  testing::TempDir dir;
+  auto store = JobStore::Open(dir.File("jobs.db"));
+  ASSERT_TRUE(store.ok());
+  (*store)->set_max_events_per_job(5);
+  auto job = (*store)->CreateJob(Spec("a"), "a.yaml", "y", "", 1);  // event 1: submitted
+  auto other = (*store)->CreateJob(Spec("b"), "b.yaml", "y", "", 1);
+  ASSERT_TRUE(job.ok() && other.ok());
+  for (int i = 1; i <= 20; ++i)
+    ASSERT_TRUE((*store)->AddEvent(job->id, "retry", "attempt " + std::to_string(i), 1 + i).ok());
+  auto events = (*store)->EventsOf(job->id, 0, 0);
+  ASSERT_TRUE(events.ok());
+  ASSERT_EQ(events->size(), 5u);
+  EXPECT_EQ((*events)[0].kind, "submitted");
+  for (int k = 1; k < 5; ++k) EXPECT_EQ((*events)[k].message, "attempt " + std::to_string(16 + k));
+  // Another job's events are its own.
+  EXPECT_EQ((*store)->EventsOf(other->id, 0, 0)->size(), 1u);
+}
+
 TEST(JobStore, AttemptsRanksArtifactsRoundTrip) {
   testing::TempDir dir;
   std::string path = dir.File("jobs.db");

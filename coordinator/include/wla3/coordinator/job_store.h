@@ -168,8 +168,14 @@ class JobStore {
   Status AddArtifact(const ArtifactRecord& artifact);  // same (job, path): replaced
   Expected<std::vector<ArtifactRecord>> ArtifactsOf(const std::string& job_id);
 
+  // Appends an event. A job keeps at most max_events_per_job() of them: past it, the
+  // oldest are deleted but the first (its submission), so that a job retried without end
+  // cannot grow the store.
   Status AddEvent(const std::string& job_id, const std::string& kind, const std::string& message,
                   int64_t now_ms);
+  // REQUIRES: >= 2. Default: 10000.
+  void set_max_events_per_job(int n);
+  int max_events_per_job() const { return max_events_per_job_; }
   // Events with seq > after_seq in order; `limit` 0 means all.
   Expected<std::vector<EventRecord>> EventsOf(const std::string& job_id, int64_t after_seq,
                                               int limit);
@@ -193,6 +199,7 @@ class JobStore {
   std::recursive_mutex mu_;
   sqlite3* db_;
   int txn_depth_ = 0;
+  int max_events_per_job_ = 10000;
 };
 
 }  // namespace wla3::coordinator

@@ -55,6 +55,9 @@ struct SchedulerOptions {
   // (failed_precondition, naming the limit) and creates nothing, so a client cannot grow
   // the store and the schedule without bound. Default: 1000. REQUIRES: >= 1.
   int max_unfinished_jobs = 1000;
+  // Events kept per job (JobStore::AddEvent: the first and the newest). Default: 10000.
+  // REQUIRES: >= 2.
+  int max_events_per_job = 10000;
   // Most rows of metric history kept per stage (JobStore::AddMetricRow thins past it).
   // Default: 2000. REQUIRES: 4..1000000.
   int metric_rows_per_stage = 2000;
