@@ -28,15 +28,29 @@ using testing::ChildProcess;
 using testing::Command;
 using testing::TempDir;
 
+// The zero-compute service on `domain` with `extra` flags, once it is ready (its status
+// every 200 ms); null after a failed expectation.
+std::unique_ptr<ChildProcess> StartZeroPolicy(const TempDir& dir, int domain,
+                                              const std::vector<std::string>& extra) {
+  std::vector<std::string> args = {"--policy",           "zero", "--domain", std::to_string(domain),
+                                   "--status-period-ms", "200"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  auto p = Command(BinPath("wla3-policy"), args);
+  p.output_path = dir.File("policy.log");
+  auto policy = ChildProcess::Spawn(p);
+  EXPECT_TRUE(policy.ok()) << policy.status().ToString();
+  if (!policy.ok()) return nullptr;
+  std::unique_ptr<ChildProcess> child = std::move(policy).value();
+  EXPECT_TRUE(child->WaitForOutput("wla3-policy ready", Deadline::InMillis(20000)))
+      << child->Output();
+  return child;
+}
+
 TEST(PolicyFaults, BadObservationsAreErrorsForThatRobotWhileOthersAreServed) {
   TempDir dir("policy-fault");
   const int domain = testing::UniqueDomain();
-  auto p = Command(BinPath("wla3-policy"), {"--policy", "zero", "--domain", std::to_string(domain),
-                                            "--status-period-ms", "200", "--log-level", "info"});
-  p.output_path = dir.File("policy.log");
-  auto policy = ChildProcess::Spawn(p);
-  ASSERT_TRUE(policy.ok());
-  ASSERT_TRUE((*policy)->WaitForOutput("wla3-policy ready", Deadline::InMillis(20000)));
+  auto policy = StartZeroPolicy(dir, domain, {"--log-level", "info"});
+  ASSERT_NE(policy, nullptr);
 
   auto participant = dds::Participant::Create(ProbeOptions(domain));
   ASSERT_TRUE(participant.ok()) << participant.status().ToString();
@@ -89,7 +103,7 @@ TEST(PolicyFaults, BadObservationsAreErrorsForThatRobotWhileOthersAreServed) {
     ASSERT_TRUE((*writer)->Write(MakeObservation("good", seq)).ok());
     std::this_thread::sleep_for(std::chrono::milliseconds(30));
   }
-  ASSERT_TRUE(all_reported()) << (*policy)->Output();
+  ASSERT_TRUE(all_reported()) << policy->Output();
   seen.Locked([&] {
     for (const Bad& b : bad) {
       const auto* r = seen.RobotLocked(b.robot);
@@ -104,10 +118,10 @@ TEST(PolicyFaults, BadObservationsAreErrorsForThatRobotWhileOthersAreServed) {
     EXPECT_GE(seen.chunk_robots.size(), 5u);
   });
   // The service is still healthy and stops cleanly.
-  (*policy)->Terminate();
-  const std::optional<int> rc = (*policy)->Wait(Deadline::InMillis(10000));
+  policy->Terminate();
+  const std::optional<int> rc = policy->Wait(Deadline::InMillis(10000));
   ASSERT_TRUE(rc.has_value());
-  EXPECT_EQ(*rc, 0) << (*policy)->Output();
+  EXPECT_EQ(*rc, 0) << policy->Output();
 }
 
 // VmRSS of a process, KiB (-1 when unreadable).
@@ -134,12 +148,8 @@ int64_t RssKiB(pid_t pid) {
 TEST(PolicyFaults, AThousandFakeRobotsDoNotGrowTheServiceAndTheRealRobotKeepsItsChunks) {
   TempDir dir("policy-flood");
   const int domain = testing::UniqueDomain();
-  auto p = Command(BinPath("wla3-policy"), {"--policy", "zero", "--domain", std::to_string(domain),
-                                            "--status-period-ms", "200", "--max-robots", "8"});
-  p.output_path = dir.File("policy.log");
-  auto policy = ChildProcess::Spawn(p);
-  ASSERT_TRUE(policy.ok());
-  ASSERT_TRUE((*policy)->WaitForOutput("wla3-policy ready", Deadline::InMillis(20000)));
+  auto policy = StartZeroPolicy(dir, domain, {"--max-robots", "8"});
+  ASSERT_NE(policy, nullptr);
   auto participant = dds::Participant::Create(ProbeOptions(domain));
   ASSERT_TRUE(participant.ok()) << participant.status().ToString();
   Collector seen;
@@ -159,7 +169,7 @@ TEST(PolicyFaults, AThousandFakeRobotsDoNotGrowTheServiceAndTheRealRobotKeepsIts
     });
   };
   ASSERT_TRUE(WaitUntil([&] { return real_served(1); }, 30000)) << (*robot)->Output();
-  const int64_t rss_before = RssKiB((*policy)->pid());
+  const int64_t rss_before = RssKiB(policy->pid());
   ASSERT_GT(rss_before, 0);
 
   auto writer = dds::Writer<msg::ObservationPubSubType>::Create(
@@ -179,16 +189,16 @@ TEST(PolicyFaults, AThousandFakeRobotsDoNotGrowTheServiceAndTheRealRobotKeepsIts
       o.step(static_cast<uint32_t>(round));
       if ((*writer)->Write(o).ok()) ++written;
     }
-    rss_peak = std::max(rss_peak, RssKiB((*policy)->pid()));
+    rss_peak = std::max(rss_peak, RssKiB(policy->pid()));
   }
   // The real robot kept being served through the flood and finishes its episodes.
   EXPECT_TRUE(real_served(real_chunks_at_start + 3)) << (*robot)->Output();
   const std::optional<int> rc = (*robot)->Wait(Deadline::InMillis(60000));
   ASSERT_TRUE(rc.has_value()) << (*robot)->Output();
-  EXPECT_EQ(*rc, 0) << (*robot)->Output() << "\n--- policy:\n" << (*policy)->Output();
+  EXPECT_EQ(*rc, 0) << (*robot)->Output() << "\n--- policy:\n" << policy->Output();
   EXPECT_NE((*robot)->Output().find("steps 150 reason step_limit"), std::string::npos)
       << (*robot)->Output();
-  rss_peak = std::max(rss_peak, RssKiB((*policy)->pid()));
+  rss_peak = std::max(rss_peak, RssKiB(policy->pid()));
   EXPECT_LT(rss_peak - rss_before, 64 * 1024)
       << "the service grew from " << rss_before << " to " << rss_peak << " KiB";
   ASSERT_TRUE(WaitUntil(
@@ -199,8 +209,8 @@ TEST(PolicyFaults, AThousandFakeRobotsDoNotGrowTheServiceAndTheRealRobotKeepsIts
               << seen.last_status.robots_refused() << " refused; service RSS " << rss_before
               << " -> " << rss_peak << " KiB\n";
   });
-  (*policy)->Terminate();
-  ASSERT_TRUE((*policy)->Wait(Deadline::InMillis(10000)).has_value());
+  policy->Terminate();
+  ASSERT_TRUE(policy->Wait(Deadline::InMillis(10000)).has_value());
 }
 
 testing::RunResult RunPolicy(std::vector<std::string> args) {
