@@ -1,8 +1,9 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- wla3 "secure" profile: DDS Security on Fast DDS's built-in plugins (docs/security.md).
      Transports as "lan": UDPv4 with 4 MiB socket buffers, and shared memory between the
-     processes of one host. Discovery is simple (multicast) unless a discovery server is
-     given (--discovery-server or WLA3_DISCOVERY_SERVER). The plugins and the bundle's
+     processes of one host. Discovery is simple (multicast): Fast DDS 2.9 cannot put
+     secure participants behind a discovery server (2.10 can), so a --discovery-server
+     is refused on this profile. The plugins and the bundle's
      files (--security-dir, --identity) are set by the code from the command line
      (core/dds/security.cc); what is protected, and how, is the signed governance that
      deploy/security/make-pki writes. -->

@@ -141,6 +141,15 @@ Status ParticipantOptions::Validate() const {
     return Status::InvalidArgument("DDS profile '" + profile +
                                    "' needs a discovery server (--discovery-server IP:PORT or "
                                    "WLA3_DISCOVERY_SERVER)");
+  // Fast DDS gained secure discovery servers in 2.10 (eProsima/Fast-DDS#3283); with 2.9
+  // (Debian 12) secure participants behind one fail their handshake with "Security
+  // manager returns an error" and never match, so say so at start instead.
+  if (profile == "secure" && !discovery_server.empty())
+    return Status::InvalidArgument(
+        "the secure profile cannot use a discovery server (" + discovery_server +
+        ") with this Fast DDS (2.9; secure discovery servers need 2.10): run it with simple "
+        "discovery (no --discovery-server, no WLA3_DISCOVERY_SERVER) on networks that "
+        "carry multicast");
   if (!discovery_server.empty() && !ParseHostPort(discovery_server, &host, &port))
     return Status::InvalidArgument("discovery server '" + discovery_server + "' is not IPv4:port");
   for (const auto& ip : interfaces) {

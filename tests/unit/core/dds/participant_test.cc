@@ -36,6 +36,22 @@ TEST(ParticipantOptions, LanNeedsAWellFormedDiscoveryServer) {
   EXPECT_NE(o.Validate().message().find("interface 'not-an-ip'"), std::string::npos);
 }
 
+// Fast DDS 2.9 cannot put secure participants behind a discovery server: refused with
+// the reason before any participant is made.
+TEST(ParticipantOptions, SecureRefusesADiscoveryServer) {
+  ParticipantOptions o;
+  o.profile = "secure";
+  o.security_dir = "/etc/wla3/pki";  // Validate checks options only, not the files
+  o.identity = "worker-1";
+  o.discovery_server = "127.0.0.1:11811";
+  const Status s = o.Validate();
+  EXPECT_EQ(s.code(), Code::kInvalidArgument);
+  EXPECT_NE(s.message().find("secure discovery servers need 2.10"), std::string::npos)
+      << s.message();
+  o.discovery_server.clear();
+  EXPECT_EQ(o.Validate().message().find("discovery server"), std::string::npos);
+}
+
 TEST(Participant, MissingProfileFileIsNotFound) {
   ParticipantOptions o;
   o.domain = testing::UniqueDomain();
