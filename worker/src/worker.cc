@@ -1,7 +1,11 @@
 #include "wla3/worker/worker.h"
 
 #include <unistd.h>
+#include <chrono>
+#include <condition_variable>
 #include <filesystem>
+#include <mutex>
+#include <thread>
 
 #include <optional>
 
@@ -34,6 +38,10 @@ Status WorkerOptions::Validate() const {
     return Status::InvalidArgument("Violated constraint: progress_interval_ms >= 0");
   if (cancel_grace_ms < 0)
     return Status::InvalidArgument("Violated constraint: cancel_grace_ms >= 0");
+  if (max_job_artifact_bytes < 0)
+    return Status::InvalidArgument("Violated constraint: max_job_artifact_bytes >= 0");
+  if (quota_check_ms < 10)
+    return Status::InvalidArgument("Violated constraint: quota_check_ms >= 10");
   return Status::Ok();
 }
 
@@ -215,6 +223,75 @@ Status Worker::CheckPaths(const jobs::StageSchema& schema, const jobs::StageOpti
   return Status::Ok();
 }
 
+namespace {
+
+// Bytes of the regular files under `dir` (links not followed; unreadable entries skipped).
+int64_t FolderBytes(const std::string& dir) {
+  namespace fs = std::filesystem;
+  int64_t total = 0;
+  std::error_code ec;
+  for (fs::recursive_directory_iterator it(dir, fs::directory_options::skip_permission_denied, ec),
+       end;
+       !ec && it != end; it.increment(ec)) {
+    std::error_code e;
+    if (it->is_regular_file(e) && !it->is_symlink(e)) {
+      const auto n = it->file_size(e);
+      if (!e) total += static_cast<int64_t>(n);
+    }
+  }
+  return total;
+}
+
+// Watches a job's artifact folder while an attempt runs (WorkerOptions::
+// max_job_artifact_bytes): past the limit it records why and cancels the attempt.
+class QuotaWatch {
+ public:
+  QuotaWatch(std::string job_dir, int64_t limit, int64_t period_ms,
+             std::shared_ptr<stages::CancellationToken> cancel)
+      : job_dir_(std::move(job_dir)), limit_(limit) {
+    if (limit_ <= 0) return;
+    thread_ = std::thread([this, period_ms, cancel] {
+      std::unique_lock<std::mutex> lock(mu_);
+      while (!cv_.wait_for(lock, std::chrono::milliseconds(period_ms), [&] { return done_; })) {
+        lock.unlock();
+        const int64_t bytes = FolderBytes(job_dir_);
+        lock.lock();
+        if (bytes > limit_) {
+          reason_ = "the job's artifacts (" + job_dir_ + ") hold " + std::to_string(bytes) +
+                    " bytes, more than this worker allows a job (" + std::to_string(limit_) +
+                    " bytes, wla3-worker --max-job-artifact-gib)";
+          cancel->Cancel();
+          return;
+        }
+      }
+    });
+  }
+  ~QuotaWatch() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      done_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+  // Why the attempt was stopped; empty when the quota did not stop it.
+  std::string reason() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return reason_;
+  }
+
+ private:
+  std::string job_dir_;
+  int64_t limit_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool done_ = false;
+  std::string reason_;
+  std::thread thread_;
+};
+
+}  // namespace
+
 void Worker::RunAttempt(jobs::AssignmentMsg a, std::shared_ptr<stages::CancellationToken> cancel) {
   WLA3_LOG(kInfo, kLog) << "running " << a.attempt_id << " (" << a.stage_kind << ", rank " << a.rank
                         << " of " << a.world << ")";
@@ -282,12 +359,23 @@ void Worker::RunAttempt(jobs::AssignmentMsg a, std::shared_ptr<stages::Cancellat
       ctx.host = options_.host;
       ctx.cores = options_.cores;
       Expected<std::string> out = Status::Internal("stage did not run");
-      try {
-        out = (*stage)->Run(ctx);
-      } catch (const std::exception& e) {
-        out = Status::Internal(std::string("stage ") + a.stage_kind + " threw: " + e.what());
+      std::string over_quota;
+      {
+        QuotaWatch quota(std::filesystem::path(a.artifact_dir).parent_path().string(),
+                         options_.max_job_artifact_bytes, options_.quota_check_ms, cancel);
+        try {
+          out = (*stage)->Run(ctx);
+        } catch (const std::exception& e) {
+          out = Status::Internal(std::string("stage ") + a.stage_kind + " threw: " + e.what());
+        }
+        over_quota = quota.reason();
       }
-      if (out.ok()) {
+      if (!over_quota.empty()) {
+        // Not a cancellation: the attempt failed, with the reason.
+        fail(Status::FailedPrecondition(over_quota));
+        std::lock_guard<std::mutex> lock(mu_);
+        cancel_reason_ = jobs::kReportFailed;
+      } else if (out.ok()) {
         result = *out;
       } else {
         fail(out.status());

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -167,6 +169,48 @@ TEST(Worker, NeverRunsAReplayedAssignmentTwiceAndObeysCancel) {
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   EXPECT_EQ(gate->started.load(), 1);
   EXPECT_EQ(w.finished_attempts(), std::vector<std::string>{"c1"});
+}
+
+// A job whose artifacts outgrow the worker's allowance while its attempt runs: the
+// attempt fails with the sizes and the limit. One under the allowance runs to its end.
+TEST(Worker, AnAttemptWhoseJobOutgrowsTheArtifactQuotaFailsWithTheSizes) {
+  testing::TempDir dir;
+  jobs::InProcessBus bus;
+  FakeCoordinator coord(bus);
+  auto gate = std::make_shared<testing::GateState>();
+  stages::StageRegistry reg;
+  testing::RegisterGateStage(reg, "doctor", gate);
+  auto t = bus.MakeWorkerTransport();
+  WorkerOptions o = Opts();
+  o.max_job_artifact_bytes = 1 << 20;
+  o.quota_check_ms = 20;
+  Worker w(o, t.get(), &reg);
+  ASSERT_TRUE(w.Start().ok());
+  const std::string job_dir = dir.File("job-1");
+  std::filesystem::create_directories(job_dir + "/0-doctor");
+  std::filesystem::create_directories(job_dir + "/other");
+  auto write = [&](const std::string& name, size_t bytes) {
+    std::ofstream(job_dir + "/other/" + name) << std::string(bytes, 'x');
+  };
+  write("small", 100 << 10);  // under the limit: the attempt runs on
+  ASSERT_TRUE(coord.t->SendAssignment(Assign("q1", job_dir + "/0-doctor", DoctorOptions(1))).ok());
+  ASSERT_TRUE(bus.Flush(Deadline::InMillis(2000)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(w.state(), jobs::kWorkerBusy);
+  write("big", 2 << 20);
+  auto r = coord.Final("q1");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->state, jobs::kReportFailed);
+  EXPECT_NE(r->message.find("more than this worker allows a job (1048576 bytes"), std::string::npos)
+      << r->message;
+  EXPECT_EQ(gate->cancelled.load(), 1);
+  // Under the limit again, the next attempt of the job succeeds.
+  std::filesystem::remove(job_dir + "/other/big");
+  gate->Release();
+  ASSERT_TRUE(coord.t->SendAssignment(Assign("q2", job_dir + "/0-doctor", DoctorOptions(1))).ok());
+  r = coord.Final("q2");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->state, jobs::kReportSucceeded) << r->message;
 }
 
 TEST(Worker, DrainHandsTheAttemptBackAfterItsDeadline) {

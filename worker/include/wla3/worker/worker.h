@@ -41,6 +41,13 @@ struct WorkerOptions {
   // Where a stage's absolute path options may point (jobs/path_rules.h), besides the
   // job's own folder. Default: none.
   jobs::PathRoots paths;
+  // The most a job's artifact folder may hold while one of its attempts runs here,
+  // measured every quota_check_ms: past it the attempt is stopped and fails with the
+  // sizes and the limit (so the job fails once its attempts are spent, and other jobs go
+  // on). Unit: bytes. 0: no limit. Default: 256 GiB. REQUIRES: >= 0.
+  int64_t max_job_artifact_bytes = int64_t{256} << 30;
+  // Unit: ms. Default: 2000. REQUIRES: >= 10.
+  int64_t quota_check_ms = 2000;
 
   Status Validate() const;
 };
