@@ -115,13 +115,16 @@ TEST(Rpc, AServerRunsTheHandlerOncePerRequestIdAndAnswersEveryCopy) {
   req.request_id("r1");
   req.client_id("c1");
   req.value(7);
-  for (int i = 0; i < 3; ++i) ASSERT_TRUE((*requests)->Write(req).ok());
-  const Deadline d = Deadline::InMillis(5000);
-  while (answers.load() < 3 && !d.Expired())
+  // Copies until three are answered: a copy written before the server's reply writer has
+  // matched this reader may go unanswered (rpc.h "Delivery"), as a real client resends.
+  const Deadline d = Deadline::InMillis(10000);
+  for (int sent = 0; answers.load() < 3 && !d.Expired(); ++sent) {
+    if (sent < 3 || sent % 20 == 0) ASSERT_TRUE((*requests)->Write(req).ok());
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  EXPECT_EQ(answers.load(), 3);
+  }
+  EXPECT_GE(answers.load(), 3);
   EXPECT_EQ(handled.load(), 1);
-  EXPECT_EQ((*server)->repeated_requests(), 2u);
+  EXPECT_GE((*server)->repeated_requests(), 2u);
 }
 
 // A client over its allowance is refused (the first time in a second) and then dropped,
