@@ -35,7 +35,6 @@
 namespace wla3::collective {
 
 namespace fdds = eprosima::fastdds::dds;
-namespace msg = wla3::collective::msg;
 using eprosima::fastrtps::Duration_t;
 using eprosima::fastrtps::types::ReturnCode_t;
 
