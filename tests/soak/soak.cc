@@ -35,6 +35,7 @@
 #include "wla3/common/domain_lock.h"
 #include "wla3/common/file.h"
 #include "wla3/testing/history_checker.h"
+#include "wla3/testing/proc_status.h"
 #include "wla3/testing/process_cluster.h"
 
 namespace wla3 {
@@ -75,20 +76,6 @@ int OpenDescriptors() {
     ++n;
   }
   return n;
-}
-
-int64_t RssKiB(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-  std::string key;
-  int64_t value = 0;
-  while (in >> key) {
-    if (key == "VmRSS:") {
-      in >> value;
-      return value;
-    }
-    in.ignore(1 << 20, '\n');
-  }
-  return 0;
 }
 
 // Processes whose environment names WLA3_DOMAIN=<domain>, other than this one.
@@ -214,7 +201,7 @@ class Soak {
         }
       }
       if (MonotonicNanos() - coordinator_started_ > kWarmupMs * 1000000) {
-        const int64_t rss = RssKiB(c.coordinator()->pid());
+        const int64_t rss = std::max<int64_t>(0, testing::RssKiB(c.coordinator()->pid()));
         if (f_.rss_warm_kib == 0) f_.rss_warm_kib = rss;
         f_.rss_max_kib = std::max(f_.rss_max_kib, rss);
       }

@@ -207,12 +207,19 @@ void Worker::OnAssignment(const jobs::AssignmentMsg& a) {
   if (old.joinable()) old.join();
 }
 
+namespace {
+// A job's folder: the parent of its stages' artifact folders (<artifacts>/<job>/<stage>).
+std::string JobDirOf(const std::string& artifact_dir) {
+  return std::filesystem::path(artifact_dir).parent_path().string();
+}
+}  // namespace
+
 // Every path option of the stage, resolved as the stage will resolve it and with its
 // symlinks followed, must lie inside the job's folder or a data root of this worker
 // (jobs/path_rules.h): the coordinator checked the spec's text, this checks the disk.
 Status Worker::CheckPaths(const jobs::StageSchema& schema, const jobs::StageOptions& options,
                           const std::string& artifact_dir) const {
-  const std::string job_dir = std::filesystem::path(artifact_dir).parent_path().string();
+  const std::string job_dir = JobDirOf(artifact_dir);
   for (const auto& o : schema.options) {
     if (!o.path) continue;
     for (const std::string& path : stages::ResolvePaths(artifact_dir, options.GetString(o.name))) {
@@ -361,8 +368,8 @@ void Worker::RunAttempt(jobs::AssignmentMsg a, std::shared_ptr<stages::Cancellat
       Expected<std::string> out = Status::Internal("stage did not run");
       std::string over_quota;
       {
-        QuotaWatch quota(std::filesystem::path(a.artifact_dir).parent_path().string(),
-                         options_.max_job_artifact_bytes, options_.quota_check_ms, cancel);
+        QuotaWatch quota(JobDirOf(a.artifact_dir), options_.max_job_artifact_bytes,
+                         options_.quota_check_ms, cancel);
         try {
           out = (*stage)->Run(ctx);
         } catch (const std::exception& e) {

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "dds_probe.h"
+#include "wla3/testing/proc_status.h"
 #include "wla3/testing/support.h"
 #ifdef WLA3_POLICY_HAVE_GPM
 #include "wla3/models/wlam/wlam.h"
@@ -26,6 +27,7 @@ namespace {
 using testing::BinPath;
 using testing::ChildProcess;
 using testing::Command;
+using testing::RssKiB;
 using testing::TempDir;
 
 // The zero-compute service on `domain` with `extra` flags, once it is ready (its status
@@ -122,21 +124,6 @@ TEST(PolicyFaults, BadObservationsAreErrorsForThatRobotWhileOthersAreServed) {
   const std::optional<int> rc = policy->Wait(Deadline::InMillis(10000));
   ASSERT_TRUE(rc.has_value());
   EXPECT_EQ(*rc, 0) << policy->Output();
-}
-
-// VmRSS of a process, KiB (-1 when unreadable).
-int64_t RssKiB(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-  std::string key;
-  while (in >> key) {
-    if (key == "VmRSS:") {
-      int64_t kib = -1;
-      in >> kib;
-      return kib;
-    }
-    in.ignore(std::numeric_limits<std::streamsize>::max(), '\n');
-  }
-  return -1;
 }
 
 // A flood of observations from 1000 robot keys that do not exist (128 px cameras, as

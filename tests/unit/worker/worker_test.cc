@@ -143,14 +143,20 @@ TEST(Worker, RefusesBadAssignmentsWithAReason) {
   EXPECT_EQ(w.state(), jobs::kWorkerIdle);
 }
 
-TEST(Worker, NeverRunsAReplayedAssignmentTwiceAndObeysCancel) {
+// A worker's surroundings when its stage is the gate (testing/gate_stage.h): a
+// coordinator end on an in-process bus and a registry whose "doctor" is the gate.
+class GatedWorker : public ::testing::Test {
+ protected:
+  GatedWorker() { testing::RegisterGateStage(reg, "doctor", gate); }
   testing::TempDir dir;
   jobs::InProcessBus bus;
-  FakeCoordinator coord(bus);
-  auto gate = std::make_shared<testing::GateState>();
+  FakeCoordinator coord{bus};
+  std::shared_ptr<testing::GateState> gate = std::make_shared<testing::GateState>();
   stages::StageRegistry reg;
-  testing::RegisterGateStage(reg, "doctor", gate);
-  auto t = bus.MakeWorkerTransport();
+  std::unique_ptr<jobs::WorkerTransport> t = bus.MakeWorkerTransport();
+};
+
+TEST_F(GatedWorker, NeverRunsAReplayedAssignmentTwiceAndObeysCancel) {
   Worker w(Opts(), t.get(), &reg);
   ASSERT_TRUE(w.Start().ok());
   auto a = Assign("c1", dir.path(), DoctorOptions(1));
@@ -173,14 +179,7 @@ TEST(Worker, NeverRunsAReplayedAssignmentTwiceAndObeysCancel) {
 
 // A job whose artifacts outgrow the worker's allowance while its attempt runs: the
 // attempt fails with the sizes and the limit. One under the allowance runs to its end.
-TEST(Worker, AnAttemptWhoseJobOutgrowsTheArtifactQuotaFailsWithTheSizes) {
-  testing::TempDir dir;
-  jobs::InProcessBus bus;
-  FakeCoordinator coord(bus);
-  auto gate = std::make_shared<testing::GateState>();
-  stages::StageRegistry reg;
-  testing::RegisterGateStage(reg, "doctor", gate);
-  auto t = bus.MakeWorkerTransport();
+TEST_F(GatedWorker, AnAttemptWhoseJobOutgrowsTheArtifactQuotaFailsWithTheSizes) {
   WorkerOptions o = Opts();
   o.max_job_artifact_bytes = 1 << 20;
   o.quota_check_ms = 20;
@@ -213,14 +212,7 @@ TEST(Worker, AnAttemptWhoseJobOutgrowsTheArtifactQuotaFailsWithTheSizes) {
   EXPECT_EQ(r->state, jobs::kReportSucceeded) << r->message;
 }
 
-TEST(Worker, DrainHandsTheAttemptBackAfterItsDeadline) {
-  testing::TempDir dir;
-  jobs::InProcessBus bus;
-  FakeCoordinator coord(bus);
-  auto gate = std::make_shared<testing::GateState>();
-  stages::StageRegistry reg;
-  testing::RegisterGateStage(reg, "doctor", gate);
-  auto t = bus.MakeWorkerTransport();
+TEST_F(GatedWorker, DrainHandsTheAttemptBackAfterItsDeadline) {
   Worker w(Opts(), t.get(), &reg);
   ASSERT_TRUE(w.Start().ok());
   ASSERT_TRUE(coord.t->SendAssignment(Assign("d1", dir.path(), DoctorOptions(1))).ok());
@@ -238,15 +230,8 @@ TEST(Worker, DrainHandsTheAttemptBackAfterItsDeadline) {
   EXPECT_EQ(gate->started.load(), 1);
 }
 
-TEST(Worker, StopIsBoundedWhenAStageIgnoresItsCancellation) {
-  testing::TempDir dir;
-  jobs::InProcessBus bus;
-  FakeCoordinator coord(bus);
-  auto gate = std::make_shared<testing::GateState>();
+TEST_F(GatedWorker, StopIsBoundedWhenAStageIgnoresItsCancellation) {
   gate->deaf = true;
-  stages::StageRegistry reg;
-  testing::RegisterGateStage(reg, "doctor", gate);
-  auto t = bus.MakeWorkerTransport();
   WorkerOptions o = Opts();
   o.cancel_grace_ms = 300;
   Worker w(o, t.get(), &reg);
