@@ -28,3 +28,17 @@ wla3_unit_test(wla3_clock_fault_test
   TIMEOUT 300
   SERIAL)
 add_dependencies(wla3_clock_fault_test wla3 wla3-coordinator wla3-worker)
+
+# One client flooding the coordinator's request topic from a process of its own
+# (wla3_control_flooder) while another client's calls are timed. Serial: the flooder takes
+# a core as long as it runs.
+wla3_executable(wla3_control_flooder
+  SOURCES ${CMAKE_CURRENT_LIST_DIR}/spine/control_flooder.cc
+  LIBS wla3_dds wla3_idl_control wla3_control_topics)
+wla3_unit_test(wla3_control_flood_fault_test
+  SOURCES ${CMAKE_CURRENT_LIST_DIR}/spine/control_flood_test.cc
+  LIBS wla3_test_support wla3_dds wla3_idl_control wla3_control_topics
+  LABELS fault
+  TIMEOUT 120
+  SERIAL)
+add_dependencies(wla3_control_flood_fault_test wla3 wla3-coordinator wla3_control_flooder)

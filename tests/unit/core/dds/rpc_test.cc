@@ -53,6 +53,45 @@ TEST(Rpc, ConcurrentCallsEachGetTheirOwnReply) {
   for (int i = 0; i < 8; ++i) EXPECT_EQ(results[i], i * 10) << "call " << i;
 }
 
+// The handler runs on the server's own thread: while it is slow, the participant's DDS
+// receive thread goes on delivering other topics' samples (a coordinator's slow submit
+// must not delay its workers' reports).
+TEST(Rpc, ASlowHandlerDoesNotDelayOtherReadersOfTheServersParticipant) {
+  auto sp = MakeParticipant();
+  auto cp = MakeParticipant();
+  std::atomic<bool> in_handler{false};
+  auto server = Server::Create(*sp, "test/slow", [&](const wla3_test::Echo& req) {
+    in_handler.store(true);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    return req;
+  });
+  ASSERT_TRUE(server.ok());
+  std::atomic<int64_t> delivered_ns{0};
+  auto others = Reader<EchoPS>::Create(
+      *sp, "test/slow-other", RpcQos(),
+      [&](const wla3_test::Echo&, const SampleMeta&) { delivered_ns.store(MonotonicNanos()); });
+  ASSERT_TRUE(others.ok());
+  auto other_w = Writer<EchoPS>::Create(*cp, "test/slow-other", RpcQos());
+  ASSERT_TRUE(other_w.ok());
+  ASSERT_TRUE((*other_w)->WaitForReaders(1, Deadline::InMillis(5000)));
+  auto client = Client::Create(*cp, "test/slow");
+  ASSERT_TRUE(client.ok());
+  std::thread call([&] { (void)(*client)->Call(wla3_test::Echo(), Deadline::InMillis(8000)); });
+  const Deadline d = Deadline::InMillis(5000);
+  while (!in_handler.load() && !d.Expired())
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_TRUE(in_handler.load());
+  const int64_t sent_ns = MonotonicNanos();
+  ASSERT_TRUE((*other_w)->Write(wla3_test::Echo()).ok());
+  const Deadline got = Deadline::InMillis(1000);
+  while (delivered_ns.load() == 0 && !got.Expired())
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  call.join();
+  ASSERT_NE(delivered_ns.load(), 0) << "the other topic's sample never arrived";
+  EXPECT_LT(delivered_ns.load() - sent_ns, 500'000'000)
+      << "the other topic's sample waited for the handler";
+}
+
 // A server that loses the first copy of every request, as a request sent before the
 // real server's reader has matched is lost: the client's resend gets the answer.
 TEST(Rpc, AClientResendsARequestThatWasLost) {
@@ -119,7 +158,9 @@ TEST(Rpc, AServerRunsTheHandlerOncePerRequestIdAndAnswersEveryCopy) {
   // matched this reader may go unanswered (rpc.h "Delivery"), as a real client resends.
   const Deadline d = Deadline::InMillis(10000);
   for (int sent = 0; answers.load() < 3 && !d.Expired(); ++sent) {
-    if (sent < 3 || sent % 20 == 0) ASSERT_TRUE((*requests)->Write(req).ok());
+    if (sent < 3 || sent % 20 == 0) {
+      ASSERT_TRUE((*requests)->Write(req).ok());
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   EXPECT_GE(answers.load(), 3);

@@ -17,7 +17,12 @@
 // is therefore executed at most once per server process, whatever the retries.
 //
 // Thread-safety: Call() may be used from several threads at once. The server's handler
-// runs on the DDS listener thread, one request at a time, and must not block for long.
+// runs on a thread of the server's own, one request at a time, never on a DDS receive
+// thread: the receive thread only stores a sample in the reader's history, so however
+// slow the handler or fast a client, other readers of the participant keep receiving, and
+// a client that writes faster than the server serves overwrites only its own queued
+// requests (RpcRequestQos: the history keeps each client's latest 16) without them being
+// deserialized at all.
 //
 // Flow control (RpcLimits): a server may bound the requests it handles per client
 // participant, so that one client sending as fast as it can does not starve the others.
@@ -32,6 +37,7 @@
 #include <mutex>
 #include <random>
 #include <string>
+#include <thread>
 
 #include "wla3/common/clock.h"
 #include "wla3/common/hash.h"
@@ -88,11 +94,16 @@ class RpcServer {
     WLA3_ASSIGN_OR_RETURN(s->writer_, Writer<RepPS>::Create(p, service + "/reply", RpcQos()));
     auto* self = s.get();
     s->handler_ = std::move(handler);
-    WLA3_ASSIGN_OR_RETURN(
-        s->reader_, Reader<ReqPS>::Create(
-                        p, service + "/request", RpcRequestQos(),
-                        [self](const Request& req, const SampleMeta& m) { self->Serve(req, m); }));
+    WLA3_ASSIGN_OR_RETURN(s->reader_,
+                          Reader<ReqPS>::Create(p, service + "/request", RpcRequestQos()));
+    s->serving_ = std::thread([self] { self->ServeUntilStopped(); });
     return s;
+  }
+
+  // Stops serving: the handler does not run once this returns.
+  ~RpcServer() {
+    stop_.store(true);
+    if (serving_.joinable()) serving_.join();
   }
 
   // Replies the writer could not send (reported by the owner's health output).
@@ -144,6 +155,17 @@ class RpcServer {
     return false;
   }
 
+  // How long the serving thread waits for a request before it looks at stop_ again.
+  static constexpr int64_t kStopPollMs = 100;
+
+  void ServeUntilStopped() {
+    Request req;
+    SampleMeta meta;
+    while (!stop_.load()) {
+      if (reader_->TakeWait(&req, Deadline::InMillis(kStopPollMs), &meta)) Serve(req, meta);
+    }
+  }
+
   void Serve(const Request& req, const SampleMeta& meta) {
     const std::string key = req.client_id() + "\n" + req.request_id();
     Reply rep;
@@ -176,15 +198,17 @@ class RpcServer {
   Handler handler_;
   Handler refuse_;
   RpcLimits limits_;
-  // Touched only by Serve, which the listener thread runs one request at a time.
+  // Touched only by Serve, on the serving thread.
   std::map<std::string, Bucket> buckets_;  // by client participant (GUID prefix)
   std::map<std::string, Reply> replies_;
   std::deque<std::string> order_;
-  std::unique_ptr<Writer<RepPS>> writer_;
-  std::unique_ptr<Reader<ReqPS>> reader_;  // declared last: destroyed first
   std::atomic<uint64_t> failed_replies_{0};
   std::atomic<uint64_t> repeated_requests_{0};
   std::atomic<uint64_t> limited_requests_{0};
+  std::unique_ptr<Writer<RepPS>> writer_;
+  std::unique_ptr<Reader<ReqPS>> reader_;
+  std::atomic<bool> stop_{false};
+  std::thread serving_;  // joined by the destructor before the endpoints go
 };
 
 template <typename ReqPS, typename RepPS>
