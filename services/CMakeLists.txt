@@ -6,7 +6,7 @@ find_package(CLI11 REQUIRED)
 
 set(wla3_policy_sources
   src/embodiment.cc src/checks.cc src/rtc.cc src/engine.cc src/zero_policy.cc src/server.cc
-  src/metrics_page.cc)
+  src/metrics_page.cc src/observation_sample.cc)
 # The GPM policy needs the models library (its GPM inference API).
 set(wla3_policy_have_gpm OFF)
 if(TARGET wla3_models)
@@ -16,8 +16,8 @@ endif()
 
 wla3_library(wla3_policy_service
   SOURCES ${wla3_policy_sources}
-  PUBLIC_LIBS wla3_common wla3_robot_topics
-  PRIVATE_LIBS wla3_catalogue wla3_dds wla3_idl_robot wla3_idl_policy wla3_http)
+  PUBLIC_LIBS wla3_common wla3_robot_topics wla3_idl_robot
+  PRIVATE_LIBS wla3_catalogue wla3_dds wla3_idl_policy wla3_http)
 if(wla3_policy_have_gpm)
   target_link_libraries(wla3_policy_service PRIVATE wla3_models)
   target_compile_definitions(wla3_policy_service PUBLIC WLA3_POLICY_HAVE_GPM=1)

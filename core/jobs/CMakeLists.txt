@@ -7,10 +7,11 @@ wla3_library(wla3_jobs
   PUBLIC_LIBS wla3_common
   PRIVATE_LIBS yaml-cpp nlohmann_json::nlohmann_json)
 
-# wla3_jobs_dds: the same transport over DDS (idl/control.idl), for the binaries.
+# wla3_jobs_dds: the same transport over DDS (idl/control.idl), for the binaries, and the
+# conversions between the messages and their DDS types (control_idl.h).
 if(TARGET wla3_dds)
   wla3_library(wla3_jobs_dds
-    SOURCES src/dds_transport.cc
-    PUBLIC_LIBS wla3_jobs wla3_dds
-    PRIVATE_LIBS wla3_idl_control wla3_control_topics)
+    SOURCES src/dds_transport.cc src/control_idl.cc
+    PUBLIC_LIBS wla3_jobs wla3_dds wla3_idl_control
+    PRIVATE_LIBS wla3_control_topics)
 endif()

@@ -10,6 +10,7 @@
 #include "wla3/http/server.h"
 #include "wla3/policy/embodiment.h"
 #include "wla3/policy/metrics_page.h"
+#include "wla3/policy/observation_sample.h"
 #include "wla3_idl/policyPubSubTypes.h"
 #include "wla3_idl/robotPubSubTypes.h"
 
@@ -28,10 +29,6 @@ msg::Time ToTime(int64_t ns) {
   t.sec(static_cast<int32_t>(ns / 1000000000));
   t.nanosec(static_cast<uint32_t>(ns % 1000000000));
   return t;
-}
-
-int64_t FromTime(const msg::Time& t) {
-  return static_cast<int64_t>(t.sec()) * 1000000000 + static_cast<int64_t>(t.nanosec());
 }
 
 std::string DefaultServiceId() {
@@ -102,33 +99,6 @@ class DdsSink final : public EngineSink {
   msg::ChunkTiming timing_msg_;
   int64_t published_ = 0;
 };
-
-// Copies an observation sample into the engine's type (listener thread).
-Observation FromSample(const msg::Observation& s) {
-  Observation o;
-  o.version = s.version();
-  o.robot_id = s.robot_id();
-  o.episode_id = s.episode_id();
-  o.seq = s.seq();
-  o.stamp_ns = FromTime(s.stamp());
-  o.step = s.step();
-  o.embodiment = s.embodiment();
-  o.instruction = s.instruction();
-  o.images.reserve(s.images().size());
-  for (const msg::Image& im : s.images()) {
-    CameraImage c;
-    c.camera = im.camera();
-    c.height = static_cast<int>(im.height());
-    c.width = static_cast<int>(im.width());
-    c.encoding = im.encoding();
-    c.data = im.data();
-    o.images.push_back(std::move(c));
-  }
-  o.state = s.state();
-  o.extra_state = s.extra_state();
-  o.scene_id = s.scene_id();
-  return o;
-}
 
 void FillStatus(const PolicyMetadata& m, const OutputLimits& limits, const ServerOptions& o,
                 const std::string& service_id, const EngineSnapshot& snap, msg::PolicyStatus* s) {

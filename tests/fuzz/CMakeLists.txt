@@ -20,3 +20,8 @@ wla3_fuzz_target(cdr SOURCE cdr_fuzz.cc
   LIBS wla3_dds wla3_idl_collective wla3_idl_control wla3_idl_policy wla3_idl_robot)
 wla3_fuzz_target(episode SOURCE episode_fuzz.cc LIBS wla3_data)
 wla3_fuzz_target(annotation SOURCE annotation_fuzz.cc LIBS wla3_data)
+wla3_fuzz_target(control_handlers SOURCE control_handlers_fuzz.cc
+  LIBS wla3_coordinator_lib wla3_jobs_dds wla3_idl_control)
+wla3_fuzz_target(collective_receive SOURCE collective_receive_fuzz.cc LIBS wla3_collective)
+wla3_fuzz_target(robot_messages SOURCE robot_messages_fuzz.cc
+  LIBS wla3_g1sim_loop wla3_policy_service wla3_catalogue wla3_dds wla3_idl_robot)

@@ -44,10 +44,16 @@ int main(int argc, char** argv) {
                  "the most a job's artifact folder may hold while it runs here; past it the "
                  "attempt fails with the sizes (0: no limit)")
       ->capture_default_str();
+  double max_total_gib = double(opts.max_artifact_bytes) / double(int64_t{1} << 30);
+  app.add_option("--max-artifact-gib", max_total_gib,
+                 "the most the artifacts of all jobs may hold together; past it, an attempt "
+                 "whose job is adding to them fails with the sizes (0: no limit)")
+      ->capture_default_str();
   app.footer(Examples(
       {"wla3-worker --name w1", "wla3-worker --name gpu-host-2 --domain 42 --profile lan"}));
   if (auto rc = ParseCommandLine(app, argc, argv)) return *rc;
   opts.max_job_artifact_bytes = static_cast<int64_t>(max_job_gib * double(int64_t{1} << 30));
+  opts.max_artifact_bytes = static_cast<int64_t>(max_total_gib * double(int64_t{1} << 30));
   auto dds_opts = flags.Resolve();
   if (!dds_opts.ok()) {
     std::cerr << "wla3-worker: " << dds_opts.status().ToString() << "\n";

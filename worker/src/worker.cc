@@ -40,6 +40,8 @@ Status WorkerOptions::Validate() const {
     return Status::InvalidArgument("Violated constraint: cancel_grace_ms >= 0");
   if (max_job_artifact_bytes < 0)
     return Status::InvalidArgument("Violated constraint: max_job_artifact_bytes >= 0");
+  if (max_artifact_bytes < 0)
+    return Status::InvalidArgument("Violated constraint: max_artifact_bytes >= 0");
   if (quota_check_ms < 10)
     return Status::InvalidArgument("Violated constraint: quota_check_ms >= 10");
   return Status::Ok();
@@ -249,24 +251,52 @@ int64_t FolderBytes(const std::string& dir) {
   return total;
 }
 
-// Watches a job's artifact folder while an attempt runs (WorkerOptions::
-// max_job_artifact_bytes): past the limit it records why and cancels the attempt.
+// Watches a job's artifact folder while an attempt runs, and every kTotalEvery checks
+// the artifacts of all jobs (the folder above it): past WorkerOptions::
+// max_job_artifact_bytes, or past max_artifact_bytes while this job's folder grew by
+// more than kTotalGrowth since the last look at the total, it records why and cancels
+// the attempt. So when the total is over, the jobs that are filling the disk (with
+// checkpoints, episodes, videos) are stopped, and the others, which only read or add a
+// log line and a metric row now and then, go on.
 class QuotaWatch {
  public:
-  QuotaWatch(std::string job_dir, int64_t limit, int64_t period_ms,
+  static constexpr int kTotalEvery = 5;
+  static constexpr int64_t kTotalGrowth = int64_t{1} << 20;
+
+  QuotaWatch(std::string job_dir, int64_t job_limit, int64_t total_limit, int64_t period_ms,
              std::shared_ptr<stages::CancellationToken> cancel)
-      : job_dir_(std::move(job_dir)), limit_(limit) {
-    if (limit_ <= 0) return;
-    thread_ = std::thread([this, period_ms, cancel] {
+      : job_dir_(std::move(job_dir)), job_limit_(job_limit), total_limit_(total_limit) {
+    if (job_limit_ <= 0 && total_limit_ <= 0) return;
+    // Measured before the stage starts, so that all it adds counts as growth.
+    const int64_t job_at_start = total_limit_ > 0 ? FolderBytes(job_dir_) : 0;
+    thread_ = std::thread([this, period_ms, cancel, job_at_start] {
+      const std::string root = std::filesystem::path(job_dir_).parent_path().string();
+      int64_t job_at_last_total = job_at_start;
       std::unique_lock<std::mutex> lock(mu_);
-      while (!cv_.wait_for(lock, std::chrono::milliseconds(period_ms), [&] { return done_; })) {
+      for (int check = 1;
+           !cv_.wait_for(lock, std::chrono::milliseconds(period_ms), [&] { return done_; });
+           ++check) {
         lock.unlock();
-        const int64_t bytes = FolderBytes(job_dir_);
+        const int64_t job = FolderBytes(job_dir_);
+        std::string why;
+        if (job_limit_ > 0 && job > job_limit_) {
+          why = "the job's artifacts (" + job_dir_ + ") hold " + std::to_string(job) +
+                " bytes, more than this worker allows a job (" + std::to_string(job_limit_) +
+                " bytes, wla3-worker --max-job-artifact-gib)";
+        } else if (total_limit_ > 0 && check % kTotalEvery == 0) {
+          const int64_t total = FolderBytes(root);
+          if (total > total_limit_ && job - job_at_last_total > kTotalGrowth) {
+            why = "the artifacts of all jobs (" + root + ") hold " + std::to_string(total) +
+                  " bytes, more than this worker allows in total (" + std::to_string(total_limit_) +
+                  " bytes, wla3-worker --max-artifact-gib), and this job's (" + job_dir_ +
+                  ") grew by " + std::to_string(job - job_at_last_total) +
+                  " bytes since the last look";
+          }
+          job_at_last_total = job;
+        }
         lock.lock();
-        if (bytes > limit_) {
-          reason_ = "the job's artifacts (" + job_dir_ + ") hold " + std::to_string(bytes) +
-                    " bytes, more than this worker allows a job (" + std::to_string(limit_) +
-                    " bytes, wla3-worker --max-job-artifact-gib)";
+        if (!why.empty()) {
+          reason_ = std::move(why);
           cancel->Cancel();
           return;
         }
@@ -289,7 +319,8 @@ class QuotaWatch {
 
  private:
   std::string job_dir_;
-  int64_t limit_;
+  int64_t job_limit_;
+  int64_t total_limit_;
   std::mutex mu_;
   std::condition_variable cv_;
   bool done_ = false;
@@ -369,7 +400,7 @@ void Worker::RunAttempt(jobs::AssignmentMsg a, std::shared_ptr<stages::Cancellat
       std::string over_quota;
       {
         QuotaWatch quota(JobDirOf(a.artifact_dir), options_.max_job_artifact_bytes,
-                         options_.quota_check_ms, cancel);
+                         options_.max_artifact_bytes, options_.quota_check_ms, cancel);
         try {
           out = (*stage)->Run(ctx);
         } catch (const std::exception& e) {

@@ -212,6 +212,45 @@ TEST_F(GatedWorker, AnAttemptWhoseJobOutgrowsTheArtifactQuotaFailsWithTheSizes) 
   EXPECT_EQ(r->state, jobs::kReportSucceeded) << r->message;
 }
 
+// Over the total allowance for all jobs' artifacts, an attempt whose job adds only its
+// own log runs to its end, and one whose job adds megabytes fails with the sizes and the
+// limit.
+TEST_F(GatedWorker, OverTheTotalArtifactQuotaOnlyTheJobThatAddsToItFails) {
+  WorkerOptions o = Opts();
+  o.max_artifact_bytes = 3 << 20;
+  o.quota_check_ms = 10;
+  Worker w(o, t.get(), &reg);
+  ASSERT_TRUE(w.Start().ok());
+  const std::string job_dir = dir.File("job-1");
+  std::filesystem::create_directories(job_dir + "/0-doctor");
+  std::filesystem::create_directories(dir.File("job-0"));
+  std::ofstream(dir.File("job-0/old")) << std::string(4 << 20, 'x');  // the total is over
+  ASSERT_TRUE(coord.t->SendAssignment(Assign("r1", job_dir + "/0-doctor", DoctorOptions(1))).ok());
+  ASSERT_TRUE(bus.Flush(Deadline::InMillis(2000)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // many looks at the total
+  EXPECT_EQ(w.state(), jobs::kWorkerBusy);
+  gate->Release();
+  auto r = coord.Final("r1");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->state, jobs::kReportSucceeded) << r->message;
+
+  gate->released = false;  // the next attempt runs until stopped
+  ASSERT_TRUE(coord.t->SendAssignment(Assign("r2", job_dir + "/0-doctor", DoctorOptions(1))).ok());
+  const Deadline started = Deadline::InMillis(5000);
+  while (gate->started.load() < 2 && !started.Expired())
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_EQ(gate->started.load(), 2);
+  std::ofstream(job_dir + "/0-doctor/new") << std::string(2 << 20, 'x');
+  r = coord.Final("r2");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->state, jobs::kReportFailed);
+  EXPECT_NE(r->message.find("more than this worker allows in total (3145728 bytes"),
+            std::string::npos)
+      << r->message;
+  EXPECT_NE(r->message.find("and this job's (" + job_dir + ") grew by 2"), std::string::npos)
+      << r->message;
+}
+
 TEST_F(GatedWorker, DrainHandsTheAttemptBackAfterItsDeadline) {
   Worker w(Opts(), t.get(), &reg);
   ASSERT_TRUE(w.Start().ok());

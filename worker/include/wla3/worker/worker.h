@@ -46,6 +46,13 @@ struct WorkerOptions {
   // sizes and the limit (so the job fails once its attempts are spent, and other jobs go
   // on). Unit: bytes. 0: no limit. Default: 256 GiB. REQUIRES: >= 0.
   int64_t max_job_artifact_bytes = int64_t{256} << 30;
+  // The most the artifacts of all jobs together (the folder that holds the job folders)
+  // may hold, measured every 5 quota checks while an attempt runs here: past it, an
+  // attempt whose job folder grew by more than 1 MiB since the last measure is stopped
+  // and fails with the sizes and the limit, while attempts that only read (or add a log
+  // line) go on. Unit: bytes. 0: no limit.
+  // Default: 1 TiB. REQUIRES: >= 0.
+  int64_t max_artifact_bytes = int64_t{1} << 40;
   // Unit: ms. Default: 2000. REQUIRES: >= 10.
   int64_t quota_check_ms = 2000;
 

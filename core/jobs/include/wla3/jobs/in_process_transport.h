@@ -9,7 +9,7 @@
 //
 // Messages published by any endpoint are queued and delivered in order by one
 // dispatcher thread; Call() and Echo() run the coordinator's handler on the caller's
-// thread, as a DDS request would run on the server's listener thread.
+// thread, where a DDS request runs on the server's own serving thread (dds/rpc.h).
 #pragma once
 
 #include <memory>
