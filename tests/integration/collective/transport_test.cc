@@ -1,6 +1,8 @@
 // Allreduce, reduce and broadcast across real processes, over each transport.
 #include <gtest/gtest.h>
 
+#include <ostream>
+
 #include "process_util.h"
 
 namespace wla3::testing {
@@ -51,14 +53,24 @@ INSTANTIATE_TEST_SUITE_P(Modes, CollectiveProcesses,
                          });
 
 // A receiver may hold a chunk (sum from it in place) after its sender has finished and
-// destroyed its transport. Over Fast DDS data-sharing the chunk lives in the sender's
-// pool, which used to be unmapped under the receiver as soon as the sender's writer went
-// (SIGSEGV in the receiver); the sender now keeps its writers until the receiver is done.
-class HeldChunk : public ::testing::TestWithParam<const char*> {};
+// destroyed its transport: briefly (300 ms, within the sender's 2 s linger) and for longer
+// than the linger (3000 ms), as a receiver stalled by its host would. Over Fast DDS
+// data-sharing the chunk lives in the sender's pool, which Fast DDS unmaps under the
+// receiver once the sender's writer is gone: the sender keeps its writers until the
+// receiver is done or the linger ends, and the receiver reads through a mapping of its
+// own of the pool (stable_mapping.h), which outlives Fast DDS's. Before that, a hold past
+// the linger was a SIGSEGV in the receiver.
+struct Hold {
+  const char* mode;
+  int hold_ms;
+};
+void PrintTo(const Hold& h, std::ostream* os) { *os << h.mode << " " << h.hold_ms << " ms"; }
+class HeldChunk : public ::testing::TestWithParam<Hold> {};
 
 TEST_P(HeldChunk, StaysReadableAfterItsSenderEnds) {
-  const std::string mode = GetParam();
-  const std::string name = "held-" + mode;
+  const std::string mode = GetParam().mode;
+  const std::string hold = std::to_string(GetParam().hold_ms);
+  const std::string name = "held-" + mode + hold;
   const int domain = TestDomain(name);
   const std::string dir = TempDir(name);
   Processes procs;
@@ -66,7 +78,7 @@ TEST_P(HeldChunk, StaysReadableAfterItsSenderEnds) {
   for (int r = 0; r < 2; ++r) {
     pids.push_back(
         procs.Start({BinDir() + "/wla3_collective_node", "--rank", std::to_string(r), "--world",
-                     "2", "--domain", std::to_string(domain), "--mode", mode, "--hold-ms", "300"},
+                     "2", "--domain", std::to_string(domain), "--mode", mode, "--hold-ms", hold},
                     dir + "/rank" + std::to_string(r) + ".log"));
     ASSERT_GT(pids.back(), 0);
   }
@@ -80,8 +92,13 @@ TEST_P(HeldChunk, StaysReadableAfterItsSenderEnds) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Modes, HeldChunk, ::testing::Values("shm", "dds", "net"),
-                         [](const auto& info) { return std::string(info.param); });
+INSTANTIATE_TEST_SUITE_P(Modes, HeldChunk,
+                         ::testing::Values(Hold{"shm", 300}, Hold{"dds", 300}, Hold{"net", 300},
+                                           Hold{"shm", 3000}, Hold{"dds", 3000}, Hold{"net", 3000}),
+                         [](const auto& info) {
+                           return std::string(info.param.mode) + "_" +
+                                  std::to_string(info.param.hold_ms) + "ms";
+                         });
 
 }  // namespace
 }  // namespace wla3::testing

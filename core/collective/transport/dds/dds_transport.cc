@@ -21,6 +21,7 @@
 #include <sstream>
 #include <thread>
 
+#include "stable_mapping.h"
 #include "wla3/collective/transport/dds.h"
 #include "wla3/common/check.h"
 #include "wla3/common/hash.h"
@@ -383,6 +384,20 @@ class DdsTransport final : public Transport {
           ReturnHeld(s);
           continue;
         }
+        if (shm_) {
+          // Read through a mapping of the stream's own, so that a held chunk stays
+          // readable when Fast DDS unmaps its writer's pool (stable_mapping.h).
+          Expected<const void*> own = s->mapping.Translate(data, h.count * sizeof(float));
+          if (own.ok()) {
+            data = static_cast<const float*>(*own);
+          } else if (!s->mapping_failed) {
+            s->mapping_failed = true;
+            WLA3_LOG(kWarning, "collective")
+                << "chunks from member " << src << " are read in Fast DDS's own mapping ("
+                << own.status().ToString()
+                << "): one held after its writer is gone would be unmapped under the reader";
+          }
+        }
         out->header = h;
         out->data = data;
         out->slot = 0;
@@ -507,6 +522,8 @@ class DdsTransport final : public Transport {
     NetChunkSeq net_data;  // one owned sample, deserialised into
     fdds::SampleInfoSeq infos;
     bool held = false;
+    StableMapping mapping;        // shm: the writer's pool, mapped by this stream too
+    bool mapping_failed = false;  // shm: warned that chunks are read in place
   };
 
   ReturnCode_t TakeOne(Stream* s) {
