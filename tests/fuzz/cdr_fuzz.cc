@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "cdr_records.h"
 #include "fuzz_files.h"
-#include "wla3/dds/checked_type.h"
 #include "wla3_idl/collectivePubSubTypes.h"
 #include "wla3_idl/controlPubSubTypes.h"
 #include "wla3_idl/policyPubSubTypes.h"
@@ -23,12 +23,9 @@ namespace {
 
 template <typename PubSub>
 void RoundTrip(const uint8_t* data, size_t size) {
-  wla3::dds::CheckedType<PubSub> type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
-  if (size) std::memcpy(payload.data, data, size);
-  payload.length = static_cast<uint32_t>(size);
   typename PubSub::type sample;
-  if (!type.deserialize(&payload, &sample)) return;
+  if (!wla3::fuzz::DecodeCdr<PubSub>(data, size, &sample)) return;
+  PubSub type;
   // Re-serialising what was accepted must fit the type's own bound, or be refused.
   eprosima::fastrtps::rtps::SerializedPayload_t out(type.getSerializedSizeProvider(&sample)());
   (void)type.serialize(&sample, &out);

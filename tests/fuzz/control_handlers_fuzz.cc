@@ -27,10 +27,10 @@
 #include <string>
 #include <vector>
 
+#include "cdr_records.h"
 #include "fuzz_files.h"
 #include "wla3/coordinator/job_store.h"
 #include "wla3/coordinator/scheduler.h"
-#include "wla3/dds/checked_type.h"
 #include "wla3/jobs/artifact_transfer.h"
 #include "wla3/jobs/control_idl.h"
 #include "wla3/jobs/transport.h"
@@ -80,37 +80,30 @@ struct Coordinator {
   std::unique_ptr<Scheduler> scheduler;
 };
 
-template <typename PubSub>
-bool Decode(const uint8_t* data, size_t size, typename PubSub::type* out) {
-  wla3::dds::CheckedType<PubSub> type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
-  if (size) std::memcpy(payload.data, data, size);
-  payload.length = static_cast<uint32_t>(size);
-  return type.deserialize(&payload, out);
-}
-
 void Handle(Scheduler& s, uint8_t kind, const uint8_t* data, size_t size) {
   switch (kind % kKinds) {
     case kStatus: {
       ctl::WorkerStatus m;
-      if (Decode<ctl::WorkerStatusPubSubType>(data, size, &m))
+      if (wla3::fuzz::DecodeCdr<ctl::WorkerStatusPubSubType>(data, size, &m))
         s.HandleWorkerStatus(jobs::FromIdl(m));
       break;
     }
     case kReport: {
       ctl::AttemptReport m;
-      if (Decode<ctl::AttemptReportPubSubType>(data, size, &m)) s.HandleReport(jobs::FromIdl(m));
+      if (wla3::fuzz::DecodeCdr<ctl::AttemptReportPubSubType>(data, size, &m))
+        s.HandleReport(jobs::FromIdl(m));
       break;
     }
     case kRequest: {
       ctl::ControlRequest m;
-      if (Decode<ctl::ControlRequestPubSubType>(data, size, &m))
+      if (wla3::fuzz::DecodeCdr<ctl::ControlRequestPubSubType>(data, size, &m))
         (void)s.HandleRequest(jobs::FromIdl(m));
       break;
     }
     case kEcho: {
       ctl::EchoRequest m;
-      if (Decode<ctl::EchoRequestPubSubType>(data, size, &m)) (void)s.HandleEcho(jobs::FromIdl(m));
+      if (wla3::fuzz::DecodeCdr<ctl::EchoRequestPubSubType>(data, size, &m))
+        (void)s.HandleEcho(jobs::FromIdl(m));
       break;
     }
     case kLost:
@@ -123,25 +116,6 @@ void Handle(Scheduler& s, uint8_t kind, const uint8_t* data, size_t size) {
 }
 
 // --- seeds: a cluster's life in records ---
-
-template <typename PubSub>
-void Append(std::vector<uint8_t>* out, Kind kind, const typename PubSub::type& sample) {
-  PubSub type;
-  eprosima::fastrtps::rtps::SerializedPayload_t p(
-      type.getSerializedSizeProvider(const_cast<typename PubSub::type*>(&sample))());
-  if (!type.serialize(const_cast<typename PubSub::type*>(&sample), &p) || p.length > 0xffff)
-    __builtin_trap();
-  out->push_back(kind);
-  out->push_back(uint8_t(p.length & 0xff));
-  out->push_back(uint8_t(p.length >> 8));
-  out->insert(out->end(), p.data, p.data + p.length);
-}
-void AppendRaw(std::vector<uint8_t>* out, Kind kind, const std::string& bytes) {
-  out->push_back(kind);
-  out->push_back(uint8_t(bytes.size() & 0xff));
-  out->push_back(uint8_t(bytes.size() >> 8));
-  out->insert(out->end(), bytes.begin(), bytes.end());
-}
 
 jobs::WorkerStatusMsg Worker(const std::string& id, const std::string& state) {
   jobs::WorkerStatusMsg w;
@@ -186,39 +160,41 @@ void WriteSeeds(const std::string& dir) {
       "    options: {rounds: 2}\n";
   std::vector<uint8_t> life;
   for (const char* w : {"w1", "w2"})
-    Append<ctl::WorkerStatusPubSubType>(&life, kStatus, jobs::ToIdl(Worker(w, jobs::kWorkerIdle)));
-  Append<ctl::ControlRequestPubSubType>(&life, kRequest,
-                                        jobs::ToIdl(Request(jobs::kOpSubmit, "", spec)));
-  AppendRaw(&life, kTick, "");
+    wla3::fuzz::AppendRecord<ctl::WorkerStatusPubSubType>(
+        &life, kStatus, jobs::ToIdl(Worker(w, jobs::kWorkerIdle)));
+  wla3::fuzz::AppendRecord<ctl::ControlRequestPubSubType>(
+      &life, kRequest, jobs::ToIdl(Request(jobs::kOpSubmit, "", spec)));
+  wla3::fuzz::AppendRawRecord(&life, kTick, "");
   for (const char* w : {"w1", "w2"}) {
     jobs::WorkerStatusMsg busy = Worker(w, jobs::kWorkerBusy);
     busy.job_id = "job-1";
     busy.attempt_id = "job-1.s0.a1";
     busy.rank = w[1] - '1';
-    Append<ctl::WorkerStatusPubSubType>(&life, kStatus, jobs::ToIdl(busy));
+    wla3::fuzz::AppendRecord<ctl::WorkerStatusPubSubType>(&life, kStatus, jobs::ToIdl(busy));
   }
-  Append<ctl::AttemptReportPubSubType>(&life, kReport,
-                                       jobs::ToIdl(Report("w1", 0, jobs::kReportRunning)));
+  wla3::fuzz::AppendRecord<ctl::AttemptReportPubSubType>(
+      &life, kReport, jobs::ToIdl(Report("w1", 0, jobs::kReportRunning)));
   for (const char* op : {jobs::kOpStatus, jobs::kOpMetrics, jobs::kOpLogs, jobs::kOpFiles})
-    Append<ctl::ControlRequestPubSubType>(&life, kRequest, jobs::ToIdl(Request(op, "job-1")));
-  Append<ctl::AttemptReportPubSubType>(&life, kReport,
-                                       jobs::ToIdl(Report("w1", 0, jobs::kReportSucceeded)));
-  Append<ctl::AttemptReportPubSubType>(&life, kReport,
-                                       jobs::ToIdl(Report("w2", 1, jobs::kReportFailed)));
-  AppendRaw(&life, kLost, "w2");
-  AppendRaw(&life, kTick, "");
+    wla3::fuzz::AppendRecord<ctl::ControlRequestPubSubType>(&life, kRequest,
+                                                            jobs::ToIdl(Request(op, "job-1")));
+  wla3::fuzz::AppendRecord<ctl::AttemptReportPubSubType>(
+      &life, kReport, jobs::ToIdl(Report("w1", 0, jobs::kReportSucceeded)));
+  wla3::fuzz::AppendRecord<ctl::AttemptReportPubSubType>(
+      &life, kReport, jobs::ToIdl(Report("w2", 1, jobs::kReportFailed)));
+  wla3::fuzz::AppendRawRecord(&life, kLost, "w2");
+  wla3::fuzz::AppendRawRecord(&life, kTick, "");
   for (const char* op : {jobs::kOpList, jobs::kOpWorkers})
-    Append<ctl::ControlRequestPubSubType>(&life, kRequest, jobs::ToIdl(Request(op)));
-  Append<ctl::ControlRequestPubSubType>(
+    wla3::fuzz::AppendRecord<ctl::ControlRequestPubSubType>(&life, kRequest,
+                                                            jobs::ToIdl(Request(op)));
+  wla3::fuzz::AppendRecord<ctl::ControlRequestPubSubType>(
       &life, kRequest,
       jobs::ToIdl(Request(jobs::kOpFetch, "job-1", "", "{\"path\": \"0-doctor/result.json\"}")));
-  Append<ctl::ControlRequestPubSubType>(&life, kRequest,
-                                        jobs::ToIdl(Request(jobs::kOpCancel, "job-1")));
+  wla3::fuzz::AppendRecord<ctl::ControlRequestPubSubType>(
+      &life, kRequest, jobs::ToIdl(Request(jobs::kOpCancel, "job-1")));
   jobs::EchoRequestMsg echo;
   echo.payload = {1, 2, 3};
-  Append<ctl::EchoRequestPubSubType>(&life, kEcho, jobs::ToIdl(echo));
-  std::ofstream(dir + "/life", std::ios::binary)
-      .write(reinterpret_cast<const char*>(life.data()), std::streamsize(life.size()));
+  wla3::fuzz::AppendRecord<ctl::EchoRequestPubSubType>(&life, kEcho, jobs::ToIdl(echo));
+  wla3::fuzz::WriteSeed(dir, "life", life);
 }
 
 }  // namespace
@@ -243,12 +219,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     coordinator.reset();
     coordinator = std::make_unique<Coordinator>(dir);
   }
-  for (size_t at = 0; at + 3 <= size;) {
-    const uint8_t kind = data[at];
-    const size_t len =
-        std::min<size_t>(size - at - 3, size_t(data[at + 1]) | size_t(data[at + 2]) << 8);
-    Handle(*coordinator->scheduler, kind, data + at + 3, len);
-    at += 3 + len;
-  }
+  wla3::fuzz::ForEachRecord(data, size, [](uint8_t kind, const uint8_t* bytes, size_t n) {
+    Handle(*coordinator->scheduler, kind, bytes, n);
+  });
   return 0;
 }

@@ -19,9 +19,9 @@
 #include <string>
 #include <vector>
 
+#include "cdr_records.h"
 #include "fuzz_files.h"
 #include "wla3/catalogue/embodiment.h"
-#include "wla3/dds/checked_type.h"
 #include "wla3/g1sim/action_queue.h"
 #include "wla3/policy/engine.h"
 #include "wla3/policy/observation_sample.h"
@@ -36,15 +36,6 @@ namespace pol = ::wla3::policy;
 
 enum Kind : uint8_t { kChunk, kObservation, kKinds };
 constexpr int kDim = 16;  // the simulated G1's native action: 14 joints, 2 grippers
-
-template <typename PubSub>
-bool Decode(const uint8_t* data, size_t size, typename PubSub::type* out) {
-  wla3::dds::CheckedType<PubSub> type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
-  if (size) std::memcpy(payload.data, data, size);
-  payload.length = static_cast<uint32_t>(size);
-  return type.deserialize(&payload, out);
-}
 
 g1::ChunkLimits G1Limits() {
   g1::ChunkLimits l;
@@ -117,17 +108,6 @@ struct Service {
 
 // --- seeds: a valid chunk and a valid observation ---
 
-template <typename PubSub>
-void Append(std::vector<uint8_t>* out, Kind kind, typename PubSub::type sample) {
-  PubSub type;
-  eprosima::fastrtps::rtps::SerializedPayload_t p(type.getSerializedSizeProvider(&sample)());
-  if (!type.serialize(&sample, &p) || p.length > 0xffff) __builtin_trap();
-  out->push_back(kind);
-  out->push_back(uint8_t(p.length & 0xff));
-  out->push_back(uint8_t(p.length >> 8));
-  out->insert(out->end(), p.data, p.data + p.length);
-}
-
 void WriteSeeds(const std::string& dir) {
   const g1::ChunkLimits l = G1Limits();
   msg::ActionChunk c;
@@ -159,10 +139,9 @@ void WriteSeeds(const std::string& dir) {
   im.data(std::vector<uint8_t>(32 * 32 * 3, 128));
   o.images().push_back(im);
   std::vector<uint8_t> bytes;
-  Append<msg::ActionChunkPubSubType>(&bytes, kChunk, c);
-  Append<msg::ObservationPubSubType>(&bytes, kObservation, o);
-  std::ofstream(dir + "/chunk-and-observation", std::ios::binary)
-      .write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+  wla3::fuzz::AppendRecord<msg::ActionChunkPubSubType>(&bytes, kChunk, c);
+  wla3::fuzz::AppendRecord<msg::ObservationPubSubType>(&bytes, kObservation, o);
+  wla3::fuzz::WriteSeed(dir, "chunk-and-observation", bytes);
 }
 
 }  // namespace
@@ -176,20 +155,15 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static Robot robot;
   static Service service;
   static int64_t clock_ns = 0;
-  for (size_t at = 0; at + 3 <= size;) {
-    const uint8_t kind = data[at];
-    const size_t len =
-        std::min<size_t>(size - at - 3, size_t(data[at + 1]) | size_t(data[at + 2]) << 8);
-    const uint8_t* sample = data + at + 3;
+  wla3::fuzz::ForEachRecord(data, size, [](uint8_t kind, const uint8_t* sample, size_t len) {
     if (kind % kKinds == kChunk) {
       msg::ActionChunk c;
-      if (Decode<msg::ActionChunkPubSubType>(sample, len, &c)) robot.OnChunk(c);
+      if (wla3::fuzz::DecodeCdr<msg::ActionChunkPubSubType>(sample, len, &c)) robot.OnChunk(c);
     } else {
       msg::Observation o;
-      if (Decode<msg::ObservationPubSubType>(sample, len, &o))
+      if (wla3::fuzz::DecodeCdr<msg::ObservationPubSubType>(sample, len, &o))
         service.OnObservation(o, clock_ns += 1000000);
     }
-    at += 3 + len;
-  }
+  });
   return 0;
 }
