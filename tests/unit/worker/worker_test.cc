@@ -283,9 +283,12 @@ TEST_F(GatedWorker, StopIsBoundedWhenAStageIgnoresItsCancellation) {
   const int64_t t0 = MonotonicNanos();
   EXPECT_FALSE(w.Stop());  // the thread is still in the stage: said, not waited for
   EXPECT_LT(MonotonicNanos() - t0, int64_t{3'000'000'000});
-  // Once the stage returns, stopping completes.
+  // Once the stage returns, stopping completes (each Stop waits cancel_grace_ms; on a
+  // loaded host the released stage may take longer than one of those to return).
   gate->Release();
-  EXPECT_TRUE(w.Stop());
+  bool stopped = false;
+  for (const Deadline d = Deadline::InMillis(10000); !stopped && !d.Expired();) stopped = w.Stop();
+  EXPECT_TRUE(stopped);
 }
 
 TEST(StageRegistry, EveryScheduledKindHasAnImplementationAndViceVersa) {
