@@ -10,11 +10,11 @@ wla3_unit_test(wla3_spine_fault_test
   SERIAL)
 add_dependencies(wla3_spine_fault_test wla3 wla3-coordinator wla3-worker)
 
-# The coordinator's database on a 1 MiB tmpfs that fills up (skipped where mounting in a
-# private namespace is not permitted).
+# The coordinator's database, and a checkpoint, on a 1 MiB tmpfs that fills up (skipped
+# where mounting in a private namespace is not permitted).
 wla3_unit_test(wla3_full_disk_fault_test
   SOURCES ${CMAKE_CURRENT_LIST_DIR}/spine/full_disk_test.cc
-  LIBS wla3_test_cluster wla3_test_history nlohmann_json::nlohmann_json
+  LIBS wla3_test_cluster wla3_test_history wla3_nn nlohmann_json::nlohmann_json
   LABELS fault
   TIMEOUT 120)
 

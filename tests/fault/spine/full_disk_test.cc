@@ -19,6 +19,8 @@
 #include <thread>
 #include <vector>
 
+#include "wla3/nn/checkpoint.h"
+#include "wla3/nn/parameter_arena.h"
 #include "wla3/testing/gate_stage.h"
 #include "wla3/testing/history_checker.h"
 #include "wla3/testing/in_process_cluster.h"
@@ -195,6 +197,50 @@ TEST_F(FullDiskTest, AFailedAttemptIsRecordedAndRescheduledOnceSpaceReturns) {
   ASSERT_EQ(gate_->Seen().size(), 2u);
   EXPECT_EQ(gate_->Seen()[1].resume_step, 3);  // from the checkpoint the store kept
   ExpectAGoodHistory(job);
+}
+
+// A checkpoint written to a full artifact disk (a stage's folder on the same 1 MiB
+// tmpfs): the write fails naming the checkpoint, leaves no partial file, and the last
+// good checkpoint stays whole and loadable, which is the one the next attempt resumes
+// from; once space returns, the same write succeeds.
+TEST(ArtifactDiskFull, ACheckpointThatCannotBeWrittenLeavesTheLastOneWhole) {
+  TempDir dir;
+  SmallDisk disk(dir.File("disk"));
+  if (!disk.mounted()) GTEST_SKIP() << "needs a private tmpfs: " << disk.why();
+  nn::ParameterArena arena(1);
+  arena.Add("w", {256, 256}, nn::Init::Uniform(-1, 1));  // 256 KiB of parameters
+  (void)arena.View(0);
+  const std::string folder = dir.File("disk") + "/job-1/2-wlam";
+  std::filesystem::create_directories(folder);
+  const std::string path = folder + "/wlam.ckpt";
+  nn::TrainingState first;
+  first.step = 100;
+  ASSERT_TRUE(nn::SaveCheckpoint(path, "model", arena, first).ok());
+  ASSERT_TRUE(disk.Fill());
+  nn::TrainingState second;
+  second.step = 200;
+  const Status full = nn::SaveCheckpoint(path, "model", arena, second);
+  ASSERT_FALSE(full.ok()) << "a checkpoint was written to a full disk";
+  EXPECT_EQ(full.code(), Code::kIoError) << full.ToString();
+  EXPECT_NE(full.message().find(path), std::string::npos) << full.ToString();
+  for (const auto& e : std::filesystem::directory_iterator(folder))
+    EXPECT_EQ(e.path().filename().string(), "wlam.ckpt") << "left behind: " << e.path();
+  auto kept = nn::InspectCheckpoint(path);
+  ASSERT_TRUE(kept.ok()) << kept.status().ToString();
+  EXPECT_EQ(kept->state.step, 100);
+  nn::ParameterArena loaded(1);
+  loaded.Add("w", {256, 256}, nn::Init::Zeros());
+  (void)loaded.View(0);
+  nn::TrainingState state;
+  ASSERT_TRUE(nn::LoadCheckpoint(path, "model", loaded, &state).ok());
+  EXPECT_EQ(state.step, 100);
+  EXPECT_EQ(std::memcmp(loaded.data(), arena.data(), arena.size() * sizeof(float)), 0);
+
+  disk.Free();
+  ASSERT_TRUE(nn::SaveCheckpoint(path, "model", arena, second).ok());
+  kept = nn::InspectCheckpoint(path);
+  ASSERT_TRUE(kept.ok()) << kept.status().ToString();
+  EXPECT_EQ(kept->state.step, 200);
 }
 
 }  // namespace
