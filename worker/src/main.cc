@@ -39,12 +39,13 @@ int main(int argc, char** argv) {
   app.add_option("--progress-interval-ms", opts.progress_interval_ms,
                  "least time between progress reports")
       ->capture_default_str();
-  double max_job_gib = double(opts.max_job_artifact_bytes) / double(int64_t{1} << 30);
+  constexpr double kGiB = double(int64_t{1} << 30);  // the flags are in GiB, the options in bytes
+  double max_job_gib = double(opts.max_job_artifact_bytes) / kGiB;
   app.add_option("--max-job-artifact-gib", max_job_gib,
                  "the most a job's artifact folder may hold while it runs here; past it the "
                  "attempt fails with the sizes (0: no limit)")
       ->capture_default_str();
-  double max_total_gib = double(opts.max_artifact_bytes) / double(int64_t{1} << 30);
+  double max_total_gib = double(opts.max_artifact_bytes) / kGiB;
   app.add_option("--max-artifact-gib", max_total_gib,
                  "the most the artifacts of all jobs may hold together; past it, an attempt "
                  "whose job is adding to them fails with the sizes (0: no limit)")
@@ -52,8 +53,8 @@ int main(int argc, char** argv) {
   app.footer(Examples(
       {"wla3-worker --name w1", "wla3-worker --name gpu-host-2 --domain 42 --profile lan"}));
   if (auto rc = ParseCommandLine(app, argc, argv)) return *rc;
-  opts.max_job_artifact_bytes = static_cast<int64_t>(max_job_gib * double(int64_t{1} << 30));
-  opts.max_artifact_bytes = static_cast<int64_t>(max_total_gib * double(int64_t{1} << 30));
+  opts.max_job_artifact_bytes = static_cast<int64_t>(max_job_gib * kGiB);
+  opts.max_artifact_bytes = static_cast<int64_t>(max_total_gib * kGiB);
   auto dds_opts = flags.Resolve();
   if (!dds_opts.ok()) {
     std::cerr << "wla3-worker: " << dds_opts.status().ToString() << "\n";
