@@ -10,6 +10,9 @@ foreach(idl IN LISTS wla3_ros2_idl_files)
   get_filename_component(stem ${idl} NAME_WE)
   wla3_idl(TARGET wla3_idl_${stem} IDL ${idl} ROS2)
 endforeach()
+# robot.idl's Time to and from int64 nanoseconds (wla3/idl/robot_time.h), for every user
+# of the robot types.
+target_include_directories(wla3_idl_robot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ros2/stamp)
 
 # wla3_robot_topics: the robot-facing topic names (header only, no Fast DDS types).
 add_library(wla3_robot_topics INTERFACE)

@@ -5,7 +5,7 @@ set(WLA3_TEST_FOLDERS
   unit/core/common unit/core/catalogue unit/core/http unit/core/dds unit/core/tensor unit/core/nn unit/core/models
   unit/core/models/lacwm unit/core/models/gpm
   unit/core/data unit/core/collective unit/core/stages unit/coordinator unit/worker
-  unit/core/jobs unit/services unit/clients/cli unit/clients/g1sim
+  unit/core/jobs unit/services unit/clients/cli unit/clients/g1sim unit/idl
   integration fault soak bench)
 foreach(folder IN LISTS WLA3_TEST_FOLDERS)
   if(folder STREQUAL "bench" AND NOT WLA3_BUILD_BENCH)

@@ -1,5 +1,7 @@
 #include "wla3/policy/observation_sample.h"
 
+#include "wla3/idl/robot_time.h"
+
 namespace wla3::policy {
 
 Observation FromSample(const wla3_msgs::msg::Observation& s) {
@@ -8,7 +10,7 @@ Observation FromSample(const wla3_msgs::msg::Observation& s) {
   o.robot_id = s.robot_id();
   o.episode_id = s.episode_id();
   o.seq = s.seq();
-  o.stamp_ns = static_cast<int64_t>(s.stamp().sec()) * 1000000000 + s.stamp().nanosec();
+  o.stamp_ns = idl::NanosFromTime(s.stamp());
   o.step = s.step();
   o.embodiment = s.embodiment();
   o.instruction = s.instruction();

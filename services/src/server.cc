@@ -8,6 +8,7 @@
 #include "wla3/dds/endpoint.h"
 #include "wla3/http/prometheus.h"
 #include "wla3/http/server.h"
+#include "wla3/idl/robot_time.h"
 #include "wla3/policy/embodiment.h"
 #include "wla3/policy/metrics_page.h"
 #include "wla3/policy/observation_sample.h"
@@ -23,13 +24,6 @@ namespace {
 // that one robot's chunk does not replace another's before it is delivered (keep-last 1
 // per robot in effect; docs/topics.md).
 constexpr int kChunkHistory = 8;
-
-msg::Time ToTime(int64_t ns) {
-  msg::Time t;
-  t.sec(static_cast<int32_t>(ns / 1000000000));
-  t.nanosec(static_cast<uint32_t>(ns % 1000000000));
-  return t;
-}
 
 std::string DefaultServiceId() {
   char host[256] = {0};
@@ -50,7 +44,7 @@ class DdsSink final : public EngineSink {
     m.episode_id(h.episode_id);
     m.seq(h.seq);
     m.obs_seq(h.obs_seq);
-    m.obs_stamp(ToTime(h.obs_stamp_ns));
+    m.obs_stamp(idl::TimeFromNanos(h.obs_stamp_ns));
     m.obs_step(h.obs_step);
     m.horizon(static_cast<uint16_t>(c.horizon));
     m.action_dim(static_cast<uint16_t>(c.action_dim));
@@ -58,7 +52,7 @@ class DdsSink final : public EngineSink {
     m.valid() = c.valid;
     m.latents() = c.latents;
     m.latents_valid(c.latents_valid);
-    m.stamp(ToTime(WallNanos()));
+    m.stamp(idl::TimeFromNanos(WallNanos()));
     ++published_;
     return chunks_.Write(m).WithContext("action chunk for " + h.robot_id);
   }

@@ -236,7 +236,7 @@ class Robot {
     in.version = c.version();
     in.seq = c.seq();
     in.obs_seq = c.obs_seq();
-    in.obs_stamp_ns = TimeNanos(c.obs_stamp());
+    in.obs_stamp_ns = idl::NanosFromTime(c.obs_stamp());
     in.obs_step = c.obs_step();
     in.horizon = c.horizon();
     in.action_dim = c.action_dim();

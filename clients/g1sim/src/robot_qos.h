@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "wla3/dds/endpoint.h"
+#include "wla3/idl/robot_time.h"
 #include "wla3_idl/robotPubSubTypes.h"
 
 namespace wla3::g1sim {
@@ -17,17 +18,9 @@ namespace msg = wla3_msgs::msg;
 inline constexpr int kChunkHistory = 8;
 
 inline msg::Time WallTime() {
-  const int64_t ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                         std::chrono::system_clock::now().time_since_epoch())
-                         .count();
-  msg::Time t;
-  t.sec(static_cast<int32_t>(ns / 1000000000));
-  t.nanosec(static_cast<uint32_t>(ns % 1000000000));
-  return t;
-}
-
-inline int64_t TimeNanos(const msg::Time& t) {
-  return static_cast<int64_t>(t.sec()) * 1000000000 + static_cast<int64_t>(t.nanosec());
+  return idl::TimeFromNanos(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                std::chrono::system_clock::now().time_since_epoch())
+                                .count());
 }
 
 inline dds::TopicQos ObservationQos(int depth) {
