@@ -21,13 +21,12 @@ using json = nlohmann::json;
 
 }  // namespace
 
-Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
+Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const EvalPolicy& policy,
                                const std::vector<EvalCell>& cells, const std::string& tag,
                                EvalProgress* progress) {
   EvalRun run;
   if (cells.empty()) return run;
-  const jobs::StageOptions& so = ctx.options;
-  const double episode_timeout_s = so.GetFloat("episode_timeout_s");
+  const double episode_timeout_s = o.episode_timeout_s;
   const std::string bin = BinDir();
   WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
   // A domain no other eval rank, job or test of this user holds, until the cells end.
@@ -47,28 +46,28 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
     // to execute.
     std::vector<std::string> args = {"--domain",     d,
                                      "--profile",    "local",
-                                     "--flow-steps", std::to_string(so.GetInt("flow_steps")),
-                                     "--rtc",        so.GetBool("rtc") ? "on" : "off",
-                                     "--seed",       std::to_string(so.GetInt("seed")),
+                                     "--flow-steps", std::to_string(o.flow_steps),
+                                     "--rtc",        o.rtc ? "on" : "off",
+                                     "--seed",       std::to_string(o.seed),
                                      "--log-level",  "info"};
     if (policy.kind == "zero") {
       args.insert(args.end(), {"--policy", "zero"});
     } else {
       args.insert(args.end(), {"--checkpoint", policy.checkpoint, "--noise-scale",
-                               std::to_string(so.GetFloat("noise_scale"))});
+                               std::to_string(o.noise_scale)});
     }
     WLA3_ASSIGN_OR_RETURN(
         server, Child::Spawn(bin + "/wla3-policy", args, rank_dir + "/" + tag + "policy.log"));
     ready = "wla3-policy ready";
   }
-  const Deadline start_by = Deadline::InMillis(so.GetInt("start_timeout_ms"));
+  const Deadline start_by = Deadline::InMillis(o.start_timeout_ms);
   while (server->Output().find(ready) == std::string::npos) {
     if (server->Poll())
       return Status::FailedPrecondition("eval: the policy service exited with " +
                                         std::to_string(*server->Poll()) + ": " + server->Tail());
     if (start_by.Expired())
       return Status::Timeout("eval: the policy service was not ready within " +
-                             std::to_string(so.GetInt("start_timeout_ms")) + " ms");
+                             std::to_string(o.start_timeout_ms) + " ms");
     if (!ctx.cancel->SleepFor(std::chrono::milliseconds(50)))
       return Status::Cancelled("eval: cancelled while starting the policy service");
   }
@@ -84,31 +83,46 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
     const std::string log = rank_dir + "/" + tag + "run-" + std::to_string(cell_index++) + "-" +
                             c.task + "-" + c.setting + ".log";
     std::vector<std::string> robot_args = {
-        "--domain", d, "--profile", "local", "run", "--task", c.task, "--setting", c.setting,
-        "--episodes", std::to_string(c.episodes), "--seed", std::to_string(c.seed),
-        "--robot-id", "eval-" + ctx.attempt.attempt_id + "-r" + std::to_string(ctx.attempt.rank),
-        "--rate-hz", std::to_string(so.GetFloat("rate_hz")), "--max-steps",
-        std::to_string(so.GetInt("max_steps")), "--episode-timeout-s",
-        std::to_string(episode_timeout_s), "--size", std::to_string(so.GetInt("image_size")),
-        "--policy-timeout-ms", std::to_string(so.GetInt("policy_timeout_ms"))};
+        "--domain",
+        d,
+        "--profile",
+        "local",
+        "run",
+        "--task",
+        c.task,
+        "--setting",
+        c.setting,
+        "--episodes",
+        std::to_string(c.episodes),
+        "--seed",
+        std::to_string(c.seed),
+        "--robot-id",
+        "eval-" + ctx.attempt.attempt_id + "-r" + std::to_string(ctx.attempt.rank),
+        "--rate-hz",
+        std::to_string(o.rate_hz),
+        "--max-steps",
+        std::to_string(o.max_steps),
+        "--episode-timeout-s",
+        std::to_string(episode_timeout_s),
+        "--size",
+        std::to_string(o.image_size),
+        "--policy-timeout-ms",
+        std::to_string(o.policy_timeout_ms)};
     // How often the robot asks, and how overlapping chunks combine (eval refill, blend).
-    robot_args.insert(robot_args.end(), {"--refill", std::to_string(so.GetFloat("refill")),
-                                         "--blend", so.GetString("blend")});
-    if (so.GetBool("lockstep")) {
-      robot_args.insert(robot_args.end(),
-                        {"--lockstep", "--lockstep-latency",
-                         std::to_string(so.GetInt("lockstep_latency_steps"))});
+    robot_args.insert(robot_args.end(), {"--refill", std::to_string(o.refill), "--blend", o.blend});
+    if (o.lockstep) {
+      robot_args.insert(robot_args.end(), {"--lockstep", "--lockstep-latency",
+                                           std::to_string(o.lockstep_latency_steps)});
     }
     // Videos of the evaluation proper, not of checkpoint selection or the fit cells.
-    if (so.GetInt("videos") > 0 && tag.empty() && !c.fit) {
-      robot_args.insert(robot_args.end(),
-                        {"--video", ctx.attempt.artifact_dir + "/videos", "--video-episodes",
-                         std::to_string(so.GetInt("videos"))});
+    if (o.videos > 0 && tag.empty() && !c.fit) {
+      robot_args.insert(robot_args.end(), {"--video", ctx.attempt.artifact_dir + "/videos",
+                                           "--video-episodes", std::to_string(o.videos)});
     }
     // Expert takeovers (DAgger data) on the training seeds only.
-    if (!so.GetString("takeover_steps").empty() && tag.empty() && c.fit) {
+    if (!o.takeover_steps.empty() && tag.empty() && c.fit) {
       robot_args.insert(robot_args.end(), {"--takeover", ctx.attempt.artifact_dir + "/takeover",
-                                           "--takeover-steps", so.GetString("takeover_steps")});
+                                           "--takeover-steps", o.takeover_text});
     }
     WLA3_ASSIGN_OR_RETURN(auto robot, Child::Spawn(bin + "/wla3-g1sim", robot_args, log));
     const Deadline bound = Deadline::InMillis(
@@ -206,8 +220,9 @@ Status WriteAttemptFile(const StageContext& ctx, const std::string& path, json d
   return WriteFileAtomic(path, doc.dump(1));
 }
 
-Expected<json> WaitForAttemptFile(StageContext& ctx, const std::string& path) {
-  const Deadline bound = Deadline::InMillis(ctx.options.GetInt("gather_timeout_ms"));
+Expected<json> WaitForAttemptFile(StageContext& ctx, const EvalOptions& o,
+                                  const std::string& path) {
+  const Deadline bound = Deadline::InMillis(o.gather_timeout_ms);
   for (;;) {
     if (std::filesystem::exists(path)) {
       WLA3_ASSIGN_OR_RETURN(std::string text, ReadFile(path));

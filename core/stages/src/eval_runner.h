@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "eval_options.h"
 #include "wla3/common/status.h"
 #include "wla3/stages/eval_stage.h"
 #include "wla3/stages/stage.h"
@@ -44,12 +45,12 @@ struct EvalRun {
 // Runs `cells` against one policy service started for them; logs go to
 // <rank dir>/<tag>policy.log and <tag>run-<i>-<task>-<setting>.log (tag "" for the
 // evaluation, "select-<candidate>-" for selection). Every wait is bounded
-// by the stage's options (start_timeout_ms, the episode timeout). A robot that got no
+// by the options (start_timeout_ms, the episode timeout). A robot that got no
 // usable chunk (exit 3) fails its remaining episodes and the run goes on.
 // Errors: a child that cannot start or dies, a timeout, cancellation.
-Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalPolicy& policy,
-                               const std::vector<EvalCell>& cells, const std::string& tag,
-                               EvalProgress* progress);
+Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& options,
+                               const EvalPolicy& policy, const std::vector<EvalCell>& cells,
+                               const std::string& tag, EvalProgress* progress);
 
 // The episodes as a JSON array (EvalEpisode fields) and back.
 nlohmann::json EpisodesJson(const std::vector<EvalEpisode>& episodes);
@@ -57,9 +58,10 @@ std::vector<EvalEpisode> EpisodesFromJson(const nlohmann::json& episodes);
 
 // Writes `doc` with "attempt" set to this attempt's id to `path`, atomically.
 Status WriteAttemptFile(const StageContext& ctx, const std::string& path, nlohmann::json doc);
-// Waits (bounded by gather_timeout_ms) until `path` holds a JSON object written by this
+// Waits (bounded by options.gather_timeout_ms) until `path` holds a JSON object written by this
 // attempt, and returns it; a file left by an earlier attempt is waited past.
 // Errors: Timeout, Corruption (not a JSON object), Cancelled.
-Expected<nlohmann::json> WaitForAttemptFile(StageContext& ctx, const std::string& path);
+Expected<nlohmann::json> WaitForAttemptFile(StageContext& ctx, const EvalOptions& options,
+                                            const std::string& path);
 
 }  // namespace wla3::stages
