@@ -314,6 +314,34 @@ TEST(WlamTrainModel, SamplesAndDrawsArePureFunctionsOfSeedStepAndIndex) {
   }
 }
 
+// The overlap consistency's shift: delta is uniform over 0 < delta < h (paper §3.1), and
+// both windows, t -> t + h and t + delta -> t + delta + h, lie inside the episode.
+TEST(WlamTrainModel, TheOverlapShiftIsUniformBelowTheOffsetAndBothWindowsFitTheEpisode) {
+  WlamDataset ds = SyntheticDataset(4);
+  WlamTrainOptions o = TinyOptions();
+  o.h = 4;
+  WlamTrainModel m(&ds, o);
+  std::array<int, 4> seen = {0, 0, 0, 0};
+  const int draws = 600;
+  for (int64_t k = 0; k < draws; ++k) {
+    const WlamTrainModel::Draw d = m.DrawSample(k / 8, k % 8);
+    ASSERT_GE(d.delta, 1) << k;
+    ASSERT_LT(d.delta, o.h) << k;
+    ++seen[static_cast<size_t>(d.delta)];
+    EXPECT_LT(d.t + d.delta + o.h, ds.episodes()[static_cast<size_t>(d.episode)].steps) << k;
+  }
+  for (int delta = 1; delta < o.h; ++delta)
+    EXPECT_NEAR(seen[static_cast<size_t>(delta)] / static_cast<double>(draws), 1.0 / 3, 0.07)
+        << "delta " << delta;
+  o.overlap = false;  // no consistency term: no second window
+  WlamTrainModel plain(&ds, o);
+  for (int64_t k = 0; k < 16; ++k) EXPECT_EQ(plain.DrawSample(0, k).delta, 0);
+  o.overlap = true;
+  o.h = 1;  // no 0 < delta < 1
+  WlamTrainModel one(&ds, o);
+  for (int64_t k = 0; k < 16; ++k) EXPECT_EQ(one.DrawSample(0, k).delta, 0);
+}
+
 TEST(WlamTraining, TinyTrainingThroughTheLoopLowersEveryLossTerm) {
   WlamDataset ds = SyntheticDataset(2);
   WlamTrainOptions o = TinyOptions();
