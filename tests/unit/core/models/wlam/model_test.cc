@@ -150,6 +150,55 @@ TEST(WlamModel, ADroppedStreamAtBothEndpointsNeverReachesTheEncoder) {
   EXPECT_LT(MaxDiff(Row(G(m, state_changed), 0, o.dim), Row(with_wrist, 0, o.dim)), 1e-5f);
 }
 
+// Paper Table 5's input variants: which of a fully recorded g1 transition's streams
+// reach the encoder. A stream reaches it when changing that stream (at both endpoints)
+// changes g; a stream the variant does not use must leave g exactly as it was.
+TEST(WlamModel, EachInputVariantEncodesExactlyTheStreamsItNames) {
+  struct Expect {
+    InputVariant inputs;
+    bool head, wrists, state;
+  };
+  for (const Expect& x : {Expect{InputVariant::kPrimary, true, false, false},
+                          Expect{InputVariant::kCameras, true, true, false},
+                          Expect{InputVariant::kFull, true, true, true}}) {
+    WlamOptions o = TestOptions();
+    o.inputs = x.inputs;
+    nn::ParameterArena arena(11);
+    WlamModel m(arena, o);
+    const TransitionBatch b = SyntheticBatch(o, 4);  // InputAllRecorded for the variant
+    const std::vector<float> base = Row(G(m, b), 0, o.dim);  // sample 0: g1, all recorded
+    const int64_t frame = 3 * o.image_size * o.image_size;
+    auto moved = [&](const TransitionBatch& c) { return MaxDiff(Row(G(m, c), 0, o.dim), base); };
+    auto expect = [&](bool seen, float diff, const char* stream) {
+      if (seen) {
+        EXPECT_GT(diff, 1e-3f) << InputVariantName(x.inputs) << ": " << stream << " not seen";
+      } else {
+        EXPECT_LT(diff, 1e-5f) << InputVariantName(x.inputs) << ": " << stream << " reached g";
+      }
+    };
+    TransitionBatch head = b;
+    for (int64_t k = 0; k < frame; ++k) {
+      head.image0[0][k] = 1.0f - head.image0[0][k];
+      head.image1[0][k] = 0.5f;
+    }
+    expect(x.head, moved(head), "the head camera");
+    TransitionBatch wrists = b;
+    for (int s = 1; s < kNumCameraSlots; ++s)
+      for (int64_t k = 0; k < frame; ++k) {
+        wrists.image0[s][k] = 1.0f - wrists.image0[s][k];
+        wrists.image1[s][k] = 0.5f;
+      }
+    expect(x.wrists, moved(wrists), "the wrist cameras");
+    TransitionBatch state = b;
+    for (int j = 0; j < kStateDim; ++j) {
+      state.state0[j] += 1.0f;
+      state.state1[j] -= 1.0f;
+      state.state_change[j] -= 2.0f;
+    }
+    expect(x.state, moved(state), "the state");
+  }
+}
+
 TEST(WlamModel, AbsentModalitiesAreNeverInTheLossAndPresentOnesAre) {
   WlamOptions o = TestOptions();
   nn::ParameterArena arena(9);
