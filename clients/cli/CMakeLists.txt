@@ -1,9 +1,10 @@
 # wla3_cli_lib: the CLI's commands over any ClientTransport; `wla3` wires them to DDS.
 wla3_library(wla3_cli_lib
   SOURCES src/cli.cc src/metrics_command.cc src/plot_command.cc src/artifacts_command.cc
-    src/security_command.cc
-  PUBLIC_LIBS wla3_jobs
-  PRIVATE_LIBS wla3_dds wla3_control_topics wla3_robot_topics nlohmann_json::nlohmann_json)
+    src/security_command.cc src/topic_command.cc
+  PUBLIC_LIBS wla3_jobs wla3_dds
+  PRIVATE_LIBS wla3_control_topics wla3_robot_topics wla3_idl_robot wla3_idl_policy
+    nlohmann_json::nlohmann_json)
 
 if(TARGET wla3_jobs_dds)
   wla3_executable(wla3

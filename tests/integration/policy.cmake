@@ -54,3 +54,11 @@ if(TARGET wla3_stages AND TARGET wla3-policy AND TARGET wla3-g1sim)
     add_dependencies(wla3_eval_stage_test wla3_make_gpm_checkpoint)
   endif()
 endif()
+# `wla3 topic list|echo|hz` against a real wla3-policy and wla3-g1sim robot.
+if(TARGET wla3 AND TARGET wla3-policy AND TARGET wla3-g1sim)
+  wla3_unit_test(wla3_topic_command_test
+    SOURCES ${CMAKE_CURRENT_LIST_DIR}/policy/topic_command_test.cc
+    LIBS wla3_test_support nlohmann_json::nlohmann_json
+    LABELS integration TIMEOUT 150)
+  add_dependencies(wla3_topic_command_test wla3 wla3-policy wla3-g1sim)
+endif()

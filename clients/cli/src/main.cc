@@ -8,6 +8,7 @@
 //   wla3 artifacts job-1 [PATH] [--get]      a job's files, listed or downloaded over DDS
 //   wla3 validate deploy/jobs/quickstart.yaml   the submit checks, offline
 //   wla3 security check DIR                  what is wrong with a DDS Security bundle
+//   wla3 topic list | echo TOPIC | hz TOPIC  the robot and policy topics, as ros2 topic
 #include <sys/ioctl.h>
 #include <unistd.h>
 
@@ -17,6 +18,7 @@
 
 #include "wla3/cli/cli.h"
 #include "wla3/cli/security_command.h"
+#include "wla3/cli/topic_command.h"
 #include "wla3/jobs/process_flags.h"
 
 int main(int argc, char** argv) {
@@ -120,6 +122,30 @@ int main(int argc, char** argv) {
   bool encrypt_collective = false;
   sec_docs->add_flag("--encrypt-collective", encrypt_collective,
                      "encrypt the collective's gradients too (default: signed only)");
+  auto* topic = app.add_subcommand(
+      "topic", "the robot and policy topics on the domain, as `ros2 topic` (docs/topics.md)");
+  topic->require_subcommand(1);
+  cli::TopicOptions topic_opts;
+  std::string topic_name;
+  auto* topic_list = topic->add_subcommand(
+      "list", "each topic's type and the writers and readers discovered on it");
+  topic_list->add_option("--window-s", topic_opts.window_s, "how long to discover")
+      ->capture_default_str();
+  auto* topic_echo = topic->add_subcommand("echo", "a topic's samples as JSON lines");
+  topic_echo->add_option("topic", topic_name, "rt/wla3/... or /wla3/...")->required();
+  topic_echo->add_option("--count", topic_opts.count, "stop after N samples (0: until timeout)")
+      ->capture_default_str();
+  topic_echo->add_option("--timeout-s", topic_opts.timeout_s, "stop after this long")
+      ->capture_default_str();
+  auto* topic_hz = topic->add_subcommand("hz", "how often a topic's samples arrive");
+  topic_hz->add_option("topic", topic_name, "rt/wla3/... or /wla3/...")->required();
+  topic_hz->add_option("--window-s", topic_opts.window_s, "how long to measure")
+      ->capture_default_str();
+  topic->footer(
+      "examples:\n  wla3 topic list\n  wla3 topic echo rt/wla3/policy_status --count 1\n"
+      "  wla3 topic hz /wla3/observations --window-s 5");
+  for (auto* sub : {topic_list, topic_hz})
+    sub->add_flag("--json", topic_opts.json, "one JSON object");
   for (auto* sub :
        {workers, submit, status, watch, cancel, logs, metrics, plot, artifacts, validate}) {
     sub->add_flag("--json", opts.json, "machine-readable output");
@@ -140,6 +166,20 @@ int main(int argc, char** argv) {
   if (!dds_opts.ok()) {
     std::cerr << "wla3: " << dds_opts.status().message() << "\n";
     return cli::kExitRefused;
+  }
+  if (*topic) {
+    // A participant of its own, on the same flags: the robot topics need no coordinator.
+    dds::ParticipantOptions po = dds_opts->participant;
+    po.name = "wla3-topic";
+    auto participant = dds::Participant::Create(po);
+    if (!participant.ok()) {
+      std::cerr << "wla3: " << participant.status().message() << "\n";
+      return cli::ExitCodeFor(participant.status());
+    }
+    if (*topic_list) return cli::TopicList(**participant, topic_opts, std::cout, std::cerr);
+    if (*topic_echo)
+      return cli::TopicEcho(**participant, topic_name, topic_opts, std::cout, std::cerr);
+    return cli::TopicHz(**participant, topic_name, topic_opts, std::cout, std::cerr);
   }
   // The CLI only talks; keep its DDS logging quiet unless asked.
   auto transport = jobs::MakeDdsClientTransport(*dds_opts);
