@@ -162,7 +162,15 @@ Status ParticipantOptions::Validate() const {
 
 ParticipantOptions ParticipantOptionsFromEnv() {
   ParticipantOptions o;
-  o.domain = std::atoi(EnvOr("WLA3_DOMAIN", "0").c_str());
+  // WLA3_DOMAIN, else ROS 2's ROS_DOMAIN_ID (the same DDS domain id), else 0. A value
+  // that is not an integer becomes -1, which Validate refuses, rather than domain 0.
+  const std::string domain = EnvOr("WLA3_DOMAIN", EnvOr("ROS_DOMAIN_ID", "0"));
+  char* end = nullptr;
+  const long d = std::strtol(domain.c_str(), &end, 10);
+  o.domain = !domain.empty() && *end == '\0' && d >= 0 && d <= 232 ? static_cast<int>(d) : -1;
+  if (o.domain < 0)
+    WLA3_LOG(kError, "dds") << "the domain '" << domain
+                            << "' (WLA3_DOMAIN or ROS_DOMAIN_ID) is not an integer in 0..232";
   o.profile = EnvOr("WLA3_DDS_PROFILE", o.profile);
   o.profiles_dir = EnvOr("WLA3_DDS_DIR", "");
   o.security_dir = EnvOr("WLA3_SECURITY_DIR", "");

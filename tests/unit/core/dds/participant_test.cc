@@ -148,5 +148,23 @@ TEST(ParticipantOptionsFromEnv, ReadsTheWla3Variables) {
     unsetenv(v);
 }
 
+TEST(ParticipantOptionsFromEnv, RosDomainIdSetsTheDomainUnlessWla3DomainDoes) {
+  setenv("ROS_DOMAIN_ID", "42", 1);
+  EXPECT_EQ(ParticipantOptionsFromEnv().domain, 42);
+  setenv("WLA3_DOMAIN", "17", 1);
+  EXPECT_EQ(ParticipantOptionsFromEnv().domain, 17);
+  unsetenv("WLA3_DOMAIN");
+  unsetenv("ROS_DOMAIN_ID");
+  EXPECT_EQ(ParticipantOptionsFromEnv().domain, 0);
+  // Not a domain id: refused by Validate, never domain 0 in silence.
+  for (const char* bad : {"x", "3x", "-1", "233"}) {
+    setenv("ROS_DOMAIN_ID", bad, 1);
+    ParticipantOptions o = ParticipantOptionsFromEnv();
+    EXPECT_EQ(o.domain, -1) << bad;
+    EXPECT_FALSE(o.Validate().ok()) << bad;
+  }
+  unsetenv("ROS_DOMAIN_ID");
+}
+
 }  // namespace
 }  // namespace wla3::dds

@@ -34,7 +34,8 @@ class TopicDataType;
 namespace wla3::dds {
 
 struct ParticipantOptions {
-  // DDS domain id. Default: 0, or env WLA3_DOMAIN. REQUIRES: 0 <= domain <= 232.
+  // DDS domain id. Default: 0, or env WLA3_DOMAIN, else env ROS_DOMAIN_ID (a ROS 2
+  // workspace's domain). REQUIRES: 0 <= domain <= 232.
   int domain = 0;
   // Profile file deploy/dds/<profile>.xml: "local" (shared memory + UDP loopback, one
   // host), "lan" (UDP with a discovery server, several hosts), "tcp" (TCPv4 with a

@@ -29,7 +29,8 @@ struct ParticipantFlags {
     interfaces.clear();
     for (size_t i = 0; i < participant.interfaces.size(); ++i)
       interfaces += (i ? "," : "") + participant.interfaces[i];
-    app.add_option("--domain", participant.domain, "DDS domain id (env WLA3_DOMAIN)")
+    app.add_option("--domain", participant.domain,
+                   "DDS domain id (env WLA3_DOMAIN, else ROS_DOMAIN_ID)")
         ->capture_default_str();
     app.add_option("--profile", participant.profile,
                    "DDS profile from deploy/dds: local, lan, tcp, secure (env WLA3_DDS_PROFILE)")
