@@ -10,7 +10,7 @@
 #                                                     robot demos, 5 % of them, 5 % + human
 #   SHARED=... closed-loop.sh post-steps OUT          the recipe's gpm_post schedule
 #                                                     length, from one gpm_mid
-#   SHARED=... closed-loop.sh settings-data OUT       the recipe plus demos recorded in
+#   closed-loop.sh settings-data OUT                  the recipe plus demos recorded in
 #                                                     the spatial, illumination and
 #                                                     background settings
 #   SHARED=... closed-loop.sh dagger OUT              DAgger: expert takeovers of the
@@ -42,9 +42,11 @@
 #     (standard); needs SHARED.
 #   settings-data: one job records g1 demos in the spatial, illumination and background
 #     settings (SETTINGS_WHOLE whole and SETTINGS_PARTIAL partial ones per task and
-#     setting, seeds 0.., never the eval's 1000.. nor the validation's 500..), then the
-#     recipe's gpm_mid -> gpm_post -> eval on those and the SHARED run's demos together;
-#     the SHARED run's main job is the row without them. Needs SHARED.
+#     setting, seeds 0.., never the eval's 1000.. nor the validation's 500..) and annotates
+#     them with the shared WLAM, then the recipe's gpm_mid -> gpm_post -> eval on those and the shared demos together;
+#     with SHARED, its main job is the row without them (without SHARED the shared job
+#     trains no policy, so the table has no such row: compare with a policy.sh run of
+#     the same job seed, whose recordings are the same scenes).
 #   dagger: DAgger with the scripted expert as the oracle. Round k runs the previous
 #     round's policy (round 1: the SHARED run's) on the training seeds 0..DAGGER_SEEDS-1
 #     of every task (standard setting), and at each of DAGGER_STEPS the expert finishes
@@ -74,7 +76,9 @@
 # (6000; both as policy.sh, from policy-stages.sh), POST_STEPS_LIST ("3000 9000"), POST_SETTINGS (standard), EVAL_EPISODES (10),
 # FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS ("1 2 3"; the other modes use
 # the first), ABLATION (scaling: ""), VARIANT (scaling: baseline, the recipe), ALIGN_VARIANT (full), HUMAN_ERASER
-# (40), SETTINGS_WHOLE (4), SETTINGS_PARTIAL (24), DAGGER_ROUNDS (2), DAGGER_SEEDS (20),
+# (40), SETTINGS_WHOLE (4), SETTINGS_PARTIAL (24), SETTINGS_TRAIN
+# ("spatial,illumination,background": the recorded settings whose demos train the
+# policy), DAGGER_ROUNDS (2), DAGGER_SEEDS (20),
 # DAGGER_STEPS (30,70,110,150,200,260), DAGGER_POST_STEPS (6000), TAKEOVER_SHARE (""),
 # NOISE_SCALES
 # ("0 0.5"), MODEL (small: gpm_mid's widths in every other mode), MODELS ("tiny small"),
@@ -87,7 +91,8 @@ usage="usage: closed-loop.sh ablation|scaling|alignment|post-steps|settings-data
 mode=${1:?$usage}
 out=$(realpath -m "${2:?$usage}")
 case "$mode" in ablation | scaling | alignment | post-steps | settings-data | dagger | noise-scale | model) ;; *) echo "$usage" >&2; exit 2 ;; esac
-[[ $mode == ablation || $mode == scaling || $mode == alignment || -n ${SHARED:-} ]] ||
+[[ $mode == ablation || $mode == scaling || $mode == alignment || $mode == settings-data ||
+  -n ${SHARED:-} ]] ||
   { echo "closed-loop.sh: $mode builds on a policy.sh run: set SHARED=OUT" >&2; exit 2; }
 bin=${WLA3_BIN_DIR:-$repo/build/bin}
 for b in wla3 wla3-coordinator wla3-worker wla3-policy wla3-g1sim; do
@@ -343,24 +348,46 @@ SPEC
       rows+=("post-$n|$seed|baseline|$from_mid,$a/0-gpm_post,$a/1-eval|$all_data")
     done ;;
   settings-data)
-    seed=$shared_seed
-    rows+=("standard-only|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
+    seed=${shared_seed:-${seeds[0]}}
+    [[ -n $shared_out ]] &&
+      rows+=("standard-only|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
     { spec_head settings-record "$seed"
       cat <<SPEC
   - stage: record
     world_size: {min: 1, max: 2}
     max_attempts: 3
     options: {families: g1, tasks: all, settings: "spatial,illumination,background", episodes: ${SETTINGS_WHOLE:-4}, partial_episodes: "g1=${SETTINGS_PARTIAL:-24}", image_size: 64}
+  - stage: annotate
+    world_size: {min: 1, max: 2}
+    max_attempts: 3
+    options: {data: ../0-record, checkpoint: "$base/1-wlam/wlam.ckpt"}
 SPEC
     } >"$out/specs/settings-record.yaml"
     r=$(run_job settings-record)
     extra=$r/0-record
-    d=$(subset with-settings everything)
+    # Every setting recorded trains the policy unless SETTINGS_TRAIN names fewer (the same
+    # recordings, so a rerun into OUT reuses the record job).
+    train_settings=${SETTINGS_TRAIN:-spatial,illumination,background}
+    in_train_settings() {
+      local s=${1%_*_*}
+      s=${s##*_}
+      [[ $s == standard || ,$train_settings, == *,$s,* ]]
+    }
+    row=with-settings
+    [[ $train_settings != spatial,illumination,background ]] && row=with-${train_settings//,/-}
+    d=$(subset "$row" in_train_settings)
+    # The policy stages read one annotation folder: the shared one's and the settings
+    # demos' (the same WLAM) as links, so every demo trains the latent branch.
+    annotations=$out/data/annotations-with-settings
+    if [[ $dry != 1 ]]; then
+      mkdir -p "$annotations"
+      ln -sf "$base"/2-annotate/*.wlam "$r"/1-annotate/*.wlam "$annotations/"
+    fi
     variant=baseline mid_families=g1=1
     { spec_head "settings-data" "$seed"; policy_stages "$d" all "$eval_episodes" "$fit_episodes" 0; } \
-      >"$out/specs/with-settings.yaml"
-    a=$(run_job with-settings)
-    rows+=("with-settings|$seed|baseline|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$d") ;;
+      >"$out/specs/$row.yaml"
+    a=$(run_job "$row")
+    rows+=("$row|$seed|baseline|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$d") ;;
   dagger)
     seed=$shared_seed
     post_steps=${DAGGER_POST_STEPS:-6000}
