@@ -52,9 +52,10 @@ ctl::ControlRequest ListRequest() {
 }
 
 // Starts the flooder (wla3_control_flooder ARGS...), times another client's calls and
-// one `wla3 status` while it runs, and checks that the flood reached `min_sent` requests
-// and that the coordinator refused its excess.
-void CheckOtherClientsUnderFlood(const std::vector<std::string>& flood_args, int64_t min_sent) {
+// one `wla3 status` while it runs, and checks that the flood ran at `min_per_s` requests
+// a second or more over the time it ran (a count alone would depend on how fast the
+// other client's calls were) and that the coordinator refused its excess.
+void CheckOtherClientsUnderFlood(const std::vector<std::string>& flood_args, double min_per_s) {
   ProcessCluster c(ProcessCluster::WithWorkers(0));
   ASSERT_TRUE(c.StartCoordinator().ok()) << c.Logs();
   std::vector<std::string> args = {std::to_string(c.domain())};
@@ -67,6 +68,7 @@ void CheckOtherClientsUnderFlood(const std::vector<std::string>& flood_args, int
   ASSERT_TRUE((*flooder)->WaitForOutput("flooding", Deadline::InMillis(15000)))
       << "the flooder did not start\n"
       << (*flooder)->Output() << c.Logs();
+  const auto flood_start = std::chrono::steady_clock::now();
 
   auto other = Plain(c.domain(), "other");
   ASSERT_TRUE(other);
@@ -90,16 +92,20 @@ void CheckOtherClientsUnderFlood(const std::vector<std::string>& flood_args, int
 
   ASSERT_TRUE((*flooder)->Running()) << (*flooder)->Output();
   (*flooder)->Kill9();
+  const double flood_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - flood_start).count();
   const std::string out = (*flooder)->Output();
   const size_t last = out.rfind("sent ");
   const int64_t sent = last == std::string::npos ? 0 : std::atoll(out.c_str() + last + 5);
   const int64_t worst = *std::max_element(waits_ms.begin(), waits_ms.end());
   EXPECT_LT(worst, 1000) << "another client's request waited " << worst << " ms";
-  EXPECT_GE(sent, min_sent) << "the flood was not a flood";
+  EXPECT_GE(static_cast<double>(sent), min_per_s * flood_s)
+      << "the flood was not a flood: " << sent << " requests in " << flood_s << " s";
   EXPECT_TRUE(c.coordinator()->WaitForOutput("requests per second; refusing the excess",
                                              Deadline::InMillis(2000)))
       << c.Logs();
-  std::cout << "flood: " << sent << " requests or more while the other client asked 10 times;"
+  std::cout << "flood: " << sent << " requests or more in " << flood_s
+            << " s while the other client asked 10 times;"
             << " its slowest answer took " << worst << " ms; `wla3 status` took " << status.seconds
             << " s\n";
 }
@@ -107,11 +113,13 @@ void CheckOtherClientsUnderFlood(const std::vector<std::string>& flood_args, int
 // WLA3_FLOOD_RATE raises the rate, to find where a host's receive thread falls behind.
 TEST(ControlFlood, ARawWriterAt10000RequestsPerSecondDoesNotDelayAnotherClient) {
   const char* rate = std::getenv("WLA3_FLOOD_RATE");
-  CheckOtherClientsUnderFlood({"raw", rate != nullptr ? rate : "10000"}, 20000);
+  // Half the rate asked for: the flooder paces itself and may lag.
+  CheckOtherClientsUnderFlood({"raw", rate != nullptr ? rate : "10000"},
+                              0.5 * (rate != nullptr ? std::atof(rate) : 10000));
 }
 
 TEST(ControlFlood, AClientCallingFrom16ThreadsAsFastAsItCanDoesNotDelayAnotherClient) {
-  CheckOtherClientsUnderFlood({"client", "16"}, 200);
+  CheckOtherClientsUnderFlood({"client", "16"}, 100);
 }
 
 }  // namespace

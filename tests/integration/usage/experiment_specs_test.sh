@@ -3,7 +3,8 @@
 # writes every spec of the paper's three experiments with DRY_RUN=1 and `wla3 validate`s
 # each (no cluster, nothing trained), so a change to a stage's options that breaks an
 # experiment fails here rather than an hour into it. The modes that build on a policy.sh
-# run refuse to start without one, saying so, and their specs are valid on one.
+# run refuse to start without one, saying so (settings-data runs its own shared job
+# then), and their specs are valid on one.
 set -uo pipefail
 bin=${WLA3_BIN_DIR:?}
 repo=${WLA3_REPO_DIR:?}
@@ -11,7 +12,7 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fails=0
 fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
-for mode in ablation scaling alignment; do
+for mode in ablation scaling alignment settings-data; do
   out=$(env -u SHARED DRY_RUN=1 WLA3_BIN_DIR=$bin "$repo/deploy/experiments/closed-loop.sh" "$mode" \
     "$tmp/$mode" 2>&1)
   rc=$?
@@ -19,6 +20,11 @@ for mode in ablation scaling alignment; do
   specs=$(ls "$tmp/$mode/specs"/*.yaml 2>/dev/null | wc -l)
   ((specs >= 3)) || fail "$mode: $specs specs written"
 done
+# settings-data trains on the settings SETTINGS_TRAIN names, as a job of its own.
+out=$(env -u SHARED DRY_RUN=1 SETTINGS_TRAIN=illumination,background WLA3_BIN_DIR=$bin \
+  "$repo/deploy/experiments/closed-loop.sh" settings-data "$tmp/settings-ib" 2>&1)
+[[ $? == 0 && -f $tmp/settings-ib/specs/with-illumination-background.yaml ]] ||
+  fail "settings-data SETTINGS_TRAIN: $out"
 # The modes on a policy.sh run: refused without one; with the layout of one (its main
 # job's spec and stage folders; nothing in them is read by a dry run), every spec valid.
 shared=$tmp/shared
@@ -26,9 +32,11 @@ mkdir -p "$shared/specs" "$shared/cluster/artifacts/job-1/3-lacwm"
 echo job-1 > "$shared/specs/main.job"
 printf 'version: 1\nname: policy-main\nseed: 1\n' > "$shared/specs/main.yaml"
 for mode in post-steps settings-data dagger noise-scale model; do
-  out=$(env -u SHARED DRY_RUN=1 WLA3_BIN_DIR=$bin "$repo/deploy/experiments/closed-loop.sh" "$mode" "$tmp/$mode" 2>&1)
-  rc=$?
-  [[ $rc == 2 && $out == *"set SHARED=OUT"* ]] || fail "$mode without SHARED: exit $rc: $out"
+  if [[ $mode != settings-data ]]; then
+    out=$(env -u SHARED DRY_RUN=1 WLA3_BIN_DIR=$bin "$repo/deploy/experiments/closed-loop.sh" "$mode" "$tmp/$mode" 2>&1)
+    rc=$?
+    [[ $rc == 2 && $out == *"set SHARED=OUT"* ]] || fail "$mode without SHARED: exit $rc: $out"
+  fi
   out=$(SHARED=$shared DRY_RUN=1 TAKEOVER_SHARE=0.25 WLA3_BIN_DIR=$bin \
     "$repo/deploy/experiments/closed-loop.sh" "$mode" "$tmp/$mode-shared" 2>&1)
   rc=$?
