@@ -26,7 +26,6 @@ namespace wla3 {
 namespace {
 
 using testing::BinPath;
-using testing::ChildProcess;
 using testing::Command;
 using testing::TempDir;
 
@@ -64,10 +63,8 @@ TEST(CycloneInterop, ACycloneRobotGetsChunksFromWla3PolicyAndReadsItsStatus) {
   auto p = Command(BinPath("wla3-policy"), {"--policy", "zero", "--domain", std::to_string(domain),
                                             "--status-period-ms", "200"});
   p.output_path = dir.File("policy.log");
-  auto policy = ChildProcess::Spawn(p);
+  auto policy = testing::SpawnReady(p, "wla3-policy ready", Deadline::InMillis(20000));
   ASSERT_TRUE(policy.ok()) << policy.status().ToString();
-  ASSERT_TRUE((*policy)->WaitForOutput("wla3-policy ready", Deadline::InMillis(20000)))
-      << (*policy)->Output();
 
   ::setenv("CYCLONEDDS_URI", kCycloneConfig, 1);
   Entity participant(dds_create_participant(static_cast<dds_domainid_t>(domain), nullptr, nullptr));

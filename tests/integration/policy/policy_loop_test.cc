@@ -38,11 +38,9 @@ std::unique_ptr<ChildProcess> StartPolicy(const TempDir& dir, int domain,
   args.insert(args.end(), {"--domain", std::to_string(domain), "--status-period-ms", "200"});
   auto p = Command(BinPath("wla3-policy"), args);
   p.output_path = dir.File("policy.log");
-  auto child = ChildProcess::Spawn(p);
+  auto child = testing::SpawnReady(p, "wla3-policy ready", Deadline::InMillis(20000));
   EXPECT_TRUE(child.ok()) << child.status().ToString();
   if (!child.ok()) return nullptr;
-  EXPECT_TRUE((*child)->WaitForOutput("wla3-policy ready", Deadline::InMillis(20000)))
-      << (*child)->Output();
   return std::move(*child);
 }
 

@@ -44,10 +44,8 @@ TEST(TopicCommand, ListsEchoesAndMeasuresTheRobotAndPolicyTopics) {
   auto p = Command(BinPath("wla3-policy"), {"--policy", "zero", "--domain", std::to_string(domain),
                                             "--status-period-ms", "200"});
   p.output_path = dir.File("policy.log");
-  auto policy = ChildProcess::Spawn(p);
+  auto policy = testing::SpawnReady(p, "wla3-policy ready", Deadline::InMillis(20000));
   ASSERT_TRUE(policy.ok()) << policy.status().ToString();
-  ASSERT_TRUE((*policy)->WaitForOutput("wla3-policy ready", Deadline::InMillis(20000)))
-      << (*policy)->Output();
 
   // A late joiner gets the status the service last published.
   testing::RunResult echo =

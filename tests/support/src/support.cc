@@ -220,6 +220,14 @@ bool ChildProcess::WaitForOutput(const std::string& needle, Deadline deadline) {
   }
 }
 
+Expected<std::unique_ptr<ChildProcess>> SpawnReady(const ProcessOptions& options,
+                                                   const std::string& ready, Deadline deadline) {
+  WLA3_ASSIGN_OR_RETURN(std::unique_ptr<ChildProcess> child, ChildProcess::Spawn(options));
+  if (!child->WaitForOutput(ready, deadline))
+    return Status::Timeout(options.program + " did not print '" + ready + "':\n" + child->Output());
+  return child;
+}
+
 Expected<RunResult> RunProcess(ProcessOptions options, Deadline deadline) {
   TempDir dir("wla3-run");
   bool own_output = options.output_path.empty();

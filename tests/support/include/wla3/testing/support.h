@@ -116,6 +116,12 @@ class ChildProcess {
   std::optional<int> exit_;
 };
 
+// Spawns `options` and waits until its output contains `ready` (a service's "ready"
+// line). Errors: as Spawn; Timeout, with the child's output, when it exited or the
+// deadline passed first (the child is then stopped).
+Expected<std::unique_ptr<ChildProcess>> SpawnReady(const ProcessOptions& options,
+                                                   const std::string& ready, Deadline deadline);
+
 struct RunResult {
   int exit_code = -1;  // 128 + signal when killed; 124 when it ran past the deadline
   std::string output;  // stdout + stderr
