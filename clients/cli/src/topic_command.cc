@@ -157,7 +157,8 @@ class Probe {
   virtual std::string type_name() const = 0;
   virtual int writers() const = 0;
   virtual int readers() const = 0;
-  // The next sample as JSON, waiting until `deadline`; false when none came.
+  // Takes the next sample, waiting until `deadline`; false when none came. Its JSON goes
+  // to *out unless out is null (hz counts arrivals and converts nothing).
   virtual bool Next(Deadline deadline, json* out) = 0;
 };
 
@@ -194,7 +195,7 @@ class TypedProbe final : public Probe {
   bool Next(Deadline deadline, json* out) override {
     typename PubSub::type sample;
     if (!reader_->TakeWait(&sample, deadline)) return false;
-    *out = ToJson(sample);
+    if (out != nullptr) *out = ToJson(sample);
     return true;
   }
 
@@ -244,6 +245,22 @@ Status CheckWindow(const char* what, double s) {
   return Status::Ok();
 }
 
+// Writes "wla3 topic COMMAND: WHY" to err; returns `code`.
+int Refuse(std::ostream& err, const char* command, const std::string& why,
+           int code = kExitRefused) {
+  err << "wla3 topic " << command << ": " << why << "\n";
+  return code;
+}
+
+// What echo and hz say when nothing came within `s` seconds.
+int NothingCame(std::ostream& err, const char* command, const std::string& topic, double s,
+                const Probe& probe) {
+  std::ostringstream why;
+  why << "no sample on " << topic << " within " << s << " s (" << probe.writers()
+      << " writers matched)";
+  return Refuse(err, command, why.str(), kExitUnavailable);
+}
+
 }  // namespace
 
 std::vector<std::string> KnownTopics() {
@@ -254,17 +271,12 @@ std::vector<std::string> KnownTopics() {
 
 int TopicList(dds::Participant& participant, const TopicOptions& o, std::ostream& out,
               std::ostream& err) {
-  if (Status s = CheckWindow("--window-s", o.window_s); !s.ok()) {
-    err << "wla3 topic list: " << s.message() << "\n";
-    return kExitRefused;
-  }
+  if (Status s = CheckWindow("--window-s", o.window_s); !s.ok())
+    return Refuse(err, "list", s.message());
   std::vector<std::unique_ptr<Probe>> probes;
   for (const KnownTopic& t : Topics()) {
     Expected<std::unique_ptr<Probe>> p = t.open(participant, t.name, t.history, true);
-    if (!p.ok()) {
-      err << "wla3 topic list: " << p.status().message() << "\n";
-      return ExitCodeFor(p.status());
-    }
+    if (!p.ok()) return Refuse(err, "list", p.status().message(), ExitCodeFor(p.status()));
     probes.push_back(std::move(*p));
   }
   // Discovery is asynchronous: counts are what was found within the window.
@@ -288,15 +300,11 @@ int TopicList(dds::Participant& participant, const TopicOptions& o, std::ostream
 
 int TopicEcho(dds::Participant& participant, const std::string& topic, const TopicOptions& o,
               std::ostream& out, std::ostream& err) {
-  if (Status s = CheckWindow("--timeout-s", o.timeout_s); !s.ok() || o.count < 0) {
-    err << "wla3 topic echo: " << (s.ok() ? "--count must be >= 0" : s.message()) << "\n";
-    return kExitRefused;
-  }
+  if (Status s = CheckWindow("--timeout-s", o.timeout_s); !s.ok())
+    return Refuse(err, "echo", s.message());
+  if (o.count < 0) return Refuse(err, "echo", "--count must be >= 0");
   Expected<std::unique_ptr<Probe>> probe = OpenProbe(participant, topic, true);
-  if (!probe.ok()) {
-    err << "wla3 topic echo: " << probe.status().message() << "\n";
-    return kExitRefused;
-  }
+  if (!probe.ok()) return Refuse(err, "echo", probe.status().message());
   const Deadline end = Deadline::In(Seconds(o.timeout_s));
   int printed = 0;
   json sample;
@@ -304,35 +312,22 @@ int TopicEcho(dds::Participant& participant, const std::string& topic, const Top
     out << sample.dump() << "\n" << std::flush;
     ++printed;
   }
-  if (printed > 0) return kExitOk;
-  err << "wla3 topic echo: no sample on " << topic << " within " << o.timeout_s << " s ("
-      << (*probe)->writers() << " writers matched)\n";
-  return kExitUnavailable;
+  return printed > 0 ? kExitOk : NothingCame(err, "echo", topic, o.timeout_s, **probe);
 }
 
 int TopicHz(dds::Participant& participant, const std::string& topic, const TopicOptions& o,
             std::ostream& out, std::ostream& err) {
-  if (Status s = CheckWindow("--window-s", o.window_s); !s.ok()) {
-    err << "wla3 topic hz: " << s.message() << "\n";
-    return kExitRefused;
-  }
+  if (Status s = CheckWindow("--window-s", o.window_s); !s.ok())
+    return Refuse(err, "hz", s.message());
   Expected<std::unique_ptr<Probe>> probe = OpenProbe(participant, topic, false);
-  if (!probe.ok()) {
-    err << "wla3 topic hz: " << probe.status().message() << "\n";
-    return kExitRefused;
-  }
+  if (!probe.ok()) return Refuse(err, "hz", probe.status().message());
   // Arrival times on this host, as `ros2 topic hz` measures: the rate a subscriber sees.
   const Deadline end = Deadline::In(Seconds(o.window_s));
   std::vector<double> arrivals_s;
   const auto start = SteadyClock::now();
-  json sample;
-  while ((*probe)->Next(end, &sample))
+  while ((*probe)->Next(end, nullptr))
     arrivals_s.push_back(std::chrono::duration<double>(SteadyClock::now() - start).count());
-  if (arrivals_s.empty()) {
-    err << "wla3 topic hz: no sample on " << topic << " within " << o.window_s << " s ("
-        << (*probe)->writers() << " writers matched)\n";
-    return kExitUnavailable;
-  }
+  if (arrivals_s.empty()) return NothingCame(err, "hz", topic, o.window_s, **probe);
   std::vector<double> periods_ms;
   for (size_t i = 1; i < arrivals_s.size(); ++i)
     periods_ms.push_back(1000 * (arrivals_s[i] - arrivals_s[i - 1]));

@@ -1,18 +1,12 @@
 #include "eval_options.h"
 
 #include <cstdlib>
-#include <filesystem>
 
 #include "g1_catalogue.h"
+#include "wla3/stages/stage.h"
 
 namespace wla3::stages {
 namespace {
-
-// Relative paths are relative to the stage's artifact folder (as for every stage).
-std::string Resolve(const std::string& base, const std::string& path) {
-  if (path.empty() || path[0] == '/' || base.empty()) return path;
-  return (std::filesystem::path(base) / path).lexically_normal().string();
-}
 
 // The option takeover_steps: "" (none) or ascending control steps "30,60,90".
 Expected<std::vector<int>> ParseTakeoverSteps(const std::string& text) {
@@ -45,14 +39,14 @@ Expected<EvalOptions> EvalOptions::FromStage(const jobs::StageOptions& so,
                                              const std::string& artifact_dir) {
   EvalOptions o;
   o.policy = so.GetString("policy");
-  o.checkpoint = o.policy == "gpm" ? Resolve(artifact_dir, so.GetString("checkpoint")) : "";
+  o.checkpoint = o.policy == "gpm" ? ResolvePath(artifact_dir, so.GetString("checkpoint")) : "";
   o.tasks = SplitList(so.GetString("tasks"), kAllTasks);
   o.settings = SplitList(so.GetString("settings"), kAllSettings);
   o.episodes = static_cast<int>(so.GetInt("episodes"));
   o.seed = static_cast<uint64_t>(so.GetInt("seed"));
   o.fit_episodes = static_cast<int>(so.GetInt("fit_episodes"));
   o.fit_seed = static_cast<uint64_t>(so.GetInt("fit_seed"));
-  o.select_from = Resolve(artifact_dir, so.GetString("select_from"));
+  o.select_from = ResolvePath(artifact_dir, so.GetString("select_from"));
   o.select_episodes = static_cast<int>(so.GetInt("select_episodes"));
   o.select_seed = static_cast<uint64_t>(so.GetInt("select_seed"));
   o.flow_steps = static_cast<int>(so.GetInt("flow_steps"));

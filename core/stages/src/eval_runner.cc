@@ -26,7 +26,6 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const Ev
                                EvalProgress* progress) {
   EvalRun run;
   if (cells.empty()) return run;
-  const double episode_timeout_s = o.episode_timeout_s;
   const std::string bin = BinDir();
   WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
   // A domain no other eval rank, job or test of this user holds, until the cells end.
@@ -82,32 +81,17 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const Ev
   for (const EvalCell& c : cells) {
     const std::string log = rank_dir + "/" + tag + "run-" + std::to_string(cell_index++) + "-" +
                             c.task + "-" + c.setting + ".log";
-    std::vector<std::string> robot_args = {
-        "--domain",
-        d,
-        "--profile",
-        "local",
-        "run",
-        "--task",
-        c.task,
-        "--setting",
-        c.setting,
-        "--episodes",
-        std::to_string(c.episodes),
-        "--seed",
-        std::to_string(c.seed),
-        "--robot-id",
-        "eval-" + ctx.attempt.attempt_id + "-r" + std::to_string(ctx.attempt.rank),
-        "--rate-hz",
-        std::to_string(o.rate_hz),
-        "--max-steps",
-        std::to_string(o.max_steps),
-        "--episode-timeout-s",
-        std::to_string(episode_timeout_s),
-        "--size",
-        std::to_string(o.image_size),
-        "--policy-timeout-ms",
-        std::to_string(o.policy_timeout_ms)};
+    std::vector<std::string> robot_args = {"--domain", d, "--profile", "local", "run"};
+    // The cell, then the robot's bounds.
+    robot_args.insert(robot_args.end(),
+                      {"--task", c.task, "--setting", c.setting, "--episodes",
+                       std::to_string(c.episodes), "--seed", std::to_string(c.seed)});
+    robot_args.insert(
+        robot_args.end(),
+        {"--robot-id", "eval-" + ctx.attempt.attempt_id + "-r" + std::to_string(ctx.attempt.rank),
+         "--rate-hz", std::to_string(o.rate_hz), "--max-steps", std::to_string(o.max_steps),
+         "--episode-timeout-s", std::to_string(o.episode_timeout_s), "--size",
+         std::to_string(o.image_size), "--policy-timeout-ms", std::to_string(o.policy_timeout_ms)});
     // How often the robot asks, and how overlapping chunks combine (eval refill, blend).
     robot_args.insert(robot_args.end(), {"--refill", std::to_string(o.refill), "--blend", o.blend});
     if (o.lockstep) {
@@ -126,7 +110,7 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const Ev
     }
     WLA3_ASSIGN_OR_RETURN(auto robot, Child::Spawn(bin + "/wla3-g1sim", robot_args, log));
     const Deadline bound = Deadline::InMillis(
-        static_cast<int64_t>(c.episodes * (episode_timeout_s + 10) * 1000) + 60000);
+        static_cast<int64_t>(c.episodes * (o.episode_timeout_s + 10) * 1000) + 60000);
     std::vector<EvalEpisode> cell;
     auto harvest = [&] {
       cell.clear();

@@ -46,15 +46,18 @@ struct Entity {
   }
 };
 
-// Polls `matched` (e.g. a writer's publication-matched count) until it is >= 1.
-template <typename F>
-bool WaitFor(F done, int ms) {
-  const Deadline bound = Deadline::InMillis(ms);
-  while (!done()) {
-    if (bound.Expired()) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return true;
+// Takes one sample of `reader` (type T) and, when it holds data, hands it to `check`.
+// True when a sample with data was taken.
+template <typename T, typename F>
+bool TakeOne(dds_entity_t reader, F check) {
+  void* loaned[1] = {nullptr};
+  dds_sample_info_t info[1];
+  const dds_return_t n = dds_take(reader, loaned, info, 1, 1);
+  if (n <= 0) return false;
+  const bool valid = info[0].valid_data;
+  if (valid) check(*static_cast<const T*>(loaned[0]));
+  dds_return_loan(reader, loaned, n);
+  return valid;
 }
 
 TEST(CycloneInterop, ACycloneRobotGetsChunksFromWla3PolicyAndReadsItsStatus) {
@@ -108,41 +111,32 @@ TEST(CycloneInterop, ACycloneRobotGetsChunksFromWla3PolicyAndReadsItsStatus) {
     dds_subscription_matched_status_t s{};
     return dds_get_subscription_matched_status(r, &s) == DDS_RETCODE_OK && s.current_count >= 1;
   };
-  ASSERT_TRUE(WaitFor([&] { return matched_pub(obs_writer); }, 20000))
+  ASSERT_TRUE(testing::WaitFor([&] { return matched_pub(obs_writer); }, 20000))
       << "the service's observation reader never matched Cyclone's writer\n"
       << (*policy)->Output();
-  ASSERT_TRUE(WaitFor([&] { return matched_sub(chunk_reader); }, 20000))
+  ASSERT_TRUE(testing::WaitFor([&] { return matched_sub(chunk_reader); }, 20000))
       << "Cyclone's chunk reader never matched the service's writer";
-  ASSERT_TRUE(WaitFor([&] { return matched_sub(status_reader); }, 20000))
+  ASSERT_TRUE(testing::WaitFor([&] { return matched_sub(status_reader); }, 20000))
       << "Cyclone's status reader never matched the service's writer";
 
   // The status, as the service publishes it: what a robot must send.
-  void* loaned[1] = {nullptr};
-  dds_sample_info_t info[1];
-  bool status_seen = false;
   std::vector<float> low, high;  // the action limits the status announces
-  ASSERT_TRUE(WaitFor(
+  ASSERT_TRUE(testing::WaitFor(
       [&] {
-        const dds_return_t n = dds_take(status_reader, loaned, info, 1, 1);
-        if (n <= 0) return false;
-        if (info[0].valid_data) {
-          const auto* s = static_cast<const wla3_msgs_msg_dds__PolicyStatus_*>(loaned[0]);
-          EXPECT_STREQ(s->embodiment, "agibot_g1");
-          EXPECT_EQ(s->state_dim, 16u);
-          EXPECT_EQ(s->action_dim, 16u);
-          EXPECT_EQ(s->horizon, 30u);
-          EXPECT_EQ(s->cameras._length, 3u);
-          if (s->cameras._length > 0) {
-            EXPECT_STREQ(s->cameras._buffer[0], "head");
+        return TakeOne<wla3_msgs_msg_dds__PolicyStatus_>(status_reader, [&](const auto& st) {
+          EXPECT_STREQ(st.embodiment, "agibot_g1");
+          EXPECT_EQ(st.state_dim, 16u);
+          EXPECT_EQ(st.action_dim, 16u);
+          EXPECT_EQ(st.horizon, 30u);
+          EXPECT_EQ(st.cameras._length, 3u);
+          if (st.cameras._length > 0) {
+            EXPECT_STREQ(st.cameras._buffer[0], "head");
           }
-          low.assign(s->action_low._buffer, s->action_low._buffer + s->action_low._length);
-          high.assign(s->action_high._buffer, s->action_high._buffer + s->action_high._length);
-          status_seen = true;
-        }
-        dds_return_loan(status_reader, loaned, n);
-        return status_seen;
+          low.assign(st.action_low._buffer, st.action_low._buffer + st.action_low._length);
+          high.assign(st.action_high._buffer, st.action_high._buffer + st.action_high._length);
+        });
       },
-      20000));
+      20000, 50));
 
   ASSERT_EQ(low.size(), 16u);
   ASSERT_EQ(high.size(), 16u);
@@ -175,9 +169,8 @@ TEST(CycloneInterop, ACycloneRobotGetsChunksFromWla3PolicyAndReadsItsStatus) {
   obs.scene_id = empty;
 
   // Observations are best-effort: send one every 100 ms until a chunk answers.
-  bool answered = false;
   uint64_t seq = 0;
-  ASSERT_TRUE(WaitFor(
+  ASSERT_TRUE(testing::WaitFor(
       [&] {
         obs.seq = ++seq;
         obs.step = static_cast<uint32_t>(seq);
@@ -185,34 +178,28 @@ TEST(CycloneInterop, ACycloneRobotGetsChunksFromWla3PolicyAndReadsItsStatus) {
         obs.stamp.nanosec = static_cast<uint32_t>(seq);
         EXPECT_EQ(dds_write(obs_writer, &obs), DDS_RETCODE_OK);
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        const dds_return_t n = dds_take(chunk_reader, loaned, info, 1, 1);
-        if (n <= 0) return false;
-        if (info[0].valid_data) {
-          const auto* c = static_cast<const wla3_msgs_msg_dds__ActionChunk_*>(loaned[0]);
-          EXPECT_STREQ(c->robot_id, "cyclone-robot");
-          EXPECT_EQ(c->episode_id, 7u);
-          EXPECT_GE(c->obs_seq, 1u);
-          EXPECT_LE(c->obs_seq, seq);
-          EXPECT_EQ(c->obs_step, static_cast<uint32_t>(c->obs_seq));
-          EXPECT_EQ(c->obs_stamp.sec, 1766620800);
-          EXPECT_EQ(c->obs_stamp.nanosec, static_cast<uint32_t>(c->obs_seq));
-          EXPECT_EQ(c->horizon, 30);
-          EXPECT_EQ(c->action_dim, 16);
+        return TakeOne<wla3_msgs_msg_dds__ActionChunk_>(chunk_reader, [&](const auto& c) {
+          EXPECT_STREQ(c.robot_id, "cyclone-robot");
+          EXPECT_EQ(c.episode_id, 7u);
+          EXPECT_GE(c.obs_seq, 1u);
+          EXPECT_LE(c.obs_seq, seq);
+          EXPECT_EQ(c.obs_step, static_cast<uint32_t>(c.obs_seq));
+          EXPECT_EQ(c.obs_stamp.sec, 1766620800);
+          EXPECT_EQ(c.obs_stamp.nanosec, static_cast<uint32_t>(c.obs_seq));
+          EXPECT_EQ(c.horizon, 30);
+          EXPECT_EQ(c.action_dim, 16);
           // The zero-compute policy holds the state, within the announced limits.
           for (int i = 0; i < 30; ++i)
             for (int j = 0; j < 32; ++j) {
-              EXPECT_EQ(c->valid[i][j], j < 16) << i << " " << j;
+              EXPECT_EQ(c.valid[i][j], j < 16) << i << " " << j;
               if (j < 16) {
-                EXPECT_FLOAT_EQ(c->actions[i][j], std::clamp(state[j], low[j], high[j]))
+                EXPECT_FLOAT_EQ(c.actions[i][j], std::clamp(state[j], low[j], high[j]))
                     << i << " " << j;
               }
             }
-          answered = true;
-        }
-        dds_return_loan(chunk_reader, loaned, n);
-        return answered;
+        });
       },
-      20000))
+      20000, 50))
       << "no chunk for Cyclone's observations\n"
       << (*policy)->Output();
 }
