@@ -22,11 +22,14 @@
 # What the variants share (record -> wlam -> annotate -> lacwm, policy.sh's first four
 # stages and data) is one job, unless SHARED names the OUT of a policy.sh run: then its
 # main job's stages are reused, and (ablation) its main run is the baseline at its seed.
+# SHARED may also name the OUT of another closed-loop.sh run, whose shared job is reused
+# (it trained no policy, so there is no main run to reuse); the modes that start from a
+# main run's policy (post-steps, dagger, noise-scale, model) need a policy.sh OUT.
 # Each variant is then one job on those artifacts:
 #   Every variant of these three runs at every job seed of SEEDS; the first seed's jobs
 #   are named for the variant alone, the others' NAME-sSEED.
-#   ablation: gpm_mid's variant baseline, lacwm (+ LAC-WM), lara (+ LARA), full (+ SLA);
-#     gpm_post and eval as policy.sh.
+#   ablation: gpm_mid's variant baseline, lacwm (+ LAC-WM), lara (+ LARA), full (+ SLA)
+#     (VARIANTS: those of them to run); gpm_post and eval as policy.sh.
 #   scaling: gpm_mid on the first quarter, half or all of the g1 demos per task (whole and
 #     partial alike; human and UMI kept), gpm_post on all of them with the same schedule;
 #     with SHARED, the main run is the "all" row at its seed; with ABLATION=OUT of an
@@ -75,7 +78,8 @@
 # Knobs (environment): DEMOS (40), PARTIAL (80), OTHER (3), MID_STEPS (6000), POST_STEPS
 # (6000; both as policy.sh, from policy-stages.sh), POST_STEPS_LIST ("3000 9000"), POST_SETTINGS (standard), EVAL_EPISODES (10),
 # FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS ("1 2 3"; the other modes use
-# the first), ABLATION (scaling: ""), VARIANT (scaling: baseline, the recipe), ALIGN_VARIANT (full), HUMAN_ERASER
+# the first), ABLATION (scaling: ""), VARIANTS (ablation: "baseline lacwm lara full"), VARIANT
+# (scaling: baseline, the recipe), ALIGN_VARIANT (full), HUMAN_ERASER
 # (40), SETTINGS_WHOLE (4), SETTINGS_PARTIAL (24), SETTINGS_TRAIN
 # ("spatial,illumination,background": the recorded settings whose demos train the
 # policy), DAGGER_ROUNDS (2), DAGGER_SEEDS (20),
@@ -92,8 +96,8 @@ mode=${1:?$usage}
 out=$(realpath -m "${2:?$usage}")
 case "$mode" in ablation | scaling | alignment | post-steps | settings-data | dagger | noise-scale | model) ;; *) echo "$usage" >&2; exit 2 ;; esac
 [[ $mode == ablation || $mode == scaling || $mode == alignment || $mode == settings-data ||
-  -n ${SHARED:-} ]] ||
-  { echo "closed-loop.sh: $mode builds on a policy.sh run: set SHARED=OUT" >&2; exit 2; }
+  -f ${SHARED:-/nonexistent}/specs/main.job ]] ||
+  { echo "closed-loop.sh: $mode builds on a policy.sh run's policy: set SHARED=OUT of policy.sh" >&2; exit 2; }
 bin=${WLA3_BIN_DIR:-$repo/build/bin}
 for b in wla3 wla3-coordinator wla3-worker wla3-policy wla3-g1sim; do
   [[ -x "$bin/$b" ]] || { echo "closed-loop.sh: $bin/$b is missing: cmake --build --preset dev" >&2; exit 1; }
@@ -135,10 +139,17 @@ fi
 spec_head() { printf 'version: 1\nname: %s\npreset: tiny\nseed: %s\npipeline:\n' "$1" "$2"; }
 
 # 1. The shared stages: a policy.sh run's, or this experiment's own job.
+# SHARED is a policy.sh OUT (its main job: the shared stages, then a policy of the
+# recipe, the "main run") or another closed-loop.sh OUT (its shared job: no main run).
+shared_main=false
 if [[ -n $shared_out ]]; then
-  base=$shared_out/cluster/artifacts/$(cat "$shared_out/specs/main.job")
+  shared_job=shared
+  [[ -f $shared_out/specs/main.job ]] && shared_job=main shared_main=true
+  [[ -f $shared_out/specs/$shared_job.job ]] ||
+    { echo "closed-loop.sh: SHARED=$shared_out has neither specs/main.job (policy.sh) nor specs/shared.job (closed-loop.sh)" >&2; exit 1; }
+  base=$shared_out/cluster/artifacts/$(cat "$shared_out/specs/$shared_job.job")
   [[ -d $base/3-lacwm ]] || { echo "closed-loop.sh: $base has no finished lacwm stage" >&2; exit 1; }
-  shared_seed=$(sed -n 's/^seed: //p' "$shared_out/specs/main.yaml")
+  shared_seed=$(sed -n 's/^seed: //p' "$shared_out/specs/$shared_job.yaml")
 else
   { spec_head "$mode-shared" "${seeds[0]}"
     cat <<SPEC
@@ -266,8 +277,10 @@ rows=()
 case "$mode" in
   ablation)
     for seed in "${seeds[@]}"; do
-      for v in baseline lacwm lara full; do
-        if [[ $v == baseline && -n $shared_out && $seed == "$shared_seed" ]]; then
+      for v in ${VARIANTS:-baseline lacwm lara full}; do
+        case $v in baseline | lacwm | lara | full) ;;
+          *) echo "closed-loop.sh: VARIANTS: '$v' is not one of baseline lacwm lara full" >&2; exit 2 ;; esac
+        if [[ $v == baseline && $shared_main == true && $seed == "$shared_seed" ]]; then
           a=$base  # the policy.sh main run: this recipe at this seed
           rows+=("$v|$seed|$v|$a/4-gpm_mid,$a/5-gpm_post,$a/6-eval|$all_data")
           continue
@@ -282,8 +295,8 @@ case "$mode" in
       for part in quarter half everything; do
         post_data=$all_data
         d=$(subset "$part" "$part")
-        if [[ $part == everything && ${VARIANT:-baseline} == baseline && -n $shared_out ]]; then
-          if [[ $seed == "$shared_seed" ]]; then
+        if [[ $part == everything && ${VARIANT:-baseline} == baseline ]]; then
+          if [[ $shared_main == true && $seed == "$shared_seed" ]]; then
             a=$base  # the policy.sh main run is this row: all the data, the recipe, this seed
             rows+=("$part|$seed|baseline|$a/4-gpm_mid,$a/5-gpm_post,$a/6-eval|$d")
             continue
@@ -349,7 +362,7 @@ SPEC
     done ;;
   settings-data)
     seed=${shared_seed:-${seeds[0]}}
-    [[ -n $shared_out ]] &&
+    [[ $shared_main == true ]] &&
       rows+=("standard-only|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
     { spec_head settings-record "$seed"
       cat <<SPEC

@@ -42,6 +42,24 @@ for mode in post-steps settings-data dagger noise-scale model; do
   rc=$?
   [[ $rc == 0 && $out == *"every spec of $mode is valid"* ]] || fail "$mode on SHARED: exit $rc: $out"
 done
+# SHARED as another closed-loop.sh run's OUT: its shared job's stages, no main run; the
+# ablation runs only the VARIANTS named, and a mode that needs a main run's policy refuses.
+loop=$tmp/loop-shared
+mkdir -p "$loop/specs" "$loop/cluster/artifacts/job-3/3-lacwm"
+echo job-3 > "$loop/specs/shared.job"
+printf 'version: 1\nname: settings-data-shared\nseed: 1\n' > "$loop/specs/shared.yaml"
+out=$(SHARED=$loop SEEDS=2 VARIANTS="lacwm lara" DRY_RUN=1 WLA3_BIN_DIR=$bin \
+  "$repo/deploy/experiments/closed-loop.sh" ablation "$tmp/ablation-loop" 2>&1)
+[[ $? == 0 && $(ls "$tmp/ablation-loop/specs") == $'lacwm-s2.yaml\nlara-s2.yaml' ]] ||
+  fail "ablation VARIANTS on a closed-loop.sh SHARED: $out; $(ls "$tmp/ablation-loop/specs")"
+grep -q "job-3/3-lacwm/lacwm.ckpt" "$tmp/ablation-loop/specs/lara-s2.yaml" ||
+  fail "ablation on a closed-loop.sh SHARED does not train on its shared job's LAC-WM"
+out=$(SHARED=$loop VARIANTS="baseline sla" DRY_RUN=1 WLA3_BIN_DIR=$bin \
+  "$repo/deploy/experiments/closed-loop.sh" ablation "$tmp/ablation-bad" 2>&1)
+[[ $? == 2 && $out == *"'sla' is not one of"* ]] || fail "an unknown VARIANTS entry: $out"
+out=$(SHARED=$loop DRY_RUN=1 WLA3_BIN_DIR=$bin \
+  "$repo/deploy/experiments/closed-loop.sh" dagger "$tmp/dagger-loop" 2>&1)
+[[ $? == 2 && $out == *"policy.sh"* ]] || fail "dagger on a closed-loop.sh SHARED: $out"
 # FROM: another job's policy stages (a model row) instead of the main job's.
 mkdir -p "$shared/cluster/artifacts/job-2/"{0-gpm_mid,1-gpm_post,2-eval}
 out=$(SHARED=$shared FROM=$shared/cluster/artifacts/job-2 DRY_RUN=1 WLA3_BIN_DIR=$bin \
