@@ -79,7 +79,8 @@
 # (6000; both as policy.sh, from policy-stages.sh), POST_STEPS_LIST ("3000 9000"), POST_SETTINGS (standard), EVAL_EPISODES (10),
 # FIT_EPISODES (5; alignment 0), SELECT_EPISODES (3), SEEDS ("1 2 3"; the other modes use
 # the first), ABLATION (scaling: ""), VARIANTS (ablation: "baseline lacwm lara full"), VARIANT
-# (scaling: baseline, the recipe), ALIGN_VARIANT (full), HUMAN_ERASER
+# (scaling: baseline, the recipe), ALIGN_VARIANT (full), MID_FAMILIES (g1=1: gpm_mid's
+# family_weights in run_variant's modes), HUMAN_ERASER
 # (40), SETTINGS_WHOLE (4), SETTINGS_PARTIAL (24), SETTINGS_TRAIN
 # ("spatial,illumination,background": the recorded settings whose demos train the
 # policy), DAGGER_ROUNDS (2), DAGGER_SEEDS (20),
@@ -112,6 +113,10 @@ fit_episodes=${FIT_EPISODES:-$default_fit}
 select_episodes=${SELECT_EPISODES:-3}
 read -r -a seeds <<<"${SEEDS:-1 2 3}"
 human_eraser=${HUMAN_ERASER:-40}
+# gpm_mid's family_weights for every variant of ablation, scaling and model: the main
+# experiment's (g1 alone). The recording has OTHER human demos per task beside DEMOS g1
+# ones; weighting human as g1 gave those 18 episodes half of every batch.
+ablation_families=${MID_FAMILIES:-g1=1}
 keypoints=${KEYPOINTS:-16}
 locate=false
 [[ ${LOCATE:-1} == 1 && $keypoints != 0 ]] && locate=true
@@ -243,8 +248,9 @@ seeded() { if [[ $2 == "${seeds[0]}" ]]; then echo "$1"; else echo "$1-s$2"; fi;
 run_variant() {
   local name=$1 seed=$2
   variant=$3
-  mid_families=g1=1
-  [[ $variant != baseline ]] && mid_families=g1=1,human=1
+  # Every variant mid-trains on the same batches, so that a row differs from the next by
+  # its component alone (the paper's policy ablation: "the same data, initialization, and evaluation protocol").
+  mid_families=$ablation_families
   { spec_head "$mode-$name" "$seed"; policy_stages "$4" all "$eval_episodes" "$fit_episodes" 0; } \
     >"$out/specs/$name.yaml"
   run_job "$name"

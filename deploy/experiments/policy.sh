@@ -33,8 +33,9 @@
 # size"),
 # KEYPOINTS (16: the gpm_mid keypoint stem; 0 for patch tokens only), MID_STEPS (6000),
 # POST_STEPS (6000: the plateau of docs/results.md "Longer post-training"; both set in
-# policy-stages.sh), MID_FAMILIES (the gpm_mid family_weights; g1=1 for baseline, whose
-# loss has no term for human demos, else g1=1,human=1), EVAL_EPISODES (10),
+# policy-stages.sh), MID_FAMILIES (the gpm_mid family_weights; g1=1 for every variant:
+# the recording has OTHER human demos per task beside DEMOS g1 ones, and an equal weight
+# gave those few episodes half of every batch), EVAL_EPISODES (10),
 # FIT_EPISODES (5), HEAD_CROP ("": the whole frame; e.g. "0.1,0.3,0.9,0.75", the
 # head_crop of lacwm and gpm_mid, docs/gpm.md), SELECT_EPISODES (3; 0: evaluate the final
 # checkpoint), LOCATE (1: gpm_mid's locate_object, an auxiliary head that regresses the
@@ -69,9 +70,7 @@ locate=false
 [[ ${LOCATE:-1} == 1 && $keypoints != 0 ]] && locate=true
 # UMI's wrist camera shares the G1's hand_left patch embedding; with UMI in mid-training
 # the G1 policy succeeded half as often (docs/gpm.md "Training recipe").
-default_families=g1=1,human=1
-[[ $variant == baseline ]] && default_families=g1=1
-mid_families=${MID_FAMILIES:-$default_families}
+mid_families=${MID_FAMILIES:-g1=1}
 export WLA3_BIN_DIR=$bin OMP_WAIT_POLICY=passive
 mkdir -p "$out/specs" "$out/data"
 # Wall time counts from the first run on this OUT (an empty folder), reruns included.

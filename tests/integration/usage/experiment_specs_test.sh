@@ -20,6 +20,12 @@ for mode in ablation scaling alignment settings-data; do
   specs=$(ls "$tmp/$mode/specs"/*.yaml 2>/dev/null | wc -l)
   ((specs >= 3)) || fail "$mode: $specs specs written"
 done
+# The ablation's variants differ by their component alone: one gpm_mid data mix for all.
+mixes=$(grep -ho 'variant: [a-z]*, .*family_weights: "[^"]*"' "$tmp/ablation/specs"/*-s1.yaml |
+  sed 's/variant: [a-z]*, //; s/.*family_weights/family_weights/' | sort -u)
+variants=$(grep -ho 'variant: [a-z]*' "$tmp/ablation/specs"/*-s1.yaml | sort -u | wc -l)
+[[ $variants == 4 && $(wc -l <<<"$mixes") == 1 ]] ||
+  fail "ablation: $variants variants mid-train on $(wc -l <<<"$mixes") data mixes: $mixes"
 # settings-data trains on the settings SETTINGS_TRAIN names, as a job of its own.
 out=$(env -u SHARED DRY_RUN=1 SETTINGS_TRAIN=illumination,background WLA3_BIN_DIR=$bin \
   "$repo/deploy/experiments/closed-loop.sh" settings-data "$tmp/settings-ib" 2>&1)
