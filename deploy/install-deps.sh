@@ -13,7 +13,7 @@ packages=(
   libmujoco-dev libosmesa6-dev libqhull-dev
   libhdf5-dev libsqlite3-dev sqlite3 libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  gnuplot-nox iproute2 nftables procps faketime
+  gnuplot-nox iproute2 nftables procps faketime slurm-wlm munge
   openssl libssl-dev libtinyxml2-dev
   libcpp-httplib-dev chromium python3-prometheus-client
 )
