@@ -20,6 +20,7 @@ endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
 include(Wla3Helpers)
 include(Wla3Idl)
 
@@ -52,6 +53,8 @@ foreach(folder IN LISTS WLA3_FOLDERS)
     add_subdirectory(${folder})
   endif()
 endforeach()
+
+include(Wla3Install)
 
 if(WLA3_BUILD_TESTS OR WLA3_BUILD_BENCH)
   add_subdirectory(tests)

@@ -160,6 +160,20 @@ Status ParticipantOptions::Validate() const {
   return Status::Ok();
 }
 
+std::string DefaultProfilesDir() {
+  // An installed binary (cmake --install) reads the profiles installed beside it, at the
+  // same relative path wherever the prefix was moved; a binary of the build tree finds
+  // none there and reads the source tree's.
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const std::filesystem::path installed = exe.parent_path() / WLA3_DDS_INSTALLED_RELATIVE_DIR;
+    if (std::filesystem::is_regular_file(installed / "local.xml", ec))
+      return installed.lexically_normal().string();
+  }
+  return WLA3_DDS_PROFILES_DIR;
+}
+
 ParticipantOptions ParticipantOptionsFromEnv() {
   ParticipantOptions o;
   // WLA3_DOMAIN, else ROS 2's ROS_DOMAIN_ID (the same DDS domain id), else 0. A value
@@ -221,8 +235,7 @@ Expected<std::unique_ptr<Participant>> Participant::Create(const ParticipantOpti
   SetIntraprocessDelivery(options.profile);
   // Before this process maps a segment of its own: the RAM that dead ones hold.
   RemoveDeadFastDdsFilesOnce();
-  const std::string dir =
-      options.profiles_dir.empty() ? std::string(WLA3_DDS_PROFILES_DIR) : options.profiles_dir;
+  const std::string dir = options.profiles_dir.empty() ? DefaultProfilesDir() : options.profiles_dir;
   WLA3_RETURN_IF_ERROR(LoadProfileFile(dir + "/" + options.profile + ".xml"));
 
   auto* factory = fdds::DomainParticipantFactory::get_instance();

@@ -50,8 +50,8 @@ struct ParticipantOptions {
   std::string identity;
   // Participant name shown to DDS tools. Default: "wla3".
   std::string name = "wla3";
-  // Folder with the profile XML files. Default: env WLA3_DDS_DIR, else the source
-  // tree's deploy/dds as configured at build time.
+  // Folder with the profile XML files. Default: env WLA3_DDS_DIR, else
+  // DefaultProfilesDir().
   std::string profiles_dir;
   // "IPv4:port" of the discovery server. REQUIRED for lan and tcp. Default: env
   // WLA3_DISCOVERY_SERVER.
@@ -73,6 +73,11 @@ struct ParticipantOptions {
 
 // Defaults overridden by the WLA3_* environment variables named above.
 ParticipantOptions ParticipantOptionsFromEnv();
+
+// The profiles an installed binary was installed with (<prefix>/share/wla3/dds, found
+// relative to the running executable, so a moved prefix still finds them), else the
+// source tree's deploy/dds as configured at build time.
+std::string DefaultProfilesDir();
 
 // A participant id for `domain`, drawn at random among the ids whose ports (Fast DDS's
 // default port parameters) fit the domain's share of the port range, and held for this
