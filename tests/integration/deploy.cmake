@@ -14,3 +14,8 @@ if(TARGET wla3-coordinator AND TARGET wla3-worker AND TARGET wla3 AND TARGET wla
   set_tests_properties(install_prefix PROPERTIES LABELS "integration;deploy" TIMEOUT 300
     ENVIRONMENT "WLA3_BUILD_DIR=${CMAKE_BINARY_DIR};WLA3_REPO_DIR=${WLA3_REPO_DIR}")
 endif()
+# The OCI image of deploy/container/build-image running a cluster across containers on a
+# podman network (skipped, saying so, until that image is built: building takes minutes).
+add_test(NAME container_cluster COMMAND ${CMAKE_CURRENT_LIST_DIR}/deploy/container_test.sh)
+set_tests_properties(container_cluster PROPERTIES LABELS "integration;deploy" TIMEOUT 300
+  ENVIRONMENT "WLA3_REPO_DIR=${WLA3_REPO_DIR}" SKIP_REGULAR_EXPRESSION "SKIP: ")
