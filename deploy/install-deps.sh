@@ -3,6 +3,7 @@
 #   deploy/install-deps.sh           build + test + run dependencies
 #   deploy/install-deps.sh --bench   also the benchmark yardsticks (OpenMPI, PyTorch)
 #   deploy/install-deps.sh --fuzz    also clang-14 with libFuzzer (tests/fuzz)
+#   deploy/install-deps.sh --container  also podman and mmdebstrap (deploy/container)
 # Every package is justified in docs/dependencies.md.
 set -euo pipefail
 
@@ -22,6 +23,9 @@ if [[ "${1:-}" == "--bench" ]]; then
 fi
 if [[ "${1:-}" == "--fuzz" ]]; then
   packages+=(clang-14 libclang-rt-14-dev libomp-14-dev)
+fi
+if [[ "${1:-}" == "--container" ]]; then
+  packages+=(podman mmdebstrap runc containernetworking-plugins)
 fi
 
 missing=()
