@@ -21,3 +21,9 @@ target_include_directories(wla3_robot_topics INTERFACE ${CMAKE_CURRENT_SOURCE_DI
 # wla3_control_topics: the control-plane and collective topic names (header only).
 add_library(wla3_control_topics INTERFACE)
 target_include_directories(wla3_control_topics INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+
+# wla3_robot_qos: each robot topic's QoS and sample bound (header only, over core/dds's
+# TopicQos), for every writer and reader of the robot topics.
+add_library(wla3_robot_qos INTERFACE)
+target_include_directories(wla3_robot_qos INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/ros2/qos)
+target_link_libraries(wla3_robot_qos INTERFACE wla3_robot_topics wla3_dds)

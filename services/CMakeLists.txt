@@ -17,7 +17,7 @@ endif()
 wla3_library(wla3_policy_service
   SOURCES ${wla3_policy_sources}
   PUBLIC_LIBS wla3_common wla3_robot_topics wla3_idl_robot
-  PRIVATE_LIBS wla3_catalogue wla3_dds wla3_idl_policy wla3_http)
+  PRIVATE_LIBS wla3_catalogue wla3_dds wla3_robot_qos wla3_idl_policy wla3_http)
 if(wla3_policy_have_gpm)
   target_link_libraries(wla3_policy_service PRIVATE wla3_models)
   target_compile_definitions(wla3_policy_service PUBLIC WLA3_POLICY_HAVE_GPM=1)

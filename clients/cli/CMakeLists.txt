@@ -3,7 +3,7 @@ wla3_library(wla3_cli_lib
   SOURCES src/cli.cc src/metrics_command.cc src/plot_command.cc src/artifacts_command.cc
     src/security_command.cc src/topic_command.cc
   PUBLIC_LIBS wla3_jobs wla3_dds
-  PRIVATE_LIBS wla3_control_topics wla3_robot_topics wla3_idl_robot wla3_idl_policy
+  PRIVATE_LIBS wla3_control_topics wla3_robot_topics wla3_robot_qos wla3_idl_robot wla3_idl_policy
     nlohmann_json::nlohmann_json)
 
 if(TARGET wla3_jobs_dds)

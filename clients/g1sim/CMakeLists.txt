@@ -24,7 +24,7 @@ wla3_library(wla3_g1sim
 wla3_library(wla3_g1sim_robot
   SOURCES src/robot_client.cc src/robot_client_values.cc src/expert_server.cc src/robot_topics.cc
   PUBLIC_LIBS wla3_g1sim wla3_g1sim_loop wla3_common wla3_robot_topics
-  PRIVATE_LIBS wla3_dds wla3_idl_robot wla3_idl_policy)
+  PRIVATE_LIBS wla3_dds wla3_robot_qos wla3_idl_robot wla3_idl_policy)
 
 # wla3_g1sim_replay: recorded episodes through the robot loop's chunk path, in process.
 wla3_library(wla3_g1sim_replay

@@ -8,6 +8,7 @@
 #include "wla3/dds/endpoint.h"
 #include "wla3/http/prometheus.h"
 #include "wla3/http/server.h"
+#include "wla3/idl/robot_qos.h"
 #include "wla3/idl/robot_time.h"
 #include "wla3/policy/embodiment.h"
 #include "wla3/policy/metrics_page.h"
@@ -20,10 +21,16 @@ namespace msg = wla3_msgs::msg;
 
 namespace {
 
+// The robot topics' observation bound holds the largest frames this service accepts: three
+// cameras of kMaxCameraSize² pixels at up to 4 bytes each, and room for the rest.
+static_assert(int64_t{3} * kMaxCameraSize * kMaxCameraSize * 4 + (int64_t{1} << 20) <=
+                  idl::kObservationMaxBytes,
+              "robot_qos.h kObservationMaxBytes is smaller than the largest observation "
+              "wla3-policy accepts");
+
 // The chunk topic is unkeyed and shared by every robot: the writer keeps a few samples so
 // that one robot's chunk does not replace another's before it is delivered (keep-last 1
 // per robot in effect; docs/topics.md).
-constexpr int kChunkHistory = 8;
 
 std::string DefaultServiceId() {
   char host[256] = {0};
@@ -171,27 +178,21 @@ Expected<ServerCounters> RunPolicyServer(dds::Participant& participant, Policy& 
   const std::string service_id =
       options.service_id.empty() ? DefaultServiceId() : options.service_id;
 
-  WLA3_ASSIGN_OR_RETURN(
-      auto chunk_writer,
-      dds::Writer<msg::ActionChunkPubSubType>::Create(
-          participant, kActionChunkTopic,
-          {.reliable = true, .transient_local = false, .history_depth = kChunkHistory}));
+  WLA3_ASSIGN_OR_RETURN(auto chunk_writer, dds::Writer<msg::ActionChunkPubSubType>::Create(
+                                               participant, kActionChunkTopic, idl::ChunkQos()));
   WLA3_ASSIGN_OR_RETURN(auto timing_writer,
                         dds::Writer<msg::ChunkTimingPubSubType>::Create(
-                            participant, kChunkTimingTopic,
-                            {.reliable = false, .transient_local = false, .history_depth = 8}));
+                            participant, kChunkTimingTopic, idl::ChunkTimingQos()));
   WLA3_ASSIGN_OR_RETURN(auto status_writer,
                         dds::Writer<msg::PolicyStatusPubSubType>::Create(
-                            participant, kPolicyStatusTopic,
-                            {.reliable = true, .transient_local = true, .history_depth = 1}));
+                            participant, kPolicyStatusTopic, idl::PolicyStatusQos()));
   DdsSink sink(*chunk_writer, *timing_writer, service_id);
   PolicyEngine engine(policy, options.engine, &sink);
-  // Readers serving several robots keep the last 8 samples (docs/topics.md); the engine
+  // The reader keeps the last kRobotHistory observations (docs/topics.md); the engine
   // then keeps only the newest per robot.
   WLA3_ASSIGN_OR_RETURN(auto obs_reader,
                         dds::Reader<msg::ObservationPubSubType>::Create(
-                            participant, kObservationTopic,
-                            {.reliable = false, .transient_local = false, .history_depth = 8},
+                            participant, kObservationTopic, idl::ObservationQos(idl::kRobotHistory),
                             [&engine](const msg::Observation& s, const dds::SampleMeta&) {
                               engine.Submit(FromSample(s), SteadyNanos());
                             }));

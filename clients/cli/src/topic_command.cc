@@ -14,6 +14,7 @@
 #include "wla3/cli/cli.h"
 #include "wla3/common/clock.h"
 #include "wla3/dds/endpoint.h"
+#include "wla3/idl/robot_qos.h"
 #include "wla3/idl/robot_topics.h"
 #include "wla3_idl/policyPubSubTypes.h"
 #include "wla3_idl/robotPubSubTypes.h"
@@ -165,20 +166,27 @@ class Probe {
 template <typename PubSub>
 class TypedProbe final : public Probe {
  public:
+  // topic_qos: the topic's own (robot_qos.h), whose sample bound every endpoint of the
+  // type shares; history: ask for what writers keep for late joiners.
   static Expected<std::unique_ptr<Probe>> Open(dds::Participant& p, const std::string& topic,
-                                               bool history, bool count_readers) {
+                                               const dds::TopicQos& topic_qos, bool history,
+                                               bool count_readers) {
     auto probe = std::unique_ptr<TypedProbe>(new TypedProbe());
     // Readers ask for the least a writer may offer, so that they match every writer;
     // reliable transient-local where the writer keeps the last samples for late joiners.
-    const dds::TopicQos reader_qos = {
-        .reliable = history, .transient_local = history, .history_depth = 64};
+    const dds::TopicQos reader_qos = {.reliable = history,
+                                      .transient_local = history,
+                                      .history_depth = 64,
+                                      .max_sample_bytes = topic_qos.max_sample_bytes};
     WLA3_ASSIGN_OR_RETURN(probe->reader_, dds::Reader<PubSub>::Create(p, topic, reader_qos));
     if (count_readers) {
       // Offers the most, so that every reader matches it; it never writes.
-      WLA3_ASSIGN_OR_RETURN(
-          probe->writer_,
-          dds::Writer<PubSub>::Create(
-              p, topic, {.reliable = true, .transient_local = true, .history_depth = 1}));
+      WLA3_ASSIGN_OR_RETURN(probe->writer_, dds::Writer<PubSub>::Create(
+                                                p, topic,
+                                                {.reliable = true,
+                                                 .transient_local = true,
+                                                 .history_depth = 1,
+                                                 .max_sample_bytes = topic_qos.max_sample_bytes}));
     }
     return std::unique_ptr<Probe>(std::move(probe));
   }
@@ -207,17 +215,24 @@ class TypedProbe final : public Probe {
 
 struct KnownTopic {
   const char* name;
-  bool history;  // the writer keeps samples for late joiners (reliable, transient-local)
-  Expected<std::unique_ptr<Probe>> (*open)(dds::Participant&, const std::string&, bool, bool);
+  // The topic's QoS as its writers use it (robot_qos.h): transient-local writers keep
+  // samples for late joiners; the sample bound is the type's.
+  dds::TopicQos qos;
+  Expected<std::unique_ptr<Probe>> (*open)(dds::Participant&, const std::string&,
+                                           const dds::TopicQos&, bool, bool);
 };
 
 const std::vector<KnownTopic>& Topics() {
   static const std::vector<KnownTopic> topics = {
-      {idl::kObservationTopic, false, &TypedProbe<msg::ObservationPubSubType>::Open},
-      {idl::kActionChunkTopic, false, &TypedProbe<msg::ActionChunkPubSubType>::Open},
-      {idl::kEpisodeResultTopic, true, &TypedProbe<msg::EpisodeResultPubSubType>::Open},
-      {idl::kPolicyStatusTopic, true, &TypedProbe<msg::PolicyStatusPubSubType>::Open},
-      {idl::kChunkTimingTopic, false, &TypedProbe<msg::ChunkTimingPubSubType>::Open},
+      {idl::kObservationTopic, idl::ObservationQos(1),
+       &TypedProbe<msg::ObservationPubSubType>::Open},
+      {idl::kActionChunkTopic, idl::ChunkQos(), &TypedProbe<msg::ActionChunkPubSubType>::Open},
+      {idl::kEpisodeResultTopic, idl::EpisodeResultQos(),
+       &TypedProbe<msg::EpisodeResultPubSubType>::Open},
+      {idl::kPolicyStatusTopic, idl::PolicyStatusQos(),
+       &TypedProbe<msg::PolicyStatusPubSubType>::Open},
+      {idl::kChunkTimingTopic, idl::ChunkTimingQos(),
+       &TypedProbe<msg::ChunkTimingPubSubType>::Open},
   };
   return topics;
 }
@@ -229,7 +244,8 @@ Expected<std::unique_ptr<Probe>> OpenProbe(dds::Participant& p, std::string topi
                                            bool late_history) {
   if (topic.rfind("/", 0) == 0) topic = "rt" + topic;
   for (const KnownTopic& t : Topics())
-    if (topic == t.name) return t.open(p, t.name, t.history && late_history, false);
+    if (topic == t.name)
+      return t.open(p, t.name, t.qos, t.qos.transient_local && late_history, false);
   std::string known;
   for (const std::string& t : KnownTopics()) known += (known.empty() ? "" : ", ") + t;
   return Status::NotFound("unknown topic '" + topic + "' (known: " + known + ")");
@@ -275,7 +291,8 @@ int TopicList(dds::Participant& participant, const TopicOptions& o, std::ostream
     return Refuse(err, "list", s.message());
   std::vector<std::unique_ptr<Probe>> probes;
   for (const KnownTopic& t : Topics()) {
-    Expected<std::unique_ptr<Probe>> p = t.open(participant, t.name, t.history, true);
+    Expected<std::unique_ptr<Probe>> p =
+        t.open(participant, t.name, t.qos, t.qos.transient_local, true);
     if (!p.ok()) return Refuse(err, "list", p.status().message(), ExitCodeFor(p.status()));
     probes.push_back(std::move(*p));
   }

@@ -65,17 +65,17 @@ class ExpertServer {
   ExpertServer(dds::Participant& p, const ExpertServeOptions& o) : participant_(p), o_(o) {}
 
   Status Open() {
-    WLA3_ASSIGN_OR_RETURN(chunk_writer_,
-                          dds::Writer<msg::ActionChunkPubSubType>::Create(
-                              participant_, kActionChunkTopic, ChunkQos(kChunkHistory)));
+    WLA3_ASSIGN_OR_RETURN(chunk_writer_, dds::Writer<msg::ActionChunkPubSubType>::Create(
+                                             participant_, kActionChunkTopic, ChunkQos()));
     WLA3_ASSIGN_OR_RETURN(
         obs_reader_, dds::Reader<msg::ObservationPubSubType>::Create(
-                         participant_, kObservationTopic, ObservationQos(kChunkHistory),
+                         participant_, kObservationTopic, ObservationQos(kRobotHistory),
                          [this](const msg::Observation& o, const dds::SampleMeta&) { OnObs(o); }));
-    WLA3_ASSIGN_OR_RETURN(result_reader_, dds::Reader<msg::EpisodeResultPubSubType>::Create(
-                                              participant_, kEpisodeResultTopic, LiveResultQos(),
-                                              [this](const msg::EpisodeResult& r,
-                                                     const dds::SampleMeta&) { OnResult(r); }));
+    WLA3_ASSIGN_OR_RETURN(
+        result_reader_,
+        dds::Reader<msg::EpisodeResultPubSubType>::Create(
+            participant_, kEpisodeResultTopic, LiveEpisodeResultQos(),
+            [this](const msg::EpisodeResult& r, const dds::SampleMeta&) { OnResult(r); }));
     WLA3_ASSIGN_OR_RETURN(status_writer_,
                           dds::Writer<wla3_msgs::msg::PolicyStatusPubSubType>::Create(
                               participant_, idl::kPolicyStatusTopic, PolicyStatusQos()));

@@ -115,13 +115,13 @@ class Robot {
   Status Open() {
     WLA3_ASSIGN_OR_RETURN(obs_writer_, dds::Writer<msg::ObservationPubSubType>::Create(
                                            participant_, kObservationTopic, ObservationQos(1)));
-    WLA3_ASSIGN_OR_RETURN(result_writer_, dds::Writer<msg::EpisodeResultPubSubType>::Create(
-                                              participant_, kEpisodeResultTopic, ResultQos()));
-    WLA3_ASSIGN_OR_RETURN(
-        chunk_reader_,
-        dds::Reader<msg::ActionChunkPubSubType>::Create(
-            participant_, kActionChunkTopic, ChunkQos(kChunkHistory),
-            [this](const msg::ActionChunk& c, const dds::SampleMeta& m) { OnChunk(c, m); }));
+    WLA3_ASSIGN_OR_RETURN(result_writer_,
+                          dds::Writer<msg::EpisodeResultPubSubType>::Create(
+                              participant_, kEpisodeResultTopic, EpisodeResultQos()));
+    WLA3_ASSIGN_OR_RETURN(chunk_reader_, dds::Reader<msg::ActionChunkPubSubType>::Create(
+                                             participant_, kActionChunkTopic, ChunkQos(),
+                                             [this](const msg::ActionChunk& c,
+                                                    const dds::SampleMeta& m) { OnChunk(c, m); }));
     if (!o_.trust_identity.empty() && participant_.options().profile != "secure")
       return Status::InvalidArgument("trusting policy identity '" + o_.trust_identity +
                                      "' needs --profile secure (this "

@@ -73,9 +73,26 @@ bool WaitForAcknowledgments(fdds::DataWriter* writer, Deadline deadline) {
   return writer->wait_for_acknowledgments(Millis(ms)) == ReturnCode_t::RETCODE_OK;
 }
 
+Status CheckSampleBound(const std::string& topic_name, const TopicQos& q) {
+  if (q.max_sample_bytes < 0 || q.max_sample_bytes >= (int64_t{1} << 31))
+    return Status::InvalidArgument("topic '" + topic_name + "': max_sample_bytes " +
+                                   std::to_string(q.max_sample_bytes) + " is outside 0..2^31-1");
+  return Status::Ok();
+}
+
+// With a sample bound, the type's size is the bound (CheckedType), and histories must
+// not preallocate Fast DDS's default 100 samples of it: a few, grown on demand.
+template <typename Qos>
+void ApplySampleBound(const TopicQos& q, Qos* qos) {
+  if (q.max_sample_bytes <= 0) return;
+  const int32_t few = std::max(1, std::min(q.history_depth > 0 ? q.history_depth : 16, 16));
+  qos->resource_limits().allocated_samples = few;
+}
+
 fdds::DataWriterQos MakeWriterQos(fdds::Publisher* pub, const TopicQos& q) {
   fdds::DataWriterQos qos = pub->get_default_datawriter_qos();
   ApplyCommon(q, &qos);
+  ApplySampleBound(q, &qos);
   qos.reliability().max_blocking_time = Millis(q.max_blocking_ms);
   // Samples here are messages, not bulk data: copy them rather than loan shared slots.
   qos.data_sharing().off();
@@ -85,6 +102,11 @@ fdds::DataWriterQos MakeWriterQos(fdds::Publisher* pub, const TopicQos& q) {
 fdds::DataReaderQos MakeReaderQos(fdds::Subscriber* sub, const TopicQos& q) {
   fdds::DataReaderQos qos = sub->get_default_datareader_qos();
   ApplyCommon(q, &qos);
+  ApplySampleBound(q, &qos);
+  // Preallocated payloads of the bound's size cannot grow, so Fast DDS refuses a longer
+  // sample as it arrives, before reassembling it (the default mode reallocates to fit).
+  if (q.max_sample_bytes > 0)
+    qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE;
   qos.data_sharing().off();
   return qos;
 }

@@ -339,6 +339,15 @@ Expected<fdds::Topic*> Participant::GetTopic(const std::string& topic_name,
                                              fdds::TopicDataType* type) {
   fdds::TypeSupport support(type);  // owns `type` from here on
   std::lock_guard<std::mutex> lock(topics_mu_);
+  // One registration per type and participant: its size is the sample bound of every
+  // topic of the type here (TopicQos::max_sample_bytes), so another bound is refused.
+  if (fdds::TypeSupport registered = participant_->find_type(support.get_type_name());
+      !registered.empty() && registered->m_typeSize != support->m_typeSize)
+    return Status::InvalidArgument(
+        "topic '" + topic_name + "': type " + support.get_type_name() +
+        " is already registered in this participant with a sample size of " +
+        std::to_string(registered->m_typeSize) + " bytes, not " +
+        std::to_string(support->m_typeSize) + " (one max_sample_bytes per type)");
   auto it = topics_.find(topic_name);
   if (it != topics_.end()) {
     if (it->second->get_type_name() != support.get_type_name())

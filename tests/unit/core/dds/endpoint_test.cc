@@ -3,7 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <mutex>
 #include <set>
+#include <thread>
+#include <utility>
+#include <vector>
 
 #include "test_domain.h"
 #include "wla3_idl/dds_test_types.h"
@@ -101,6 +105,69 @@ TEST(Endpoint, CarriesAOneMebibyteString) {
   while (received_size.load() == 0 && !deadline.Expired())
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   EXPECT_EQ(received_size.load(), big.size());
+}
+
+// A reader with a sample bound refuses a longer sample from a writer that has none (a
+// peer on the network), before reassembling it, and goes on with the next one.
+TEST(Endpoint, AReaderRefusesASampleOverItsBoundAndTakesTheNext) {
+  auto a = MakeParticipant("unbounded-writer");
+  auto b = MakeParticipant("bounded-reader");
+  std::mutex mu;
+  std::vector<std::pair<std::string, size_t>> got;
+  auto reader = Reader<EchoPS>::Create(
+      *b, "test/bounded", {.reliable = true, .history_depth = 4, .max_sample_bytes = 64 << 10},
+      [&](const wla3_test::Echo& e, const SampleMeta&) {
+        std::lock_guard<std::mutex> lock(mu);
+        got.emplace_back(e.name(), e.text().size());
+      });
+  auto writer = Writer<EchoPS>::Create(*a, "test/bounded", {.reliable = true, .history_depth = 4});
+  ASSERT_TRUE(reader.ok() && writer.ok());
+  ASSERT_TRUE((*writer)->WaitForReaders(1, Deadline::InMillis(5000)));
+  ASSERT_TRUE((*writer)->Write(MakeEcho("small-1", 1, std::string(1000, 'x'))).ok());
+  ASSERT_TRUE((*writer)->Write(MakeEcho("large", 2, std::string(1 << 20, 'x'))).ok());
+  ASSERT_TRUE((*writer)->Write(MakeEcho("small-2", 3, std::string(1000, 'x'))).ok());
+  const Deadline deadline = Deadline::InMillis(5000);
+  for (;;) {
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      if (got.size() >= 2 || deadline.Expired()) break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // anything late shows
+  std::lock_guard<std::mutex> lock(mu);
+  EXPECT_EQ(got,
+            (std::vector<std::pair<std::string, size_t>>{{"small-1", 1000}, {"small-2", 1000}}));
+}
+
+// Our own writer does not send what its readers would refuse, and says why.
+TEST(Endpoint, AWriterRefusesASampleOverItsBoundNamingIt) {
+  auto a = MakeParticipant("writer");
+  auto writer =
+      Writer<EchoPS>::Create(*a, "test/bounded-writer",
+                             {.reliable = true, .history_depth = 4, .max_sample_bytes = 64 << 10});
+  ASSERT_TRUE(writer.ok());
+  EXPECT_TRUE((*writer)->Write(MakeEcho("fits", 1, std::string(60 << 10, 'x'))).ok());
+  Status st = (*writer)->Write(MakeEcho("over", 2, std::string(65 << 10, 'x')));
+  EXPECT_EQ(st.code(), Code::kInvalidArgument) << st.ToString();
+  EXPECT_NE(st.message().find("topic 'test/bounded-writer'"), std::string::npos) << st.ToString();
+  EXPECT_NE(st.message().find("bound of 65536 bytes"), std::string::npos) << st.ToString();
+}
+
+// The bound is the type's within a participant (one registration each): a second bound
+// for the same type is refused when the endpoint is made, not discovered later.
+TEST(Endpoint, OneTypeHasOneSampleBoundPerParticipant) {
+  auto a = MakeParticipant("bounds");
+  auto first = Reader<EchoPS>::Create(*a, "test/bound-a", {.max_sample_bytes = 64 << 10});
+  ASSERT_TRUE(first.ok()) << first.status().ToString();
+  auto same = Writer<EchoPS>::Create(*a, "test/bound-b", {.max_sample_bytes = 64 << 10});
+  EXPECT_TRUE(same.ok()) << same.status().ToString();
+  auto other = Writer<EchoPS>::Create(*a, "test/bound-c", {.max_sample_bytes = 128 << 10});
+  ASSERT_FALSE(other.ok());
+  EXPECT_NE(other.status().message().find("one max_sample_bytes per type"), std::string::npos)
+      << other.status().ToString();
+  auto negative = Writer<EchoPS>::Create(*a, "test/bound-d", {.max_sample_bytes = -1});
+  EXPECT_EQ(negative.status().code(), Code::kInvalidArgument);
 }
 
 // A process that leaves right after its last write waits for the acknowledgment: once it

@@ -9,8 +9,13 @@
 // wla3 registers goes through this wrapper (endpoint.h, the collective transport).
 //
 //   fdds::TypeSupport support(new CheckedType<msg::ChunkPubSubType>());
+//
+// With a bound (TopicQos::max_sample_bytes), the type's maximum serialized size is the
+// bound, which is the payload size a preallocated reader history accepts, and a longer
+// payload is refused here too.
 #pragma once
 
+#include <cstdint>
 #include <exception>
 
 #include <fastdds/rtps/common/SerializedPayload.h>
@@ -20,7 +25,15 @@ namespace wla3::dds {
 template <typename PubSubT>
 class CheckedType : public PubSubT {
  public:
+  // max_bytes: the bound on a serialized sample, encapsulation included; 0: the type's own.
+  explicit CheckedType(uint32_t max_bytes = 0) : max_bytes_(max_bytes) {
+    if (max_bytes_ > 0) this->m_typeSize = max_bytes_;
+  }
+
+  uint32_t max_bytes() const { return max_bytes_; }
+
   bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    if (max_bytes_ > 0 && payload->length > max_bytes_) return false;
     try {
       return PubSubT::deserialize(payload, data);
     } catch (const std::exception&) {
@@ -29,6 +42,9 @@ class CheckedType : public PubSubT {
       return false;
     }
   }
+
+ private:
+  uint32_t max_bytes_;
 };
 
 }  // namespace wla3::dds

@@ -17,10 +17,12 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <utility>
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -67,6 +69,8 @@ eprosima::fastdds::dds::DataWriterQos MakeWriterQos(eprosima::fastdds::dds::Publ
 eprosima::fastdds::dds::DataReaderQos MakeReaderQos(eprosima::fastdds::dds::Subscriber* sub,
                                                     const TopicQos& qos);
 bool WaitForAcknowledgments(eprosima::fastdds::dds::DataWriter* writer, Deadline deadline);
+// InvalidArgument unless 0 <= qos.max_sample_bytes < 2^31.
+Status CheckSampleBound(const std::string& topic_name, const TopicQos& qos);
 }  // namespace internal
 
 template <typename PubSubT>
@@ -77,9 +81,12 @@ class Writer : private eprosima::fastdds::dds::DataWriterListener {
   static Expected<std::unique_ptr<Writer>> Create(Participant& participant,
                                                   const std::string& topic_name,
                                                   const TopicQos& qos) {
-    WLA3_ASSIGN_OR_RETURN(auto* topic,
-                          participant.GetTopic(topic_name, new CheckedType<PubSubT>()));
-    std::unique_ptr<Writer> w(new Writer(participant));
+    WLA3_RETURN_IF_ERROR(internal::CheckSampleBound(topic_name, qos));
+    WLA3_ASSIGN_OR_RETURN(
+        auto* topic,
+        participant.GetTopic(
+            topic_name, new CheckedType<PubSubT>(static_cast<uint32_t>(qos.max_sample_bytes))));
+    std::unique_ptr<Writer> w(new Writer(participant, topic_name, qos.max_sample_bytes));
     w->writer_ = participant.publisher()->create_datawriter(
         topic, internal::MakeWriterQos(participant.publisher(), qos), w.get(),
         eprosima::fastdds::dds::StatusMask::publication_matched());
@@ -98,7 +105,18 @@ class Writer : private eprosima::fastdds::dds::DataWriterListener {
   // Timeout when a reliable history stays full for TopicQos::max_blocking_ms.
   // (The two-argument write() is used on purpose: Fast DDS 2.9's one-argument
   // overload returns bool, which silently converts to RETCODE_ERROR on success.)
+  // A sample larger than the topic's TopicQos::max_sample_bytes is refused here with
+  // InvalidArgument naming both sizes (its readers would drop it).
   Status Write(const Sample& sample) {
+    if (max_sample_bytes_ > 0) {
+      const int64_t bytes =
+          static_cast<int64_t>(type_.getSerializedSizeProvider(const_cast<Sample*>(&sample))());
+      if (bytes > max_sample_bytes_)
+        return Status::InvalidArgument(
+            "a sample of " + std::to_string(bytes) + " bytes on topic '" + topic_name_ +
+            "' is larger than its bound of " + std::to_string(max_sample_bytes_) +
+            " bytes (TopicQos::max_sample_bytes)");
+    }
     return FromReturnCode(
         writer_->write(const_cast<Sample*>(&sample), eprosima::fastdds::dds::HANDLE_NIL), "write");
   }
@@ -129,7 +147,8 @@ class Writer : private eprosima::fastdds::dds::DataWriterListener {
   eprosima::fastdds::dds::DataWriter* raw() const { return writer_; }
 
  private:
-  explicit Writer(Participant& p) : participant_(p) {}
+  Writer(Participant& p, std::string topic_name, int64_t max_sample_bytes)
+      : participant_(p), topic_name_(std::move(topic_name)), max_sample_bytes_(max_sample_bytes) {}
 
   void on_publication_matched(eprosima::fastdds::dds::DataWriter*,
                               const eprosima::fastdds::dds::PublicationMatchedStatus& s) override {
@@ -141,6 +160,9 @@ class Writer : private eprosima::fastdds::dds::DataWriterListener {
   }
 
   Participant& participant_;
+  std::string topic_name_;
+  int64_t max_sample_bytes_;
+  PubSubT type_;  // sizes samples for the bound check
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
   std::atomic<int> matched_{0};
   std::mutex mu_;
@@ -159,8 +181,11 @@ class Reader : private eprosima::fastdds::dds::DataReaderListener {
                                                   const std::string& topic_name,
                                                   const TopicQos& qos, Callback on_sample = {},
                                                   ReaderEvents events = {}) {
-    WLA3_ASSIGN_OR_RETURN(auto* topic,
-                          participant.GetTopic(topic_name, new CheckedType<PubSubT>()));
+    WLA3_RETURN_IF_ERROR(internal::CheckSampleBound(topic_name, qos));
+    WLA3_ASSIGN_OR_RETURN(
+        auto* topic,
+        participant.GetTopic(
+            topic_name, new CheckedType<PubSubT>(static_cast<uint32_t>(qos.max_sample_bytes))));
     std::unique_ptr<Reader> r(new Reader(participant, std::move(on_sample), std::move(events)));
     r->reader_ = participant.subscriber()->create_datareader(
         topic, internal::MakeReaderQos(participant.subscriber(), qos), r.get(),

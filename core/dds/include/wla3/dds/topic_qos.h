@@ -27,6 +27,14 @@ struct TopicQos {
   int64_t deadline_ms = 0;
   // How long write() may block on a full reliable history. Unit: ms.
   int64_t max_blocking_ms = 100;
+  // Upper bound on one sample's serialized size (CDR with its 4-byte encapsulation).
+  // Unit: bytes. 0: none beyond what the transport reassembles. A reader refuses a larger
+  // sample from any writer before it is reassembled (its history is preallocated at this
+  // size: Fast DDS logs "Change payload size ... is larger than the history payload
+  // size"), and Writer::Write refuses one naming the bound. It is a property of the type
+  // within a participant: every topic of one type in one participant has the same bound.
+  // REQUIRES: 0 <= max_sample_bytes < 2^31.
+  int64_t max_sample_bytes = 0;
 };
 
 }  // namespace wla3::dds
