@@ -122,10 +122,14 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const Ev
           e.fit = c.fit;
           cell.push_back(e);
         }
-      ctx.reporter->Progress(progress->done + static_cast<int64_t>(cell.size()), progress->total,
-                             {{"successes", static_cast<double>(std::count_if(
-                                                cell.begin(), cell.end(),
-                                                [](const EvalEpisode& x) { return x.success; }))}});
+      const int64_t done = progress->done + static_cast<int64_t>(cell.size());
+      const int64_t successes =
+          progress->successes + std::count_if(cell.begin(), cell.end(),
+                                              [](const EvalEpisode& x) { return x.success; });
+      ctx.reporter->Progress(
+          done, progress->total,
+          {{"successes", static_cast<double>(successes)},
+           {"success_rate", done > 0 ? static_cast<double>(successes) / done : 0.0}});
     };
     std::optional<int> rc;
     while (!(rc = robot->Poll())) {
@@ -154,6 +158,8 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const Ev
                         "no_usable_chunk", c.fit});
     }
     progress->done += c.episodes;
+    progress->successes += std::count_if(cell.begin(), cell.end(),
+                                         [](const EvalEpisode& x) { return x.success; });
     run.episodes.insert(run.episodes.end(), cell.begin(), cell.end());
   }
   server->Terminate();

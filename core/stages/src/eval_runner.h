@@ -32,9 +32,11 @@ struct EvalPolicy {
   std::string checkpoint;  // policy "gpm" only
 };
 
-// Episodes done and to do over the whole stage, for its progress line.
+// Episodes done and to do over the whole stage, and the successes among those done, for
+// its progress line (metrics "successes" and "success_rate": the stage's running totals,
+// selection, evaluation and fit cells together, not the current cell's).
 struct EvalProgress {
-  int64_t done = 0, total = 0;
+  int64_t done = 0, total = 0, successes = 0;
 };
 
 struct EvalRun {

@@ -286,6 +286,28 @@ int64_t RobotObservations(const std::string& dir) {
   return at == std::string::npos ? -1 : std::stoll(log.substr(at + 13));
 }
 
+// The progress line's successes are the stage's running total over its cells (a user
+// watching a long eval reads them as such), and success_rate is that over the episodes
+// done; the scripted expert succeeds, so two one-episode cells tell a total from the
+// last cell's count.
+TEST(EvalStage, ProgressCountsSuccessesOverEveryCellSoFar) {
+  testing::TempDir dir("eval-progress");
+  jobs::StageOptions o = ShortEval();
+  o.Set("policy", std::string("expert"));
+  o.Set("tasks", std::string("eraser,charger"));
+  o.Set("max_steps", int64_t{400});
+  o.Set("fit_episodes", int64_t{0});
+  o.Set("videos", int64_t{0});
+  testing::RecordingReporter reporter;
+  Expected<std::string> row = RunEval(dir.path(), o, &reporter);
+  ASSERT_TRUE(row.ok()) << row.status().ToString();
+  const nlohmann::json r = nlohmann::json::parse(*row);
+  ASSERT_GE(r["successes"].get<int>(), 1) << *row;
+  EXPECT_EQ(reporter.last_step, 2);
+  EXPECT_EQ(reporter.last_metrics.at("successes"), r["successes"].get<double>()) << *row;
+  EXPECT_DOUBLE_EQ(reporter.last_metrics.at("success_rate"), r["successes"].get<double>() / 2);
+}
+
 // `refill` and `blend` reach the robot: in lockstep, refill 1 asks for a chunk at every
 // control step, the default 0.5 about once per half chunk; an unknown blend is refused by
 // the schema before anything runs.
