@@ -124,8 +124,8 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const Ev
         }
       const int64_t done = progress->done + static_cast<int64_t>(cell.size());
       const int64_t successes =
-          progress->successes + std::count_if(cell.begin(), cell.end(),
-                                              [](const EvalEpisode& x) { return x.success; });
+          progress->successes +
+          std::count_if(cell.begin(), cell.end(), [](const EvalEpisode& x) { return x.success; });
       ctx.reporter->Progress(
           done, progress->total,
           {{"successes", static_cast<double>(successes)},
@@ -158,8 +158,8 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const Ev
                         "no_usable_chunk", c.fit});
     }
     progress->done += c.episodes;
-    progress->successes += std::count_if(cell.begin(), cell.end(),
-                                         [](const EvalEpisode& x) { return x.success; });
+    progress->successes +=
+        std::count_if(cell.begin(), cell.end(), [](const EvalEpisode& x) { return x.success; });
     run.episodes.insert(run.episodes.end(), cell.begin(), cell.end());
   }
   server->Terminate();

@@ -1,6 +1,6 @@
 // A stages::Reporter for tests that run a stage in-process: it keeps the last progress
-// report (step, total, metrics) and every log line, thread-safely (stages report from their own threads).
-// Header-only: only tests that already link wla3_stages include it.
+// report (step, total, metrics) and every log line, thread-safely (stages report from their own
+// threads). Header-only: only tests that already link wla3_stages include it.
 #pragma once
 
 #include <cstdint>
