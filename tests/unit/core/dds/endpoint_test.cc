@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <mutex>
 #include <set>
@@ -136,6 +137,9 @@ TEST(Endpoint, AReaderRefusesASampleOverItsBoundAndTakesTheNext) {
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // anything late shows
   std::lock_guard<std::mutex> lock(mu);
+  // Both small ones, in either order: under load the first was once delivered after the
+  // second (repaired after the refused sample), so the order is not asserted.
+  std::sort(got.begin(), got.end());
   EXPECT_EQ(got,
             (std::vector<std::pair<std::string, size_t>>{{"small-1", 1000}, {"small-2", 1000}}));
 }
