@@ -72,8 +72,10 @@
 # Every eval is lockstep on unseen seeds 1000.. for every setting (EVAL_EPISODES per task x
 # setting; the headline macro averages spatial, illumination and background, as the
 # paper does), after choosing among gpm_post's checkpoints on validation seeds 500.. as
-# policy.sh does. Writes OUT/MODE.md and OUT/MODE.json. Rerunning on the same OUT
-# follows the jobs already submitted (stages checkpoint and resume).
+# policy.sh does. Writes OUT/MODE.md and OUT/MODE.json (deploy/experiments/tables.py;
+# `tables.py combine` joins the JSON of runs in several OUTs, e.g. seeds run apart, into
+# one table). Rerunning on the same OUT follows the jobs already submitted (stages
+# checkpoint and resume).
 #
 # Knobs (environment): DEMOS (40), PARTIAL (80), OTHER (3), MID_STEPS (6000), POST_STEPS
 # (6000; both as policy.sh, from policy-stages.sh), POST_STEPS_LIST ("3000 9000"), POST_SETTINGS (standard), EVAL_EPISODES (10),
@@ -472,49 +474,4 @@ SPEC
 esac
 [[ $dry == 1 ]] && { echo "closed-loop.sh: every spec of $mode is valid (DRY_RUN; nothing submitted)"; exit 0; }
 
-python3 - "$out" "$mode" "${rows[@]}" <<'PY'
-import glob, json, os, re, sys
-out, mode, *rows = sys.argv[1:]
-pct = lambda v: "–" if v is None else f"{100 * v:.1f}"
-table, records = [], []
-for row in rows:
-    name, seed, variant, stages, data = row.split("|")
-    mid, post, ev = stages.split(",")
-    r = json.load(open(f"{ev}/report.json"))
-    ol = json.load(open(f"{post}/eval.json"))
-    s = r["per_setting"]
-    headline = [s[k] for k in ("spatial", "illumination", "background") if k in s]
-    # TASK_SETTING_g1_SEED.h5, or TASK_SETTING_g1_SEED_tSTEP.h5 (an expert takeover).
-    seeds = [re.search(r"_g1_(\d+)(_t\d+)?\.h5$", f) for d in data.split(",")
-             for f in glob.glob(f"{d}/*_g1_*.h5")]
-    g1 = sum(1 for m in seeds if m and int(m.group(1)) % 10 != 9)
-    rec = {"run": name, "seed": int(seed), "variant": variant, "g1_training_episodes": g1,
-           "per_setting": s, "per_task": r["per_task"],
-           "macro_spatial_illumination_background": sum(headline) / len(headline) if headline else None,
-           "fit": (r.get("fit") or {}).get("macro"), "episodes": r["episodes"],
-           "selected_step": (r.get("selection") or {}).get("selected_step"),
-           "open_loop_joint_rmse_rad": ol["policy"]["joint_rmse_rad"],
-           "chunks_rejected": r.get("chunks_rejected"), "report": f"{ev}/report.md"}
-    records.append(rec)
-    table.append(f"| {name} | {seed} | {variant} | {g1} | {ol['policy']['joint_rmse_rad']:.3f} | "
-                 + " | ".join(pct(s.get(k)) for k in ("standard", "spatial", "illumination", "background"))
-                 + f" | **{pct(rec['macro_spatial_illumination_background'])}** | {pct(rec['fit'])} | {r['episodes']} |")
-head = ["| run | seed | gpm_mid variant | g1 episodes trained on | open-loop joint RMSE rad | standard % | spatial % "
-        "| illumination % | background % | macro (spatial, illumination, background) % | fit % | episodes |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-# Each run over its seeds: the mean, and the seeds' own figures beside it.
-mean = lambda xs: None if any(x is None for x in xs) else sum(xs) / len(xs)
-over = ["", "| run | seeds | standard %, mean (per seed) | macro (s, i, b) %, mean (per seed) "
-        "| fit %, mean |", "| --- | --- | --- | --- | --- |"]
-for name in dict.fromkeys(r["run"] for r in records):
-    rs = [r for r in records if r["run"] == name]
-    std = [r["per_setting"].get("standard") for r in rs]
-    mac = [r["macro_spatial_illumination_background"] for r in rs]
-    each = lambda xs: ", ".join(pct(x) for x in xs)
-    over.append(f"| {name} | {', '.join(str(r['seed']) for r in rs)} | **{pct(mean(std))}** ({each(std)}) "
-                f"| **{pct(mean(mac))}** ({each(mac)}) | {pct(mean([r['fit'] for r in rs]))} |")
-lines = head + table + (over if len(records) > len({r["run"] for r in records}) else [])
-open(f"{out}/{mode}.md", "w").write("\n".join(lines) + "\n")
-json.dump(records, open(f"{out}/{mode}.json", "w"), indent=1)
-print("\n".join(lines))
-PY
+python3 "$repo/deploy/experiments/tables.py" rows "$out" "$mode" "${rows[@]}"

@@ -76,6 +76,19 @@ grep -q "job-2/0-gpm_mid/gpm_mid.ckpt" "$tmp/dagger-from/specs/round-1.yaml" ||
 out=$(SHARED=$shared FROM=$tmp DRY_RUN=1 WLA3_BIN_DIR=$bin \
   "$repo/deploy/experiments/closed-loop.sh" dagger "$tmp/dagger-from-nothing" 2>&1)
 [[ $? == 1 && $out == *"has no gpm_mid stage folder"* ]] || fail "FROM without stages: $out"
+# tables.py combine: the rows of several runs' tables in one, a later file's record of
+# the same run and seed replacing an earlier one's, with the mean over seeds.
+rec() {  # rec RUN SEED STANDARD
+  printf '{"run": "%s", "seed": %s, "variant": "%s", "g1_training_episodes": 648, "per_setting": {"standard": %s, "spatial": 0.1, "illumination": 0.2, "background": 0.3}, "macro_spatial_illumination_background": 0.2, "fit": 0.5, "episodes": 240, "open_loop_joint_rmse_rad": 0.04}' "$1" "$2" "$1" "$3"
+}
+echo "[$(rec baseline 1 0.8), $(rec lara 1 0.4)]" > "$tmp/a.json"
+echo "[$(rec lara 1 0.6), $(rec lara 2 0.5), $(rec baseline 2 0.7)]" > "$tmp/b.json"
+out=$(python3 "$repo/deploy/experiments/tables.py" combine "$tmp" combined "$tmp/a.json" "$tmp/b.json" 2>&1)
+[[ $? == 0 && -f $tmp/combined.json ]] || fail "tables.py combine: $out"
+grep -qF '| baseline | 1, 2 | **75.0** (80.0, 70.0) |' "$tmp/combined.md" ||
+  fail "tables.py combine: no baseline mean over seeds 1, 2: $(cat "$tmp/combined.md")"
+grep -qF '| lara | 1, 2 | **55.0** (60.0, 50.0) |' "$tmp/combined.md" ||
+  fail "tables.py combine: lara's seed 1 is not the later file's: $(cat "$tmp/combined.md")"
 out=$("$repo/deploy/experiments/closed-loop.sh" nonsense "$tmp/x" 2>&1)
 [[ $? == 2 && $out == *usage* ]] || fail "an unknown mode: $out"
 ((fails == 0)) && echo "experiment specs: ok"
