@@ -92,9 +92,9 @@ for ((i = 0; i < 60; i++)); do
 done
 [[ -n $up ]] || skip "the private slurmd did not come up within 30 s (state '$state'): $(tail -3 "$tmp/slurmd.log" "$tmp/slurmctld.log" 2>&1)"
 
-sbatch_run() {  # sbatch_run NAME [sbatch options] -- SCRIPT ARGS: waits; prints the exit code
+sbatch_run() {  # sbatch_run NAME [sbatch options] SCRIPT ARGS: waits (at most 200 s; 124 past it); prints the exit code
   local name=$1; shift
-  (cd "$tmp/submit" && sbatch --wait --parsable -J "$name" -o "$tmp/$name.out" "$@" >"$tmp/$name.id" 2>"$tmp/$name.err")
+  (cd "$tmp/submit" && timeout 200 sbatch --wait --parsable -J "$name" -o "$tmp/$name.out" "$@" >"$tmp/$name.id" 2>"$tmp/$name.err")
   echo $?
 }
 
