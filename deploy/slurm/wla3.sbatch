@@ -15,7 +15,8 @@
 #   WLA3_SLURM_DIR         the cluster's database, artifacts and logs, on a filesystem
 #                          every node sees (default: wla3-slurm-JOBID under the submit folder)
 #   WLA3_DDS_PROFILE       local (one node) or lan (several: the discovery server on the
-#                          first node, WLA3_DISCOVERY_PORT 11811); tcp: the same over TCP
+#                          first node, WLA3_DISCOVERY_PORT 11811); the default is by node
+#                          count; tcp and secure are refused (not supported here yet)
 #   WLA3_DOMAIN            the DDS domain (default: 1 + JOBID % 200, so that two jobs of
 #                          one partition keep apart)
 #   WLA3_DATA_ROOT         a folder whose files specs may name by absolute path
@@ -47,12 +48,17 @@ per_node=${SLURM_NTASKS_PER_NODE:-1}
 workers=$((${#nodes[@]} * per_node))
 profile=${WLA3_DDS_PROFILE:-}
 [[ -n $profile ]] || { if ((${#nodes[@]} == 1)); then profile=local; else profile=lan; fi; }
+# tcp needs a listening port per process and secure a bundle per identity: not yet here.
+[[ $profile == local || $profile == lan ]] ||
+  { say "profile $profile: this recipe runs local (one node) or lan (several); tcp and secure are not supported by it yet"; exit 2; }
+[[ $profile == local && ${#nodes[@]} -gt 1 ]] &&
+  { say "profile local reaches one host only: use lan across ${#nodes[@]} nodes"; exit 2; }
 export WLA3_DDS_PROFILE=$profile WLA3_DOMAIN=${WLA3_DOMAIN:-$((1 + SLURM_JOB_ID % 200))}
 roots=()
 [[ -z ${WLA3_DATA_ROOT:-} ]] || roots=(--data-root "$(realpath "$WLA3_DATA_ROOT")")
 
-# Every step overlaps the others (they share the allocation's CPUs), runs one task per
-# node named, and has its output in the cluster's logs.
+# Every process is a step of the allocation that overlaps the others (they share its
+# CPUs); a step whose task exits does not end the others.
 step() { srun --overlap --kill-on-bad-exit=0 "$@"; }
 pids=()
 stop_all() {
@@ -67,13 +73,12 @@ stop_all() {
 cancelled=0
 trap 'cancelled=1; say "cancelled: draining the workers"; stop_all; exit 2' TERM INT
 
-if [[ $profile == lan || $profile == tcp ]]; then
+if [[ $profile == lan ]]; then
   # The discovery server listens on the first node's address as the other nodes reach it.
   ip=$(srun --overlap -N1 -n1 -w "$head" hostname -I | awk '{print $1}')
   port=${WLA3_DISCOVERY_PORT:-11811}
   export WLA3_DISCOVERY_SERVER=$ip:$port
-  tcp=(); [[ $profile == tcp ]] && tcp=(-t "$ip" -q "$port")
-  step -N1 -n1 -w "$head" fastdds discovery -i 0 -l "$ip" -p "$port" "${tcp[@]}" \
+  step -N1 -n1 -w "$head" fastdds discovery -i 0 -l "$ip" -p "$port" \
     >"$dir/logs/discovery.log" 2>&1 &
   pids+=($!)
 fi

@@ -103,6 +103,16 @@ rc=$(sbatch_run doctor -N1 "$repo/deploy/slurm/wla3.sbatch" "$repo/deploy/jobs/d
 [[ $rc == 0 ]] || fail "doctor: sbatch exit $rc: $(cat "$tmp/doctor.out" "$tmp/doctor.err")"
 grep -q "succeeded" "$tmp/doctor.out" || fail "doctor: no 'succeeded' in the batch output: $(tail -20 "$tmp/doctor.out")"
 
+# 1b. The several-node path on this node: the lan profile through the discovery server
+# the recipe starts on the first node (the address `hostname -I` gives first).
+rc=$(WLA3_DDS_PROFILE=lan sbatch_run doctor-lan -N1 "$repo/deploy/slurm/wla3.sbatch" "$repo/deploy/jobs/doctor.yaml")
+[[ $rc == 0 ]] || fail "doctor on lan: sbatch exit $rc: $(cat "$tmp/doctor-lan.out"; tail -n 5 "$tmp"/submit/wla3-slurm-*/logs/discovery.log)"
+grep -q "profile lan" "$tmp/doctor-lan.out" || fail "doctor on lan: the recipe did not say profile lan: $(cat "$tmp/doctor-lan.out")"
+# A profile the recipe does not carry is refused, saying why.
+rc=$(WLA3_DDS_PROFILE=tcp sbatch_run doctor-tcp -N1 "$repo/deploy/slurm/wla3.sbatch" "$repo/deploy/jobs/doctor.yaml")
+[[ $rc == 2 ]] && grep -q "tcp and secure are not supported" "$tmp/doctor-tcp.out" ||
+  fail "profile tcp: exit $rc: $(cat "$tmp/doctor-tcp.out")"
+
 # 2. regress over two workers of the node, exact to its spec.
 cat > "$tmp/regress.yaml" <<SPEC
 version: 1
