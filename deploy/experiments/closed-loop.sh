@@ -115,10 +115,6 @@ fit_episodes=${FIT_EPISODES:-$default_fit}
 select_episodes=${SELECT_EPISODES:-3}
 read -r -a seeds <<<"${SEEDS:-1 2 3}"
 human_eraser=${HUMAN_ERASER:-40}
-# gpm_mid's family_weights for every variant of ablation, scaling and model: the main
-# experiment's (g1 alone). The recording has OTHER human demos per task beside DEMOS g1
-# ones; weighting human as g1 gave those 18 episodes half of every batch.
-ablation_families=${MID_FAMILIES:-g1=1}
 keypoints=${KEYPOINTS:-16}
 locate=false
 [[ ${LOCATE:-1} == 1 && $keypoints != 0 ]] && locate=true
@@ -222,6 +218,17 @@ subset() {
   fi
   echo "$dir"
 }
+# joined_annotations NAME DIR...: OUT/data/NAME, a folder of links to every annotation of
+# the DIRs (the stages read one annotations folder); prints its path.
+joined_annotations() {
+  local dest=$out/data/$1 d f
+  shift
+  mkdir -p "$dest"
+  for d in "$@"; do
+    for f in "$d"/*.wlam; do [[ -e $f ]] && ln -sf "$f" "$dest/"; done
+  done
+  echo "$dest"
+}
 # Episode stems are TASK_SETTING_FAMILY_SEED; g1 seeds below DEMOS are whole demos, the
 # next PARTIAL partial ones; seed % 10 == 9 is held out (never trained on) and kept.
 seed_of() { echo "${1##*_}"; }
@@ -251,8 +258,11 @@ run_variant() {
   local name=$1 seed=$2
   variant=$3
   # Every variant mid-trains on the same batches, so that a row differs from the next by
-  # its component alone (the paper's policy ablation: "the same data, initialization, and evaluation protocol").
-  mid_families=$ablation_families
+  # its component alone (the paper's policy ablation: "the same data, initialization,
+  # and evaluation protocol"): the main experiment's g1 alone unless MID_FAMILIES says
+  # otherwise. Weighting the recording's few human demos (OTHER per task) as g1 gave
+  # those 18 episodes half of every batch.
+  mid_families=${MID_FAMILIES:-g1=1}
   { spec_head "$mode-$name" "$seed"; policy_stages "$4" all "$eval_episodes" "$fit_episodes" 0; } \
     >"$out/specs/$name.yaml"
   run_job "$name"
@@ -339,9 +349,7 @@ SPEC
     } >"$out/specs/human-eraser.yaml"
     h=$(run_job human-eraser)
     # Annotations of both recordings in one folder, as gpm_post reads them.
-    mkdir -p "$out/data/annotations"
-    for f in "$annotations"/*.wlam "$h/1-annotate"/*.wlam; do [[ -e $f ]] && ln -sf "$f" "$out/data/annotations/"; done
-    annotations=$out/data/annotations
+    annotations=$(joined_annotations annotations "$annotations" "$h/1-annotate")
     extra=$h/0-record
     for seed in "${seeds[@]}"; do
       variant=${ALIGN_VARIANT:-full} mid_families=g1=1,human=1
@@ -398,12 +406,8 @@ SPEC
     [[ $train_settings != spatial,illumination,background ]] && row=with-${train_settings//,/-}
     d=$(subset "$row" in_train_settings)
     # The policy stages read one annotation folder: the shared one's and the settings
-    # demos' (the same WLAM) as links, so every demo trains the latent branch.
-    annotations=$out/data/annotations-with-settings
-    if [[ $dry != 1 ]]; then
-      mkdir -p "$annotations"
-      ln -sf "$base"/2-annotate/*.wlam "$r"/1-annotate/*.wlam "$annotations/"
-    fi
+    # demos' (the same WLAM), so every demo trains the latent branch.
+    annotations=$(joined_annotations annotations-with-settings "$base/2-annotate" "$r/1-annotate")
     variant=baseline mid_families=g1=1
     { spec_head "settings-data" "$seed"; policy_stages "$d" all "$eval_episodes" "$fit_episodes" 0; } \
       >"$out/specs/$row.yaml"

@@ -23,6 +23,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include "wla3/common/file.h"
 #include "wla3/common/log.h"
 #include "wla3/dds/security.h"
 #include "wla3/dds/shm_janitor.h"
@@ -164,10 +165,10 @@ std::string DefaultProfilesDir() {
   // An installed binary (cmake --install) reads the profiles installed beside it, at the
   // same relative path wherever the prefix was moved; a binary of the build tree finds
   // none there and reads the source tree's.
-  std::error_code ec;
-  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    const std::filesystem::path installed = exe.parent_path() / WLA3_DDS_INSTALLED_RELATIVE_DIR;
+  if (const std::string exe_dir = ExecutableDir(); !exe_dir.empty()) {
+    const std::filesystem::path installed =
+        std::filesystem::path(exe_dir) / WLA3_DDS_INSTALLED_RELATIVE_DIR;
+    std::error_code ec;
     if (std::filesystem::is_regular_file(installed / "local.xml", ec))
       return installed.lexically_normal().string();
   }

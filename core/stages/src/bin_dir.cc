@@ -1,15 +1,14 @@
 #include <cstdlib>
-#include <filesystem>
 
 #include "child_process.h"
+#include "wla3/common/file.h"
 
 namespace wla3::stages {
 
 std::string BinDir() {
   if (const char* env = std::getenv("WLA3_BIN_DIR"); env != nullptr && *env) return env;
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  return ec ? std::string(".") : exe.parent_path().string();
+  const std::string dir = ExecutableDir();
+  return dir.empty() ? std::string(".") : dir;
 }
 
 }  // namespace wla3::stages

@@ -19,6 +19,11 @@ namespace {
 
 using json = nlohmann::json;
 
+int64_t Successes(const std::vector<EvalEpisode>& episodes) {
+  return std::count_if(episodes.begin(), episodes.end(),
+                       [](const EvalEpisode& e) { return e.success; });
+}
+
 }  // namespace
 
 Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const EvalPolicy& policy,
@@ -123,9 +128,7 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const Ev
           cell.push_back(e);
         }
       const int64_t done = progress->done + static_cast<int64_t>(cell.size());
-      const int64_t successes =
-          progress->successes +
-          std::count_if(cell.begin(), cell.end(), [](const EvalEpisode& x) { return x.success; });
+      const int64_t successes = progress->successes + Successes(cell);
       ctx.reporter->Progress(
           done, progress->total,
           {{"successes", static_cast<double>(successes)},
@@ -158,8 +161,7 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const Ev
                         "no_usable_chunk", c.fit});
     }
     progress->done += c.episodes;
-    progress->successes +=
-        std::count_if(cell.begin(), cell.end(), [](const EvalEpisode& x) { return x.success; });
+    progress->successes += Successes(cell);
     run.episodes.insert(run.episodes.end(), cell.begin(), cell.end());
   }
   server->Terminate();

@@ -20,6 +20,7 @@
 
 #include "wla3/common/check.h"
 #include "wla3/common/domain_lock.h"
+#include "wla3/common/file.h"
 
 extern char** environ;
 
@@ -29,10 +30,9 @@ std::string BinDir() {
   const char* d = std::getenv("WLA3_BIN_DIR");
   if (d && *d) return d;
   // Test binaries live in <build>/tests, the programs in <build>/bin.
-  std::error_code ec;
-  std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    std::filesystem::path bin = self.parent_path().parent_path() / "bin";
+  if (const std::string self = ExecutableDir(); !self.empty()) {
+    const std::filesystem::path bin = std::filesystem::path(self).parent_path() / "bin";
+    std::error_code ec;
     if (std::filesystem::is_directory(bin, ec)) return bin.string();
   }
   return "./bin";

@@ -1,5 +1,6 @@
 // Whole-file reads and atomic writes, for the small files wla3 keeps beside its
-// artifacts (annotations, reports, specs); and the liveness test of a file's owner.
+// artifacts (annotations, reports, specs); the liveness test of a file's owner; and the
+// running executable's folder.
 //
 //   WLA3_RETURN_IF_ERROR(WriteFileAtomic(dir + "/report.json", text));
 //   WLA3_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
@@ -23,5 +24,8 @@ Expected<std::string> ReadFile(const std::string& path);
 // kernel drops a process's locks when it dies, however it dies. False when it cannot be
 // opened or someone holds a lock. Never blocks; the lock taken to test is released.
 bool NobodyHoldsLock(const std::string& path);
+// The folder of the running executable (/proc/self/exe), which installed and build-tree
+// programs find their siblings and data from; empty when it cannot be read.
+std::string ExecutableDir();
 
 }  // namespace wla3

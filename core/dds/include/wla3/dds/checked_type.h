@@ -30,8 +30,6 @@ class CheckedType : public PubSubT {
     if (max_bytes_ > 0) this->m_typeSize = max_bytes_;
   }
 
-  uint32_t max_bytes() const { return max_bytes_; }
-
   bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
     if (max_bytes_ > 0 && payload->length > max_bytes_) return false;
     try {
