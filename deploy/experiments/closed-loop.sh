@@ -18,6 +18,8 @@
 #   SHARED=... closed-loop.sh noise-scale OUT         the SHARED run's policy sampled
 #                                                     from scaled initial noise
 #   SHARED=... closed-loop.sh model OUT               the recipe with a wider, deeper GPM
+#   closed-loop.sh augment OUT                        the recipe with its training frames
+#                                                     colour-jittered and shifted
 #
 # What the variants share (record -> wlam -> annotate -> lacwm, policy.sh's first four
 # stages and data) is one job, unless SHARED names the OUT of a policy.sh run: then its
@@ -69,6 +71,10 @@
 #   model: the recipe (gpm_mid -> gpm_post -> eval on the SHARED run's data) with
 #     gpm_mid's `model` at each of MODELS (tiny small); gpm_post inherits it from the
 #     checkpoint. The SHARED run's main job is the row of its own model. Needs SHARED.
+#   augment: the recipe with gpm_mid and gpm_post both augmenting their training frames,
+#     one job per entry of AUGMENTS, each "colour=C" or "colour=C,shift=S" (the stage
+#     options augment_colour and augment_shift; docs/job-spec.md). With SHARED a policy.sh
+#     OUT, its main run is the row without augmentation ("none") at its seed.
 # Every eval is lockstep on unseen seeds 1000.. for every setting (EVAL_EPISODES per task x
 # setting; the headline macro averages spatial, illumination and background, as the
 # paper does), after choosing among gpm_post's checkpoints on validation seeds 500.. as
@@ -88,17 +94,17 @@
 # policy), DAGGER_ROUNDS (2), DAGGER_SEEDS (20),
 # DAGGER_STEPS (30,70,110,150,200,260), DAGGER_POST_STEPS (6000), TAKEOVER_SHARE (""),
 # NOISE_SCALES
-# ("0 0.5"), MODEL (small: gpm_mid's widths in every other mode), MODELS ("tiny small"),
+# ("0 0.5"), AUGMENTS ("colour=0.5"), MODEL (small: gpm_mid's widths in every other mode), MODELS ("tiny small"),
 # KEYPOINTS (16), LOCATE (1), LOCKSTEP
 # (1), SHARED (""), DRY_RUN (1: write and validate every spec, submit nothing). Binaries:
 # WLA3_BIN_DIR (default build/bin).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/../.." && pwd)
-usage="usage: closed-loop.sh ablation|scaling|alignment|post-steps|settings-data|dagger|noise-scale|model OUT"
+usage="usage: closed-loop.sh ablation|scaling|alignment|post-steps|settings-data|dagger|noise-scale|model|augment OUT"
 mode=${1:?$usage}
 out=$(realpath -m "${2:?$usage}")
-case "$mode" in ablation | scaling | alignment | post-steps | settings-data | dagger | noise-scale | model) ;; *) echo "$usage" >&2; exit 2 ;; esac
-[[ $mode == ablation || $mode == scaling || $mode == alignment || $mode == settings-data ||
+case "$mode" in ablation | scaling | alignment | post-steps | settings-data | dagger | noise-scale | model | augment) ;; *) echo "$usage" >&2; exit 2 ;; esac
+[[ $mode == ablation || $mode == scaling || $mode == alignment || $mode == settings-data || $mode == augment ||
   -f ${SHARED:-/nonexistent}/specs/main.job ]] ||
   { echo "closed-loop.sh: $mode builds on a policy.sh run's policy: set SHARED=OUT of policy.sh" >&2; exit 2; }
 bin=${WLA3_BIN_DIR:-$repo/build/bin}
@@ -474,6 +480,28 @@ SPEC
       model=$m
       a=$(run_variant "model-$m" "$seed" baseline "$all_data")
       rows+=("$m|$seed|baseline|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$all_data")
+    done ;;
+  augment)
+    seed=${shared_seed:-${seeds[0]}}
+    [[ $shared_main == true ]] &&
+      rows+=("none|$seed|baseline|$base/4-gpm_mid,$base/5-gpm_post,$base/6-eval|$all_data")
+    for aug in ${AUGMENTS:-colour=0.5}; do
+      extra_opts=""
+      IFS=, read -r -a kvs <<<"$aug"
+      for kv in "${kvs[@]}"; do
+        case ${kv%%=*} in
+          colour) extra_opts+=", augment_colour: ${kv#*=}" ;;
+          shift) extra_opts+=", augment_shift: ${kv#*=}" ;;
+          *) echo "closed-loop.sh: AUGMENTS: '$kv' in '$aug' is neither colour=C nor shift=S" >&2; exit 2 ;;
+        esac
+      done
+      # Both policy stages see the same perturbations: gpm_post starts from gpm_mid's
+      # weights, and unaugmented post-training would fit the recorded look back.
+      variant=baseline mid_families=g1=1 mid_extra=$extra_opts post_extra=$extra_opts
+      name=aug-${aug//[=,]/-}
+      a=$(run_variant "$name" "$seed" baseline "$all_data")
+      mid_extra="" post_extra=""
+      rows+=("$aug|$seed|baseline|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$all_data")
     done ;;
 esac
 [[ $dry == 1 ]] && { echo "closed-loop.sh: every spec of $mode is valid (DRY_RUN; nothing submitted)"; exit 0; }

@@ -9,7 +9,8 @@
 # Reads: variant, keypoints, annotations, lacwm, mid_families,
 # head_crop, locate, lockstep, select_episodes; and, when set, post_data (gpm_post's
 # episodes instead of DATA), post_families (gpm_post's family_weights; g1=1) and
-# eval_tasks (the eval's tasks; all) and post_extra (more gpm_post options, ", key: value").
+# eval_tasks (the eval's tasks; all), mid_extra and post_extra (more gpm_mid and gpm_post
+# options, ", key: value").
 #
 # Sets the recipe's defaults that docs/gpm.md chose, one place for both scripts (a caller
 # may change them per job): model, gpm_mid's model widths (gpm_post inherits them), from
@@ -29,7 +30,7 @@ mid_stage() {
   - stage: gpm_mid
     world_size: {min: 1, max: 2}
     max_attempts: 3
-    options: {variant: $variant, model: $model, keypoints: $keypoints, data: "$1", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001, family_weights: "$mid_families", head_crop: "$head_crop", locate_object: $locate}
+    options: {variant: $variant, model: $model, keypoints: $keypoints, data: "$1", annotations: "$annotations", lacwm: "$lacwm", test_seed_mod: 10, steps: $mid_steps, global_batch: 32, lr_schedule: cosine, warmup_steps: 300, learning_rate: 0.001, family_weights: "$mid_families", head_crop: "$head_crop", locate_object: $locate${mid_extra:-}}
 SPEC
 }
 
