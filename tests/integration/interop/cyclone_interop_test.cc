@@ -1,6 +1,7 @@
-// A second DDS vendor on the robot topics: Cyclone DDS (Debian's cyclonedds-dev), with
-// types that its idlc generated from the project's own idl/ros2 files under the ROS 2
-// names (cmake/Wla3RosDdsIdl.cmake), plays a robot against wla3-policy (Fast DDS) in
+// A second DDS vendor on the robot topics, as a ROS 2 node sees them: Cyclone DDS
+// (Debian's cyclonedds-dev), with types that its idlc generated from the IDL of the ROS 2
+// package wla3_msgs (idl/ros2/msgs.py idl: the .msg files under ROS 2's DDS names, 2-D
+// arrays flattened), plays a robot against wla3-policy (Fast DDS, types from idl/ros2) in
 // another process. Its observation gets a chunk back, and it reads the service's status.
 // A drift in a type's name, layout or a topic's name breaks the match or the decoding
 // and fails the test. Cyclone talks to the service over UDP on loopback, with unicast
@@ -17,8 +18,7 @@
 #include <thread>
 #include <vector>
 
-#include "policy.h"  // idlc's C types (wla3_msgs::msg::dds_::*)
-#include "robot.h"
+#include "wla3_msgs.h"  // idlc's C types (wla3_msgs::msg::dds_::*, builtin_interfaces)
 #include "wla3/idl/robot_topics.h"
 #include "wla3/testing/support.h"
 
@@ -189,11 +189,12 @@ TEST(CycloneInterop, ACycloneRobotGetsChunksFromWla3PolicyAndReadsItsStatus) {
           EXPECT_EQ(c.horizon, 30);
           EXPECT_EQ(c.action_dim, 16);
           // The zero-compute policy holds the state, within the announced limits.
+          // The .msg's flattened rows: ACTIONS_COLS (32) values per row, row-major.
           for (int i = 0; i < 30; ++i)
             for (int j = 0; j < 32; ++j) {
-              EXPECT_EQ(c.valid[i][j], j < 16) << i << " " << j;
+              EXPECT_EQ(c.valid[i * 32 + j], j < 16) << i << " " << j;
               if (j < 16) {
-                EXPECT_FLOAT_EQ(c.actions[i][j], std::clamp(state[j], low[j], high[j]))
+                EXPECT_FLOAT_EQ(c.actions[i * 32 + j], std::clamp(state[j], low[j], high[j]))
                     << i << " " << j;
               }
             }
