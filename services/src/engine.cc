@@ -73,7 +73,7 @@ PolicyEngine::PolicyEngine(Policy& policy, const EngineOptions& options, EngineS
   expected_dim_ = m.action_dim;
 }
 
-void PolicyEngine::Submit(Observation obs, int64_t received_ns) {
+void PolicyEngine::Submit(Observation obs, int64_t received_ns, uint32_t route) {
   {
     std::lock_guard<std::mutex> lock(mu_);
     ++totals_.observations;
@@ -108,11 +108,11 @@ void PolicyEngine::Submit(Observation obs, int64_t received_ns) {
     auto it = pending_.find(obs.robot_id);
     if (it != pending_.end()) {
       ++rs.superseded;
-      it->second = Pending{std::move(obs), received_ns};
+      it->second = Pending{std::move(obs), received_ns, route};
     } else {
       order_.push_back(obs.robot_id);
       std::string id = obs.robot_id;
-      pending_.emplace(std::move(id), Pending{std::move(obs), received_ns});
+      pending_.emplace(std::move(id), Pending{std::move(obs), received_ns, route});
     }
   }
   cv_.notify_one();
@@ -244,6 +244,7 @@ bool PolicyEngine::ProcessOne(Deadline deadline) {
   h.obs_seq = obs.seq;
   h.obs_stamp_ns = obs.stamp_ns;
   h.obs_step = obs.step;
+  h.route = work.route;
   Status pub = sink_->PublishChunk(h, out_);
   const int64_t t_written = SteadyNanos();
   timing.write_ms = Ms(t_written - t_checked);

@@ -80,6 +80,10 @@ int main(int argc, char** argv) {
                  "actions beyond a limit by at most this fraction of its range are clamped")
       ->capture_default_str();
   app.add_option("--service-id", so.service_id, "name on the status topic");
+  app.add_option("--namespaces", so.namespaces,
+                 "ROS 2 namespaces whose robot topics to serve, comma-separated ('/': the "
+                 "shared rt/wla3/... topics; 'lab/g1a': rt/lab/g1a/wla3/...). Default: /")
+      ->delimiter(',');
   app.add_option("--status-period-ms", so.status_period_ms, "status publishing period")
       ->capture_default_str();
   app.add_option("--metrics", so.metrics_listen,
@@ -87,10 +91,11 @@ int main(int argc, char** argv) {
                  "a free one, named on the ready line)");
   app.add_option("--max-chunks", so.max_chunks, "exit after publishing this many chunks (0: never)")
       ->capture_default_str();
-  app.footer(
-      Examples({"wla3-policy --checkpoint gpm_post.ckpt",
-                "wla3-policy --checkpoint gpm_post.ckpt --flow-steps 10 --rtc on --metrics :9464",
-                "wla3-policy --policy zero   # no model: the DDS loop alone"}));
+  app.footer(Examples(
+      {"wla3-policy --checkpoint gpm_post.ckpt",
+       "wla3-policy --checkpoint gpm_post.ckpt --flow-steps 10 --rtc on --metrics :9464",
+       "wla3-policy --policy zero   # no model: the DDS loop alone",
+       "wla3-policy --checkpoint gpm_post.ckpt --namespaces /,g1a,g1b   # three topic sets"}));
   if (auto rc = ParseCommandLine(app, argc, argv)) return *rc;
 
   auto level = ParseLogLevel(log_level);

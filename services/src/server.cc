@@ -3,7 +3,11 @@
 #include <unistd.h>
 
 #include <iostream>
+#include <memory>
+#include <set>
+#include <vector>
 
+#include "wla3/common/check.h"
 #include "wla3/common/log.h"
 #include "wla3/dds/endpoint.h"
 #include "wla3/http/prometheus.h"
@@ -38,9 +42,13 @@ std::string DefaultServiceId() {
   return "wla3-policy-" + std::string(host) + "-" + std::to_string(::getpid());
 }
 
+using ChunkWriter = dds::Writer<msg::ActionChunkPubSubType>;
+
+// Publishes each chunk on the chunk writer of its route (the namespace its observation
+// came from).
 class DdsSink final : public EngineSink {
  public:
-  DdsSink(dds::Writer<msg::ActionChunkPubSubType>& chunks,
+  DdsSink(const std::vector<std::unique_ptr<ChunkWriter>>& chunks,
           dds::Writer<msg::ChunkTimingPubSubType>& timing, std::string service_id)
       : chunks_(chunks), timing_(timing), service_id_(std::move(service_id)) {}
 
@@ -61,7 +69,8 @@ class DdsSink final : public EngineSink {
     m.latents_valid(c.latents_valid);
     m.stamp(idl::TimeFromNanos(WallNanos()));
     ++published_;
-    return chunks_.Write(m).WithContext("action chunk for " + h.robot_id);
+    WLA3_CHECK(h.route < chunks_.size()) << "chunk route " << h.route;
+    return chunks_[h.route]->Write(m).WithContext("action chunk for " + h.robot_id);
   }
 
   void PublishTiming(const ChunkTimingRecord& r) override {
@@ -93,7 +102,7 @@ class DdsSink final : public EngineSink {
   int64_t published() const { return published_; }
 
  private:
-  dds::Writer<msg::ActionChunkPubSubType>& chunks_;
+  const std::vector<std::unique_ptr<ChunkWriter>>& chunks_;
   dds::Writer<msg::ChunkTimingPubSubType>& timing_;
   std::string service_id_;
   msg::ActionChunk chunk_;
@@ -163,6 +172,17 @@ Status ServerOptions::Validate() const {
     return Status::InvalidArgument("ServerOptions: status_period_ms must be >= 10");
   if (max_chunks < 0) return Status::InvalidArgument("ServerOptions: max_chunks must be >= 0");
   if (!metrics_listen.empty()) WLA3_RETURN_IF_ERROR(http::ParseAddress(metrics_listen).status());
+  if (namespaces.empty() || namespaces.size() > 64)
+    return Status::InvalidArgument("ServerOptions: 1..64 namespaces, not " +
+                                   std::to_string(namespaces.size()));
+  std::set<std::string> seen;
+  for (const std::string& ns : namespaces) {
+    if (std::string why = idl::NamespaceProblem(ns); !why.empty())
+      return Status::InvalidArgument("ServerOptions: namespace '" + ns + "' " + why);
+    if (!seen.insert(idl::NormalNamespace(ns)).second)
+      return Status::InvalidArgument("ServerOptions: namespace " + idl::NamespaceLabel(ns) +
+                                     " is named twice");
+  }
   return Status::Ok();
 }
 
@@ -178,24 +198,37 @@ Expected<ServerCounters> RunPolicyServer(dds::Participant& participant, Policy& 
   const std::string service_id =
       options.service_id.empty() ? DefaultServiceId() : options.service_id;
 
-  WLA3_ASSIGN_OR_RETURN(auto chunk_writer, dds::Writer<msg::ActionChunkPubSubType>::Create(
-                                               participant, kActionChunkTopic, idl::ChunkQos()));
+  std::vector<std::unique_ptr<ChunkWriter>> chunk_writers;
+  for (const std::string& ns : options.namespaces) {
+    WLA3_ASSIGN_OR_RETURN(
+        auto w, ChunkWriter::Create(participant, idl::NamespacedTopic(ns, kActionChunkTopic),
+                                    idl::ChunkQos()));
+    chunk_writers.push_back(std::move(w));
+  }
   WLA3_ASSIGN_OR_RETURN(auto timing_writer,
                         dds::Writer<msg::ChunkTimingPubSubType>::Create(
                             participant, kChunkTimingTopic, idl::ChunkTimingQos()));
   WLA3_ASSIGN_OR_RETURN(auto status_writer,
                         dds::Writer<msg::PolicyStatusPubSubType>::Create(
                             participant, kPolicyStatusTopic, idl::PolicyStatusQos()));
-  DdsSink sink(*chunk_writer, *timing_writer, service_id);
+  DdsSink sink(chunk_writers, *timing_writer, service_id);
   PolicyEngine engine(policy, options.engine, &sink);
-  // The reader keeps the last kRobotHistory observations (docs/topics.md); the engine
-  // then keeps only the newest per robot.
-  WLA3_ASSIGN_OR_RETURN(auto obs_reader,
-                        dds::Reader<msg::ObservationPubSubType>::Create(
-                            participant, kObservationTopic, idl::ObservationQos(idl::kRobotHistory),
-                            [&engine](const msg::Observation& s, const dds::SampleMeta&) {
-                              engine.Submit(FromSample(s), SteadyNanos());
-                            }));
+  // Each reader keeps the last kRobotHistory observations (docs/topics.md); the engine
+  // then keeps only the newest per robot, and remembers which namespace to answer in.
+  std::vector<std::unique_ptr<dds::Reader<msg::ObservationPubSubType>>> obs_readers;
+  std::string served;
+  for (size_t i = 0; i < options.namespaces.size(); ++i) {
+    const uint32_t route = static_cast<uint32_t>(i);
+    WLA3_ASSIGN_OR_RETURN(
+        auto r, dds::Reader<msg::ObservationPubSubType>::Create(
+                    participant, idl::NamespacedTopic(options.namespaces[i], kObservationTopic),
+                    idl::ObservationQos(idl::kRobotHistory),
+                    [&engine, route](const msg::Observation& s, const dds::SampleMeta&) {
+                      engine.Submit(FromSample(s), SteadyNanos(), route);
+                    }));
+    obs_readers.push_back(std::move(r));
+    served += (served.empty() ? "" : ",") + idl::NamespaceLabel(options.namespaces[i]);
+  }
 
   // Stopped before the engine goes: its handler reads the engine's snapshot.
   http::Server metrics_server;
@@ -227,8 +260,8 @@ Expected<ServerCounters> RunPolicyServer(dds::Participant& participant, Policy& 
   uint64_t published_version = snap.version;
   std::cout << "wla3-policy ready: service " << service_id << " policy " << meta.kind
             << " embodiment " << meta.embodiment << " horizon " << meta.horizon << " flow_steps "
-            << meta.flow_steps << " rtc " << (options.engine.rtc ? "on" : "off") << " domain "
-            << participant.options().domain << metrics_url << std::endl;
+            << meta.flow_steps << " rtc " << (options.engine.rtc ? "on" : "off") << " namespaces "
+            << served << " domain " << participant.options().domain << metrics_url << std::endl;
 
   auto next_status = SteadyClock::now() + std::chrono::milliseconds(options.status_period_ms);
   while (!stop.load()) {
@@ -244,11 +277,11 @@ Expected<ServerCounters> RunPolicyServer(dds::Participant& participant, Policy& 
       break;
   }
   // Let the last chunks and the final status reach their readers before the endpoints go.
-  obs_reader.reset();
+  obs_readers.clear();
   metrics_server.Stop();
   snap = engine.Snapshot();
   publish_status(snap);
-  (void)chunk_writer->WaitForAcknowledgments(Deadline::InMillis(1000));
+  for (auto& w : chunk_writers) (void)w->WaitForAcknowledgments(Deadline::InMillis(1000));
   (void)status_writer->WaitForAcknowledgments(Deadline::InMillis(1000));
   counters.snapshot = snap;
   return counters;

@@ -35,6 +35,10 @@ std::string TopicList(const std::vector<std::string>& topics) {
   return out + "</topics>";
 }
 
+// A robot topic under every namespace (rt/NS/wla3/..., robot_topics.h): the permissions'
+// topic expressions are fnmatch patterns, whose '*' spans '/'.
+std::string AnyNamespace(const char* topic) { return "rt/*/" + std::string(topic).substr(3); }
+
 }  // namespace
 
 Expected<RoleGrant> RoleGrantFor(const std::string& name) {
@@ -50,11 +54,15 @@ Expected<RoleGrant> RoleGrantFor(const std::string& name) {
     return RoleGrant{{Request(kJobsService)},
                      {Reply(kJobsService), kJobStateTopic, kWorkerStatusTopic}};
   if (HasNumberedPrefix(name, "policy-"))
-    return RoleGrant{{kActionChunkTopic, kPolicyStatusTopic, kChunkTimingTopic},
-                     {kObservationTopic, kEpisodeResultTopic}};
+    return RoleGrant{
+        {kActionChunkTopic, AnyNamespace(kActionChunkTopic), kPolicyStatusTopic, kChunkTimingTopic},
+        {kObservationTopic, AnyNamespace(kObservationTopic), kEpisodeResultTopic,
+         AnyNamespace(kEpisodeResultTopic)}};
   if (HasNumberedPrefix(name, "robot-"))
-    return RoleGrant{{kObservationTopic, kEpisodeResultTopic},
-                     {kActionChunkTopic, kPolicyStatusTopic, kChunkTimingTopic}};
+    return RoleGrant{{kObservationTopic, AnyNamespace(kObservationTopic), kEpisodeResultTopic,
+                      AnyNamespace(kEpisodeResultTopic)},
+                     {kActionChunkTopic, AnyNamespace(kActionChunkTopic), kPolicyStatusTopic,
+                      kChunkTimingTopic}};
   // The discovery server relays discovery only: it joins the domain with no topic.
   if (name == "discovery") return RoleGrant{};
   return Status::NotFound("identity '" + name +

@@ -238,17 +238,31 @@ const std::vector<KnownTopic>& Topics() {
 }
 
 // The reader of `topic` ("rt/wla3/observations", or without "rt/" as a ROS 2 node writes
-// it: "/wla3/observations"). `late_history`: also the samples its writers keep for late
-// joiners (echo), not only new ones (hz). Errors: NotFound naming the known topics.
+// it: "/wla3/observations"), or of a robot topic under a namespace
+// ("rt/g1a/wla3/observations", "/g1a/wla3/observations"). `late_history`: also the
+// samples its writers keep for late joiners (echo), not only new ones (hz). Errors:
+// NotFound naming the known topics.
 Expected<std::unique_ptr<Probe>> OpenProbe(dds::Participant& p, std::string topic,
                                            bool late_history) {
   if (topic.rfind("/", 0) == 0) topic = "rt" + topic;
   for (const KnownTopic& t : Topics())
     if (topic == t.name)
       return t.open(p, t.name, t.qos, t.qos.transient_local && late_history, false);
+  // rt/NS/wla3/LEAF: the robot topic rt/wla3/LEAF in namespace NS.
+  const size_t at = topic.rfind("/wla3/");
+  if (topic.rfind("rt/", 0) == 0 && at != std::string::npos && at > 3) {
+    const std::string ns = topic.substr(3, at - 3), base = "rt" + topic.substr(at);
+    const bool robot_topic = base == idl::kObservationTopic || base == idl::kActionChunkTopic ||
+                             base == idl::kEpisodeResultTopic;
+    if (robot_topic && idl::NamespaceProblem(ns).empty())
+      for (const KnownTopic& t : Topics())
+        if (base == t.name)
+          return t.open(p, topic, t.qos, t.qos.transient_local && late_history, false);
+  }
   std::string known;
   for (const std::string& t : KnownTopics()) known += (known.empty() ? "" : ", ") + t;
-  return Status::NotFound("unknown topic '" + topic + "' (known: " + known + ")");
+  return Status::NotFound("unknown topic '" + topic + "' (known: " + known +
+                          "; the first three also under a namespace NS as rt/NS/wla3/...)");
 }
 
 std::chrono::nanoseconds Seconds(double s) {

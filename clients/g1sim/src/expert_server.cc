@@ -33,6 +33,8 @@ Status ExpertServeOptions::Validate() const {
   if (max_robots < 1) return Status::InvalidArgument("ExpertServeOptions: max_robots must be >= 1");
   if (max_answers < 0)
     return Status::InvalidArgument("ExpertServeOptions: max_answers must be >= 0");
+  if (std::string why = idl::NamespaceProblem(ns); !why.empty())
+    return Status::InvalidArgument("ExpertServeOptions: namespace '" + ns + "' " + why);
   return Status::Ok();
 }
 
@@ -65,16 +67,19 @@ class ExpertServer {
   ExpertServer(dds::Participant& p, const ExpertServeOptions& o) : participant_(p), o_(o) {}
 
   Status Open() {
-    WLA3_ASSIGN_OR_RETURN(chunk_writer_, dds::Writer<msg::ActionChunkPubSubType>::Create(
-                                             participant_, kActionChunkTopic, ChunkQos()));
+    WLA3_ASSIGN_OR_RETURN(
+        chunk_writer_,
+        dds::Writer<msg::ActionChunkPubSubType>::Create(
+            participant_, idl::NamespacedTopic(o_.ns, kActionChunkTopic), ChunkQos()));
     WLA3_ASSIGN_OR_RETURN(
         obs_reader_, dds::Reader<msg::ObservationPubSubType>::Create(
-                         participant_, kObservationTopic, ObservationQos(kRobotHistory),
+                         participant_, idl::NamespacedTopic(o_.ns, kObservationTopic),
+                         ObservationQos(kRobotHistory),
                          [this](const msg::Observation& o, const dds::SampleMeta&) { OnObs(o); }));
     WLA3_ASSIGN_OR_RETURN(
         result_reader_,
         dds::Reader<msg::EpisodeResultPubSubType>::Create(
-            participant_, kEpisodeResultTopic, LiveEpisodeResultQos(),
+            participant_, idl::NamespacedTopic(o_.ns, kEpisodeResultTopic), LiveEpisodeResultQos(),
             [this](const msg::EpisodeResult& r, const dds::SampleMeta&) { OnResult(r); }));
     WLA3_ASSIGN_OR_RETURN(status_writer_,
                           dds::Writer<wla3_msgs::msg::PolicyStatusPubSubType>::Create(

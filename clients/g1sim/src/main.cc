@@ -348,6 +348,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   run->add_option("--seed", ro.seed, "first seed")->capture_default_str();
   run->add_option("--robot-id", ro.robot_id, "key of this robot (default g1sim-<pid>)");
+  run->add_option("--namespace", ro.ns,
+                  "ROS 2 namespace of this robot's topics: rt/NS/wla3/... (default: the shared "
+                  "rt/wla3/...)");
   run->add_option("--refill", ro.refill, "request a chunk below this fraction of one")
       ->capture_default_str();
   run->add_option("--blend", ro.blend, "overlapping chunks: latest or average")
@@ -413,6 +416,8 @@ int main(int argc, char** argv) {
   serve->add_option("--service-id", so.service_id,
                     "the id announced on the policy status topic (default "
                     "expert-serve-<host>-<pid>)");
+  serve->add_option("--namespace", so.ns,
+                    "ROS 2 namespace whose robot topics to serve (default: the shared ones)");
   serve->add_option("--max-answers", so.max_answers, "stop after this many answers (0: never)")
       ->capture_default_str();
 

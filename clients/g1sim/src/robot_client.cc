@@ -113,15 +113,17 @@ class Robot {
   }
 
   Status Open() {
+    const std::string obs_topic = idl::NamespacedTopic(o_.ns, kObservationTopic);
+    const std::string result_topic = idl::NamespacedTopic(o_.ns, kEpisodeResultTopic);
     WLA3_ASSIGN_OR_RETURN(obs_writer_, dds::Writer<msg::ObservationPubSubType>::Create(
-                                           participant_, kObservationTopic, ObservationQos(1)));
-    WLA3_ASSIGN_OR_RETURN(result_writer_,
-                          dds::Writer<msg::EpisodeResultPubSubType>::Create(
-                              participant_, kEpisodeResultTopic, EpisodeResultQos()));
-    WLA3_ASSIGN_OR_RETURN(chunk_reader_, dds::Reader<msg::ActionChunkPubSubType>::Create(
-                                             participant_, kActionChunkTopic, ChunkQos(),
-                                             [this](const msg::ActionChunk& c,
-                                                    const dds::SampleMeta& m) { OnChunk(c, m); }));
+                                           participant_, obs_topic, ObservationQos(1)));
+    WLA3_ASSIGN_OR_RETURN(result_writer_, dds::Writer<msg::EpisodeResultPubSubType>::Create(
+                                              participant_, result_topic, EpisodeResultQos()));
+    WLA3_ASSIGN_OR_RETURN(
+        chunk_reader_,
+        dds::Reader<msg::ActionChunkPubSubType>::Create(
+            participant_, idl::NamespacedTopic(o_.ns, kActionChunkTopic), ChunkQos(),
+            [this](const msg::ActionChunk& c, const dds::SampleMeta& m) { OnChunk(c, m); }));
     if (!o_.trust_identity.empty() && participant_.options().profile != "secure")
       return Status::InvalidArgument("trusting policy identity '" + o_.trust_identity +
                                      "' needs --profile secure (this "
@@ -137,7 +139,7 @@ class Robot {
     }
     if (!obs_writer_->WaitForReaders(1, Deadline::InMillis(o_.policy_timeout_ms)))
       return Status::Unavailable(
-          "no policy subscribed to " + std::string(kObservationTopic) + " on domain " +
+          "no policy subscribed to " + obs_topic + " on domain " +
           std::to_string(participant_.options().domain) + " within " +
           std::to_string(o_.policy_timeout_ms) +
           " ms (start one, e.g. wla3-g1sim expert-serve, on the same --domain and --profile)");
@@ -148,9 +150,8 @@ class Robot {
     if (o_.result_readers > 0 && !result_writer_->WaitForReaders(
                                      o_.result_readers, Deadline::InMillis(o_.policy_timeout_ms)))
       return Status::Unavailable("fewer than " + std::to_string(o_.result_readers) +
-                                 " subscriber(s) of " + std::string(kEpisodeResultTopic) +
-                                 " within " + std::to_string(o_.policy_timeout_ms) +
-                                 " ms (--result-readers)");
+                                 " subscriber(s) of " + result_topic + " within " +
+                                 std::to_string(o_.policy_timeout_ms) + " ms (--result-readers)");
     return Status::Ok();
   }
 

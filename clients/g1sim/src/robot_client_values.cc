@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "wla3/g1sim/recorder.h"
+#include "wla3/idl/robot_topics.h"
 
 namespace wla3::g1sim {
 
@@ -15,6 +16,8 @@ Status RobotOptions::Validate() const {
   if (tasks.empty() || settings.empty())
     return Status::InvalidArgument("RobotOptions: tasks and settings must not be empty");
   if (episodes < 1) return Status::InvalidArgument("RobotOptions: episodes must be >= 1");
+  if (std::string why = idl::NamespaceProblem(ns); !why.empty())
+    return Status::InvalidArgument("RobotOptions: namespace '" + ns + "' " + why);
   if (!(refill >= 0 && refill <= 1))
     return Status::InvalidArgument("RobotOptions: refill must be within 0..1");
   WLA3_RETURN_IF_ERROR(MakeBlendRule(blend).status());

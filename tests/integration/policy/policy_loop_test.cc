@@ -8,6 +8,8 @@
 #include <cstring>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/topic/TopicDataType.hpp>
+#include <map>
+#include <mutex>
 #include <regex>
 #include <set>
 #include <thread>
@@ -134,6 +136,86 @@ void TwoRobotsClosedLoop(const std::vector<std::string>& policy_args, const std:
 
 TEST(PolicyLoop, ZeroComputeServiceDrivesTwoG1RobotsOverDds) {
   TwoRobotsClosedLoop({"--policy", "zero"}, "zero-compute");
+}
+
+// One service serves robots in their own ROS 2 namespaces beside one on the shared
+// topics (--namespaces /,g1a,lab/g1b): each robot runs its episode on chunks that come
+// back in its own namespace only, and a robot in a namespace nobody serves is told so.
+TEST(PolicyLoop, OneServiceServesRobotsInTheirOwnNamespaces) {
+  TempDir dir("policy-namespaces");
+  const int domain = testing::UniqueDomain();
+  auto participant = dds::Participant::Create(ProbeOptions(domain));
+  ASSERT_TRUE(participant.ok()) << participant.status().ToString();
+  std::mutex mu;
+  std::map<std::string, std::set<std::string>> chunk_robots;  // topic -> robot ids seen
+  std::vector<std::unique_ptr<dds::Reader<msg::ActionChunkPubSubType>>> readers;
+  for (const std::string topic :
+       {"rt/wla3/action_chunks", "rt/g1a/wla3/action_chunks", "rt/lab/g1b/wla3/action_chunks"}) {
+    auto r = dds::Reader<msg::ActionChunkPubSubType>::Create(
+        **participant, topic, {.reliable = true, .history_depth = 8},
+        [&, topic](const msg::ActionChunk& c, const dds::SampleMeta&) {
+          std::lock_guard<std::mutex> l(mu);
+          chunk_robots[topic].insert(c.robot_id());
+        });
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    readers.push_back(std::move(*r));
+  }
+  auto policy = StartPolicy(dir, domain, {"--policy", "zero", "--namespaces", "/,g1a,lab/g1b"});
+  ASSERT_NE(policy, nullptr);
+  EXPECT_NE(policy->Output().find("namespaces /,/g1a,/lab/g1b"), std::string::npos)
+      << policy->Output();
+
+  const std::vector<std::pair<std::string, std::string>> robots_ns = {
+      {"g1-shared", ""}, {"g1-a", "g1a"}, {"g1-b", "/lab/g1b"}};
+  std::vector<std::unique_ptr<ChildProcess>> robots;
+  for (const auto& [id, ns] : robots_ns) {
+    std::vector<std::string> args = {
+        "--domain", std::to_string(domain), "run",  "--robot-id",  id,   "--task",
+        "eraser",   "--episodes",           "1",    "--max-steps", "45", "--rate-hz",
+        "0",        "--policy-timeout-ms",  "20000"};
+    if (!ns.empty()) args.insert(args.end(), {"--namespace", ns});
+    auto p = Command(BinPath("wla3-g1sim"), args);
+    p.output_path = dir.File(id + ".log");
+    auto c = ChildProcess::Spawn(p);
+    ASSERT_TRUE(c.ok()) << c.status().ToString();
+    robots.push_back(std::move(*c));
+  }
+  for (auto& r : robots) {
+    const std::optional<int> rc = r->Wait(Deadline::InMillis(90000));
+    ASSERT_TRUE(rc.has_value()) << "robot still running:\n" << r->Output();
+    EXPECT_EQ(*rc, 0) << r->Output() << "\n--- policy:\n" << policy->Output();
+    const std::string out = r->Output();
+    EXPECT_NE(out.find("steps 45 reason step_limit"), std::string::npos) << out;
+    EXPECT_GE(Count(out, "chunks_accepted"), 2) << out;
+    EXPECT_EQ(Count(out, "rejected"), 0) << out;
+    EXPECT_EQ(Count(out, "other_robot"), 0) << out;
+  }
+  {
+    std::lock_guard<std::mutex> l(mu);
+    EXPECT_EQ(chunk_robots["rt/wla3/action_chunks"], std::set<std::string>{"g1-shared"});
+    EXPECT_EQ(chunk_robots["rt/g1a/wla3/action_chunks"], std::set<std::string>{"g1-a"});
+    EXPECT_EQ(chunk_robots["rt/lab/g1b/wla3/action_chunks"], std::set<std::string>{"g1-b"});
+  }
+
+  auto lone = testing::RunProcess(
+      Command(BinPath("wla3-g1sim"),
+              {"--domain", std::to_string(domain), "run", "--namespace", "g1c", "--episodes", "1",
+               "--max-steps", "10", "--policy-timeout-ms", "1500"}),
+      Deadline::InMillis(30000));
+  ASSERT_TRUE(lone.ok()) << lone.status().ToString();
+  EXPECT_NE(lone->exit_code, 0);
+  EXPECT_NE(lone->output.find("no policy subscribed to rt/g1c/wla3/observations"),
+            std::string::npos)
+      << lone->output;
+  auto bad = testing::RunProcess(
+      Command(BinPath("wla3-policy"), {"--policy", "zero", "--namespaces", "/,g1a,/g1a", "--domain",
+                                       std::to_string(domain)}),
+      Deadline::InMillis(30000));
+  ASSERT_TRUE(bad.ok()) << bad.status().ToString();
+  EXPECT_EQ(bad->exit_code, 2) << bad->output;
+  EXPECT_NE(bad->output.find("namespace /g1a is named twice"), std::string::npos) << bad->output;
+  policy->Terminate();
+  ASSERT_TRUE(policy->Wait(Deadline::InMillis(10000)).has_value());
 }
 
 // Episode results are transient-local: a tabulator that subscribes after an episode

@@ -10,3 +10,7 @@ add_test(NAME wla3_msgs_match_idl
           ${CMAKE_SOURCE_DIR}/idl/ros2/robot.idl ${CMAKE_SOURCE_DIR}/idl/ros2/policy.idl
           ${CMAKE_SOURCE_DIR}/idl/ros2/wla3_msgs/msg)
 set_tests_properties(wla3_msgs_match_idl PROPERTIES LABELS unit TIMEOUT 30)
+
+wla3_unit_test(wla3_idl_robot_topics_test
+  SOURCES robot_topics_test.cc
+  LIBS wla3_robot_topics)

@@ -66,6 +66,9 @@ struct ChunkHeader {
   uint64_t obs_seq = 0;
   int64_t obs_stamp_ns = 0;
   uint32_t obs_step = 0;
+  // The outlet the observation came in on (Submit's `route`, echoed): the server answers
+  // through the namespace it read the observation from.
+  uint32_t route = 0;
 };
 
 struct ChunkTimingRecord {
@@ -129,7 +132,8 @@ class PolicyEngine {
   PolicyEngine(Policy& policy, const EngineOptions& options, EngineSink* sink);
 
   // Queues an observation (latest per robot wins). `received_ns`: SteadyNanos() at arrival.
-  void Submit(Observation obs, int64_t received_ns);
+  // `route`: where its chunk goes, handed back in ChunkHeader::route.
+  void Submit(Observation obs, int64_t received_ns, uint32_t route = 0);
   // Waits until `deadline` for a queued observation and answers it. False when none came.
   bool ProcessOne(Deadline deadline);
   // Wakes a waiting ProcessOne().
@@ -141,6 +145,7 @@ class PolicyEngine {
   struct Pending {
     Observation obs;
     int64_t received_ns = 0;
+    uint32_t route = 0;
   };
   // Inference-thread state of one robot.
   struct RobotState {

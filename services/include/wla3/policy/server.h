@@ -3,6 +3,8 @@
 //
 //   rt/wla3/observations  (Observation_, best effort)      -> engine (listener thread copies)
 //   rt/wla3/action_chunks (ActionChunk_, reliable)          <- inference thread
+//     (and rt/NS/wla3/observations, rt/NS/wla3/action_chunks for each namespace NS served:
+//     a chunk goes out in the namespace its observation came from)
 //   rt/wla3/chunk_timing  (ChunkTiming_, best effort)       <- inference thread, per chunk
 //   rt/wla3/policy_status (PolicyStatus_, reliable, transient-local, keep-last 1)
 //                         <- at start, on every robot state change, every status_period_ms
@@ -18,6 +20,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "wla3/common/status.h"
 #include "wla3/idl/robot_topics.h"
@@ -40,6 +43,9 @@ struct ServerOptions {
   // Unique name on the status topic. Default (empty): "wla3-policy-<host>-<pid>".
   std::string service_id;
   int64_t status_period_ms = 1000;  // REQUIRES: >= 10. Default: 1000
+  // The ROS 2 namespaces whose robot topics are served (robot_topics.h; "" or "/": the
+  // shared topics). REQUIRES: 1..64 valid namespaces, none named twice. Default: {""}
+  std::vector<std::string> namespaces{""};
   // Stop after publishing this many chunks (0: until `stop`). For benchmarks and tests.
   int64_t max_chunks = 0;
   // Serve Prometheus /metrics (metrics_page.h) on this "HOST:PORT" (http/server.h

@@ -29,6 +29,9 @@ struct ExpertServeOptions {
   // robot can be told to trust this service (RobotOptions::trust_service).
   // Default: "expert-serve-<host>-<pid>".
   std::string service_id;
+  // The ROS 2 namespace whose robot topics it serves (robot_topics.h; "": the shared
+  // ones). REQUIRES: a valid namespace. Default: ""
+  std::string ns;
   Status Validate() const;
 };
 

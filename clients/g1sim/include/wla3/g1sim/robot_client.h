@@ -41,8 +41,12 @@ struct RobotOptions {
   std::vector<Setting> settings{Setting::kStandard};
   int episodes = 1;   // per task and setting. REQUIRES: >= 1
   uint64_t seed = 0;  // first seed; episode i uses seed + i
-  // Key of this robot on the shared topics. Default (empty): "g1sim-<pid>".
+  // Key of this robot on the robot topics. Default (empty): "g1sim-<pid>".
   std::string robot_id;
+  // The ROS 2 namespace of this robot's topics (robot_topics.h): "" or "/" the shared
+  // rt/wla3/..., "g1a" rt/g1a/wla3/... (a policy service must serve it: wla3-policy
+  // --namespaces). REQUIRES: a valid namespace. Default: ""
+  std::string ns;
   double refill = 0.5;               // request when queued < refill × chunk length. Default: 0.5
   std::string blend = "latest";      // "latest" or "average". Default: latest
   int64_t chunk_deadline_ms = 2000;  // drop chunks whose observation is older. Default: 2000
