@@ -83,7 +83,7 @@ Expected<EpisodeOutcome> RunExpertFrom(Sim& scene_sim, const EpisodeOptions& o,
     cams = {umi_cam};
   const bool depth = o.render.depth && o.family == Family::kG1;
 
-  data::Array<float> joint, effector, lift, head, end_pos, end_quat, act_joint, act_eff, stamp,
+  data::Array<float> joint, effector, waist, head, end_pos, end_quat, act_joint, act_eff, stamp,
       object;
   std::vector<uint8_t> labels;
   std::map<std::string, data::Array<uint8_t>> images;
@@ -112,14 +112,14 @@ Expected<EpisodeOutcome> RunExpertFrom(Sim& scene_sim, const EpisodeOptions& o,
       if (o.family == Family::kG1) {
         for (int i = 0; i < 14; ++i) joint.data.push_back(static_cast<float>(s[i]));
         Push(&effector, {s[14], s[15]});
-        Push(&lift, {extra[0]});
+        Push(&waist, {0.0, extra[0]});  // AgiBot World's waist: pitch (none here), lift
         Push(&head, {extra[1], extra[2]});
         for (Arm arm : {Arm::kLeft, Arm::kRight}) {
           Vec3 p;
           Quat q;
           sim->EndPose(arm, &p, &q);
           Push(&end_pos, {p[0], p[1], p[2]});
-          Push(&end_quat, {q[0], q[1], q[2], q[3]});
+          Push(&end_quat, {q[1], q[2], q[3], q[0]});  // MuJoCo's w,x,y,z as x,y,z,w
         }
         for (int i = 0; i < 14; ++i) act_joint.data.push_back(static_cast<float>(step.action[i]));
         Push(&act_eff, {step.action[14], step.action[15]});
@@ -128,7 +128,7 @@ Expected<EpisodeOutcome> RunExpertFrom(Sim& scene_sim, const EpisodeOptions& o,
         Quat q;
         sim->EndPose(out.arm, &p, &q);
         Push(&end_pos, {p[0], p[1], p[2]});
-        Push(&end_quat, {q[0], q[1], q[2], q[3]});
+        Push(&end_quat, {q[1], q[2], q[3], q[0]});  // MuJoCo's w,x,y,z as x,y,z,w
         Push(&effector, {s[14 + a]});
       }
     }
@@ -170,7 +170,7 @@ Expected<EpisodeOutcome> RunExpertFrom(Sim& scene_sim, const EpisodeOptions& o,
   if (o.family == Family::kG1) {
     put(data::kStateJointPosition, joint, {14});
     put(data::kStateEffectorPosition, effector, {2});
-    put(data::kStateLiftPosition, lift, {1});
+    put(data::kStateWaistPosition, waist, {2});
     put(data::kStateHeadPosition, head, {2});
     put(data::kStateEndPosition, end_pos, {2, 3});
     put(data::kStateEndOrientation, end_quat, {2, 4});

@@ -1,5 +1,6 @@
 #include <hdf5.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -9,6 +10,10 @@
 #include "wla3/data/episode.h"
 
 namespace wla3::data {
+
+// Where format_version 1 kept the body lift, (T,1) m.
+static constexpr const char* kV1LiftPosition = "state/lift/position";
+
 namespace {
 
 // HDF5 prints its error stack to stderr by default; we report through Status instead.
@@ -214,7 +219,7 @@ Status WriteEpisode(const std::string& path, const Episode& ep, const WriteOptio
     WLA3_RETURN_IF_ERROR(WriteScalarAttr(f, "seed", H5T_NATIVE_INT64, a.seed));
     WLA3_RETURN_IF_ERROR(WriteScalarAttr<int32_t>(f, "num_steps", H5T_NATIVE_INT32, ep.num_steps));
     WLA3_RETURN_IF_ERROR(
-        WriteScalarAttr<int32_t>(f, "format_version", H5T_NATIVE_INT32, a.format_version));
+        WriteScalarAttr<int32_t>(f, "format_version", H5T_NATIVE_INT32, kFormatVersion));
     for (const auto& [k, arr] : ep.arrays)
       WLA3_RETURN_IF_ERROR(WriteDataset(f, k, arr, H5T_NATIVE_FLOAT, false, 0));
     for (const auto& [k, arr] : ep.images)
@@ -293,8 +298,15 @@ Expected<EpisodeReader> EpisodeReader::Open(const std::string& path) {
   auto version = ReadScalarAttr<int32_t>(f, "format_version", H5T_NATIVE_INT32);
   if (!version.ok()) return version.status().WithContext(path);
   r.attrs_.format_version = *version;
+  if (*version < 1 || *version > kFormatVersion)
+    return Status::Corruption(path + ": format_version " + std::to_string(*version) +
+                              " is not one this build reads (1.." + std::to_string(kFormatVersion) +
+                              ")");
   if (H5Ovisit(f, H5_INDEX_NAME, H5_ITER_NATIVE, CollectKeys, &r.keys_) < 0)
     return Status::Corruption(path + ": the group structure cannot be walked (corrupted)");
+  if (*version == 1)
+    for (std::string& k : r.keys_)
+      if (k == kV1LiftPosition) k = kStateWaistPosition;
   return r;
 }
 
@@ -342,21 +354,45 @@ std::vector<std::string> EpisodeReader::DepthCameras() const {
   return Children(keys_, kDepthGroup);
 }
 
+// The dataset that holds `key` in this file: a version-1 file keeps the waist's lift
+// under its old name.
+static std::string StoredKey(int format_version, const std::string& key) {
+  return format_version == 1 && key == kStateWaistPosition ? kV1LiftPosition : key;
+}
+
 Expected<std::vector<size_t>> EpisodeReader::Shape(const std::string& key) const {
   if (!Has(key)) return Status::NotFound(path_ + ": dataset '" + key + "' absent");
-  Handle ds(H5Dopen2(file_, key.c_str(), H5P_DEFAULT), H5Dclose);
+  const std::string stored = StoredKey(attrs_.format_version, key);
+  Handle ds(H5Dopen2(file_, stored.c_str(), H5P_DEFAULT), H5Dclose);
   if (!ds.ok()) return Status::Corruption(path_ + ": dataset '" + key + "' cannot be opened");
   Handle space(H5Dget_space(ds.get()), H5Sclose);
   const int rank = H5Sget_simple_extent_ndims(space.get());
   if (rank < 0) return Status::Corruption(path_ + ": dataset '" + key + "' has no valid shape");
   std::vector<hsize_t> dims(rank);
   H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
-  return std::vector<size_t>(dims.begin(), dims.end());
+  std::vector<size_t> shape(dims.begin(), dims.end());
+  if (stored != key && shape.size() == 2) shape[1] = 2;  // (T,1) lift -> (T,2) pitch, lift
+  return shape;
 }
 
 Expected<Array<float>> EpisodeReader::ReadFloat(const std::string& key) const {
-  auto r = ReadDataset<float>(file_, key, H5T_NATIVE_FLOAT);
+  const std::string stored = StoredKey(attrs_.format_version, key);
+  auto r = ReadDataset<float>(file_, stored, H5T_NATIVE_FLOAT);
   if (!r.ok()) return r.status().WithContext(path_);
+  if (attrs_.format_version == 1 && stored != key) {
+    // (T,1) lift -> (T,2) waist: this body has no waist pitch, so pitch is 0.
+    if (r->dims.size() != 2 || r->dims[1] != 1)
+      return Status::Corruption(path_ + ": " + stored + " is not (T,1)");
+    Array<float> waist{{r->dims[0], 2}, std::vector<float>(r->dims[0] * 2, 0.0f)};
+    for (size_t t = 0; t < r->dims[0]; ++t) waist.data[2 * t + 1] = r->data[t];
+    return waist;
+  }
+  if (attrs_.format_version == 1 && key == kStateEndOrientation) {
+    if (r->dims.empty() || r->dims.back() != 4)
+      return Status::Corruption(path_ + ": " + key + " has no quaternion axis of 4");
+    for (size_t i = 0; i + 4 <= r->data.size(); i += 4)
+      std::rotate(r->data.begin() + i, r->data.begin() + i + 1, r->data.begin() + i + 4);
+  }
   return r;
 }
 Expected<Array<uint8_t>> EpisodeReader::ReadImages(const std::string& camera) const {

@@ -30,8 +30,8 @@ ValidationReport ValidateEpisodeFile(const std::string& path) {
   if (r.num_steps() <= 0) problem("attribute num_steps must be > 0");
   if (!(a.fps > 0 && a.fps <= 1000))
     problem("attribute fps out of range: " + std::to_string(a.fps));
-  if (a.format_version != kFormatVersion)
-    problem("format_version " + std::to_string(a.format_version) + " is not " +
+  if (a.format_version < 1 || a.format_version > kFormatVersion)
+    problem("format_version " + std::to_string(a.format_version) + " is not within 1.." +
             std::to_string(kFormatVersion));
   if (a.instruction.empty()) problem("attribute instruction is empty");
   static const std::set<std::string> kFamilies = {"g1", "human", "umi"};

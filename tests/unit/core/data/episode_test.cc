@@ -66,6 +66,82 @@ TEST(Episode, RoundTripsEveryStreamAndAttribute) {
   std::filesystem::remove(path);
 }
 
+// Sets the root attribute format_version of an episode file, as an older writer left it.
+void SetFormatVersion(const std::string& path, int32_t version) {
+  const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  const hid_t a = H5Aopen(f, "format_version", H5P_DEFAULT);
+  ASSERT_GE(a, 0);
+  ASSERT_GE(H5Awrite(a, H5T_NATIVE_INT32, &version), 0);
+  H5Aclose(a);
+  H5Fclose(f);
+}
+
+// Files are written in AgiBot World's layout (format 2): the body lift inside
+// state/waist/position (pitch, lift) and quaternions x,y,z,w.
+TEST(Episode, WritesAgiBotWorldsWaistAndQuaternionLayout) {
+  const std::string path = TempPath("v2.h5");
+  Episode ep = MakeG1(3);
+  ep.arrays[kStateWaistPosition] = {{3, 2}, {0, 0.10f, 0, 0.11f, 0, 0.12f}};
+  ep.arrays[kStateEndOrientation] = {{3, 2, 4}, std::vector<float>(24, 0.5f)};
+  ep.attrs.format_version = 1;  // what a file was read as: the writer writes the current one
+  ASSERT_TRUE(WriteEpisode(path, ep).ok());
+  auto r = EpisodeReader::Open(path);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->attributes().format_version, 2);
+  EXPECT_TRUE(r->Has(kStateWaistPosition));
+  EXPECT_EQ(r->ReadFloat(kStateWaistPosition)->data, ep.arrays.at(kStateWaistPosition).data);
+  EXPECT_TRUE(ValidateEpisodeFile(path).ok()) << ValidateEpisodeFile(path).problems[0];
+  std::filesystem::remove(path);
+}
+
+// A format-1 file (state/lift/position, w,x,y,z quaternions) reads in the current layout,
+// and a version this build does not know is refused with the reason.
+TEST(Episode, AFormatOneFileReadsInTheCurrentLayout) {
+  const std::string path = TempPath("v1.h5");
+  Episode ep = MakeG1(2);
+  ep.arrays["state/lift/position"] = {{2, 1}, {0.30f, 0.31f}};
+  ep.arrays[kStateEndOrientation] = {{2, 2, 4},
+                                     {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16}};
+  ASSERT_TRUE(WriteEpisode(path, ep).ok());
+  SetFormatVersion(path, 1);
+  const std::string again = TempPath("v1-again.h5");
+  {  // the readers close the file before its version is changed again
+    auto r = EpisodeReader::Open(path);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    EXPECT_EQ(r->attributes().format_version, 1);
+    EXPECT_TRUE(r->Has(kStateWaistPosition));
+    EXPECT_FALSE(r->Has("state/lift/position"));
+    EXPECT_EQ(*r->Shape(kStateWaistPosition), (std::vector<size_t>{2, 2}));
+    auto waist = r->ReadFloat(kStateWaistPosition);
+    ASSERT_TRUE(waist.ok()) << waist.status().ToString();
+    EXPECT_EQ(waist->dims, (std::vector<size_t>{2, 2}));
+    EXPECT_EQ(waist->data, (std::vector<float>{0, 0.30f, 0, 0.31f}));
+    auto quat = r->ReadFloat(kStateEndOrientation);
+    ASSERT_TRUE(quat.ok());
+    EXPECT_EQ(quat->data,
+              (std::vector<float>{2, 3, 4, 1, 6, 7, 8, 5, 10, 11, 12, 9, 14, 15, 16, 13}));
+    EXPECT_TRUE(ValidateEpisodeFile(path).ok());
+    // Read whole and written again, it is a format-2 file with the same values.
+    auto whole = ReadEpisode(path);
+    ASSERT_TRUE(whole.ok());
+    ASSERT_TRUE(WriteEpisode(again, *whole).ok());
+    auto r2 = EpisodeReader::Open(again);
+    ASSERT_TRUE(r2.ok());
+    EXPECT_EQ(r2->attributes().format_version, 2);
+    EXPECT_EQ(r2->ReadFloat(kStateWaistPosition)->data, waist->data);
+    EXPECT_EQ(r2->ReadFloat(kStateEndOrientation)->data, quat->data);
+  }
+  SetFormatVersion(path, 3);
+  auto future = EpisodeReader::Open(path);
+  ASSERT_FALSE(future.ok());
+  EXPECT_NE(future.status().message().find("format_version 3 is not one this build reads"),
+            std::string::npos)
+      << future.status().ToString();
+  std::filesystem::remove(path);
+  std::filesystem::remove(again);
+}
+
 // A partial recording keeps its mark; files written before the attribute existed have
 // none and read as whole.
 TEST(Episode, PartialMarkRoundTripsAndIsAbsentFromOlderFiles) {

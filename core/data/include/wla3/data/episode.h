@@ -1,5 +1,6 @@
-// Episode files: one HDF5 file per episode, keys in the style of AgiBot World's
-// proprio files (DESIGN.md §7; every key is documented in docs/data-format.md).
+// Episode files: one HDF5 file per episode, keys and layouts of AgiBot World's
+// proprio_stats.h5 where they describe the same thing (DESIGN.md §7; every key is
+// documented in docs/data-format.md, with AgiBot World's name beside it).
 //
 // Writing:
 //   data::Episode ep;
@@ -35,8 +36,8 @@ namespace wla3::data {
 inline constexpr const char* kStateJointPosition = "state/joint/position";          // T×14 rad
 inline constexpr const char* kStateEffectorPosition = "state/effector/position";    // T×E m
 inline constexpr const char* kStateEndPosition = "state/end/position";              // T×E×3 m
-inline constexpr const char* kStateEndOrientation = "state/end/orientation";        // T×E×4 wxyz
-inline constexpr const char* kStateLiftPosition = "state/lift/position";            // T×1 m
+inline constexpr const char* kStateEndOrientation = "state/end/orientation";        // T×E×4 xyzw
+inline constexpr const char* kStateWaistPosition = "state/waist/position";          // T×2 rad, m
 inline constexpr const char* kStateHeadPosition = "state/head/position";            // T×2 rad
 inline constexpr const char* kActionJointPosition = "action/joint/position";        // T×14 rad
 inline constexpr const char* kActionEffectorPosition = "action/effector/position";  // T×2 m
@@ -47,7 +48,10 @@ inline constexpr const char* kTimestamp = "timestamp";                          
 inline constexpr const char* kPrimitiveLabel = "primitive/label";                   // T uint8
 inline constexpr const char* kImagesGroup = "observations/images";  // /<camera>: T×H×W×3
 inline constexpr const char* kDepthGroup = "observations/depth";    // /<camera>: T×H×W mm
-inline constexpr int kFormatVersion = 1;
+// 2: AgiBot World's layout: the body lift as state/waist/position (pitch rad, lift m) and
+// quaternions x,y,z,w. 1 (read, never written): state/lift/position (lift m) and
+// quaternions w,x,y,z; EpisodeReader presents such a file in the layout of 2.
+inline constexpr int kFormatVersion = 2;
 
 // Root attributes of an episode file.
 struct EpisodeAttributes {
@@ -70,6 +74,7 @@ struct EpisodeAttributes {
   // starts at the scene's initial state. Optional in files (absent: 0).
   int64_t takeover_step = 0;
   int64_t seed = 0;         // scene seed (reproduces the episode in the simulator)
+  // The layout the file was written in (reading); WriteEpisode writes kFormatVersion's.
   int format_version = kFormatVersion;
 };
 
@@ -125,7 +130,10 @@ class EpisodeReader {
   int num_steps() const { return num_steps_; }
   const std::string& path() const { return path_; }
 
-  // Every dataset key in the file ("state/joint/position", "observations/images/head").
+  // Every dataset key in the file ("state/joint/position", "observations/images/head"),
+  // in the current layout whatever the file's format_version: a version-1 file's
+  // state/lift/position is listed and read as state/waist/position (pitch 0, lift), and
+  // its w,x,y,z quaternions are read as x,y,z,w.
   const std::vector<std::string>& Keys() const { return keys_; }
   bool Has(const std::string& key) const;
   std::vector<std::string> Cameras() const;       // names under observations/images
