@@ -72,8 +72,8 @@
 #     gpm_mid's `model` at each of MODELS (tiny small); gpm_post inherits it from the
 #     checkpoint. The SHARED run's main job is the row of its own model. Needs SHARED.
 #   augment: the recipe with gpm_mid and gpm_post both augmenting their training frames,
-#     one job per entry of AUGMENTS, each "colour=C" or "colour=C,shift=S" (the stage
-#     options augment_colour and augment_shift; docs/job-spec.md). With SHARED a policy.sh
+#     one job per entry of AUGMENTS, a comma list of colour=C, brightness=B, shift=S (the
+#     stage options augment_colour, augment_brightness, augment_shift; docs/job-spec.md). With SHARED a policy.sh
 #     OUT, its main run is the row without augmentation ("none") at its seed.
 # Every eval is lockstep on unseen seeds 1000.. for every setting (EVAL_EPISODES per task x
 # setting; the headline macro averages spatial, illumination and background, as the
@@ -492,7 +492,8 @@ SPEC
         case ${kv%%=*} in
           colour) extra_opts+=", augment_colour: ${kv#*=}" ;;
           shift) extra_opts+=", augment_shift: ${kv#*=}" ;;
-          *) echo "closed-loop.sh: AUGMENTS: '$kv' in '$aug' is neither colour=C nor shift=S" >&2; exit 2 ;;
+          brightness) extra_opts+=", augment_brightness: ${kv#*=}" ;;
+          *) echo "closed-loop.sh: AUGMENTS: '$kv' in '$aug' is none of colour=C, brightness=B, shift=S" >&2; exit 2 ;;
         esac
       done
       # Both policy stages see the same perturbations: gpm_post starts from gpm_mid's

@@ -219,6 +219,10 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
                   Float("augment_colour", 0.0, 0.0, 1.0, "",
                         "Colour jitter of each training sample's frames: per-channel gain in "
                         "[1-c, 1+c] and brightness in [-c/2, c/2]; 0: none."),
+                  Float("augment_brightness", 0.0, 0.0, 1.0, "",
+                        "Brightness jitter of each training sample's frames: one gain in "
+                        "[1-b, 1+b] for every channel and camera (hues kept), after "
+                        "augment_colour; 0: none."),
               });
   };
   StageSchema m;

@@ -314,6 +314,9 @@ Status GpmSampling::Validate(int64_t image_size) const {
   if (!(colour_jitter >= 0.0f && colour_jitter <= 1.0f)) {
     return Status::InvalidArgument("augment_colour must be in [0, 1]");
   }
+  if (!(brightness_jitter >= 0.0f && brightness_jitter <= 1.0f)) {
+    return Status::InvalidArgument("augment_brightness must be in [0, 1]");
+  }
   if (!(takeover_share < 0 || (takeover_share >= 0 && takeover_share <= 1))) {
     return Status::InvalidArgument("takeover_share must be in [0, 1], or -1 for no split");
   }
@@ -331,6 +334,7 @@ Expected<GpmSampling> ReadGpmSampling(const jobs::StageOptions& options,
       GpmTrainModel::CheckFamilyWeights(episodes, sampling.family_weights).WithContext(stage));
   sampling.shift_px = static_cast<int>(options.GetInt("augment_shift"));
   sampling.colour_jitter = static_cast<float>(options.GetFloat("augment_colour"));
+  sampling.brightness_jitter = static_cast<float>(options.GetFloat("augment_brightness"));
   sampling.takeover_share = options.GetFloat("takeover_share");
   WLA3_RETURN_IF_ERROR(sampling.Validate(image_size).WithContext(stage));
   if (sampling.takeover_share >= 0) {
@@ -358,14 +362,19 @@ Expected<GpmSampling> ReadGpmSampling(const jobs::StageOptions& options,
 
 void AugmentGpmSample(const GpmSampling& sampling, uint64_t seed, int64_t size,
                       gpm::GpmBatch* batch, int64_t i) {
-  const float c = sampling.colour_jitter;
+  const float c = sampling.colour_jitter, b = sampling.brightness_jitter;
   const int r = sampling.shift_px;
-  if (r == 0 && c == 0.0f) return;
+  if (r == 0 && c == 0.0f && b == 0.0f) return;
   const uint64_t s = seed ^ 0x6175676d656e74ULL;  // "augment": draws of their own
   float gain[3] = {1, 1, 1}, offset = 0;
   if (c > 0.0f) {
     for (int ch = 0; ch < 3; ++ch) gain[ch] = 1.0f + c * (2 * tensor::CounterUniform(s, ch) - 1);
     offset = 0.5f * c * (2 * tensor::CounterUniform(s, 3) - 1);
+  }
+  if (b > 0.0f) {
+    const float light = 1.0f + b * (2 * tensor::CounterUniform(s, 4) - 1);
+    for (float& g : gain) g *= light;
+    offset *= light;
   }
   const size_t plane = static_cast<size_t>(size * size);
   std::vector<float> src(plane);

@@ -32,15 +32,16 @@ out=$(env -u SHARED DRY_RUN=1 SETTINGS_TRAIN=illumination,background WLA3_BIN_DI
 [[ $? == 0 && -f $tmp/settings-ib/specs/with-illumination-background.yaml ]] ||
   fail "settings-data SETTINGS_TRAIN: $out"
 # augment: both policy stages of a job perturb their frames alike, one job per entry.
-out=$(env -u SHARED DRY_RUN=1 AUGMENTS="colour=0.5 colour=0.3,shift=1" WLA3_BIN_DIR=$bin \
+out=$(env -u SHARED DRY_RUN=1 AUGMENTS="colour=0.5 colour=0.3,shift=1 brightness=0.4" WLA3_BIN_DIR=$bin \
   "$repo/deploy/experiments/closed-loop.sh" augment "$tmp/augment" 2>&1)
 [[ $? == 0 && $out == *"every spec of augment is valid"* ]] || fail "augment: $out"
 [[ $(grep -c 'augment_colour: 0.3, augment_shift: 1' "$tmp/augment/specs/aug-colour-0.3-shift-1.yaml") == 2 &&
-  $(grep -c 'augment_colour: 0.5}' "$tmp/augment/specs/aug-colour-0.5.yaml") == 2 ]] ||
+  $(grep -c 'augment_colour: 0.5}' "$tmp/augment/specs/aug-colour-0.5.yaml") == 2 &&
+  $(grep -c 'augment_brightness: 0.4}' "$tmp/augment/specs/aug-brightness-0.4.yaml") == 2 ]] ||
   fail "augment: gpm_mid and gpm_post do not both carry the entry's options"
 out=$(env -u SHARED DRY_RUN=1 AUGMENTS="hue=1" WLA3_BIN_DIR=$bin \
   "$repo/deploy/experiments/closed-loop.sh" augment "$tmp/augment-bad" 2>&1)
-[[ $? == 2 && $out == *"'hue=1' in 'hue=1' is neither"* ]] || fail "an unknown AUGMENTS entry: $out"
+[[ $? == 2 && $out == *"'hue=1' in 'hue=1' is none of"* ]] || fail "an unknown AUGMENTS entry: $out"
 # The modes on a policy.sh run: refused without one; with the layout of one (its main
 # job's spec and stage folders; nothing in them is read by a dry run), every spec valid.
 shared=$tmp/shared

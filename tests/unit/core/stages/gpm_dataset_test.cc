@@ -278,8 +278,43 @@ TEST(GpmAugment, ColourJitterScalesChannelsWithinTheBoundAndNothingIsTheIdentity
     }
   }
   EXPECT_FALSE(Shift(8).Validate(16).ok());  // half the frame
+  GpmSampling too_bright;
+  too_bright.brightness_jitter = 1.5f;
+  EXPECT_FALSE(too_bright.Validate(16).ok());
   EXPECT_TRUE(Shift(7).Validate(16).ok());
   EXPECT_FALSE(Colour(1.5f).Validate(16).ok());
+}
+
+// Brightness jitter scales every channel of a sample by one gain within the bound: the
+// channels' ratios (the hue) stay those of the frame, unlike the colour jitter's.
+TEST(GpmAugment, BrightnessJitterScalesEveryChannelByOneGainWithinTheBound) {
+  const gpm::GpmOptions o = TinyBaseline();
+  const int64_t S = o.image_size;
+  gpm::GpmBatch before(o, 1);
+  before.camera_present = {1.0f, 1.0f, 0.0f};
+  for (int cam = 0; cam < 2; ++cam)
+    for (int ch = 0; ch < 3; ++ch)
+      for (int64_t j = 0; j < S * S; ++j)  // channel ratios 1 : 2 : 3, at most 0.6
+        before.images[static_cast<size_t>(cam)][static_cast<size_t>(ch * S * S + j)] =
+            0.2f * (ch + 1) * (0.5f + 0.5f * static_cast<float>(j % S) / S);
+  GpmSampling bright;
+  bright.brightness_jitter = 0.4f;
+  std::set<int> gains;
+  for (uint64_t seed = 0; seed < 32; ++seed) {
+    gpm::GpmBatch b = before;
+    AugmentGpmSample(bright, seed, S, &b, 0);
+    const float gain = b.images[0][0] / before.images[0][0];
+    ASSERT_GE(gain, 0.6f - 1e-5f);
+    ASSERT_LE(gain, 1.4f + 1e-5f);
+    gains.insert(static_cast<int>(std::lround(gain * 100)));
+    for (int cam = 0; cam < 2; ++cam)
+      for (size_t j = 0; j < b.images[0].size(); ++j) {
+        const float x = before.images[static_cast<size_t>(cam)][j];
+        ASSERT_NEAR(b.images[static_cast<size_t>(cam)][j], std::min(1.0f, gain * x), 1e-5f)
+            << "camera " << cam << " value " << j;
+      }
+  }
+  EXPECT_GT(gains.size(), 10u);  // the gain is drawn, not fixed
 }
 
 }  // namespace

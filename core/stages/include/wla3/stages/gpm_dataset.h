@@ -127,8 +127,8 @@ struct FamilyWeights {
 Expected<FamilyWeights> ParseFamilyWeights(const std::string& text);
 
 // How the GPM trainer draws and perturbs its samples (stage options family_weights,
-// augment_shift, augment_colour). The defaults draw every recorded step equally and
-// leave frames as recorded.
+// augment_shift, augment_colour, augment_brightness). The defaults draw every recorded step equally
+// and leave frames as recorded.
 struct GpmSampling {
   FamilyWeights family_weights;
   // The share of each batch drawn from expert takeovers (episodes with takeover_step >
@@ -146,6 +146,11 @@ struct GpmSampling {
   // scaled per colour channel by a gain in [1 - c, 1 + c] and offset by a brightness in
   // [-c / 2, c / 2], then clipped to [0, 1]. REQUIRES: 0 <= colour_jitter <= 1.
   float colour_jitter = 0.0f;
+  // Each training sample's frames (all cameras alike) are scaled by one gain in
+  // [1 - b, 1 + b] for every channel, then clipped to [0, 1]: the light's intensity
+  // changes and hues do not, which colour_jitter's per-channel gains would change.
+  // Applied after colour_jitter. REQUIRES: 0 <= brightness_jitter <= 1.
+  float brightness_jitter = 0.0f;
   Status Validate(int64_t image_size) const;
 };
 
@@ -156,8 +161,8 @@ Expected<GpmSampling> ReadGpmSampling(const jobs::StageOptions& options,
                                       const std::vector<gpm::PolicyEpisode>& episodes,
                                       int64_t image_size, const std::string& stage);
 
-// Applies GpmSampling's shift and colour jitter to sample i of `batch` (frames of
-// `size` x `size`), every draw from `seed`. Identity with shift_px 0 and colour_jitter 0.
+// Applies GpmSampling's shift, colour and brightness jitter to sample i of `batch` (frames
+// of `size` x `size`), every draw from `seed`. Identity when all three are 0.
 void AugmentGpmSample(const GpmSampling& sampling, uint64_t seed, int64_t size,
                       gpm::GpmBatch* batch, int64_t i);
 
