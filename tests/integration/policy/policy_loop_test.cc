@@ -46,6 +46,38 @@ std::unique_ptr<ChildProcess> StartPolicy(const TempDir& dir, int domain,
   return std::move(*child);
 }
 
+// Starts a simulated G1 robot that runs one 45-step episode of `task` against the
+// service on `domain` (`extra`: more flags of `wla3-g1sim run`); its log is dir/ID.log.
+std::unique_ptr<ChildProcess> StartRobot(const TempDir& dir, int domain, const std::string& id,
+                                         const std::string& task,
+                                         const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> args = {
+      "--domain", std::to_string(domain), "run",  "--robot-id",  id,   "--task",
+      task,       "--episodes",           "1",    "--max-steps", "45", "--rate-hz",
+      "0",        "--policy-timeout-ms",  "20000"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  auto p = Command(BinPath("wla3-g1sim"), args);
+  p.output_path = dir.File(id + ".log");
+  auto c = ChildProcess::Spawn(p);
+  EXPECT_TRUE(c.ok()) << c.status().ToString();
+  if (!c.ok()) return nullptr;
+  return std::move(*c);
+}
+
+// Waits for a robot of StartRobot and checks that its episode ran its 45 steps on
+// accepted chunks from the service, none rejected. Returns the robot's output.
+std::string ExpectEpisodeOnAcceptedChunks(ChildProcess& robot, ChildProcess& policy) {
+  const std::optional<int> rc = robot.Wait(Deadline::InMillis(90000));
+  EXPECT_TRUE(rc.has_value()) << "robot still running:\n" << robot.Output();
+  if (!rc.has_value()) return robot.Output();
+  EXPECT_EQ(*rc, 0) << robot.Output() << "\n--- policy:\n" << policy.Output();
+  const std::string out = robot.Output();
+  EXPECT_NE(out.find("steps 45 reason step_limit"), std::string::npos) << out;
+  EXPECT_GE(Count(out, "chunks_accepted"), 2) << out;
+  EXPECT_EQ(Count(out, "rejected"), 0) << out;
+  return out;
+}
+
 // Two simulated G1 robots (separate processes, their own robot ids) driven by one policy
 // service: every episode runs to its end on the service's chunks, each robot's result is
 // published, and the service reports both robots and per-chunk timing.
@@ -61,24 +93,12 @@ void TwoRobotsClosedLoop(const std::vector<std::string>& policy_args, const std:
 
   std::vector<std::unique_ptr<ChildProcess>> robots;
   for (const std::string id : {"g1-left", "g1-right"}) {
-    auto p = Command(BinPath("wla3-g1sim"),
-                     {"--domain", std::to_string(domain), "run", "--robot-id", id, "--task",
-                      id == "g1-left" ? "eraser" : "trash", "--episodes", "1", "--max-steps", "45",
-                      "--rate-hz", "0", "--policy-timeout-ms", "20000", "--result-readers", "1"});
-    p.output_path = dir.File(id + ".log");
-    auto c = ChildProcess::Spawn(p);
-    ASSERT_TRUE(c.ok()) << c.status().ToString();
-    robots.push_back(std::move(*c));
+    robots.push_back(StartRobot(dir, domain, id, id == "g1-left" ? "eraser" : "trash",
+                                {"--result-readers", "1"}));
+    ASSERT_NE(robots.back(), nullptr);
   }
   for (auto& r : robots) {
-    const std::optional<int> rc = r->Wait(Deadline::InMillis(90000));
-    ASSERT_TRUE(rc.has_value()) << "robot still running:\n" << r->Output();
-    EXPECT_EQ(*rc, 0) << r->Output() << "\n--- policy:\n" << policy->Output();
-    const std::string out = r->Output();
-    // The episode ran its 45 steps on accepted chunks from the service, none rejected.
-    EXPECT_NE(out.find("steps 45 reason step_limit"), std::string::npos) << out;
-    EXPECT_GE(Count(out, "chunks_accepted"), 2) << out;
-    EXPECT_EQ(Count(out, "rejected"), 0) << out;
+    const std::string out = ExpectEpisodeOnAcceptedChunks(*r, *policy);
     EXPECT_EQ(Count(out, "unknown_observation"), 0) << out;
   }
   ASSERT_TRUE(
@@ -169,26 +189,14 @@ TEST(PolicyLoop, OneServiceServesRobotsInTheirOwnNamespaces) {
       {"g1-shared", ""}, {"g1-a", "g1a"}, {"g1-b", "/lab/g1b"}};
   std::vector<std::unique_ptr<ChildProcess>> robots;
   for (const auto& [id, ns] : robots_ns) {
-    std::vector<std::string> args = {
-        "--domain", std::to_string(domain), "run",  "--robot-id",  id,   "--task",
-        "eraser",   "--episodes",           "1",    "--max-steps", "45", "--rate-hz",
-        "0",        "--policy-timeout-ms",  "20000"};
-    if (!ns.empty()) args.insert(args.end(), {"--namespace", ns});
-    auto p = Command(BinPath("wla3-g1sim"), args);
-    p.output_path = dir.File(id + ".log");
-    auto c = ChildProcess::Spawn(p);
-    ASSERT_TRUE(c.ok()) << c.status().ToString();
-    robots.push_back(std::move(*c));
+    robots.push_back(StartRobot(
+        dir, domain, id, "eraser",
+        ns.empty() ? std::vector<std::string>{} : std::vector<std::string>{"--namespace", ns}));
+    ASSERT_NE(robots.back(), nullptr);
   }
   for (auto& r : robots) {
-    const std::optional<int> rc = r->Wait(Deadline::InMillis(90000));
-    ASSERT_TRUE(rc.has_value()) << "robot still running:\n" << r->Output();
-    EXPECT_EQ(*rc, 0) << r->Output() << "\n--- policy:\n" << policy->Output();
-    const std::string out = r->Output();
-    EXPECT_NE(out.find("steps 45 reason step_limit"), std::string::npos) << out;
-    EXPECT_GE(Count(out, "chunks_accepted"), 2) << out;
-    EXPECT_EQ(Count(out, "rejected"), 0) << out;
-    EXPECT_EQ(Count(out, "other_robot"), 0) << out;
+    const std::string out = ExpectEpisodeOnAcceptedChunks(*r, *policy);
+    EXPECT_EQ(Count(out, "other_robot"), 0) << out;  // its topic carries its chunks only
   }
   {
     std::lock_guard<std::mutex> l(mu);
