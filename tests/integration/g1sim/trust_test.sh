@@ -10,6 +10,9 @@
 #  2. By authenticated identity under the secure profile (`run --trust-identity`):
 #     policy-1 serves the expert, policy-2 the hold, and the robot is robot-1. Trusting
 #     an identity on a plain profile is refused (exit 2).
+#  3. A robot in its own namespace under the secure profile (`run --namespace`): the
+#     role grants cover rt/NS/wla3/... (`wla3 security documents`), so the episode ends
+#     as against the expert on the shared topics.
 set -uo pipefail
 bin="${WLA3_BIN_DIR:?}"
 source "${WLA3_REPO_DIR:?}/tests/fault/process_harness.sh"
@@ -95,5 +98,16 @@ serve hold sec-hold policy-2
 robot_dds=(--identity robot-1)
 trusting run-sec-expert.log "$want_expert" 1 --trust-identity policy-1
 trusting run-sec-hold.log "$want_hold" 0 --trust-identity policy-2
+stop_services
+
+# 3. A namespace under the secure profile.
+"$bin/wla3-g1sim" --domain $domain "${dds[@]}" --identity policy-1 expert-serve \
+  --namespace lab/g1a --service-id ns-expert > ns-expert.log 2>&1 & pids+=($!)
+wait_for ns-expert.log "expert-serve ready" 30 || fail "expert-serve in lab/g1a did not start"
+robot run-sec-namespace.log --namespace lab/g1a || fail "the secure run in lab/g1a exited $?"
+[[ $(field state_hash run-sec-namespace.log) == "$want_expert" ]] ||
+  fail "the secure run in lab/g1a did not end as against the expert: $(tail -3 run-sec-namespace.log)"
+grep -q "success 1" run-sec-namespace.log || fail "the secure run in lab/g1a did not succeed"
+echo "run-sec-namespace.log: secure, namespace lab/g1a, as against the expert alone"
 stop_services
 echo "PASS"
