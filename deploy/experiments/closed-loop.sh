@@ -19,7 +19,7 @@
 #                                                     from scaled initial noise
 #   SHARED=... closed-loop.sh model OUT               the recipe with a wider, deeper GPM
 #   closed-loop.sh augment OUT                        the recipe with its training frames
-#                                                     colour-jittered and shifted
+#                                                     colour-, brightness-jittered, shifted
 #
 # What the variants share (record -> wlam -> annotate -> lacwm, policy.sh's first four
 # stages and data) is one job, unless SHARED names the OUT of a policy.sh run: then its
@@ -498,10 +498,8 @@ SPEC
       done
       # Both policy stages see the same perturbations: gpm_post starts from gpm_mid's
       # weights, and unaugmented post-training would fit the recorded look back.
-      variant=baseline mid_families=g1=1 mid_extra=$extra_opts post_extra=$extra_opts
-      name=aug-${aug//[=,]/-}
-      a=$(run_variant "$name" "$seed" baseline "$all_data")
-      mid_extra="" post_extra=""
+      mid_extra=$extra_opts post_extra=$extra_opts
+      a=$(run_variant "aug-${aug//[=,]/-}" "$seed" baseline "$all_data")
       rows+=("$aug|$seed|baseline|$a/0-gpm_mid,$a/1-gpm_post,$a/2-eval|$all_data")
     done ;;
 esac

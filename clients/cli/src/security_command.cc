@@ -35,10 +35,6 @@ std::string TopicList(const std::vector<std::string>& topics) {
   return out + "</topics>";
 }
 
-// A robot topic under every namespace (rt/NS/wla3/..., robot_topics.h): the permissions'
-// topic expressions are fnmatch patterns, whose '*' spans '/'.
-std::string AnyNamespace(const char* topic) { return "rt/*/" + std::string(topic).substr(3); }
-
 }  // namespace
 
 Expected<RoleGrant> RoleGrantFor(const std::string& name) {
@@ -54,14 +50,14 @@ Expected<RoleGrant> RoleGrantFor(const std::string& name) {
     return RoleGrant{{Request(kJobsService)},
                      {Reply(kJobsService), kJobStateTopic, kWorkerStatusTopic}};
   if (HasNumberedPrefix(name, "policy-"))
-    return RoleGrant{
-        {kActionChunkTopic, AnyNamespace(kActionChunkTopic), kPolicyStatusTopic, kChunkTimingTopic},
-        {kObservationTopic, AnyNamespace(kObservationTopic), kEpisodeResultTopic,
-         AnyNamespace(kEpisodeResultTopic)}};
+    return RoleGrant{{kActionChunkTopic, AnyNamespaceTopic(kActionChunkTopic), kPolicyStatusTopic,
+                      kChunkTimingTopic},
+                     {kObservationTopic, AnyNamespaceTopic(kObservationTopic), kEpisodeResultTopic,
+                      AnyNamespaceTopic(kEpisodeResultTopic)}};
   if (HasNumberedPrefix(name, "robot-"))
-    return RoleGrant{{kObservationTopic, AnyNamespace(kObservationTopic), kEpisodeResultTopic,
-                      AnyNamespace(kEpisodeResultTopic)},
-                     {kActionChunkTopic, AnyNamespace(kActionChunkTopic), kPolicyStatusTopic,
+    return RoleGrant{{kObservationTopic, AnyNamespaceTopic(kObservationTopic), kEpisodeResultTopic,
+                      AnyNamespaceTopic(kEpisodeResultTopic)},
+                     {kActionChunkTopic, AnyNamespaceTopic(kActionChunkTopic), kPolicyStatusTopic,
                       kChunkTimingTopic}};
   // The discovery server relays discovery only: it joins the domain with no topic.
   if (name == "discovery") return RoleGrant{};

@@ -248,17 +248,11 @@ Expected<std::unique_ptr<Probe>> OpenProbe(dds::Participant& p, std::string topi
   for (const KnownTopic& t : Topics())
     if (topic == t.name)
       return t.open(p, t.name, t.qos, t.qos.transient_local && late_history, false);
-  // rt/NS/wla3/LEAF: the robot topic rt/wla3/LEAF in namespace NS.
-  const size_t at = topic.rfind("/wla3/");
-  if (topic.rfind("rt/", 0) == 0 && at != std::string::npos && at > 3) {
-    const std::string ns = topic.substr(3, at - 3), base = "rt" + topic.substr(at);
-    const bool robot_topic = base == idl::kObservationTopic || base == idl::kActionChunkTopic ||
-                             base == idl::kEpisodeResultTopic;
-    if (robot_topic && idl::NamespaceProblem(ns).empty())
-      for (const KnownTopic& t : Topics())
-        if (base == t.name)
-          return t.open(p, topic, t.qos, t.qos.transient_local && late_history, false);
-  }
+  // rt/NS/wla3/LEAF: the robot topic rt/wla3/LEAF in namespace NS, with its QoS.
+  if (const std::string base = idl::BaseOfNamespacedTopic(topic); !base.empty())
+    for (const KnownTopic& t : Topics())
+      if (base == t.name)
+        return t.open(p, topic, t.qos, t.qos.transient_local && late_history, false);
   std::string known;
   for (const std::string& t : KnownTopics()) known += (known.empty() ? "" : ", ") + t;
   return Status::NotFound("unknown topic '" + topic + "' (known: " + known +

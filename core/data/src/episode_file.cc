@@ -379,7 +379,7 @@ Expected<Array<float>> EpisodeReader::ReadFloat(const std::string& key) const {
   const std::string stored = StoredKey(attrs_.format_version, key);
   auto r = ReadDataset<float>(file_, stored, H5T_NATIVE_FLOAT);
   if (!r.ok()) return r.status().WithContext(path_);
-  if (attrs_.format_version == 1 && stored != key) {
+  if (stored != key) {
     // (T,1) lift -> (T,2) waist: this body has no waist pitch, so pitch is 0.
     if (r->dims.size() != 2 || r->dims[1] != 1)
       return Status::Corruption(path_ + ": " + stored + " is not (T,1)");

@@ -27,6 +27,17 @@ TEST(RobotTopics, ANamespacedTopicGoesBetweenRtAndWla3) {
   EXPECT_EQ(NamespaceLabel(""), "/");
   EXPECT_EQ(NamespaceLabel("/lab/g1a"), "/lab/g1a");
   EXPECT_EQ(NormalNamespace("/lab"), "lab");
+  EXPECT_EQ(AnyNamespaceTopic(kObservationTopic), "rt/*/wla3/observations");
+}
+
+TEST(RobotTopics, ANamespacedNameLeadsBackToItsSharedTopic) {
+  EXPECT_EQ(BaseOfNamespacedTopic("rt/lab/g1a/wla3/action_chunks"), kActionChunkTopic);
+  EXPECT_EQ(BaseOfNamespacedTopic("rt/g1a/wla3/episode_results"), kEpisodeResultTopic);
+  EXPECT_EQ(BaseOfNamespacedTopic(NamespacedTopic("g1a", kObservationTopic)), kObservationTopic);
+  EXPECT_EQ(BaseOfNamespacedTopic("rt/wla3/observations"), "");       // no namespace
+  EXPECT_EQ(BaseOfNamespacedTopic("rt/g1a/wla3/policy_status"), "");  // the service's own
+  EXPECT_EQ(BaseOfNamespacedTopic("rt/1a/wla3/observations"), "");    // not a namespace
+  EXPECT_EQ(BaseOfNamespacedTopic("xx/g1a/wla3/observations"), "");
 }
 
 }  // namespace

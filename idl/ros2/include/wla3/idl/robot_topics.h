@@ -21,6 +21,9 @@ inline constexpr char kActionChunkTopic[] = "rt/wla3/action_chunks";      // rob
 inline constexpr char kEpisodeResultTopic[] = "rt/wla3/episode_results";  // robot.idl
 inline constexpr char kPolicyStatusTopic[] = "rt/wla3/policy_status";     // policy.idl
 inline constexpr char kChunkTimingTopic[] = "rt/wla3/chunk_timing";       // policy.idl
+// The robot's own topics, the ones a namespace applies to.
+inline constexpr const char* kNamespacedTopics[] = {kObservationTopic, kActionChunkTopic,
+                                                    kEpisodeResultTopic};
 
 // Why `ns` is not a ROS 2 namespace, or "" when it is: tokens of [A-Za-z0-9_] that do
 // not start with a digit, separated by single '/', one optional leading '/', no
@@ -54,11 +57,28 @@ inline std::string NormalNamespace(std::string_view ns) {
 }
 
 // `topic` (one of the constants above, "rt/wla3/...") under namespace `ns`.
-// REQUIRES: NamespaceProblem(ns).empty().
+// REQUIRES: NamespaceProblem(ns).empty(), or ns "*" (AnyNamespaceTopic's pattern).
 inline std::string NamespacedTopic(std::string_view ns, std::string_view topic) {
   const std::string n = NormalNamespace(ns);
   if (n.empty()) return std::string(topic);
   return "rt/" + n + "/" + std::string(topic.substr(3));  // topic.substr(3): "wla3/..."
+}
+
+// `topic` under every namespace, as the fnmatch pattern of DDS Security permissions
+// ("rt/*/wla3/observations"; their '*' spans '/').
+inline std::string AnyNamespaceTopic(std::string_view topic) { return NamespacedTopic("*", topic); }
+
+// The shared topic a namespaced name stands for ("rt/lab/g1a/wla3/action_chunks" ->
+// kActionChunkTopic), or "" when `name` is not one of kNamespacedTopics under a valid,
+// non-empty namespace.
+inline std::string BaseOfNamespacedTopic(std::string_view name) {
+  const size_t at = name.rfind("/wla3/");
+  if (name.substr(0, 3) != "rt/" || at == std::string_view::npos || at <= 3) return "";
+  const std::string base = "rt" + std::string(name.substr(at));
+  if (!NamespaceProblem(name.substr(3, at - 3)).empty()) return "";
+  for (const char* t : kNamespacedTopics)
+    if (base == t) return base;
+  return "";
 }
 
 // "/" for the shared topics, else "/" + the namespace: how logs and status name it.
