@@ -284,8 +284,18 @@ int main(int argc, char** argv) {
     std::vector<uint8_t> raw = BadBoolean(Hold(o, ++seq));
     if (!raw.empty() && raw_writer->write(&raw)) ++sent;
     // A well-formed answer to an observation three requests back: older than what the
-    // robot already executes.
-    if (h.size() >= 4) send(Hold(h[h.size() - 4], ++seq));
+    // robot already executes, as a rule. Not always: after refused answers the robot asks
+    // again, so it may have executed nothing newer, and then this chunk passes its gate.
+    // It also swings the shoulder 2 rad from where the robot was (within the joint's
+    // range), so that it is refused either way, by the gate or by the jump bound, and an
+    // episode is never pulled back to an old pose by chance.
+    if (h.size() >= 4) {
+      const Obs& old = h[h.size() - 4];
+      c = Hold(old, ++seq);
+      const float far_side = old.state.empty() || old.state[0] >= 0 ? -2.f : 2.f;
+      for (int i = 0; i < 30; ++i) c.actions()[i][0] = far_side;
+      send(c);
+    }
   }
   std::cout << "bad-policy sent " << sent << std::endl;
   return 0;
