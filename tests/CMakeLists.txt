@@ -6,7 +6,7 @@ set(WLA3_TEST_FOLDERS
   unit/core/models/lacwm unit/core/models/gpm
   unit/core/data unit/core/collective unit/core/stages unit/coordinator unit/worker
   unit/core/jobs unit/services unit/clients/cli unit/clients/g1sim unit/idl
-  integration fault soak bench)
+  lint integration fault soak bench)
 foreach(folder IN LISTS WLA3_TEST_FOLDERS)
   if(folder STREQUAL "bench" AND NOT WLA3_BUILD_BENCH)
     continue()

@@ -7,8 +7,8 @@ wla3_library(wla3_collective
     src/allreduce.cc src/overlapped_allreduce.cc src/reduce.cc src/broadcast.cc
     src/membership.cc
     transport/inproc/inproc_transport.cc
-    transport/dds/dds_transport.cc transport/dds/stable_mapping.cc
-    transport/shm/shm_transport.cc
+    transport/dds/dds_transport.cc transport/dds/qos.cc transport/dds/stable_mapping.cc
+    transport/shm/shm_transport.cc transport/factory.cc
   PUBLIC_LIBS wla3_common
   PRIVATE_LIBS wla3_dds wla3_idl_collective wla3_control_topics fastrtps fastcdr rt)
 

@@ -393,7 +393,7 @@ void Worker::RunAttempt(jobs::AssignmentMsg a, std::shared_ptr<stages::Cancellat
       ctx.echo = [this](const jobs::EchoRequestMsg& r, Deadline d) {
         return transport_->Echo(r, d);
       };
-      ctx.dds = options_.dds;
+      ctx.open_transport = collective::TransportFactoryFor(options_.dds);
       ctx.host = options_.host;
       ctx.cores = options_.cores;
       Expected<std::string> out = Status::Internal("stage did not run");

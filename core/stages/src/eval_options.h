@@ -1,4 +1,4 @@
-// The eval stage's options (stage_schema.cc "eval"), read once into a typed struct and
+// The eval stage's options (stage_schemas_tools.cc "eval"), read once into a typed struct and
 // checked where the schema cannot: each value's range is the schema's, combinations are
 // checked here. Private to core/stages; the stage (eval_stage.cc), its runner
 // (eval_runner.cc) and its report (eval_report.cc) read this instead of string keys.

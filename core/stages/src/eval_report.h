@@ -1,7 +1,7 @@
 // What the eval stage's rank 0 writes once every rank's episodes are in (private to
 // core/stages): report.json, report.md, report.png, metrics.jsonl, the log's table, and
 // the stage's result row. The summary itself (SummariseEval, EvalMarkdown,
-// WriteEvalChart) is public in wla3/stages/eval_stage.h.
+// WriteEvalChart) is public in wla3/stages/eval_summary.h.
 #pragma once
 
 #include <cstdint>
@@ -12,7 +12,7 @@
 
 #include "eval_options.h"
 #include "wla3/common/status.h"
-#include "wla3/stages/eval_stage.h"
+#include "wla3/stages/eval_summary.h"
 #include "wla3/stages/stage.h"
 
 namespace wla3::stages {
@@ -35,8 +35,5 @@ Expected<nlohmann::json> WriteEvalReport(StageContext& ctx, const EvalOptions& o
                                          const std::string& checkpoint,
                                          const GatheredEpisodes& gathered,
                                          nlohmann::json selection);
-
-// A rate in [0, 1] as a percentage with one decimal; "–" below 0 (no episode).
-std::string Pct(double r);
 
 }  // namespace wla3::stages

@@ -12,7 +12,7 @@
 
 #include "eval_options.h"
 #include "wla3/common/status.h"
-#include "wla3/stages/eval_stage.h"
+#include "wla3/stages/eval_summary.h"
 #include "wla3/stages/stage.h"
 
 namespace wla3::stages {

@@ -2,67 +2,16 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "eval_options.h"
 #include "eval_report.h"
 #include "eval_runner.h"
-#include "wla3/common/check.h"
 
 namespace wla3::stages {
 
 using json = nlohmann::json;
-
-int64_t ParseRejectedChunks(const std::string& output) {
-  const std::string stop = "wla3-policy stopped:";
-  const size_t at = output.rfind(stop);
-  if (at == std::string::npos) return -1;
-  std::istringstream in(output.substr(at + stop.size(), output.find('\n', at) - at));
-  std::string key;
-  int64_t value = 0;
-  while (in >> key) {
-    if (key == "rejected") return (in >> value) ? value : -1;
-  }
-  return -1;
-}
-
-bool ParseEpisodeLine(const std::string& line, EvalEpisode* e) {
-  std::istringstream in(line);
-  std::string word, robot;
-  if (!(in >> word) || word != "episode") return false;
-  std::map<std::string, std::string> kv;
-  std::string k, v;
-  while (in >> k >> v) kv[k] = v;
-  for (const char* need : {"task", "setting", "seed", "success", "steps", "reason"})
-    if (!kv.count(need)) return false;
-  try {
-    e->task = kv["task"];
-    e->setting = kv["setting"];
-    e->seed = std::stoull(kv["seed"]);
-    e->success = kv["success"] == "1";
-    e->steps = std::stoi(kv["steps"]);
-    e->reason = kv["reason"];
-    e->grasp_step = kv.count("grasp_step") ? std::stoi(kv["grasp_step"]) : -1;
-    e->reach_m = kv.count("reach_m") ? std::stod(kv["reach_m"]) : -1;
-    e->video = kv.count("video") ? kv["video"] : "";
-    e->takeovers = kv.count("takeovers") ? std::stoi(kv["takeovers"]) : 0;
-    e->takeover_successes =
-        kv.count("takeover_successes") ? std::stoi(kv["takeover_successes"]) : 0;
-  } catch (...) {
-    return false;
-  }
-  return true;
-}
-
-size_t BestCandidate(const std::vector<double>& macro) {
-  WLA3_CHECK(!macro.empty()) << "BestCandidate of no candidates";
-  size_t best = 0;
-  for (size_t c = 1; c < macro.size(); ++c)
-    if (macro[c] >= macro[best]) best = c;
-  return best;
-}
 
 namespace {
 

@@ -111,7 +111,7 @@ class RegressStage final : public Stage {
     RegressModel model(ro);
 
     const int64_t lease_ms = get_int("lease_ms", 1500);
-    Expected<std::unique_ptr<collective::Transport>> transport = MakeStageTransport(ctx, lease_ms);
+    Expected<std::unique_ptr<collective::Transport>> transport = ctx.OpenTransport(lease_ms);
     if (!transport.ok()) return transport.status().WithContext("regress");
 
     TrainingLoopOptions to;

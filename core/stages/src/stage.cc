@@ -3,17 +3,6 @@
 #include <filesystem>
 #include <sstream>
 
-#include "wla3/stages/annotate_stage.h"
-#include "wla3/stages/doctor.h"
-#include "wla3/stages/eval_stage.h"
-#include "wla3/stages/record_stage.h"
-#include "wla3/stages/gpm_mid_stage.h"
-#include "wla3/stages/gpm_post_stage.h"
-#include "wla3/stages/lacwm_stage.h"
-#include "wla3/stages/probe_stage.h"
-#include "wla3/stages/regress_stage.h"
-#include "wla3/stages/wlam_stage.h"
-
 namespace wla3::stages {
 
 Expected<std::string> StageContext::CheckpointPath(int64_t step) const {
@@ -39,50 +28,10 @@ bool StageContext::CheckpointDue(int64_t step, int64_t fallback) const {
   return every > 0 && step > 0 && step % every == 0;
 }
 
-const StageRegistry& StageRegistry::Builtin() {
-  static const StageRegistry* registry = [] {
-    auto* r = new StageRegistry();
-    RegisterBuiltinStages(*r);
-    return r;
-  }();
-  return *registry;
-}
-
-Status StageRegistry::Register(const std::string& kind, StageFactory factory) {
-  std::lock_guard<std::mutex> lock(mu_);
-  if (factories_.count(kind))
-    return Status::AlreadyExists("stage kind " + kind + " registered twice");
-  factories_[kind] = std::move(factory);
-  return Status::Ok();
-}
-
-Expected<std::unique_ptr<Stage>> StageRegistry::Create(const std::string& kind) const {
-  std::lock_guard<std::mutex> lock(mu_);
-  auto it = factories_.find(kind);
-  if (it == factories_.end())
-    return Status::NotFound("no stage implementation for kind '" + kind + "' in this worker");
-  return it->second();
-}
-
-std::vector<std::string> StageRegistry::Kinds() const {
-  std::lock_guard<std::mutex> lock(mu_);
-  std::vector<std::string> out;
-  for (const auto& [k, f] : factories_) out.push_back(k);
-  return out;
-}
-
-void RegisterBuiltinStages(StageRegistry& registry) {
-  // One line per stage kind; keep in step with core/jobs/src/stage_schema.cc.
-  (void)registry.Register("doctor", [] { return MakeDoctorStage(); });
-  (void)registry.Register("wlam", [] { return MakeWlamStage(); });
-  (void)registry.Register("annotate", [] { return MakeAnnotateStage(); });
-  (void)registry.Register("probe", [] { return MakeProbeStage(); });
-  (void)registry.Register("lacwm", [] { return MakeLacwmStage(); });
-  (void)registry.Register("gpm_mid", [] { return MakeGpmMidStage(); });
-  (void)registry.Register("gpm_post", [] { return MakeGpmPostStage(); });
-  (void)registry.Register("eval", [] { return MakeEvalStage(); });
-  (void)registry.Register("record", [] { return MakeRecordStage(); });
-  (void)registry.Register("regress", [] { return MakeRegressStage(); });
+Expected<std::unique_ptr<collective::Transport>> StageContext::OpenTransport(
+    int64_t lease_ms) const {
+  if (open_transport) return open_transport(attempt.attempt_id, attempt.rank, lease_ms);
+  return collective::CreateAttemptTransport(nullptr, attempt.attempt_id, attempt.rank, lease_ms);
 }
 
 std::string ResolvePath(const std::string& base, const std::string& path) {

@@ -6,39 +6,11 @@
 #include <optional>
 #include <sstream>
 
-#include "wla3/collective/transport/dds.h"
-#include "wla3/collective/transport/shm.h"
 #include "wla3/common/clock.h"
-#include "wla3/common/hash.h"
-#include "wla3/dds/participant.h"
 #include "wla3/nn/checkpoint.h"
 #include "wla3/stages/metrics_log.h"
 
 namespace wla3::stages {
-
-Expected<std::unique_ptr<collective::Transport>> MakeStageTransport(const StageContext& ctx,
-                                                                    int64_t lease_ms) {
-  collective::DdsTransportOptions dto;
-  dto.job = Hash64(ctx.attempt.attempt_id);
-  dto.member = static_cast<uint16_t>(ctx.attempt.rank);
-  dto.lease_ms = lease_ms;
-  const bool network = ctx.dds != nullptr && ctx.dds->profile != "local";
-  if (ctx.dds != nullptr) {
-    dto.domain = ctx.dds->domain;
-    dto.interfaces = ctx.dds->interfaces;
-    if (ctx.dds->profile == "secure") {
-      dto.security_dir = ctx.dds->security_dir;
-      dto.identity = ctx.dds->identity;
-    }
-  }
-  if (network) {
-    dto.mode = collective::DdsMode::kNetwork;
-    return collective::CreateDdsTransport(dto);
-  }
-  collective::ShmTransportOptions so;
-  so.dds = dto;
-  return collective::CreateShmTransport(so);
-}
 
 std::string JsonValue(double v) {
   if (!std::isfinite(v)) return "null";
@@ -118,7 +90,7 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
   }
   const int64_t lease_ms = so.GetInt("lease_ms");
   WLA3_ASSIGN_OR_RETURN(std::unique_ptr<collective::Transport> transport,
-                        MakeStageTransport(ctx, lease_ms));
+                        ctx.OpenTransport(lease_ms));
   TrainingLoopOptions lo;
   lo.steps = t.total_steps;
   lo.global_batch = global_batch;

@@ -17,7 +17,7 @@
 
 #include "wla3/dds/participant.h"
 #include "wla3/jobs/stage_schema.h"
-#include "wla3/stages/stage.h"
+#include "wla3/stages/stage_registry.h"
 
 namespace {
 
@@ -112,7 +112,7 @@ int Run(int argc, char** argv) {
   ctx.attempt.resume_step = resume_step;
   dds::ParticipantOptions dds_options;
   dds_options.domain = domain;
-  ctx.dds = &dds_options;
+  ctx.open_transport = collective::TransportFactoryFor(&dds_options);
   PrintReporter reporter(every);
   stages::CancellationToken cancel;
   ctx.reporter = &reporter;

@@ -2,6 +2,7 @@
 // report files, and a real run of the stage in-process: its rank starts wla3-policy
 // (zero-compute) and wla3-g1sim run as child processes over a private DDS domain.
 #include "wla3/stages/eval_stage.h"
+#include "wla3/stages/stage_registry.h"
 
 #include <gtest/gtest.h>
 

@@ -3,6 +3,7 @@
 // reads back, a second attempt skips what the first finished, and a missing simulator
 // fails the attempt with the child's exit status.
 #include "wla3/stages/record_stage.h"
+#include "wla3/stages/stage_registry.h"
 
 #include <gtest/gtest.h>
 

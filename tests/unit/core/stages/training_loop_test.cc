@@ -919,7 +919,7 @@ StageRun RunRegressStageTraining(const std::string& dir, const std::string& resu
   ctx.attempt.resume_path = resume_path;
   ctx.reporter = &reporter;
   ctx.cancel = &cancel;
-  ctx.dds = &po;
+  ctx.open_transport = collective::TransportFactoryFor(&po);
   for (const auto& [k, v] :
        std::vector<std::pair<std::string, jobs::OptionValue>>{{"lease_ms", int64_t{1000}},
                                                               {"learning_rate", 3e-3},

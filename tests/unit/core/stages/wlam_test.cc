@@ -16,6 +16,7 @@
 #include "wla3/jobs/stage_schema.h"
 #include "wla3/stages/annotate_stage.h"
 #include "wla3/stages/probe_stage.h"
+#include "wla3/stages/stage_registry.h"
 #include "wla3/stages/wlam_stage.h"
 #include "wla3/testing/support.h"
 
@@ -418,7 +419,7 @@ Expected<nlohmann::json> RunWlamStage(const std::string& data, const std::string
   dds::ParticipantOptions dds_options;
   dds_options.domain = testing::UniqueDomain();
   dds_options.profile = "local";
-  ctx.dds = &dds_options;
+  ctx.open_transport = collective::TransportFactoryFor(&dds_options);
   CancellationToken cancel;
   ctx.reporter = reporter;
   ctx.cancel = &cancel;

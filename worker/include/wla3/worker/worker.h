@@ -21,7 +21,7 @@
 
 #include "wla3/jobs/path_rules.h"
 #include "wla3/jobs/transport.h"
-#include "wla3/stages/stage.h"
+#include "wla3/stages/stage_registry.h"
 
 namespace wla3::worker {
 

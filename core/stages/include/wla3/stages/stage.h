@@ -2,7 +2,8 @@
 //
 // A worker receives an assignment (job, stage, attempt, rank, world, generation,
 // peers, seed, artifact dir, checkpoint to resume from), builds a StageContext, makes
-// the stage from the StageRegistry by kind and calls Run() on a thread of its own. The
+// the stage from the StageRegistry (stage_registry.h) by kind and calls Run() on a
+// thread of its own. The
 // stage reports progress and metrics through ctx.reporter, checks ctx.cancel between
 // units of work, writes checkpoints under ctx.CheckpointPath() and announces each
 // complete one with ctx.reporter->Checkpoint(); a later attempt of the same stage (after
@@ -23,8 +24,8 @@
 //
 // Data-parallel stages find what they need in ctx.attempt: rank, world, generation
 // (the membership epoch: every collective message carries it, stale ones are dropped),
-// peers (worker ids by rank), job_id and seed; ctx.dds says which DDS domain/profile the
-// worker runs on, so a collective can open its own participant.
+// peers (worker ids by rank), job_id and seed; ctx.OpenTransport gives the rank its
+// collective transport, made by the worker from its DDS settings (no stage reads them).
 #pragma once
 
 #include <atomic>
@@ -38,15 +39,12 @@
 #include <string>
 #include <vector>
 
+#include "wla3/collective/transport/factory.h"
 #include "wla3/common/clock.h"
 #include "wla3/common/file.h"  // WriteFileAtomic, ReadFile: what stages write and read
 #include "wla3/common/status.h"
 #include "wla3/jobs/control_messages.h"
 #include "wla3/jobs/stage_schema.h"
-
-namespace wla3::dds {
-struct ParticipantOptions;
-}  // namespace wla3::dds
 
 namespace wla3::stages {
 
@@ -118,8 +116,9 @@ struct StageContext {
   Reporter* reporter = nullptr;         // never null while Run() runs
   CancellationToken* cancel = nullptr;  // never null while Run() runs
   EchoFn echo;                          // set by the worker
-  // The worker's DDS settings; nullptr when running without DDS (in-process tests).
-  const dds::ParticipantOptions* dds = nullptr;
+  // Opens collective transports on the worker's DDS settings. Empty (in-process tests
+  // without a domain of their own): shared memory on this host, on the default domain.
+  collective::TransportFactory open_transport;
   // Host facts for result tables.
   std::string host;
   uint32_t cores = 1;
@@ -131,6 +130,9 @@ struct StageContext {
   // True when a checkpoint is due after `step` (every checkpoint_interval steps, or
   // every `fallback` steps when the interval is 0).
   bool CheckpointDue(int64_t step, int64_t fallback) const;
+  // This rank's collective transport for this attempt, its peers declared lost after
+  // `lease_ms` without a heartbeat (through open_transport).
+  Expected<std::unique_ptr<collective::Transport>> OpenTransport(int64_t lease_ms) const;
 };
 
 class Stage {
@@ -142,28 +144,6 @@ class Stage {
   // coordinator retries it up to max_attempts).
   virtual Expected<std::string> Run(StageContext& ctx) = 0;
 };
-
-using StageFactory = std::function<std::unique_ptr<Stage>()>;
-
-// Stage implementations by kind. Thread-safe.
-class StageRegistry {
- public:
-  // The registry with every stage built into wla3 (see RegisterBuiltinStages).
-  static const StageRegistry& Builtin();
-  // AlreadyExists if `kind` is registered.
-  Status Register(const std::string& kind, StageFactory factory);
-  // NotFound ("no stage implementation for kind 'x' in this worker") if unknown.
-  Expected<std::unique_ptr<Stage>> Create(const std::string& kind) const;
-  std::vector<std::string> Kinds() const;
-
- private:
-  mutable std::mutex mu_;
-  std::map<std::string, StageFactory> factories_;
-};
-
-// Adds every built-in stage (doctor, ...). Each kind here must have a schema in
-// core/jobs (jobs::FindStageSchema) and vice versa; a unit test checks both ways.
-void RegisterBuiltinStages(StageRegistry& registry);
 
 // Resolves a path option: absolute as given, relative against `base` (a stage's artifact
 // folder, so that "../0-record" names an earlier stage's output).

@@ -28,11 +28,6 @@
 
 namespace wla3::stages {
 
-// A collective transport for a stage attempt: shared memory + DDS presence on one host
-// ("local" profile or no DDS settings), DDS streams otherwise.
-Expected<std::unique_ptr<collective::Transport>> MakeStageTransport(const StageContext& ctx,
-                                                                    int64_t lease_ms);
-
 struct StageTraining {
   std::string name;                       // "lacwm", ... (messages, checkpoint file name)
   std::vector<std::string> branch_names;  // metric names per branch

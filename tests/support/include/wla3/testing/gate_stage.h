@@ -16,7 +16,7 @@
 #include <thread>
 #include <vector>
 
-#include "wla3/stages/stage.h"
+#include "wla3/stages/stage_registry.h"
 
 namespace wla3::testing {
 

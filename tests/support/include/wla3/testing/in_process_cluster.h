@@ -23,7 +23,7 @@
 #include "wla3/coordinator/job_store.h"
 #include "wla3/coordinator/scheduler.h"
 #include "wla3/jobs/in_process_transport.h"
-#include "wla3/stages/stage.h"
+#include "wla3/stages/stage_registry.h"
 #include "wla3/worker/worker.h"
 
 namespace wla3::testing {
