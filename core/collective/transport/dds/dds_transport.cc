@@ -1,6 +1,4 @@
 // Fast DDS implementation of Transport (see include/wla3/collective/transport/dds.h).
-#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <unistd.h>
 #include <fastdds/dds/core/LoanableSequence.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
@@ -21,6 +19,7 @@
 #include <sstream>
 #include <thread>
 
+#include "qos.h"
 #include "stable_mapping.h"
 #include "wla3/collective/transport/dds.h"
 #include "wla3/common/check.h"
@@ -28,7 +27,6 @@
 #include "wla3/common/log.h"
 #include "wla3/dds/checked_type.h"
 #include "wla3/dds/participant.h"
-#include "wla3/dds/security.h"
 #include "wla3/idl/control_topics.h"
 #include "wla3_idl/collective.h"
 #include "wla3_idl/collectivePubSubTypes.h"
@@ -38,6 +36,13 @@ namespace wla3::collective {
 namespace fdds = eprosima::fastdds::dds;
 using eprosima::fastrtps::Duration_t;
 using eprosima::fastrtps::types::ReturnCode_t;
+
+using dds_qos::ChunkReaderQos;
+using dds_qos::ChunkWriterQos;
+using dds_qos::Millis;
+using dds_qos::ParticipantQos;
+using dds_qos::PresenceReaderQos;
+using dds_qos::PresenceWriterQos;
 
 FASTDDS_SEQUENCE(ChunkSeq, msg::Chunk);
 FASTDDS_SEQUENCE(NetChunkSeq, msg::NetChunk);
@@ -63,10 +68,6 @@ Status DdsTransportOptions::Validate() const {
 }
 
 namespace {
-
-Duration_t Millis(int64_t ms) {
-  return Duration_t(static_cast<int32_t>(ms / 1000), static_cast<uint32_t>((ms % 1000) * 1000000));
-}
 
 uint64_t HostHash() {
   char name[256] = {};
@@ -170,34 +171,9 @@ class DdsTransport final : public Transport {
   Status Init() {
     participant_ = o_.participant;
     if (participant_ == nullptr) {
-      fdds::DomainParticipantQos pq;
-      pq.name("wla3-collective-m" + std::to_string(o_.member));
-      pq.transport().use_builtin_transports = false;
-      auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
-      udp->sendBufferSize = 8 << 20;
-      udp->receiveBufferSize = 8 << 20;
-      if (shm_) {
-        udp->interfaceWhiteList.push_back("127.0.0.1");
-        auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
-        shm->segment_size(8 << 20);
-        pq.transport().user_transports.push_back(shm);
-      } else {
-        for (const std::string& ip : o_.interfaces) udp->interfaceWhiteList.push_back(ip);
-      }
-      pq.transport().user_transports.push_back(udp);
-      pq.transport().send_socket_buffer_size = 8 << 20;
-      pq.transport().listen_socket_buffer_size = 8 << 20;
-      auto& disc = pq.wire_protocol().builtin.discovery_config;
-      disc.leaseDuration = Millis(o_.participant_lease_ms);
-      disc.leaseDuration_announcementperiod =
-          Millis(std::max<int64_t>(50, o_.participant_lease_ms / 4));
-      if (!o_.security_dir.empty()) {
-        for (const auto& [name, value] : dds::SecurityProperties(o_.security_dir, o_.identity))
-          pq.properties().properties().emplace_back(name, value);
-      }
       // A drawn id, as every wla3 participant has (dds::DrawParticipantId says why).
       own_id_ = dds::DrawParticipantId(o_.domain);
-      pq.wire_protocol().participant_id = own_id_;
+      const fdds::DomainParticipantQos pq = ParticipantQos(o_, shm_, own_id_);
       participant_ =
           fdds::DomainParticipantFactory::get_instance()->create_participant(o_.domain, pq);
       if (participant_ == nullptr) {
@@ -222,22 +198,9 @@ class DdsTransport final : public Transport {
     // Heartbeats: keep-last, with a finite liveliness lease so that DDS itself also
     // notices a dead member.
     WLA3_ASSIGN_OR_RETURN(fdds::Topic * pt, GetTopic(prefix_ + "presence", presence_type_));
-    fdds::DataWriterQos wq = fdds::DATAWRITER_QOS_DEFAULT;
-    wq.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-    wq.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-    wq.history().depth = 1;
-    wq.liveliness().kind = fdds::AUTOMATIC_LIVELINESS_QOS;
-    wq.liveliness().lease_duration = Millis(o_.lease_ms);
-    wq.liveliness().announcement_period = Millis(std::max<int64_t>(20, o_.lease_ms / 4));
-    wq.data_sharing().off();
+    const fdds::DataWriterQos wq = PresenceWriterQos(o_.lease_ms);
     presence_writer_ = publisher_->create_datawriter(pt, wq);
-    fdds::DataReaderQos rq = fdds::DATAREADER_QOS_DEFAULT;
-    rq.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-    rq.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-    rq.history().depth = 256;
-    rq.liveliness().kind = fdds::AUTOMATIC_LIVELINESS_QOS;
-    rq.liveliness().lease_duration = Millis(o_.lease_ms);
-    rq.data_sharing().off();
+    const fdds::DataReaderQos rq = PresenceReaderQos(o_.lease_ms);
     presence_reader_ = subscriber_->create_datareader(pt, rq);
     if (presence_writer_ == nullptr || presence_reader_ == nullptr) {
       return Status::Unavailable("collective: Fast DDS refused the presence endpoints");
@@ -558,35 +521,7 @@ class DdsTransport final : public Transport {
 
   Expected<fdds::DataWriter*> MakeWriter(const std::string& name) {
     WLA3_ASSIGN_OR_RETURN(fdds::Topic * topic, GetTopic(name, shm_ ? chunk_type_ : net_type_));
-    fdds::DataWriterQos q = fdds::DATAWRITER_QOS_DEFAULT;
-    q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-    // Send loops on this until its own deadline, so the wait stays bounded.
-    q.reliability().max_blocking_time = Millis(20);
-    // Transient-local: a reader that matches after the writer's first chunks still gets
-    // them from the history (a data-sharing reader that matches late otherwise starts
-    // after them). What it gets from an older generation is dropped by generation.
-    q.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
-    q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
-    q.resource_limits().max_samples = o_.depth;
-    q.resource_limits().max_instances = 1;
-    q.resource_limits().max_samples_per_instance = o_.depth;
-    q.resource_limits().allocated_samples = o_.depth;
-    // Slots beyond the history: a slot acknowledged at the reader's take() is not reused
-    // while the reader may still hold it (PLATFORM.md, data-sharing overwrite hazard).
-    q.resource_limits().extra_samples = 2 * o_.depth + 1;
-    q.publish_mode().kind = fdds::SYNCHRONOUS_PUBLISH_MODE;
-    // A lost datagram (a full socket buffer, a shaped link) is repaired after the next
-    // heartbeat: send them often, and answer NACKs at once (defaults: 3 s, 5 ms).
-    q.reliable_writer_qos().times.heartbeatPeriod = Millis(20);
-    q.reliable_writer_qos().times.nackResponseDelay = Millis(0);
-    if (shm_) {
-      q.data_sharing().automatic();
-    } else {
-      q.data_sharing().off();
-    }
-    // Samples are sent whole; a retransmission of one lost fragment is cheap.
-    q.endpoint().history_memory_policy =
-        eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+    const fdds::DataWriterQos q = ChunkWriterQos(o_.depth, shm_);
     fdds::DataWriter* w = publisher_->create_datawriter(topic, q);
     if (w == nullptr)
       return Status::Unavailable("collective: Fast DDS refused a writer on " + name);
@@ -595,24 +530,7 @@ class DdsTransport final : public Transport {
 
   Expected<std::unique_ptr<Stream>> MakeReader(const std::string& name) {
     WLA3_ASSIGN_OR_RETURN(fdds::Topic * topic, GetTopic(name, shm_ ? chunk_type_ : net_type_));
-    fdds::DataReaderQos q = fdds::DATAREADER_QOS_DEFAULT;
-    q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-    q.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
-    q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
-    // Deeper than the writer's history, or reliable large samples are rejected and
-    // resent (PLATFORM.md).
-    q.resource_limits().max_samples = 2 * o_.depth;
-    q.resource_limits().max_instances = 1;
-    q.resource_limits().max_samples_per_instance = 2 * o_.depth;
-    q.resource_limits().allocated_samples = 2 * o_.depth;
-    if (shm_) {
-      q.data_sharing().automatic();
-    } else {
-      q.data_sharing().off();
-    }
-    q.endpoint().history_memory_policy =
-        eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
-    q.reliable_reader_qos().times.heartbeatResponseDelay = Millis(0);
+    const fdds::DataReaderQos q = ChunkReaderQos(o_.depth, shm_);
     auto s = std::make_unique<Stream>();
     s->reader = subscriber_->create_datareader(topic, q);
     if (s->reader == nullptr)
