@@ -18,12 +18,12 @@ LeafWatch::LeafWatch(const void* group, int num_leaves, std::function<void(int)>
 }
 
 LeafWatch::~LeafWatch() {
-  if (tape_ != nullptr) tape_->watch_ = nullptr;
+  if (binding_ != nullptr) *binding_ = nullptr;
 }
 
-void LeafWatch::NoteUse(const internal::TensorImpl& input, int64_t entry) {
-  if (input.leaf.group != group_ || !input.requires_grad) return;
-  const int32_t i = input.leaf.index;
+void LeafWatch::NoteUse(const void* group, int32_t index, bool requires_grad, int64_t entry) {
+  if (group != group_ || !requires_grad) return;
+  const int32_t i = index;
   if (i < 0 || size_t(i) >= first_use_.size() || first_use_[size_t(i)] >= 0) return;
   first_use_[size_t(i)] = entry;
   order_.push_back(i);  // reserved for every leaf: never allocates

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "gemm.h"
-#include "internal.h"
+#include "tensor_impl.h"
 #include "wla3/tensor/ops.h"
 
 namespace wla3::tensor {

@@ -1,7 +1,7 @@
 // Broadcasting element-wise binary ops and scalar ops.
 #include <cstring>
 
-#include "internal.h"
+#include "tensor_impl.h"
 #include "wla3/tensor/ops.h"
 
 namespace wla3::tensor {

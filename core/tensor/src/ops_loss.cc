@@ -2,7 +2,7 @@
 // latent-action model.
 #include <cmath>
 
-#include "internal.h"
+#include "tensor_impl.h"
 #include "wla3/tensor/ops.h"
 
 namespace wla3::tensor {

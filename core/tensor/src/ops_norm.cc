@@ -2,7 +2,7 @@
 #include <Eigen/Core>
 #include <cmath>
 
-#include "internal.h"
+#include "tensor_impl.h"
 #include "wla3/tensor/ops.h"
 
 namespace wla3::tensor {

@@ -1,7 +1,7 @@
 // Sums and means over axes.
 #include <vector>
 
-#include "internal.h"
+#include "tensor_impl.h"
 #include "wla3/tensor/ops.h"
 
 namespace wla3::tensor {

@@ -2,7 +2,7 @@
 #include <algorithm>
 #include <cstring>
 
-#include "internal.h"
+#include "tensor_impl.h"
 #include "wla3/tensor/ops.h"
 
 namespace wla3::tensor {

@@ -3,7 +3,7 @@
 #include <Eigen/Core>
 #include <unsupported/Eigen/SpecialFunctions>
 
-#include "internal.h"
+#include "tensor_impl.h"
 #include "unary_kernels.h"
 #include "wla3/tensor/ops.h"
 

@@ -5,7 +5,7 @@
 #include <mutex>
 #include <unordered_map>
 
-#include "internal.h"
+#include "tensor_impl.h"
 #include "wla3/tensor/leaf_watch.h"
 
 namespace wla3::tensor {
@@ -214,6 +214,7 @@ void Tape::Watch(LeafWatch* watch) {
   if (watch_ != nullptr) {
     watch_->Reset();
     watch_->tape_ = nullptr;
+    watch_->binding_ = nullptr;
     watch_ = nullptr;
   }
   if (watch == nullptr) return;
@@ -221,11 +222,13 @@ void Tape::Watch(LeafWatch* watch) {
   WLA3_CHECK(watch->tape_ == nullptr) << "the LeafWatch is bound to another tape";
   watch->Reset();
   watch->tape_ = this;
+  watch->binding_ = &watch_;
   watch_ = watch;
 }
 
 void Tape::NoteWatchedInput(const internal::TensorImpl& input) {
-  watch_->NoteUse(input, static_cast<int64_t>(entries_.size()));
+  watch_->NoteUse(input.leaf.group, input.leaf.index, input.requires_grad,
+                  static_cast<int64_t>(entries_.size()));
 }
 
 Tape* Tape::Current() { return internal::current_tape; }

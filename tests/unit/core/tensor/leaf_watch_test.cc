@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "wla3/tensor/ops.h"
+#include "wla3/tensor/tensor.h"
 
 namespace wla3::tensor {
 namespace {

@@ -42,9 +42,11 @@
 #include <functional>
 #include <vector>
 
-#include "wla3/tensor/tensor.h"
-
 namespace wla3::tensor {
+
+// Why no tensor.h: the tape (tensor.cc) drives the watch, so the watch knows the tape
+// only by name and is told each use as plain values, and the two stay apart.
+class Tape;
 
 class LeafWatch {
  public:
@@ -61,8 +63,9 @@ class LeafWatch {
 
  private:
   friend class Tape;
-  // Called by the bound tape.
-  void NoteUse(const internal::TensorImpl& input, int64_t entry);
+  // Called by the bound tape: an op recorded as entry `entry` names an input with this
+  // leaf tag ({group, index}) that does or does not require a gradient.
+  void NoteUse(const void* group, int32_t index, bool requires_grad, int64_t entry);
   void ReportUpTo(int64_t entry);  // leaves whose earliest use is `entry`
   void FinishPass();               // the unused leaves, then Reset
   void Reset();
@@ -73,6 +76,7 @@ class LeafWatch {
   std::vector<int32_t> order_;      // leaves in order of first use (ascending entry)
   size_t pending_ = 0;              // order_[0, pending_) not reported yet this pass
   Tape* tape_ = nullptr;
+  LeafWatch** binding_ = nullptr;  // the bound tape's pointer to this watch
 };
 
 // While alive, every Tape constructed on this thread binds `watch` if the watch is not

@@ -1,4 +1,6 @@
-// Helpers shared by the op implementations (not part of the public API).
+// The implementation side of tensor.h that the op implementations share (not part of
+// the public API): pooled storage, recording backward rules on the tape, gradient
+// buffers, threading and broadcasting helpers. Implemented in tensor.cc.
 #pragma once
 
 #include <omp.h>
