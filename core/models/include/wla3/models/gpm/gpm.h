@@ -53,7 +53,7 @@
 #include "wla3/catalogue/embodiment.h"
 #include "wla3/common/status.h"
 #include "wla3/models/frame_crop.h"
-#include "wla3/models/gpm/inference.h"
+#include "wla3/models/gpm/interface.h"
 #include "wla3/models/lacwm/lacwm.h"
 #include "wla3/nn/attention.h"
 #include "wla3/nn/conv.h"
