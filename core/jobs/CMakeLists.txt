@@ -2,7 +2,7 @@
 # the transport interface with its in-process implementation. Links no DDS, tensor or
 # model code, so the coordinator can validate specs and the logic can be unit-tested.
 wla3_library(wla3_jobs
-  SOURCES src/job_spec.cc src/spec_overrides.cc src/stage_schema.cc src/stage_schemas_models.cc src/stage_schemas_tools.cc src/in_process_transport.cc
+  SOURCES src/job_spec.cc src/spec_overrides.cc src/stage_schema.cc src/stage_schemas.cc src/stage_schemas_models.cc src/stage_schemas_tools.cc src/in_process_transport.cc
     src/path_rules.cc
   PUBLIC_LIBS wla3_common
   PRIVATE_LIBS yaml-cpp nlohmann_json::nlohmann_json)

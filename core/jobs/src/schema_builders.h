@@ -1,4 +1,4 @@
-// The option builders of the stage schema tables (stage_schema.cc and the
+// The option builders of the stage schema tables (stage_schemas.cc and the
 // stage_schemas_*.cc files, one per family of stages): Int, Float, Text, Path, Flag and
 // the options several training stages share. Internal to wla3_jobs.
 #pragma once
@@ -140,7 +140,7 @@ inline std::vector<OptionSchema> TraceOptions() {
 }
 
 // The schema tables, one function per family of stages (stage_schemas_models.cc,
-// stage_schemas_tools.cc); MakeSchemas (stage_schema.cc) calls them in a fixed order.
+// stage_schemas_tools.cc); MakeSchemas (stage_schemas.cc) calls them in a fixed order.
 void AddWlamSchemas(std::vector<StageSchema>* all);
 void AddGpmSchemas(std::vector<StageSchema>* all);
 void AddRecordSchema(std::vector<StageSchema>* all);

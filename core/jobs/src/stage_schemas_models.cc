@@ -1,5 +1,5 @@
 // The schemas of the model stages: WLAM, annotate, probe, LAC-WM, GPM mid- and post-training
-// (docs/job-spec.md). Their order in AllStageSchemas is MakeSchemas' (stage_schema.cc).
+// (docs/job-spec.md). Their order in AllStageSchemas is MakeSchemas' (stage_schemas.cc).
 #include "schema_builders.h"
 
 namespace wla3::jobs::schema {

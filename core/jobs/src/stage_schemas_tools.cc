@@ -1,5 +1,5 @@
 // The schemas of the stages around the models: record, eval and the regress check
-// (docs/job-spec.md). Their order in AllStageSchemas is MakeSchemas' (stage_schema.cc).
+// (docs/job-spec.md). Their order in AllStageSchemas is MakeSchemas' (stage_schemas.cc).
 #include "schema_builders.h"
 
 namespace wla3::jobs::schema {

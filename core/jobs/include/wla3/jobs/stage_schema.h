@@ -5,7 +5,7 @@
 //   const StageSchema* s = FindStageSchema("doctor");
 //   for (const OptionSchema& o : s->options) std::cout << o.name << " " << o.Rule();
 //
-// Adding a stage: add its schema to AllStageSchemas() in src/stage_schema.cc and its
+// Adding a stage: add its schema to MakeSchemas() in src/stage_schemas.cc and its
 // implementation to the stage registry in core/stages; docs/job-spec.md lists both.
 #pragma once
 
