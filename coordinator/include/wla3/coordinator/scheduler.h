@@ -183,7 +183,11 @@ class Scheduler {
                    const char* event_kind, const std::string& event);
   // Retries the end of every attempt whose end the store has not committed.
   void RetryUncommittedEnds();
+  void SendAssignments(const JobRecord& job, const StageRecord& st, const AttemptRecord& a,
+                       int64_t now);
   void SendCancel(const std::string& worker_id, const AttemptRecord& a);
+  // A running rank's report, less its end (worker_reports.cc).
+  void RecordRankProgress(Running& run, const jobs::AttemptReportMsg& r, int64_t now);
   void PublishJob(const std::string& job_id);
   std::set<std::string> BusyWorkers() const;
   std::string StageDir(const std::string& job_id, int index, const std::string& name) const;
