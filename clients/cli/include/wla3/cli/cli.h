@@ -15,20 +15,11 @@
 #include <string>
 #include <vector>
 
+#include "wla3/cli/output.h"  // exit codes, numbers, tables
 #include "wla3/common/status.h"
 #include "wla3/jobs/transport.h"
 
 namespace wla3::cli {
-
-inline constexpr int kExitOk = 0;
-inline constexpr int kExitJobFailed = 1;
-inline constexpr int kExitJobCancelled = 2;
-inline constexpr int kExitUnavailable = 3;
-inline constexpr int kExitRefused = 4;
-inline constexpr int kExitInternal = 5;
-
-// The exit code for a failed request.
-int ExitCodeFor(const Status& status);
 
 struct CliOptions {
   bool json = false;                  // machine-readable output (--json)
@@ -43,12 +34,6 @@ struct CliOptions {
   // redrawing in place never wraps and leaves stale rows. 0: no limit.
   int columns = 0;
 };
-
-// A number as the CLI shows it: whole numbers as integers, others to 4 significant
-// digits (0.0004213, 2.5e-05, 1235), so small losses do not read as 0.0.
-std::string FormatNumber(double x);
-// `line` cut to `columns` characters, ending in "..." when cut; `columns` <= 3: as is.
-std::string FitToWidth(const std::string& line, int columns);
 
 class Cli {
  public:
@@ -131,11 +116,5 @@ struct PlotPanel {
 // the gradient norm, the *_ms timings, the *_per_s rates, world size and generation, then
 // one panel for each other metric; "skipped" and "time_ms" are not drawn.
 std::vector<PlotPanel> PlanPlotPanels(const std::vector<std::string>& metrics);
-
-// Renders rows under a header as aligned columns (two spaces apart).
-std::string RenderTable(const std::vector<std::string>& header,
-                        const std::vector<std::vector<std::string>>& rows);
-// "[#####-----]" of `width` cells for done/total.
-std::string ProgressBar(int64_t done, int64_t total, int width);
 
 }  // namespace wla3::cli
