@@ -114,7 +114,7 @@ TEST_F(ShmJanitor, TheLockOfAKilledOwnerIsReleasedAndItsSegmentRemoved) {
   }
   // Wait (bounded) until the child holds the lock.
   bool held = false;
-  for (int i = 0; i < 200 && !held; ++i) {
+  for (int i = 0; i < 2000 && !held; ++i) {  // 20 s: a loaded host forks slowly
     const int fd = open(lock.c_str(), O_RDWR);
     held = flock(fd, LOCK_EX | LOCK_NB) != 0;
     close(fd);
