@@ -5,6 +5,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <deque>
+#include <iomanip>
 #include <iostream>
 #include <memory>
 #include <mutex>
@@ -27,6 +28,102 @@ using views::MetricsText;
 using views::Parse;
 using views::PrintResult;
 using views::Str;
+
+namespace {
+
+// The job's state by a status request, as a job-state sample would carry it: the
+// current stage is the first that has not succeeded. False with the exit code in `code`
+// when the coordinator cannot be reached or refuses (the reason printed to `err`).
+bool PollJobState(jobs::ClientTransport& transport, const std::string& job_id,
+                  const std::string& client_id, int64_t timeout_ms, std::ostream& err,
+                  jobs::JobStateMsg* out, int* code) {
+  jobs::ControlRequestMsg req;
+  req.op = jobs::kOpStatus;
+  req.job_id = job_id;
+  req.client_id = client_id;
+  auto r = transport.Call(req, Deadline::InMillis(timeout_ms));
+  if (!r.ok()) {
+    *code = ExitCodeFor(r.status());
+    return false;
+  }
+  if (r->code != "ok") {
+    err << "wla3: " << r->message << "\n";
+    *code = kExitRefused;
+    return false;
+  }
+  json b = Parse(r->body_json);
+  out->job_id = job_id;
+  out->name = Str(b, "name");
+  out->state = Str(b, "state");
+  out->message = Str(b, "message");
+  out->result_json = b.contains("result") && !b["result"].is_null() ? b["result"].dump() : "";
+  const auto stages = b.value("stages", json::array());
+  out->stage_count = uint32_t(stages.size());
+  for (const auto& s : stages) {
+    out->stage_index = uint32_t(Int(s, "index"));
+    out->stage_name = Str(s, "name");
+    out->stage_state = Str(s, "state");
+    out->step = Int(s, "step");
+    out->total = Int(s, "total");
+    out->unit = Str(s, "unit");
+    out->rate = s.contains("rate") && s["rate"].is_number() ? s["rate"].get<double>() : 0;
+    out->metrics_json = s.contains("metrics") ? s["metrics"].dump() : "{}";
+    if (Str(s, "state") != "succeeded") break;
+  }
+  *code = 0;
+  return true;
+}
+
+// One progress line of a job: state, stage, bar, rate and ETA, metrics.
+std::string WatchLine(const jobs::JobStateMsg& s) {
+  std::ostringstream l;
+  l << s.job_id << " " << s.name << " [" << s.state << "]";
+  if (s.stage_count > 0)
+    l << " stage " << s.stage_index + 1 << "/" << s.stage_count << " " << s.stage_name;
+  if (s.total > 0) {
+    l << " " << ProgressBar(s.step, s.total, 20) << " " << s.step << "/" << s.total << " "
+      << s.unit;
+    if (s.rate > 0) {
+      l << "  " << std::fixed << std::setprecision(2) << s.rate << " " << s.unit << "/s";
+      l << "  ETA " << Duration(double(s.total - s.step) / s.rate);
+    }
+  }
+  std::string m = MetricsText(Parse(s.metrics_json));
+  if (!m.empty()) l << "  " << m;
+  if (s.total == 0 && !s.message.empty()) l << "  " << s.message;
+  return l.str();
+}
+
+// The same as one JSON object (--json), one per change.
+json WatchJson(const jobs::JobStateMsg& s) {
+  return {{"job_id", s.job_id},
+          {"state", s.state},
+          {"stage", s.stage_name},
+          {"stage_index", s.stage_index},
+          {"stage_count", s.stage_count},
+          {"step", s.step},
+          {"total", s.total},
+          {"unit", s.unit},
+          {"rate", s.rate},
+          {"metrics", Parse(s.metrics_json)},
+          {"message", s.message}};
+}
+
+// The job's final state and, when it has one, its result table (or both as JSON).
+void PrintFinalState(std::ostream& out, const jobs::JobStateMsg& s, bool as_json) {
+  if (as_json) {
+    json j = {{"job_id", s.job_id},
+              {"state", s.state},
+              {"message", s.message},
+              {"result", s.result_json.empty() ? json() : Parse(s.result_json)}};
+    out << j.dump() << "\n";
+  } else {
+    out << s.job_id << " " << s.state << (s.message.empty() ? "" : ": " + s.message) << "\n";
+    if (!s.result_json.empty()) PrintResult(out, Parse(s.result_json));
+  }
+}
+
+}  // namespace
 
 int Cli::Watch(const std::string& job_id) {
   // The subscription outlives this call (a transport has one, which a later Watch
@@ -55,42 +152,9 @@ int Cli::Watch(const std::string& job_id) {
   }
   // A status request first: it tells an unknown job from a slow one, and gives the
   // state even where job-state samples are slow to arrive.
-  auto poll = [&](jobs::JobStateMsg* out, int* code) -> bool {
-    jobs::ControlRequestMsg req;
-    req.op = jobs::kOpStatus;
-    req.job_id = job_id;
-    req.client_id = client_id_;
-    auto r = transport_->Call(req, Deadline::InMillis(options_.request_timeout_ms));
-    if (!r.ok()) {
-      *code = ExitCodeFor(r.status());
-      return false;
-    }
-    if (r->code != "ok") {
-      err_ << "wla3: " << r->message << "\n";
-      *code = kExitRefused;
-      return false;
-    }
-    json b = Parse(r->body_json);
-    out->job_id = job_id;
-    out->name = Str(b, "name");
-    out->state = Str(b, "state");
-    out->message = Str(b, "message");
-    out->result_json = b.contains("result") && !b["result"].is_null() ? b["result"].dump() : "";
-    const auto stages = b.value("stages", json::array());
-    out->stage_count = uint32_t(stages.size());
-    for (const auto& s : stages) {
-      out->stage_index = uint32_t(Int(s, "index"));
-      out->stage_name = Str(s, "name");
-      out->stage_state = Str(s, "state");
-      out->step = Int(s, "step");
-      out->total = Int(s, "total");
-      out->unit = Str(s, "unit");
-      out->rate = s.contains("rate") && s["rate"].is_number() ? s["rate"].get<double>() : 0;
-      out->metrics_json = s.contains("metrics") ? s["metrics"].dump() : "{}";
-      if (Str(s, "state") != "succeeded") break;
-    }
-    *code = 0;
-    return true;
+  auto poll = [&](jobs::JobStateMsg* out, int* code) {
+    return PollJobState(*transport_, job_id, client_id_, options_.request_timeout_ms, err_, out,
+                        code);
   };
 
   jobs::JobStateMsg cur;
@@ -108,38 +172,12 @@ int Cli::Watch(const std::string& job_id) {
   bool drew_in_place = false;
   auto draw = [&](const jobs::JobStateMsg& s) {
     if (options_.json) {
-      json j = {{"job_id", s.job_id},
-                {"state", s.state},
-                {"stage", s.stage_name},
-                {"stage_index", s.stage_index},
-                {"stage_count", s.stage_count},
-                {"step", s.step},
-                {"total", s.total},
-                {"unit", s.unit},
-                {"rate", s.rate},
-                {"metrics", Parse(s.metrics_json)},
-                {"message", s.message}};
-      std::string line = j.dump();
+      std::string line = WatchJson(s).dump();
       if (line != last_line) out_ << line << "\n" << std::flush;
       last_line = line;
       return;
     }
-    std::ostringstream l;
-    l << s.job_id << " " << s.name << " [" << s.state << "]";
-    if (s.stage_count > 0)
-      l << " stage " << s.stage_index + 1 << "/" << s.stage_count << " " << s.stage_name;
-    if (s.total > 0) {
-      l << " " << ProgressBar(s.step, s.total, 20) << " " << s.step << "/" << s.total << " "
-        << s.unit;
-      if (s.rate > 0) {
-        l << "  " << std::fixed << std::setprecision(2) << s.rate << " " << s.unit << "/s";
-        l << "  ETA " << Duration(double(s.total - s.step) / s.rate);
-      }
-    }
-    std::string m = MetricsText(Parse(s.metrics_json));
-    if (!m.empty()) l << "  " << m;
-    if (s.total == 0 && !s.message.empty()) l << "  " << s.message;
-    std::string line = l.str();
+    std::string line = WatchLine(s);
     if (line == last_line) return;
     last_line = line;
     if (options_.interactive) {
@@ -196,17 +234,7 @@ int Cli::Watch(const std::string& job_id) {
   jobs::JobStateMsg final_state;
   int pc = 0;
   if (poll(&final_state, &pc)) cur = final_state;
-  if (options_.json) {
-    json j = {{"job_id", cur.job_id},
-              {"state", cur.state},
-              {"message", cur.message},
-              {"result", cur.result_json.empty() ? json() : Parse(cur.result_json)}};
-    out_ << j.dump() << "\n";
-  } else {
-    out_ << cur.job_id << " " << cur.state << (cur.message.empty() ? "" : ": " + cur.message)
-         << "\n";
-    if (!cur.result_json.empty()) PrintResult(out_, Parse(cur.result_json));
-  }
+  PrintFinalState(out_, cur, options_.json);
   return ExitForJobState(cur.state);
 }
 
