@@ -145,6 +145,31 @@ uint64_t Membership::Joining() {
   return joining;
 }
 
+Generation MakeGeneration(uint32_t id, uint64_t view, const std::vector<Presence>& seen,
+                          uint16_t self, uint64_t self_step) {
+  Generation g;
+  g.id = id;
+  g.view = view;
+  bool have_root = false;
+  for (int m = 0; m < kMaxMembers; ++m) {
+    if (!((view >> m) & 1)) continue;
+    g.members.push_back(static_cast<uint16_t>(m));
+    uint64_t step = 0;
+    if (m == self) {
+      step = self_step;
+    } else {
+      for (const Presence& p : seen)
+        if (p.member == m) step = p.committed_step;
+    }
+    if (!have_root || step > g.root_step) {
+      g.root_step = step;
+      g.root = static_cast<uint16_t>(m);
+      have_root = true;
+    }
+  }
+  return g;
+}
+
 Expected<Generation> Membership::Form(uint32_t last_generation, Deadline deadline) {
   const uint16_t self = transport_->member();
   const uint64_t self_bit = uint64_t{1} << self;
@@ -161,31 +186,12 @@ Expected<Generation> Membership::Form(uint32_t last_generation, Deadline deadlin
     for (const Presence& p : seen) {
       if (Alive(p, options_.lease_ms) && p.state == PresenceState::kActive &&
           p.generation > last_generation && (p.view & self_bit) && p.member != self) {
-        Generation g;
-        g.id = p.generation;
-        g.view = p.view;
-        uint64_t best_step = 0;
-        bool have_root = false;
-        for (int m = 0; m < kMaxMembers; ++m) {
-          if (!((p.view >> m) & 1)) continue;
-          g.members.push_back(static_cast<uint16_t>(m));
+        uint64_t self_step = 0;
+        {
+          std::lock_guard<std::mutex> lock(mu_);
+          self_step = me_.committed_step;
         }
-        // The root is what every proposer saw: take it from the proposals on record.
-        for (const Presence& q : seen) {
-          if (!((p.view >> q.member) & 1)) continue;
-          uint64_t step = q.committed_step;
-          if (q.member == self) {
-            std::lock_guard<std::mutex> lock(mu_);
-            step = me_.committed_step;
-          }
-          if (!have_root || step > best_step) {
-            best_step = step;
-            g.root = q.member;
-            have_root = true;
-          }
-        }
-        g.root_step = best_step;
-        return g;
+        return MakeGeneration(p.generation, p.view, seen, self, self_step);
       }
     }
     // Whom this member can see, and which generation number the others are heading to.
@@ -266,31 +272,12 @@ Expected<Generation> Membership::Form(uint32_t last_generation, Deadline deadlin
                  it->generation == target && it->view == view;
       }
       if (agreed) {
-        Generation g;
-        g.id = target;
-        g.view = view;
-        bool have_root = false;
-        uint64_t best_step = 0;
-        for (int m = 0; m < kMaxMembers; ++m) {
-          if (!((view >> m) & 1)) continue;
-          g.members.push_back(static_cast<uint16_t>(m));
-          uint64_t step = 0;
-          if (m == self) {
-            std::lock_guard<std::mutex> lock(mu_);
-            step = me_.committed_step;
-          } else {
-            for (const Presence& p : seen) {
-              if (p.member == m) step = p.committed_step;
-            }
-          }
-          if (!have_root || step > best_step) {
-            best_step = step;
-            g.root = static_cast<uint16_t>(m);
-            have_root = true;
-          }
+        uint64_t self_step = 0;
+        {
+          std::lock_guard<std::mutex> lock(mu_);
+          self_step = me_.committed_step;
         }
-        g.root_step = best_step;
-        return g;
+        return MakeGeneration(target, view, seen, self, self_step);
       }
     }
     if (deadline.Expired()) {

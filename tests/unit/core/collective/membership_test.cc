@@ -39,6 +39,38 @@ void FormAll(std::vector<Member>& members, const std::vector<int>& which, uint32
   for (auto& t : threads) t.join();
 }
 
+// The root rule both ways of forming use. The member that finds a generation already
+// started by another sees every presence but its own; before, that way left its own
+// step out, so on a tie for the highest step, where the proposers named it root (the
+// lowest id), it named the next member instead: the generation then disagreed on whose
+// state every member adopts.
+TEST(MakeGeneration, EveryMemberOfTheViewPicksTheSameRootItselfIncluded) {
+  const uint64_t view = 0b1011;  // members 0, 1, 3
+  auto presence = [](uint16_t m, uint64_t step) {
+    Presence p;
+    p.member = m;
+    p.committed_step = step;
+    return p;
+  };
+  const std::vector<Presence> all = {presence(0, 40), presence(1, 40), presence(3, 40)};
+  for (uint16_t self : {0, 1, 3}) {
+    std::vector<Presence> seen;
+    for (const Presence& p : all)
+      if (p.member != self) seen.push_back(p);
+    const Generation g = MakeGeneration(7, view, seen, self, 40);
+    EXPECT_EQ(g.id, 7u);
+    EXPECT_EQ(g.members, (std::vector<uint16_t>{0, 1, 3}));
+    EXPECT_EQ(g.root, 0) << "member " << self << " picked another root on a tie";
+    EXPECT_EQ(g.root_step, 40u);
+  }
+  // The highest step wins whoever holds it, the member itself included; a member of the
+  // view that is not seen counts as step 0, and presences outside the view never count.
+  const std::vector<Presence> seen = {presence(0, 10), presence(2, 99), presence(3, 12)};
+  EXPECT_EQ(MakeGeneration(8, view, seen, 1, 30).root, 1);
+  EXPECT_EQ(MakeGeneration(8, view, seen, 1, 5).root, 3);
+  EXPECT_EQ(MakeGeneration(8, view, {}, 3, 0).root, 0);
+}
+
 TEST(Membership, FirstGenerationWaitsForTheInitialWorld) {
   InprocHub hub;
   auto members = Start(hub, 3, kFast);

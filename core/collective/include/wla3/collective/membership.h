@@ -57,6 +57,15 @@ struct Generation {
   uint64_t root_step = 0;         // its committed step
 };
 
+// A generation of `view` as member `self` (whose own committed step is `self_step`)
+// forms it from the presences it sees (ReadPresences: every member but itself): its
+// members in order, and its root, the member with the highest committed step, the
+// lowest id on a tie. Every member of the view must pick the same root, whether it
+// agreed on the proposal itself or found the generation already started by another,
+// so both ways of Membership::Form use this one rule.
+Generation MakeGeneration(uint32_t id, uint64_t view, const std::vector<Presence>& seen,
+                          uint16_t self, uint64_t self_step);
+
 class Membership {
  public:
   Membership(Transport* transport, MembershipOptions options);
