@@ -24,26 +24,18 @@ int64_t Successes(const std::vector<EvalEpisode>& episodes) {
                        [](const EvalEpisode& e) { return e.success; });
 }
 
-}  // namespace
-
-Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const EvalPolicy& policy,
-                               const std::vector<EvalCell>& cells, const std::string& tag,
-                               EvalProgress* progress) {
-  EvalRun run;
-  if (cells.empty()) return run;
-  const std::string bin = BinDir();
-  WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
-  // A domain no other eval rank, job or test of this user holds, until the cells end.
-  auto domain = DomainLock::TakeFree(Hash64(ctx.attempt.attempt_id + "/" + tag) ^ ::getpid());
-  if (!domain.ok()) return domain.status().WithContext("eval");
-  const std::string d = std::to_string(domain->domain());
+// Starts the policy service of these cells (the scripted expert, or wla3-policy on the
+// checkpoint or the zero policy) on DDS domain `d`, its output in `log`, and waits
+// (bounded by start_timeout_ms, cancellable) until it says it is ready.
+Expected<std::unique_ptr<Child>> StartPolicyService(StageContext& ctx, const EvalOptions& o,
+                                                    const EvalPolicy& policy, const std::string& d,
+                                                    const std::string& log) {
   std::unique_ptr<Child> server;
   std::string ready;
   if (policy.kind == "expert") {
-    WLA3_ASSIGN_OR_RETURN(
-        server,
-        Child::Spawn(bin + "/wla3-g1sim", {"--domain", d, "--profile", "local", "expert-serve"},
-                     rank_dir + "/" + tag + "policy.log"));
+    WLA3_ASSIGN_OR_RETURN(server,
+                          Child::Spawn(BinDir() + "/wla3-g1sim",
+                                       {"--domain", d, "--profile", "local", "expert-serve"}, log));
     ready = "expert-serve ready";
   } else {
     // Rejected chunks are logged at info: the log then says why a robot got nothing
@@ -60,8 +52,7 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const Ev
       args.insert(args.end(), {"--checkpoint", policy.checkpoint, "--noise-scale",
                                std::to_string(o.noise_scale)});
     }
-    WLA3_ASSIGN_OR_RETURN(
-        server, Child::Spawn(bin + "/wla3-policy", args, rank_dir + "/" + tag + "policy.log"));
+    WLA3_ASSIGN_OR_RETURN(server, Child::Spawn(BinDir() + "/wla3-policy", args, log));
     ready = "wla3-policy ready";
   }
   const Deadline start_by = Deadline::InMillis(o.start_timeout_ms);
@@ -75,6 +66,59 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const Ev
     if (!ctx.cancel->SleepFor(std::chrono::milliseconds(50)))
       return Status::Cancelled("eval: cancelled while starting the policy service");
   }
+  return server;
+}
+
+// The arguments of `wla3-g1sim run` for one cell on domain `d`: the cell, the robot's
+// bounds, how it asks and blends, lockstep, and videos and takeovers where they apply
+// (the evaluation proper only, `tag` empty).
+std::vector<std::string> RobotArgs(const StageContext& ctx, const EvalOptions& o, const EvalCell& c,
+                                   const std::string& d, const std::string& tag) {
+  std::vector<std::string> robot_args = {"--domain", d, "--profile", "local", "run"};
+  // The cell, then the robot's bounds.
+  robot_args.insert(robot_args.end(),
+                    {"--task", c.task, "--setting", c.setting, "--episodes",
+                     std::to_string(c.episodes), "--seed", std::to_string(c.seed)});
+  robot_args.insert(
+      robot_args.end(),
+      {"--robot-id", "eval-" + ctx.attempt.attempt_id + "-r" + std::to_string(ctx.attempt.rank),
+       "--rate-hz", std::to_string(o.rate_hz), "--max-steps", std::to_string(o.max_steps),
+       "--episode-timeout-s", std::to_string(o.episode_timeout_s), "--size",
+       std::to_string(o.image_size), "--policy-timeout-ms", std::to_string(o.policy_timeout_ms)});
+  // How often the robot asks, and how overlapping chunks combine (eval refill, blend).
+  robot_args.insert(robot_args.end(), {"--refill", std::to_string(o.refill), "--blend", o.blend});
+  if (o.lockstep) {
+    robot_args.insert(robot_args.end(), {"--lockstep", "--lockstep-latency",
+                                         std::to_string(o.lockstep_latency_steps)});
+  }
+  // Videos of the evaluation proper, not of checkpoint selection or the fit cells.
+  if (o.videos > 0 && tag.empty() && !c.fit) {
+    robot_args.insert(robot_args.end(), {"--video", ctx.attempt.artifact_dir + "/videos",
+                                         "--video-episodes", std::to_string(o.videos)});
+  }
+  // Expert takeovers (DAgger data) on the training seeds only.
+  if (!o.takeover_steps.empty() && tag.empty() && c.fit) {
+    robot_args.insert(robot_args.end(), {"--takeover", ctx.attempt.artifact_dir + "/takeover",
+                                         "--takeover-steps", o.takeover_text});
+  }
+  return robot_args;
+}
+
+}  // namespace
+
+Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const EvalPolicy& policy,
+                               const std::vector<EvalCell>& cells, const std::string& tag,
+                               EvalProgress* progress) {
+  EvalRun run;
+  if (cells.empty()) return run;
+  const std::string bin = BinDir();
+  WLA3_ASSIGN_OR_RETURN(const std::string rank_dir, ctx.RankDir());
+  // A domain no other eval rank, job or test of this user holds, until the cells end.
+  auto domain = DomainLock::TakeFree(Hash64(ctx.attempt.attempt_id + "/" + tag) ^ ::getpid());
+  if (!domain.ok()) return domain.status().WithContext("eval");
+  const std::string d = std::to_string(domain->domain());
+  WLA3_ASSIGN_OR_RETURN(std::unique_ptr<Child> server,
+                        StartPolicyService(ctx, o, policy, d, rank_dir + "/" + tag + "policy.log"));
   int64_t episodes = 0;
   for (const EvalCell& c : cells) episodes += c.episodes;
   ctx.reporter->Log("eval rank " + std::to_string(ctx.attempt.rank) +
@@ -86,33 +130,7 @@ Expected<EvalRun> RunEvalCells(StageContext& ctx, const EvalOptions& o, const Ev
   for (const EvalCell& c : cells) {
     const std::string log = rank_dir + "/" + tag + "run-" + std::to_string(cell_index++) + "-" +
                             c.task + "-" + c.setting + ".log";
-    std::vector<std::string> robot_args = {"--domain", d, "--profile", "local", "run"};
-    // The cell, then the robot's bounds.
-    robot_args.insert(robot_args.end(),
-                      {"--task", c.task, "--setting", c.setting, "--episodes",
-                       std::to_string(c.episodes), "--seed", std::to_string(c.seed)});
-    robot_args.insert(
-        robot_args.end(),
-        {"--robot-id", "eval-" + ctx.attempt.attempt_id + "-r" + std::to_string(ctx.attempt.rank),
-         "--rate-hz", std::to_string(o.rate_hz), "--max-steps", std::to_string(o.max_steps),
-         "--episode-timeout-s", std::to_string(o.episode_timeout_s), "--size",
-         std::to_string(o.image_size), "--policy-timeout-ms", std::to_string(o.policy_timeout_ms)});
-    // How often the robot asks, and how overlapping chunks combine (eval refill, blend).
-    robot_args.insert(robot_args.end(), {"--refill", std::to_string(o.refill), "--blend", o.blend});
-    if (o.lockstep) {
-      robot_args.insert(robot_args.end(), {"--lockstep", "--lockstep-latency",
-                                           std::to_string(o.lockstep_latency_steps)});
-    }
-    // Videos of the evaluation proper, not of checkpoint selection or the fit cells.
-    if (o.videos > 0 && tag.empty() && !c.fit) {
-      robot_args.insert(robot_args.end(), {"--video", ctx.attempt.artifact_dir + "/videos",
-                                           "--video-episodes", std::to_string(o.videos)});
-    }
-    // Expert takeovers (DAgger data) on the training seeds only.
-    if (!o.takeover_steps.empty() && tag.empty() && c.fit) {
-      robot_args.insert(robot_args.end(), {"--takeover", ctx.attempt.artifact_dir + "/takeover",
-                                           "--takeover-steps", o.takeover_text});
-    }
+    const std::vector<std::string> robot_args = RobotArgs(ctx, o, c, d, tag);
     WLA3_ASSIGN_OR_RETURN(auto robot, Child::Spawn(bin + "/wla3-g1sim", robot_args, log));
     const Deadline bound = Deadline::InMillis(
         static_cast<int64_t>(c.episodes * (o.episode_timeout_s + 10) * 1000) + 60000);

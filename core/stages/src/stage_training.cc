@@ -65,32 +65,13 @@ Status SaveExactly(const StageTraining& t, const TrainingLoop& loop, int64_t glo
   return nn::SaveCheckpoint(path, t.model_config, *t.arena, state, parts);
 }
 
-}  // namespace
-
-void WriteTrace(StageContext& ctx, const StepTrace& trace, const std::string& stage) {
-  Expected<std::string> dir = ctx.RankDir();
-  Status written = dir.ok() ? trace.Write(*dir + "/trace.json", ctx.attempt.rank) : dir.status();
-  if (written.ok()) {
-    ctx.reporter->Log(stage + ": trace of " + std::to_string(trace.size()) + " spans in " + *dir +
-                      "/trace.json (open it in Perfetto or chrome://tracing)");
-  } else {
-    ctx.reporter->Log(stage + ": no trace written: " + written.ToString());
-  }
-}
-
-Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelModel* model,
-                                               const StageTraining& t, int64_t global_batch) {
+// The training loop's options from the stage's options and the attempt: the schedule,
+// AdamW, hashing, bounds and membership; with option trace, `*trace` is made and the
+// loop records into it.
+TrainingLoopOptions LoopOptions(const StageContext& ctx, const StageTraining& t,
+                                int64_t global_batch, int64_t lease_ms,
+                                std::optional<StepTrace>* trace) {
   const jobs::StageOptions& so = ctx.options;
-  const bool exact = t.arena != nullptr;
-  if (exact && t.model_config.empty()) {
-    return Status::InvalidArgument(t.name + ": StageTraining::arena without model_config");
-  }
-  if (!exact && !t.save) {
-    return Status::InvalidArgument(t.name + ": StageTraining needs an arena or a save function");
-  }
-  const int64_t lease_ms = so.GetInt("lease_ms");
-  WLA3_ASSIGN_OR_RETURN(std::unique_ptr<collective::Transport> transport,
-                        ctx.OpenTransport(lease_ms));
   TrainingLoopOptions lo;
   lo.steps = t.total_steps;
   lo.global_batch = global_batch;
@@ -117,11 +98,77 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
   lo.membership.min_world =
       static_cast<int>(so.GetInt("min_world") > 0 ? so.GetInt("min_world") : ctx.attempt.world);
   lo.membership.lease_ms = lease_ms;
-  std::optional<StepTrace> trace;
   if (so.Has("trace") && so.GetBool("trace")) {
-    trace.emplace(ctx.attempt.resume_step, so.GetInt("trace_steps"));
-    lo.trace = &*trace;
+    trace->emplace(ctx.attempt.resume_step, so.GetInt("trace_steps"));
+    lo.trace = &**trace;
   }
+  return lo;
+}
+
+// One row of metrics.jsonl: time, world, learning rate, gradient norm, each branch's
+// loss and EMA (null for a branch that has had no targets), throughput and timings.
+nlohmann::ordered_json HistoryRow(const StageTraining& t, const StepReport& s,
+                                  const std::vector<bool>& ema_set, double samples_per_s) {
+  nlohmann::ordered_json row = {{"time_ms", WallMillis()},    {"world", s.world},
+                                {"generation", s.generation}, {"skipped", s.skipped},
+                                {"lr", s.learning_rate},      {"grad_norm", s.grad_norm}};
+  for (size_t b = 0; b < t.branch_names.size() && b < s.branch_loss.size(); ++b) {
+    row["loss_" + t.branch_names[b]] = s.branch_loss[b];
+    const bool set = b < s.ema.size() && b < ema_set.size() && ema_set[b];
+    row["ema_" + t.branch_names[b]] = set ? s.ema[b] : NAN;
+  }
+  row["samples_per_s"] = samples_per_s;
+  row["compute_ms"] = s.compute_ms;
+  row["comm_ms"] = s.comm_ms;
+  row["comm_wait_ms"] = s.comm_wait_ms;
+  row["wait_ms"] = s.wait_ms;
+  return row;
+}
+
+// The progress report's metrics: a branch's loss and EMA only where they are finite
+// and set (never shown as 0).
+Metrics ProgressMetrics(const StageTraining& t, const StepReport& s,
+                        const std::vector<bool>& ema_set) {
+  Metrics m = {{"world", s.world},
+               {"lr", s.learning_rate},
+               {"compute_ms", s.compute_ms},
+               {"comm_ms", s.comm_ms}};
+  for (size_t b = 0; b < t.branch_names.size() && b < s.branch_loss.size(); ++b) {
+    if (std::isfinite(s.branch_loss[b])) m["loss_" + t.branch_names[b]] = s.branch_loss[b];
+    if (b < ema_set.size() && ema_set[b] && std::isfinite(s.ema[b]))
+      m["ema_" + t.branch_names[b]] = s.ema[b];
+  }
+  return m;
+}
+
+}  // namespace
+
+void WriteTrace(StageContext& ctx, const StepTrace& trace, const std::string& stage) {
+  Expected<std::string> dir = ctx.RankDir();
+  Status written = dir.ok() ? trace.Write(*dir + "/trace.json", ctx.attempt.rank) : dir.status();
+  if (written.ok()) {
+    ctx.reporter->Log(stage + ": trace of " + std::to_string(trace.size()) + " spans in " + *dir +
+                      "/trace.json (open it in Perfetto or chrome://tracing)");
+  } else {
+    ctx.reporter->Log(stage + ": no trace written: " + written.ToString());
+  }
+}
+
+Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelModel* model,
+                                               const StageTraining& t, int64_t global_batch) {
+  const jobs::StageOptions& so = ctx.options;
+  const bool exact = t.arena != nullptr;
+  if (exact && t.model_config.empty()) {
+    return Status::InvalidArgument(t.name + ": StageTraining::arena without model_config");
+  }
+  if (!exact && !t.save) {
+    return Status::InvalidArgument(t.name + ": StageTraining needs an arena or a save function");
+  }
+  const int64_t lease_ms = so.GetInt("lease_ms");
+  WLA3_ASSIGN_OR_RETURN(std::unique_ptr<collective::Transport> transport,
+                        ctx.OpenTransport(lease_ms));
+  std::optional<StepTrace> trace;
+  const TrainingLoopOptions lo = LoopOptions(ctx, t, global_batch, lease_ms, &trace);
   if (Status s = lo.Validate(); !s.ok()) return s.WithContext(t.name);
   TrainingLoop loop(model, transport.get(), lo);
   if (exact && !ctx.attempt.resume_path.empty()) {
@@ -179,21 +226,10 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
           // out of the progress report (not shown as 0).
           const std::vector<bool> ema_set = loop.state().ema_valid;
           if (metrics && metrics->Due(global_step, last)) {
-            nlohmann::ordered_json row = {{"time_ms", WallMillis()},    {"world", s.world},
-                                          {"generation", s.generation}, {"skipped", s.skipped},
-                                          {"lr", s.learning_rate},      {"grad_norm", s.grad_norm}};
-            for (size_t b = 0; b < t.branch_names.size() && b < s.branch_loss.size(); ++b) {
-              row["loss_" + t.branch_names[b]] = s.branch_loss[b];
-              const bool set = b < s.ema.size() && b < ema_set.size() && ema_set[b];
-              row["ema_" + t.branch_names[b]] = set ? s.ema[b] : NAN;
-            }
-            row["samples_per_s"] = now_ns > last_step_ns
-                                       ? double(global_batch) * 1e9 / double(now_ns - last_step_ns)
-                                       : NAN;
-            row["compute_ms"] = s.compute_ms;
-            row["comm_ms"] = s.comm_ms;
-            row["comm_wait_ms"] = s.comm_wait_ms;
-            row["wait_ms"] = s.wait_ms;
+            const double samples_per_s =
+                now_ns > last_step_ns ? double(global_batch) * 1e9 / double(now_ns - last_step_ns)
+                                      : NAN;
+            const nlohmann::ordered_json row = HistoryRow(t, s, ema_set, samples_per_s);
             Status written = metrics->Append(global_step, row, last);
             if (!written.ok()) {
               ctx.reporter->Log(t.name + ": " + written.ToString() +
@@ -202,16 +238,7 @@ Expected<StageTrainingResult> RunStageTraining(StageContext& ctx, DataParallelMo
             }
           }
           last_step_ns = now_ns;
-          Metrics m = {{"world", s.world},
-                       {"lr", s.learning_rate},
-                       {"compute_ms", s.compute_ms},
-                       {"comm_ms", s.comm_ms}};
-          for (size_t b = 0; b < t.branch_names.size() && b < s.branch_loss.size(); ++b) {
-            if (std::isfinite(s.branch_loss[b])) m["loss_" + t.branch_names[b]] = s.branch_loss[b];
-            if (b < ema_set.size() && ema_set[b] && std::isfinite(s.ema[b]))
-              m["ema_" + t.branch_names[b]] = s.ema[b];
-          }
-          ctx.reporter->Progress(global_step, t.total_steps, m);
+          ctx.reporter->Progress(global_step, t.total_steps, ProgressMetrics(t, s, ema_set));
           if (ctx.attempt.rank == 0 && global_step < t.total_steps &&
               ctx.CheckpointDue(global_step, std::max<int64_t>(t.total_steps / 4, 1))) {
             Expected<std::string> dir = ctx.CheckpointPath(global_step);
