@@ -145,20 +145,40 @@ void PolicyEngine::SetOk(const std::string& robot) {
   rs.error_detail.clear();
 }
 
+// The next robot's latest observation, in arrival order; false when none came before
+// `deadline`. Robots forgotten meanwhile leave robots_ here, on the inference thread
+// that owns it.
+bool PolicyEngine::TakeNext(Deadline deadline, Pending* work) {
+  std::unique_lock<std::mutex> lock(mu_);
+  if (!cv_.wait_until(lock, deadline.at(), [&] { return !order_.empty(); })) return false;
+  const std::string robot = order_.front();
+  order_.pop_front();
+  auto it = pending_.find(robot);
+  WLA3_CHECK(it != pending_.end());
+  *work = std::move(it->second);
+  pending_.erase(it);
+  for (const std::string& gone : forgotten_) robots_.erase(gone);
+  forgotten_.clear();
+  return true;
+}
+
+// A chunk the output checks refused: counted per robot and by reason, and the robot's
+// status says why.
+void PolicyEngine::CountRejected(const std::string& robot, const Problem& reject) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    RobotStatus& s = status_[robot];
+    ++s.chunks_rejected;
+    s.last_reject_reason = reject.code;
+    ++totals_.chunks_rejected;
+    ++totals_.chunks_rejected_by_reason[reject.code];
+  }
+  SetError(robot, Problem{"chunk_rejected", reject.code + ": " + reject.detail}, false);
+}
+
 bool PolicyEngine::ProcessOne(Deadline deadline) {
   Pending work;
-  {
-    std::unique_lock<std::mutex> lock(mu_);
-    if (!cv_.wait_until(lock, deadline.at(), [&] { return !order_.empty(); })) return false;
-    const std::string robot = order_.front();
-    order_.pop_front();
-    auto it = pending_.find(robot);
-    WLA3_CHECK(it != pending_.end());
-    work = std::move(it->second);
-    pending_.erase(it);
-    for (const std::string& gone : forgotten_) robots_.erase(gone);
-    forgotten_.clear();
-  }
+  if (!TakeNext(deadline, &work)) return false;
   const Observation& obs = work.obs;
   const int64_t t_start = SteadyNanos();
   ChunkTimingRecord timing;
@@ -221,15 +241,7 @@ bool PolicyEngine::ProcessOne(Deadline deadline) {
   if (reject) {
     WLA3_LOG(kInfo, "policy") << "robot " << obs.robot_id << ": chunk for observation " << obs.seq
                               << " rejected: " << reject->code << ": " << reject->detail;
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      RobotStatus& s = status_[obs.robot_id];
-      ++s.chunks_rejected;
-      s.last_reject_reason = reject->code;
-      ++totals_.chunks_rejected;
-      ++totals_.chunks_rejected_by_reason[reject->code];
-    }
-    SetError(obs.robot_id, Problem{"chunk_rejected", reject->code + ": " + reject->detail}, false);
+    CountRejected(obs.robot_id, *reject);
     timing.rejected = true;
     timing.reject_reason = reject->code;
     timing.service_ms = Ms(t_checked - work.received_ns);

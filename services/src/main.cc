@@ -35,6 +35,8 @@ int Fail(const Status& s, int code) {
 
 }  // namespace
 
+// Long by design: wla3-policy's flags with their help and checks, in one place as CLI11
+// builds them; the service itself is PolicyEngine and PolicyServer.
 int main(int argc, char** argv) {
   CLI::App app{"wla3-policy: serve a trained GPM to robots over DDS"};
   app.set_version_flag("--version", VersionString("wla3-policy"));

@@ -103,6 +103,88 @@ std::vector<PlotPanel> PlanPlotPanels(const std::vector<std::string>& metrics) {
   return panels;
 }
 
+namespace {
+
+// The panels worth drawing for one stage's rows: an EMA normaliser only beside its
+// branch's loss (a branch the model does not have keeps its initial 0), and no panel
+// whose metrics never change; those are named in `constant` ("k=v, ...") instead.
+std::vector<PlotPanel> VaryingPanels(const json& rows, const std::vector<std::string>& keys,
+                                     const std::set<std::string>& key_set, std::string* constant) {
+  std::vector<PlotPanel> panels;
+  for (PlotPanel p : PlanPlotPanels(keys)) {
+    std::vector<std::string> kept;
+    for (const std::string& k : p.metrics)
+      if (!StartsWith(k, "ema_") || key_set.count("loss_" + k.substr(4))) kept.push_back(k);
+    p.metrics = kept;
+    bool varies = false;
+    for (const std::string& k : p.metrics) {
+      const std::vector<double> v = Column(rows, k);
+      for (double x : v) varies |= std::isfinite(x) && x != v.front();
+    }
+    if (varies) {
+      panels.push_back(std::move(p));
+      continue;
+    }
+    for (const std::string& k : p.metrics) {
+      const json& last = rows.back()["metrics"];
+      *constant += (constant->empty() ? "" : ", ") + k + "=" +
+                   (last.contains(k) ? last[k].dump() : std::string("-"));
+    }
+  }
+  return panels;
+}
+
+// The gnuplot script that draws `panels` from <base>.dat into <base>.png: a grid of up
+// to two columns, each metric's raw curve faint and its smoothed one bold, a log axis
+// where a panel asks for one and its values span a factor 20.
+std::string PlotScript(const std::string& job_id, const json& st, const std::string& base,
+                       const std::vector<PlotPanel>& panels,
+                       const std::vector<std::vector<double>>& raw,
+                       const std::map<std::string, int>& column_of, size_t row_count) {
+  const int cols = panels.size() > 1 ? 2 : 1;
+  const int panel_rows = static_cast<int>((panels.size() + cols - 1) / cols);
+  const std::string unit = st.value("unit", std::string()).empty()
+                               ? std::string("step")
+                               : st.value("unit", std::string());
+  std::ostringstream gp;
+  gp << "set terminal pngcairo noenhanced size " << 560 * cols << "," << 60 + 300 * panel_rows
+     << " font 'sans,9'\n"
+     << "set output " << Quote(base + ".png") << "\n"
+     << "set datafile missing 'nan'\n"
+     << "set key top right font ',8' noautotitle opaque\n"
+     << "set grid lc rgb '#dddddd'\n"
+     << "set multiplot layout " << panel_rows << "," << cols << " title "
+     << Quote(job_id + "  stage " + std::to_string(st.value("index", 0)) + " " +
+              st.value("name", std::string("stage")) + " (" + st.value("kind", std::string()) +
+              ", " + st.value("state", std::string()) + "): " + std::to_string(row_count) + " of " +
+              std::to_string(st.value("rows_kept", int64_t{0})) +
+              " kept rows; thin lines raw, thick smoothed (EMA 0.9)")
+     << " font ',11'\n";
+  for (const PlotPanel& p : panels) {
+    std::vector<std::vector<double>> cs;
+    for (const std::string& k : p.metrics) cs.push_back(raw[(column_of.at(k) - 2) / 2]);
+    const bool log = p.log_candidate && WantsLogScale(cs);
+    gp << (log ? "set logscale y\n" : "unset logscale y\n") << "set title " << Quote(p.title)
+       << "\nset xlabel " << Quote(unit) << "\nset ylabel "
+       << Quote(p.ylabel + (log ? " (log scale)" : "")) << "\nplot ";
+    // The raw curve in the smoothed one's colour, mostly transparent.
+    static const char* kColours[] = {"1f77b4", "d62728", "2ca02c", "9467bd",
+                                     "ff7f0e", "8c564b", "e377c2", "17becf"};
+    for (size_t i = 0; i < p.metrics.size(); ++i) {
+      const int c = column_of.at(p.metrics[i]);
+      const std::string colour = kColours[i % 8];
+      gp << (i ? ", " : "") << Quote(base + ".dat") << " using 1:" << c
+         << " with lines lw 1 lc rgb '#B0" << colour << "' notitle, '' using 1:" << c + 1
+         << " with lines lw 2 lc rgb '#" << colour << "' title " << Quote(p.metrics[i]);
+    }
+    gp << "\n";
+  }
+  gp << "unset multiplot\n";
+  return gp.str();
+}
+
+}  // namespace
+
 int Cli::Plot(const std::string& job_id, const std::string& stage, const std::string& out_dir,
               int limit) {
   const std::string gnuplot = FindOnPath("gnuplot");
@@ -136,31 +218,8 @@ int Cli::Plot(const std::string& job_id, const std::string& stage, const std::st
       for (auto it = r["metrics"].begin(); it != r["metrics"].end(); ++it)
         if (it->is_number() && !it->is_boolean()) key_set.insert(it.key());
     const std::vector<std::string> keys(key_set.begin(), key_set.end());
-    // An EMA normaliser is drawn with its branch's loss only (a branch the model does
-    // not have keeps its initial 0); a panel whose metrics never change is named, not
-    // drawn.
-    std::vector<PlotPanel> panels;
     std::string constant;
-    for (PlotPanel p : PlanPlotPanels(keys)) {
-      std::vector<std::string> kept;
-      for (const std::string& k : p.metrics)
-        if (!StartsWith(k, "ema_") || key_set.count("loss_" + k.substr(4))) kept.push_back(k);
-      p.metrics = kept;
-      bool varies = false;
-      for (const std::string& k : p.metrics) {
-        const std::vector<double> v = Column(rows, k);
-        for (double x : v) varies |= std::isfinite(x) && x != v.front();
-      }
-      if (varies) {
-        panels.push_back(std::move(p));
-        continue;
-      }
-      for (const std::string& k : p.metrics) {
-        const json& last = rows.back()["metrics"];
-        constant += (constant.empty() ? "" : ", ") + k + "=" +
-                    (last.contains(k) ? last[k].dump() : std::string("-"));
-      }
-    }
+    const std::vector<PlotPanel> panels = VaryingPanels(rows, keys, key_set, &constant);
     if (panels.empty()) {
       out_ << base << ".png: not drawn, no numeric metric\n";
       continue;
@@ -194,48 +253,10 @@ int Cli::Plot(const std::string& job_id, const std::string& stage, const std::st
         return kExitInternal;
       }
     }
-    const int cols = panels.size() > 1 ? 2 : 1;
-    const int panel_rows = static_cast<int>((panels.size() + cols - 1) / cols);
-    const std::string unit = st.value("unit", std::string()).empty()
-                                 ? std::string("step")
-                                 : st.value("unit", std::string());
-    std::ostringstream gp;
-    gp << "set terminal pngcairo noenhanced size " << 560 * cols << "," << 60 + 300 * panel_rows
-       << " font 'sans,9'\n"
-       << "set output " << Quote(base + ".png") << "\n"
-       << "set datafile missing 'nan'\n"
-       << "set key top right font ',8' noautotitle opaque\n"
-       << "set grid lc rgb '#dddddd'\n"
-       << "set multiplot layout " << panel_rows << "," << cols << " title "
-       << Quote(job_id + "  stage " + std::to_string(st.value("index", 0)) + " " + name + " (" +
-                st.value("kind", std::string()) + ", " + st.value("state", std::string()) +
-                "): " + std::to_string(rows.size()) + " of " +
-                std::to_string(st.value("rows_kept", int64_t{0})) +
-                " kept rows; thin lines raw, thick smoothed (EMA 0.9)")
-       << " font ',11'\n";
-    for (const PlotPanel& p : panels) {
-      std::vector<std::vector<double>> cs;
-      for (const std::string& k : p.metrics) cs.push_back(raw[(column_of[k] - 2) / 2]);
-      const bool log = p.log_candidate && WantsLogScale(cs);
-      gp << (log ? "set logscale y\n" : "unset logscale y\n") << "set title " << Quote(p.title)
-         << "\nset xlabel " << Quote(unit) << "\nset ylabel "
-         << Quote(p.ylabel + (log ? " (log scale)" : "")) << "\nplot ";
-      // The raw curve in the smoothed one's colour, mostly transparent.
-      static const char* kColours[] = {"1f77b4", "d62728", "2ca02c", "9467bd",
-                                       "ff7f0e", "8c564b", "e377c2", "17becf"};
-      for (size_t i = 0; i < p.metrics.size(); ++i) {
-        const int c = column_of[p.metrics[i]];
-        const std::string colour = kColours[i % 8];
-        gp << (i ? ", " : "") << Quote(base + ".dat") << " using 1:" << c
-           << " with lines lw 1 lc rgb '#B0" << colour << "' notitle, '' using 1:" << c + 1
-           << " with lines lw 2 lc rgb '#" << colour << "' title " << Quote(p.metrics[i]);
-      }
-      gp << "\n";
-    }
-    gp << "unset multiplot\n";
+    const std::string gp = PlotScript(job_id, st, base, panels, raw, column_of, rows.size());
     {
       std::ofstream script(base + ".gp");
-      script << gp.str();
+      script << gp;
       if (!script) {
         err_ << "wla3: cannot write " << base << ".gp\n";
         return kExitInternal;

@@ -158,6 +158,8 @@ class PolicyEngine {
     int64_t asked_step = -1;
     uint32_t asks_again = 0;
   };
+  bool TakeNext(Deadline deadline, Pending* work);
+  void CountRejected(const std::string& robot, const Problem& reject);
   void SetError(const std::string& robot, const Problem& p, bool bad_input);
   void SetOk(const std::string& robot);
 
