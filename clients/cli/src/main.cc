@@ -21,6 +21,8 @@
 #include "wla3/cli/topic_command.h"
 #include "wla3/jobs/process_flags.h"
 
+// Long by design: the CLI's whole surface, every subcommand with its flags and help, in
+// one place as CLI11 builds it; each command's work is a Cli method (cli.h).
 int main(int argc, char** argv) {
   using namespace wla3;
   CLI::App app{"wla3: submit, watch and inspect wla3 jobs"};

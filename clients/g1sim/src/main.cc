@@ -289,6 +289,8 @@ int Replay(const std::vector<std::string>& files, const ReplayOptions& o) {
 
 }  // namespace
 
+// Long by design: every subcommand of wla3-g1sim with its flags and help, in one place as
+// CLI11 builds it; the work of each is a library call (robot_client.h, recorder.h, ...).
 int main(int argc, char** argv) {
   CLI::App app{"wla3-g1sim: the simulated AgiBot G1 tabletop (tasks, expert, recording)"};
   app.set_version_flag("--version", VersionString("wla3-g1sim"));

@@ -72,6 +72,9 @@ Status ModelOptions::Validate() const {
   return Status::Ok();
 }
 
+// Long by design: each task's geometry and then every draw of the scene from one Rng,
+// in the order drawn. That order is part of what a seed means (recorded episodes and
+// eval seeds name scenes by it), so it stays readable in one place.
 SceneSpec MakeScene(Task task, Setting setting, Family family, uint64_t seed) {
   SceneSpec s;
   s.task = task;
@@ -336,6 +339,9 @@ std::string OverviewCamera() {
 
 }  // namespace
 
+// Long by design: one MJCF document written top to bottom in the order MuJoCo reads it
+// (options, assets, the robot, the table and objects, cameras, actuators), so the XML can
+// be read against the function line by line.
 std::string BuildMjcf(const SceneSpec& s, const ModelOptions& o) {
   std::ostringstream x;
   const double top = Geometry::kTableTop;

@@ -118,6 +118,7 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
 }
 
 // LAC-WM pre-training and GPM mid- and post-training (docs/gpm.md, docs/job-spec.md).
+// Long by design: a table, one entry per option of the three stages.
 void AddGpmSchemas(std::vector<StageSchema>* all) {
   const std::string paths = " Relative paths are relative to the stage's artifact folder.";
   // Options every training stage of this family reads (stage_training.cc).
