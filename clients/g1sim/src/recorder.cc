@@ -13,6 +13,99 @@ void Push(data::Array<float>* a, std::initializer_list<double> v) {
   for (double x : v) a->data.push_back(static_cast<float>(x));
 }
 
+// What a recording accumulates step by step (the camera frames, the state and the
+// expert's action), and the episode arrays it becomes, per family: the G1 its joints,
+// grippers, waist, head and both end poses; the UMI gripper its one end pose and width;
+// the human hand frames only.
+struct EpisodeArrays {
+  data::Array<float> joint, effector, waist, head, end_pos, end_quat, act_joint, act_eff, stamp,
+      object;
+  std::vector<uint8_t> labels;
+  std::map<std::string, data::Array<uint8_t>> images;
+  std::map<std::string, data::Array<uint16_t>> depths;
+  CameraFrame frame;
+
+  // Step t: the frames of `cams` (with depth when asked), then the state before the
+  // expert's `step` is applied, and that action. `umi_arm`: the arm a UMI gripper
+  // episode follows.
+  Status Record(int t, const Sim& sim, Renderer& renderer, const std::vector<std::string>& cams,
+                bool depth, Family family, Arm umi_arm, const ExpertStep& step) {
+    for (const auto& c : cams) {
+      WLA3_RETURN_IF_ERROR(renderer.Render(c, family, &frame));
+      auto& img = images[c].data;
+      img.insert(img.end(), frame.rgb.begin(), frame.rgb.end());
+      if (depth) {
+        auto& d = depths[c].data;
+        d.insert(d.end(), frame.depth_mm.begin(), frame.depth_mm.end());
+      }
+    }
+    const NativeVector s = sim.State();
+    const auto extra = sim.ExtraState();
+    Push(&stamp, {t * sim.control_dt()});
+    const Vec3 obj = sim.ObjectPos();
+    Push(&object, {obj[0], obj[1], obj[2]});
+    labels.push_back(static_cast<uint8_t>(step.label));
+    if (family == Family::kG1) {
+      for (int i = 0; i < 14; ++i) joint.data.push_back(static_cast<float>(s[i]));
+      Push(&effector, {s[14], s[15]});
+      Push(&waist, {0.0, extra[0]});  // AgiBot World's waist: pitch (none here), lift
+      Push(&head, {extra[1], extra[2]});
+      for (Arm arm : {Arm::kLeft, Arm::kRight}) {
+        Vec3 p;
+        Quat q;
+        sim.EndPose(arm, &p, &q);
+        Push(&end_pos, {p[0], p[1], p[2]});
+        Push(&end_quat, {q[1], q[2], q[3], q[0]});  // MuJoCo's w,x,y,z as x,y,z,w
+      }
+      for (int i = 0; i < 14; ++i) act_joint.data.push_back(static_cast<float>(step.action[i]));
+      Push(&act_eff, {step.action[14], step.action[15]});
+    } else if (family == Family::kUmi) {
+      Vec3 p;
+      Quat q;
+      sim.EndPose(umi_arm, &p, &q);
+      Push(&end_pos, {p[0], p[1], p[2]});
+      Push(&end_quat, {q[1], q[2], q[3], q[0]});  // MuJoCo's w,x,y,z as x,y,z,w
+      Push(&effector, {s[14 + static_cast<int>(umi_arm)]});
+    }
+    return Status::Ok();
+  }
+
+  // Moves the arrays into `ep`: T steps, frames of H x W.
+  void MoveInto(data::Episode* ep, Family family, size_t T, size_t H, size_t W) {
+    auto put = [&](const char* key, data::Array<float>& arr, std::vector<size_t> tail) {
+      arr.dims = {T};
+      arr.dims.insert(arr.dims.end(), tail.begin(), tail.end());
+      ep->arrays[key] = std::move(arr);
+    };
+    put(data::kTimestamp, stamp, {});
+    put(data::kObjectPosition, object, {3});
+    if (family == Family::kG1) {
+      put(data::kStateJointPosition, joint, {14});
+      put(data::kStateEffectorPosition, effector, {2});
+      put(data::kStateWaistPosition, waist, {2});
+      put(data::kStateHeadPosition, head, {2});
+      put(data::kStateEndPosition, end_pos, {2, 3});
+      put(data::kStateEndOrientation, end_quat, {2, 4});
+      put(data::kActionJointPosition, act_joint, {14});
+      put(data::kActionEffectorPosition, act_eff, {2});
+    } else if (family == Family::kUmi) {
+      put(data::kStateEndPosition, end_pos, {1, 3});
+      put(data::kStateEndOrientation, end_quat, {1, 4});
+      put(data::kStateEffectorPosition, effector, {1});
+    }
+    for (auto& [c, img] : images) {
+      img.dims = {T, H, W, 3};
+      ep->images[c] = std::move(img);
+    }
+    for (auto& [c, d] : depths) {
+      d.dims = {T, H, W};
+      ep->depth[c] = std::move(d);
+    }
+    ep->primitive.dims = {T};
+    ep->primitive.data = std::move(labels);
+  }
+};
+
 }  // namespace
 
 Status EpisodeOptions::Validate() const {
@@ -83,55 +176,13 @@ Expected<EpisodeOutcome> RunExpertFrom(Sim& scene_sim, const EpisodeOptions& o,
     cams = {umi_cam};
   const bool depth = o.render.depth && o.family == Family::kG1;
 
-  data::Array<float> joint, effector, waist, head, end_pos, end_quat, act_joint, act_eff, stamp,
-      object;
-  std::vector<uint8_t> labels;
-  std::map<std::string, data::Array<uint8_t>> images;
-  std::map<std::string, data::Array<uint16_t>> depths;
-  CameraFrame frame;
+  EpisodeArrays arrays;
   SuccessHold success(o.success_hold);
   const int last_step = o.partial_steps > 0 ? o.partial_steps : o.max_steps;
   for (int t = 0; t < last_step; ++t) {
     const ExpertStep& step = expert->At(t);
-    if (rec) {
-      for (const auto& c : cams) {
-        WLA3_RETURN_IF_ERROR(renderer->Render(c, o.family, &frame));
-        auto& img = images[c].data;
-        img.insert(img.end(), frame.rgb.begin(), frame.rgb.end());
-        if (depth) {
-          auto& d = depths[c].data;
-          d.insert(d.end(), frame.depth_mm.begin(), frame.depth_mm.end());
-        }
-      }
-      const NativeVector s = sim->State();
-      const auto extra = sim->ExtraState();
-      Push(&stamp, {t * sim->control_dt()});
-      const Vec3 obj = sim->ObjectPos();
-      Push(&object, {obj[0], obj[1], obj[2]});
-      labels.push_back(static_cast<uint8_t>(step.label));
-      if (o.family == Family::kG1) {
-        for (int i = 0; i < 14; ++i) joint.data.push_back(static_cast<float>(s[i]));
-        Push(&effector, {s[14], s[15]});
-        Push(&waist, {0.0, extra[0]});  // AgiBot World's waist: pitch (none here), lift
-        Push(&head, {extra[1], extra[2]});
-        for (Arm arm : {Arm::kLeft, Arm::kRight}) {
-          Vec3 p;
-          Quat q;
-          sim->EndPose(arm, &p, &q);
-          Push(&end_pos, {p[0], p[1], p[2]});
-          Push(&end_quat, {q[1], q[2], q[3], q[0]});  // MuJoCo's w,x,y,z as x,y,z,w
-        }
-        for (int i = 0; i < 14; ++i) act_joint.data.push_back(static_cast<float>(step.action[i]));
-        Push(&act_eff, {step.action[14], step.action[15]});
-      } else if (o.family == Family::kUmi) {
-        Vec3 p;
-        Quat q;
-        sim->EndPose(out.arm, &p, &q);
-        Push(&end_pos, {p[0], p[1], p[2]});
-        Push(&end_quat, {q[1], q[2], q[3], q[0]});  // MuJoCo's w,x,y,z as x,y,z,w
-        Push(&effector, {s[14 + a]});
-      }
-    }
+    if (rec)
+      WLA3_RETURN_IF_ERROR(arrays.Record(t, *sim, *renderer, cams, depth, o.family, out.arm, step));
     sim->Step(step.action);
     out.steps = t + 1;
     // The recorder follows a known plan and records it to its end, so the goal counts
@@ -160,37 +211,7 @@ Expected<EpisodeOutcome> RunExpertFrom(Sim& scene_sim, const EpisodeOptions& o,
   ep.attrs.partial = out.partial;
   ep.attrs.takeover_step = takeover_step;
   ep.attrs.seed = static_cast<int64_t>(o.seed);
-  auto put = [&](const char* key, data::Array<float>& arr, std::vector<size_t> tail) {
-    arr.dims = {T};
-    arr.dims.insert(arr.dims.end(), tail.begin(), tail.end());
-    ep.arrays[key] = std::move(arr);
-  };
-  put(data::kTimestamp, stamp, {});
-  put(data::kObjectPosition, object, {3});
-  if (o.family == Family::kG1) {
-    put(data::kStateJointPosition, joint, {14});
-    put(data::kStateEffectorPosition, effector, {2});
-    put(data::kStateWaistPosition, waist, {2});
-    put(data::kStateHeadPosition, head, {2});
-    put(data::kStateEndPosition, end_pos, {2, 3});
-    put(data::kStateEndOrientation, end_quat, {2, 4});
-    put(data::kActionJointPosition, act_joint, {14});
-    put(data::kActionEffectorPosition, act_eff, {2});
-  } else if (o.family == Family::kUmi) {
-    put(data::kStateEndPosition, end_pos, {1, 3});
-    put(data::kStateEndOrientation, end_quat, {1, 4});
-    put(data::kStateEffectorPosition, effector, {1});
-  }
-  for (auto& [c, img] : images) {
-    img.dims = {T, H, W, 3};
-    ep.images[c] = std::move(img);
-  }
-  for (auto& [c, d] : depths) {
-    d.dims = {T, H, W};
-    ep.depth[c] = std::move(d);
-  }
-  ep.primitive.dims = {T};
-  ep.primitive.data = std::move(labels);
+  arrays.MoveInto(&ep, o.family, T, H, W);
   ep.primitive_names = PrimitiveNames();
   return out;
 }
