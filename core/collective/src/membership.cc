@@ -170,6 +170,30 @@ Generation MakeGeneration(uint32_t id, uint64_t view, const std::vector<Presence
   return g;
 }
 
+namespace {
+
+// `view` less members until at most `max_world` remain: those with state first (the
+// highest committed step), then the lowest ids; `self` always stays.
+uint64_t KeepAtMost(uint64_t view, int max_world, const std::vector<Presence>& seen,
+                    uint16_t self) {
+  while (std::popcount(view) > max_world) {
+    int drop = -1;
+    uint64_t drop_step = UINT64_MAX;
+    for (const Presence& p : seen) {
+      if (!((view >> p.member) & 1) || p.member == self) continue;
+      if (p.committed_step < drop_step || (p.committed_step == drop_step && p.member > drop)) {
+        drop = p.member;
+        drop_step = p.committed_step;
+      }
+    }
+    if (drop < 0) break;
+    view &= ~(uint64_t{1} << drop);
+  }
+  return view;
+}
+
+}  // namespace
+
 Expected<Generation> Membership::Form(uint32_t last_generation, Deadline deadline) {
   const uint16_t self = transport_->member();
   const uint64_t self_bit = uint64_t{1} << self;
@@ -220,21 +244,7 @@ Expected<Generation> Membership::Form(uint32_t last_generation, Deadline deadlin
     // to join, as a new member would, and takes the running state when it is invited;
     // proposing instead would wait for members that are busy without it.
     const bool wait_for_invitation = highest_active > 0 && proposed_with_me == 0;
-    // Keep at most max_world members: those with state first, then the lowest ids.
-    view = alive;
-    while (std::popcount(view) > options_.max_world) {
-      int drop = -1;
-      uint64_t drop_step = UINT64_MAX;
-      for (const Presence& p : seen) {
-        if (!((view >> p.member) & 1) || p.member == self) continue;
-        if (p.committed_step < drop_step || (p.committed_step == drop_step && p.member > drop)) {
-          drop = p.member;
-          drop_step = p.committed_step;
-        }
-      }
-      if (drop < 0) break;
-      view &= ~(uint64_t{1} << drop);
-    }
+    view = KeepAtMost(alive, options_.max_world, seen, self);
     if (wait_for_invitation) {
       // It may have proposed before it discovered the running generation: go back to
       // asking to join, which is what the running members look for.
