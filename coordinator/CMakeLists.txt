@@ -8,7 +8,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS src/dashboard.htm
 configure_file(src/dashboard_page.cc.in ${CMAKE_CURRENT_BINARY_DIR}/dashboard_page.cc @ONLY)
 
 wla3_library(wla3_coordinator_lib
-  SOURCES src/job_store.cc src/job_store_log.cc src/membership.cc src/scheduler.cc src/worker_reports.cc
+  SOURCES src/job_store.cc src/job_store_log.cc src/worker_registry.cc src/scheduler.cc src/worker_reports.cc
           src/scheduler_views.cc
           src/control_service.cc src/http_api.cc
           src/artifact_files.cc

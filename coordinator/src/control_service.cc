@@ -300,7 +300,7 @@ jobs::ControlReplyMsg Scheduler::Metrics(const jobs::ControlRequestMsg& r) {
 jobs::ControlReplyMsg Scheduler::Workers(const jobs::ControlRequestMsg& r) {
   std::lock_guard<std::mutex> lock(mu_);
   json body = json::array();
-  for (const auto& w : members_.All()) {
+  for (const auto& w : workers_.All()) {
     body.push_back({{"id", w.status.worker_id},
                     {"host", w.status.host},
                     {"cores", w.status.cores},
@@ -325,7 +325,7 @@ Expected<SchedulerMetrics> Scheduler::MetricsSnapshot() {
     std::lock_guard<std::mutex> lock(mu_);
     WLA3_ASSIGN_OR_RETURN(auto counts, store_->CountJobsByState());
     for (const auto& [state, n] : counts) m.jobs_by_state[state] = n;
-    for (const WorkerInfo& w : members_.All())
+    for (const WorkerInfo& w : workers_.All())
       ++m.workers_by_state[w.alive ? w.status.state : std::string("lost")];
     std::map<std::string, std::string> names;  // job id -> name
     for (const auto& [id, run] : running_) {

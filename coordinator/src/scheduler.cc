@@ -189,7 +189,7 @@ void Scheduler::TickLocked(int64_t now) {
             [](const JobRecord& a, const JobRecord& b) { return a.seq < b.seq; });
   std::set<std::string> busy = BusyWorkers();
   std::set<std::string> free;
-  for (const auto& w : members_.IdleWorkers())
+  for (const auto& w : workers_.IdleWorkers())
     if (!busy.count(w)) free.insert(w);
   for (const auto& job : *active) {
     Status s = TrySchedule(job, free, now);
@@ -214,7 +214,7 @@ Status Scheduler::TrySchedule(const JobRecord& job, std::set<std::string>& free,
   if (int(free.size()) < next->world_min) {
     std::string msg = "waiting for workers: stage " + next->name + " needs " +
                       std::to_string(next->world_min) + ", " + std::to_string(free.size()) +
-                      " free of " + std::to_string(members_.AliveCount()) + " alive";
+                      " free of " + std::to_string(workers_.AliveCount()) + " alive";
     if (waiting_msg_[job.id] != msg) {
       waiting_msg_[job.id] = msg;
       JobRecord j = job;
@@ -230,7 +230,7 @@ Status Scheduler::TrySchedule(const JobRecord& job, std::set<std::string>& free,
     // Alive workers that still report an attempt this coordinator no longer runs: they
     // have just sent its final report and are about to report idle.
     int finishing = 0;
-    for (const WorkerInfo& w : members_.All()) {
+    for (const WorkerInfo& w : workers_.All()) {
       if (w.alive && !free.count(w.status.worker_id) && w.status.state == jobs::kWorkerBusy &&
           !running_.count(w.status.attempt_id))
         ++finishing;
@@ -263,7 +263,7 @@ Status Scheduler::TrySchedule(const JobRecord& job, std::set<std::string>& free,
     rk.rank = rank;
     rk.worker_id = chosen[size_t(rank)];
     a.ranks.push_back(rk);
-    if (const WorkerInfo* w = members_.Find(rk.worker_id))
+    if (const WorkerInfo* w = workers_.Find(rk.worker_id))
       run.incarnation[rk.worker_id] = w->status.started_ms;
   }
   next->state = kJobRunning;
@@ -366,7 +366,7 @@ Status Scheduler::EndAttempt(const std::string& attempt_id, const std::string& s
   }
   // Ranks still running elsewhere must stop: the attempt is over for everyone.
   for (const auto& rk : a.ranks) {
-    const WorkerInfo* w = members_.Find(rk.worker_id);
+    const WorkerInfo* w = workers_.Find(rk.worker_id);
     if (first && rk.state != jobs::kReportSucceeded && w != nullptr && w->alive)
       SendCancel(rk.worker_id, a);
   }

@@ -22,7 +22,7 @@ void Scheduler::HandleWorkerStatus(const jobs::WorkerStatusMsg& s) {
   }
   std::lock_guard<std::mutex> lock(mu_);
   int64_t now = WallMillis();
-  if (members_.Update(s, now)) {
+  if (workers_.Update(s, now)) {
     WLA3_LOG(kInfo, kLog) << "worker " << s.worker_id << " joined (" << s.host << ", " << s.cores
                           << " cores)";
   }
@@ -67,7 +67,7 @@ void Scheduler::HandleWorkerStatus(const jobs::WorkerStatusMsg& s) {
 void Scheduler::HandleWorkerLost(const std::string& worker_id) {
   std::lock_guard<std::mutex> lock(mu_);
   int64_t now = WallMillis();
-  if (members_.MarkLost(worker_id, now)) {
+  if (workers_.MarkLost(worker_id, now)) {
     WLA3_LOG(kWarning, kLog) << "worker " << worker_id << " lost (liveliness lease expired)";
   }
   std::vector<std::string> hit;
@@ -171,7 +171,7 @@ void Scheduler::HandleReport(const jobs::AttemptReportMsg& r) {
     // A report for an attempt that is not running here (finished, rescheduled, or a
     // replay from before a restart). A rank that still runs it must stop.
     if (r.state == jobs::kReportRunning) {
-      const WorkerInfo* w = members_.Find(r.worker_id);
+      const WorkerInfo* w = workers_.Find(r.worker_id);
       if (w && w->alive && w->status.attempt_id == r.attempt_id) {
         AttemptRecord a;
         a.id = r.attempt_id;

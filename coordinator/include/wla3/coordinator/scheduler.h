@@ -26,7 +26,7 @@
 #include <vector>
 
 #include "wla3/coordinator/job_store.h"
-#include "wla3/coordinator/membership.h"
+#include "wla3/coordinator/worker_registry.h"
 #include "wla3/coordinator/rate_meter.h"
 #include "wla3/jobs/path_rules.h"
 #include "wla3/jobs/transport.h"
@@ -197,7 +197,7 @@ class Scheduler {
   jobs::CoordinatorTransport* transport_;
 
   std::mutex mu_;
-  Membership members_;
+  WorkerRegistry workers_;
   std::map<std::string, Running> running_;  // by attempt id
   uint64_t state_seq_ = 0;
   std::map<std::string, std::string> waiting_msg_;  // job -> last "waiting for" message

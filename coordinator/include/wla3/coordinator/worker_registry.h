@@ -21,7 +21,7 @@ struct WorkerInfo {
   int64_t lost_ms = 0;  // when it was last lost; 0 if never
 };
 
-class Membership {
+class WorkerRegistry {
  public:
   // A status marks its worker alive. Returns true when the worker was not alive before
   // (joined or came back).

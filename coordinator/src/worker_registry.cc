@@ -1,8 +1,8 @@
-#include "wla3/coordinator/membership.h"
+#include "wla3/coordinator/worker_registry.h"
 
 namespace wla3::coordinator {
 
-bool Membership::Update(const jobs::WorkerStatusMsg& status, int64_t now_ms) {
+bool WorkerRegistry::Update(const jobs::WorkerStatusMsg& status, int64_t now_ms) {
   WorkerInfo& w = workers_[status.worker_id];
   bool joined = !w.alive;
   if (w.first_seen_ms == 0) w.first_seen_ms = now_ms;
@@ -12,7 +12,7 @@ bool Membership::Update(const jobs::WorkerStatusMsg& status, int64_t now_ms) {
   return joined;
 }
 
-bool Membership::MarkLost(const std::string& worker_id, int64_t now_ms) {
+bool WorkerRegistry::MarkLost(const std::string& worker_id, int64_t now_ms) {
   auto it = workers_.find(worker_id);
   if (it == workers_.end() || !it->second.alive) return false;
   it->second.alive = false;
@@ -20,25 +20,25 @@ bool Membership::MarkLost(const std::string& worker_id, int64_t now_ms) {
   return true;
 }
 
-const WorkerInfo* Membership::Find(const std::string& worker_id) const {
+const WorkerInfo* WorkerRegistry::Find(const std::string& worker_id) const {
   auto it = workers_.find(worker_id);
   return it == workers_.end() ? nullptr : &it->second;
 }
 
-std::vector<std::string> Membership::IdleWorkers() const {
+std::vector<std::string> WorkerRegistry::IdleWorkers() const {
   std::vector<std::string> out;
   for (const auto& [id, w] : workers_)
     if (w.alive && w.status.state == jobs::kWorkerIdle) out.push_back(id);
   return out;
 }
 
-std::vector<WorkerInfo> Membership::All() const {
+std::vector<WorkerInfo> WorkerRegistry::All() const {
   std::vector<WorkerInfo> out;
   for (const auto& [id, w] : workers_) out.push_back(w);
   return out;
 }
 
-int Membership::AliveCount() const {
+int WorkerRegistry::AliveCount() const {
   int n = 0;
   for (const auto& [id, w] : workers_) n += w.alive ? 1 : 0;
   return n;
