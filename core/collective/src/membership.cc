@@ -204,18 +204,18 @@ Expected<Generation> Membership::Form(uint32_t last_generation, Deadline deadlin
   bool proposing = false;
   std::vector<Presence> seen;
   seen.reserve(kMaxMembers);
+  // This member's committed step, which the heartbeat thread publishes.
+  auto own_step = [&] {
+    std::lock_guard<std::mutex> lock(mu_);
+    return me_.committed_step;
+  };
   while (true) {
     transport_->ReadPresences(&seen);
     // A generation someone already started, with this member in it, is final.
     for (const Presence& p : seen) {
       if (Alive(p, options_.lease_ms) && p.state == PresenceState::kActive &&
           p.generation > last_generation && (p.view & self_bit) && p.member != self) {
-        uint64_t self_step = 0;
-        {
-          std::lock_guard<std::mutex> lock(mu_);
-          self_step = me_.committed_step;
-        }
-        return MakeGeneration(p.generation, p.view, seen, self, self_step);
+        return MakeGeneration(p.generation, p.view, seen, self, own_step());
       }
     }
     // Whom this member can see, and which generation number the others are heading to.
@@ -282,12 +282,7 @@ Expected<Generation> Membership::Form(uint32_t last_generation, Deadline deadlin
                  it->generation == target && it->view == view;
       }
       if (agreed) {
-        uint64_t self_step = 0;
-        {
-          std::lock_guard<std::mutex> lock(mu_);
-          self_step = me_.committed_step;
-        }
-        return MakeGeneration(target, view, seen, self, self_step);
+        return MakeGeneration(target, view, seen, self, own_step());
       }
     }
     if (deadline.Expired()) {
