@@ -172,7 +172,7 @@ else
     # The result is the same at any world size (DESIGN.md §5).
     world_size: {min: 1, max: 1}
     max_attempts: 3
-    options: {data: ../0-record, steps: 400}
+    options: {data: ../0-record, steps: 400, probe_holdout: false}
   - stage: annotate
     world_size: {min: 1, max: 2}
     max_attempts: 3

@@ -26,6 +26,7 @@ pipeline:
     options:
       data: /tmp/wla3-episodes
       steps: 200
+      probe_holdout: false  # no probe follows: every episode trains the WLAM
   - stage: annotate
     world_size: {min: 1, max: 2}
     max_attempts: 3

@@ -19,7 +19,8 @@ pipeline:
       inputs: full
       dropout: true
       overlap: true
-      h: 2
+      h_min: 1
+      h_max: 2
       steps: 200
   - stage: annotate
     world_size: {min: 1, max: 2}

@@ -219,6 +219,10 @@ class Parser {
         st.options.Set(o.name, o.DefaultFor(job.preset));
       }
     }
+    if (schema->check) {
+      if (std::string problem = schema->check(st.options); !problem.empty())
+        return Error(Code::kInvalidArgument, opts ? opts : n, op, problem);
+    }
     return st;
   }
 

@@ -4,6 +4,18 @@
 
 namespace wla3::jobs::schema {
 
+namespace {
+
+// The probe's test split, read by the probe and by WLAM pre-training's holdout
+// (core/stages probe_split.h).
+OptionSchema TestSeedModOption() {
+  return Int("test_seed_mod", 3, 2, 1000, "",
+             "The probe's split by scene seed: test when seed % m == m - 1, validation when "
+             "seed % m == m - 2 (m >= 3), training otherwise.");
+}
+
+}  // namespace
+
 // WLAM pre-training, annotation and probe (docs/wlam.md, docs/job-spec.md).
 void AddWlamSchemas(std::vector<StageSchema>* all) {
   const std::string paths = " Relative paths are relative to the stage's artifact folder.";
@@ -32,7 +44,12 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
       Flag("normalise", false,
            "Divide each reconstruction branch by the EMA of its global value (KL and overlap "
            "keep their raw weights)."),
-      Int("h", 2, 1, 16, "steps", "Endpoint offset of training transitions."),
+      Int("h_min", 1, 1, 16, "steps",
+          "Smallest endpoint offset h of a training transition; h is drawn per sample, "
+          "uniform in h_min..h_max (annotation runs at h = 1)."),
+      Int("h_max", 2, 1, 16, "steps",
+          "Largest endpoint offset; the DIS flow targets are cached at this offset only. "
+          "At least h_min."),
       Int("steps", 200, 1, 10000000, "steps", "Optimiser steps.",
           {{"small", int64_t{1200}}, {"paper", int64_t{200000}}}),
       Int("global_batch", 16, 1, 65536, "transitions", "Transitions per global batch.",
@@ -49,6 +66,11 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
       Float("lambda_overlap", 0.1, 0.0, 1e6, "", "Weight of overlap consistency."),
       Float("beta", 1e-4, 0.0, 1e6, "", "Weight of the KL term."),
       Int("max_episodes", 0, 0, 100000000, "episodes", "Use at most this many episodes; 0: all."),
+      Flag("probe_holdout", true,
+           "Leave the probe's test episodes (test_seed_mod) out of pre-training, so a probe "
+           "of this WLAM is scored on episodes it never saw; false: train on every episode "
+           "(a WLAM that only annotates for a policy)."),
+      TestSeedModOption(),
       Int("hash_every", 10, 1, 1000000, "steps", "Steps between parameter-hash comparisons."),
       MaxSkippedStepsOption(),
       MetricsEveryOption(),
@@ -61,6 +83,11 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
   };
   for (OptionSchema& o : ScheduleOptions()) w.options.push_back(std::move(o));
   for (OptionSchema& o : TraceOptions()) w.options.push_back(std::move(o));
+  w.check = [](const StageOptions& o) -> std::string {
+    if (o.GetInt("h_max") >= o.GetInt("h_min")) return "";
+    return "h_max " + std::to_string(o.GetInt("h_max")) + " is below h_min " +
+           std::to_string(o.GetInt("h_min")) + " (rule: h_min <= h_max)";
+  };
   all->push_back(std::move(w));
 
   StageSchema a;
@@ -99,7 +126,11 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
       Path("annotations", "../1-annotate", "The annotate stage's folder." + paths),
       Path("checkpoint", "../0-wlam/wlam.ckpt",
            "The WLAM checkpoint (architecture and state statistics)." + paths),
-      Int("test_seed_mod", 3, 2, 1000, "", "An episode is a test episode when seed % m == m - 1."),
+      TestSeedModOption(),
+      Choice("split", "test", {"test", "validation"},
+             "Where the probes are scored: the test episodes, or the validation episodes "
+             "with the classifiers trained on the training episodes alone (the test "
+             "episodes unread), for design choices."),
       Int("random_seed", 12345, 0, 1000000000, "", "Seed of the random-init WLAM baseline."),
       Int("iterations", 300, 1, 100000, "iterations",
           "Full-batch Adam iterations of each classifier."),

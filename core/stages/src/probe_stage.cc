@@ -18,6 +18,7 @@
 #include "bar_chart.h"
 #include "wla3/common/check.h"
 #include "wla3/stages/annotate_stage.h"
+#include "wla3/stages/probe_split.h"
 #include "wla3/stages/wlam_stage.h"
 #include "wla3/tensor/rng.h"
 
@@ -365,6 +366,10 @@ int FeatureDim(const FeatureSets& s) {
 struct Row {
   std::string name;
   double human = NAN, robot = NAN, control = NAN, human_to_robot = NAN, robot_to_human = NAN;
+  // Within each composite on the classes both training splits contain: the
+  // cross-embodiment table's within-domain cells, read on the classes its transfer cells
+  // are read on.
+  double human_shared = NAN, robot_shared = NAN;
   double ridge = NAN;  // the penalty the control regression used
 };
 
@@ -388,6 +393,8 @@ Row Evaluate(const std::string& name, const FeatureSets& s, const LinearProbeOpt
   const std::vector<int> shared = Shared(Labels(s.human_train), Labels(s.robot_train));
   r.human_to_robot = LinearProbeAccuracy(s.human_train, s.robot_test, shared, lo);
   r.robot_to_human = LinearProbeAccuracy(s.robot_train, s.human_test, shared, lo);
+  r.human_shared = LinearProbeAccuracy(s.human_train, s.human_test, shared, lo);
+  r.robot_shared = LinearProbeAccuracy(s.robot_train, s.robot_test, shared, lo);
   return r;
 }
 
@@ -425,6 +432,31 @@ nlohmann::json RenderTable(const std::vector<Row>& rows, std::ostringstream* md)
   return table;
 }
 
+// The paper's cross-embodiment table: within-domain (H->H, R->R) and transfer (H->R,
+// R->H) top-1 on the same shared classes, so the four cells differ only in which
+// composite trains and which tests.
+nlohmann::json RenderTransferTable(const std::vector<Row>& rows, std::ostringstream* md) {
+  *md << "| feature | H->H % | R->R % | within avg % | H->R % | R->H % | cross avg % |\n"
+      << "| --- | --- | --- | --- | --- | --- | --- |\n";
+  nlohmann::json table = nlohmann::json::array();
+  for (const Row& r : rows) {
+    const double within = (r.human_shared + r.robot_shared) / 2;
+    const double cross = (r.human_to_robot + r.robot_to_human) / 2;
+    *md << "| " << r.name << " | " << Fixed(100 * r.human_shared, 2) << " | "
+        << Fixed(100 * r.robot_shared, 2) << " | " << Fixed(100 * within, 2) << " | "
+        << Fixed(100 * r.human_to_robot, 2) << " | " << Fixed(100 * r.robot_to_human, 2) << " | "
+        << Fixed(100 * cross, 2) << " |\n";
+    table.push_back({{"feature", r.name},
+                     {"human_to_human_top1", JsonValue(r.human_shared)},
+                     {"robot_to_robot_top1", JsonValue(r.robot_shared)},
+                     {"within_avg_top1", JsonValue(within)},
+                     {"human_to_robot_top1", JsonValue(r.human_to_robot)},
+                     {"robot_to_human_top1", JsonValue(r.robot_to_human)},
+                     {"cross_avg_top1", JsonValue(cross)}});
+  }
+  return table;
+}
+
 // The table's accuracies as grouped bars, one group per feature.
 BarChart ProbeChart(const std::vector<Row>& rows) {
   BarChart c;
@@ -448,6 +480,12 @@ class ProbeStage final : public Stage {
     const std::string annotations = ResolvePath(dir, so.GetString("annotations"));
     const std::string data_dir = ResolvePath(dir, so.GetString("data"));
     const int mod = static_cast<int>(so.GetInt("test_seed_mod"));
+    const bool validation = so.GetString("split") == "validation";
+    if (validation && mod < 3)
+      return Status::InvalidArgument("probe: split validation needs test_seed_mod >= 3 (got " +
+                                     std::to_string(mod) + "): with 2 there is no validation seed");
+    // The episodes scored: the test split, or the validation split (the test unread).
+    const ProbeSplit scored = validation ? ProbeSplit::kValidation : ProbeSplit::kTest;
     Expected<LoadedWlam> trained = LoadWlam(ckpt);
     if (!trained.ok()) return trained.status().WithContext("probe: WLAM checkpoint");
     const wlam::WlamOptions& mo = trained->model->options();
@@ -455,7 +493,8 @@ class ProbeStage final : public Stage {
     nn::ParameterArena random_arena(static_cast<uint64_t>(so.GetInt("random_seed")));
     wlam::WlamModel random_model(random_arena, mo);
     random_model.SetStateStatistics(trained->model->state_mean(), trained->model->state_std());
-    random_model.SetStateChangeStatistics(trained->model->state_change_std());
+    for (int h = 1; h <= mo.max_offset; ++h)
+      random_model.SetStateChangeStatistics(h, trained->model->state_change_std(h));
     WlamDatasetOptions dso;
     dso.max_episodes = static_cast<int>(so.GetInt("max_episodes"));
     // Whole recordings only: partial ones hold the reach and grasp alone and would tilt
@@ -474,7 +513,9 @@ class ProbeStage final : public Stage {
       const int episode = static_cast<int>(e);
       if (ctx.cancel->cancelled()) return Status::Cancelled("probe cancelled");
       if (ep.steps < 2) continue;
-      const bool test = ep.attrs.seed % mod == mod - 1;
+      const ProbeSplit split = ProbeSplitOf(ep.attrs.seed, mod);
+      if (split != ProbeSplit::kTrain && split != scored) continue;
+      const bool test = split == scored;
       (test ? test_episodes : train_episodes) += 1;
       const std::string file =
           annotations + "/" + std::filesystem::path(ep.path).stem().string() + ".wlam";
@@ -490,9 +531,11 @@ class ProbeStage final : public Stage {
       AddEpisode(ep, episode, {a->z_bar, a->latent_dim}, test, &sets[kZ]);
     }
     if (train_episodes == 0 || test_episodes == 0)
-      return Status::FailedPrecondition("probe: need training and test episodes (test: seed % " +
-                                        std::to_string(mod) + " == " + std::to_string(mod - 1) +
-                                        ")");
+      return Status::FailedPrecondition(
+          std::string("probe: need training and ") + (validation ? "validation" : "test") +
+          " episodes (test: seed % " + std::to_string(mod) + " == " + std::to_string(mod - 1) +
+          ", validation: seed % " + std::to_string(mod) + " == " + std::to_string(mod - 2) +
+          "); found " + std::to_string(train_episodes) + " and " + std::to_string(test_episodes));
     LinearProbeOptions lo;
     lo.iterations = static_cast<int>(so.GetInt("iterations"));
     lo.learning_rate = static_cast<float>(so.GetFloat("probe_learning_rate"));
@@ -510,6 +553,8 @@ class ProbeStage final : public Stage {
       const std::vector<int> shared = Shared(Labels(s.human_train), Labels(s.robot_train));
       chance.human_to_robot = MajorityAccuracy(s.human_train, s.robot_test, shared);
       chance.robot_to_human = MajorityAccuracy(s.robot_train, s.human_test, shared);
+      chance.human_shared = MajorityAccuracy(s.human_train, s.human_test, shared);
+      chance.robot_shared = MajorityAccuracy(s.robot_train, s.robot_test, shared);
       rows.push_back(chance);
     }
     const int width = static_cast<int>(so.GetInt("matched_width"));
@@ -521,6 +566,7 @@ class ProbeStage final : public Stage {
     std::ostringstream md;
     nlohmann::json table = RenderTable(rows, &md);
     nlohmann::json matched_table;
+    std::vector<Row> transfer_rows = rows;
     if (width > 0) {
       // Features no wider than `width` are already at it: their rows are the same.
       std::vector<Row> matched = {rows[0]};
@@ -538,10 +584,23 @@ class ProbeStage final : public Stage {
       md << "\nEvery feature at " << width
          << " dims (its top principal directions on the training rows):\n\n";
       matched_table = RenderTable(matched, &md);
+      transfer_rows = matched;
     }
+    // The paper maps every method through one frozen adapter to the same width before
+    // its reader; here that is the matched width's projection (the native widths when
+    // matched_width is 0).
+    const std::vector<int> shared_classes =
+        Shared(Labels(sets[kPixel].human_train), Labels(sets[kPixel].robot_train));
+    md << "\nCross-embodiment transfer on the " << shared_classes.size()
+       << " classes both training splits contain"
+       << (width > 0 ? ", every feature at " + std::to_string(width) + " dims" : std::string())
+       << " (H: human composite, R: robot composite; X->Y: trained on X's training "
+          "episodes, tested on Y's test episodes):\n\n";
+    nlohmann::json transfer_table = RenderTransferTable(transfer_rows, &md);
     const FeatureSets& s0 = sets[kPixel];
     nlohmann::json result = {{"rank", ctx.attempt.rank},
                              {"model_config", mo.ConfigString()},
+                             {"split", validation ? "validation" : "test"},
                              {"train_episodes", train_episodes},
                              {"test_episodes", test_episodes},
                              {"frames",
@@ -553,7 +612,9 @@ class ProbeStage final : public Stage {
                                {"control_test", s0.control_test.size()}}},
                              {"table", table},
                              {"matched_width", width},
-                             {"table_matched", matched_table}};
+                             {"table_matched", matched_table},
+                             {"shared_classes", shared_classes},
+                             {"table_transfer", transfer_table}};
     if (ctx.attempt.rank == 0) {
       std::error_code ec;
       std::filesystem::create_directories(dir, ec);

@@ -6,6 +6,7 @@
 
 #include "wla3/common/check.h"
 #include "wla3/models/wlam/flow.h"
+#include "wla3/stages/probe_split.h"
 
 namespace wla3::stages {
 
@@ -114,7 +115,7 @@ Expected<WlamDataset> WlamDataset::Load(const std::string& dir, const WlamDatase
   if (ec) return Status::NotFound("episode folder " + dir + ": " + ec.message());
   std::sort(paths.begin(), paths.end());
   std::vector<WlamEpisode> episodes;
-  int image_size = 0;
+  int image_size = 0, held_out = 0;
   for (const std::string& path : paths) {
     if (options.max_episodes > 0 && static_cast<int>(episodes.size()) >= options.max_episodes)
       break;
@@ -124,6 +125,11 @@ Expected<WlamDataset> WlamDataset::Load(const std::string& dir, const WlamDatase
                                                family) == options.families.end())
       continue;
     if (options.whole_only && r.attributes().partial) continue;
+    if (options.exclude_probe_test_mod > 0 &&
+        ProbeSplitOf(r.attributes().seed, options.exclude_probe_test_mod) == ProbeSplit::kTest) {
+      ++held_out;
+      continue;
+    }
     WLA3_ASSIGN_OR_RETURN(WlamEpisode ep, ReadWlamEpisode(path));
     for (const std::string& cam : r.Cameras()) {
       WLA3_ASSIGN_OR_RETURN(std::vector<size_t> shape,
@@ -137,8 +143,14 @@ Expected<WlamDataset> WlamDataset::Load(const std::string& dir, const WlamDatase
     }
     episodes.push_back(std::move(ep));
   }
-  if (episodes.empty()) return Status::NotFound("no episodes (*.h5) in " + dir);
-  return FromEpisodes(std::move(episodes), image_size, options);
+  if (episodes.empty())
+    return Status::NotFound("no episodes (*.h5) in " + dir +
+                            (held_out > 0 ? " but the " + std::to_string(held_out) +
+                                                " held out as the probe's test episodes"
+                                          : std::string()));
+  WLA3_ASSIGN_OR_RETURN(WlamDataset ds, FromEpisodes(std::move(episodes), image_size, options));
+  ds.held_out_ = held_out;
+  return ds;
 }
 
 Expected<WlamDataset> WlamDataset::FromEpisodes(std::vector<WlamEpisode> episodes, int image_size,
@@ -319,7 +331,7 @@ void WlamDataset::Fill(const WlamEpisode& ep, int t, int h, const wlam::WlamMode
   float* s1 = b->state1.data() + i * wlam::kStateDim;
   float* dims = b->state_dims.data() + i * wlam::kStateDim;
   float* change = b->state_change.data() + i * wlam::kStateDim;
-  const float* change_sd = model.state_change_std();
+  const float* change_sd = model.state_change_std(h);
   b->state_recorded[i] = ep.HasState() ? 1.0f : 0.0f;
   const float* mean = model.state_mean();
   const float* sd = model.state_std();

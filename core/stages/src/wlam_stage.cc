@@ -1,5 +1,6 @@
 #include "wla3/stages/wlam_stage.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -19,7 +20,7 @@ Status WlamTrainOptions::Validate() const {
   auto fail = [](const std::string& rule) {
     return Status::InvalidArgument("Violated constraint: WlamTrainOptions::" + rule);
   };
-  if (h < 1) return fail("h >= 1");
+  if (h_min < 1 || h_max < h_min) return fail("1 <= h_min <= h_max");
   if (dropout_p < 0.0f || dropout_p > 1.0f) return fail("0 <= dropout_p <= 1");
   if (global_batch < 1) return fail("global_batch >= 1");
   if (lambda_pixel < 0 || lambda_flow < 0 || lambda_depth < 0 || lambda_state < 0 ||
@@ -51,7 +52,11 @@ Expected<WlamTrainOptions> WlamTrainOptionsFrom(const jobs::StageOptions& so, ui
   WLA3_ASSIGN_OR_RETURN(o.model, wlam::WlamOptions::Preset(so.GetString("model")));
   WLA3_ASSIGN_OR_RETURN(o.model.inputs, wlam::ParseInputVariant(so.GetString("inputs")));
   o.seed = seed;
-  o.h = static_cast<int>(so.GetInt("h"));
+  o.h_min = static_cast<int>(so.GetInt("h_min"));
+  o.h_max = static_cast<int>(so.GetInt("h_max"));
+  if (o.h_max < o.h_min)
+    return Status::InvalidArgument("wlam: option h_max (" + std::to_string(o.h_max) +
+                                   ") is below h_min (" + std::to_string(o.h_min) + ")");
   o.overlap = so.GetBool("overlap");
   o.dropout = so.GetBool("dropout");
   o.normalise_reconstruction = so.GetBool("normalise");
@@ -67,23 +72,39 @@ Expected<WlamTrainOptions> WlamTrainOptionsFrom(const jobs::StageOptions& so, ui
   return o;
 }
 
+namespace {
+
+// The model keeps change statistics for every offset training draws.
+WlamTrainOptions WithOffsetStatistics(WlamTrainOptions o) {
+  o.model.max_offset = std::max(o.model.max_offset, o.h_max);
+  return o;
+}
+
+}  // namespace
+
 WlamTrainModel::WlamTrainModel(const WlamDataset* data, const WlamTrainOptions& options)
-    : data_(data), options_(options), arena_(options.seed), model_(arena_, options.model) {
+    : data_(data),
+      options_(WithOffsetStatistics(options)),
+      arena_(options.seed),
+      model_(arena_, options_.model) {
   WLA3_CHECK(options.Validate().ok()) << options.Validate().ToString();
   WLA3_CHECK(data->image_size() == options.model.image_size)
       << "dataset frames " << data->image_size() << " px, model " << options.model.image_size;
   float mean[wlam::kStateDim], sd[wlam::kStateDim];
   data->StateStatistics(mean, sd);
   model_.SetStateStatistics(mean, sd);
-  float change_sd[wlam::kStateDim];
-  data->StateChangeStatistics(options.h, sd, change_sd);
-  model_.SetStateChangeStatistics(change_sd);
+  // Every row, 1..max_offset: annotation reads h = 1 whatever the training range.
+  for (int h = 1; h <= options_.model.max_offset; ++h) {
+    float change_sd[wlam::kStateDim];
+    data->StateChangeStatistics(h, sd, change_sd);
+    model_.SetStateChangeStatistics(h, change_sd);
+  }
   if (data->flow_h() > 0) {
     float rms[wlam::kNumFlowPatchStats];
     data->FlowPatchStatistics(static_cast<int>(options.model.patch), rms);
     model_.SetFlowPatchStatistics(rms);
   }
-  const int span = options.h + (options.overlap && options.h > 1 ? options.h - 1 : 0);
+  const int span = options.h_max + (options.overlap && options.h_max > 1 ? options.h_max - 1 : 0);
   for (size_t e = 0; e < data->episodes().size(); ++e) {
     const WlamEpisode& ep = data->episodes()[e];
     if (ep.Streams(options.model).kept() == 0) continue;  // nothing the variant can see
@@ -105,8 +126,12 @@ WlamTrainModel::Draw WlamTrainModel::DrawSample(int64_t step, int64_t k) const {
   tensor::Rng rng(SampleSeed(options_.seed, global_step, k));
   const wlam::StreamMask recorded = data_->episodes()[e].Streams(options_.model);
   d.mask = wlam::SampleStreamMask(recorded, options_.dropout ? options_.dropout_p : 0.0f, rng);
+  d.h = options_.h_min;
+  if (options_.h_max > options_.h_min)
+    d.h += static_cast<int>(rng.NextU64() %
+                            static_cast<uint64_t>(options_.h_max - options_.h_min + 1));
   const uint64_t shift = rng.NextU64();
-  if (options_.overlap && options_.h > 1) d.delta = 1 + static_cast<int>(shift % (options_.h - 1));
+  if (options_.overlap && d.h > 1) d.delta = 1 + static_cast<int>(shift % (d.h - 1));
   return d;
 }
 
@@ -125,14 +150,14 @@ void WlamTrainModel::Forward(int64_t step, int64_t begin, int64_t end, float* co
     const int64_t k = begin + i;
     const Draw d = DrawSample(step, k);
     const WlamEpisode& ep = data_->episodes()[d.episode];
-    data_->Fill(ep, d.t, options_.h, model_, &batch, i);
+    data_->Fill(ep, d.t, d.h, model_, &batch, i);
     wlam::ApplyStreamMask(d.mask, i, &batch);
     // The noise comes after the mask and shift in the sample's stream of draws.
     tensor::Rng rng(SampleSeed(options_.seed, step + options_.step_offset, k) ^ 0x6e6f697365ull);
     for (int j = 0; j < wlam::kLatentDim; ++j) batch.noise[i * wlam::kLatentDim + j] = rng.Normal();
     if (d.delta > 0) {
       // The shifted window sees the same streams as the first one.
-      data_->Fill(ep, d.t + d.delta, options_.h, model_, &shifted, i);
+      data_->Fill(ep, d.t + d.delta, d.h, model_, &shifted, i);
       wlam::ApplyStreamMask(d.mask, i, &shifted);
       pairs[i] = 1.0f;
       any_pair = true;
@@ -182,13 +207,21 @@ class WlamStage final : public Stage {
     const jobs::StageOptions& so = ctx.options;
     WLA3_ASSIGN_OR_RETURN(WlamTrainOptions to, WlamTrainOptionsFrom(so, ctx.attempt.seed));
     WlamDatasetOptions dso;
-    dso.flow_h = to.h;
+    dso.flow_h = to.h_max;
     dso.max_episodes = static_cast<int>(so.GetInt("max_episodes"));
+    if (so.GetBool("probe_holdout"))
+      dso.exclude_probe_test_mod = static_cast<int>(so.GetInt("test_seed_mod"));
     const std::string data_dir = ResolvePath(ctx.attempt.artifact_dir, so.GetString("data"));
     ctx.reporter->Log("wlam: loading episodes from " + data_dir +
-                      " (flow targets h=" + std::to_string(to.h) + ")");
+                      " (offsets h=" + std::to_string(to.h_min) + ".." + std::to_string(to.h_max) +
+                      ", flow targets at h=" + std::to_string(to.h_max) + ")");
     Expected<WlamDataset> data = WlamDataset::Load(data_dir, dso);
     if (!data.ok()) return data.status().WithContext("wlam data");
+    if (dso.exclude_probe_test_mod > 0)
+      ctx.reporter->Log("wlam: " + std::to_string(data->held_out()) +
+                        " episodes held out as the probe's test split (seed % " +
+                        std::to_string(dso.exclude_probe_test_mod) +
+                        " == " + std::to_string(dso.exclude_probe_test_mod - 1) + ")");
     to.model.image_size = data->image_size();
     WLA3_RETURN_IF_ERROR(to.Validate().WithContext("wlam"));
     WlamTrainModel model(&*data, to);
@@ -205,7 +238,7 @@ class WlamStage final : public Stage {
     t.normalise = false;
     t.branch_normalise = to.BranchNormalise();
     t.total_steps = so.GetInt("steps");
-    t.model_config = to.model.ConfigString();
+    t.model_config = model.model().options().ConfigString();
     t.arena = &model.arena();
     WLA3_ASSIGN_OR_RETURN(StageTrainingResult tr,
                           RunStageTraining(ctx, &model, t, to.global_batch));
@@ -216,7 +249,9 @@ class WlamStage final : public Stage {
     std::ostringstream out;
     out << "{\"rank\": " << ctx.attempt.rank << ", \"steps\": " << total_steps
         << ", \"world\": " << r.world << ", \"transitions\": " << model.num_transitions()
-        << ", \"episodes\": " << data->episodes().size() << ", \"inputs\": \""
+        << ", \"episodes\": " << data->episodes().size()
+        << ", \"held_out_episodes\": " << data->held_out() << ", \"h_min\": " << to.h_min
+        << ", \"h_max\": " << to.h_max << ", \"inputs\": \""
         << wlam::InputVariantName(to.model.inputs) << "\", \"dim\": " << to.model.dim;
     for (int b = 0; b < wlam::kNumBranches; ++b) {
       out << ", \"first_" << wlam::BranchName(b)

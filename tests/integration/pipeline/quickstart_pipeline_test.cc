@@ -83,6 +83,22 @@ TEST(QuickstartPipeline, EveryStageRunsOnTheLastOnesArtifactsAndTheEvalReportsSu
         "5-gpm_mid/gpm_mid.ckpt", "6-gpm_post/gpm_post.ckpt", "7-eval/report.md",
         "7-eval/report.png", "3-probe/probe.png", "7-eval/videos/eraser_standard_1000.mp4"})
     EXPECT_TRUE(std::filesystem::exists(a + "/" + f)) << f;
+  {
+    // The probe's three tables: the cross-embodiment one has a row per feature of the
+    // matched-width table and its four cells on the shared classes.
+    std::ifstream in(a + "/3-probe/probe.json");
+    const auto probe = nlohmann::json::parse(in, nullptr, false);
+    ASSERT_TRUE(probe.is_object()) << "3-probe/probe.json";
+    EXPECT_EQ(probe["split"], "test");
+    EXPECT_FALSE(probe["shared_classes"].empty());
+    ASSERT_EQ(probe["table_transfer"].size(), probe["table_matched"].size());
+    for (const auto& row : probe["table_transfer"])
+      for (const char* cell : {"human_to_human_top1", "robot_to_robot_top1", "human_to_robot_top1",
+                               "robot_to_human_top1"})
+        EXPECT_TRUE(row.contains(cell) &&
+                    (row[cell].is_null() || (row[cell] >= 0 && row[cell] <= 1)))
+            << row["feature"] << " " << cell;
+  }
   // Every stage leaves a metric history: the training stages a row per step, the eval a
   // row per episode, the others their progress reports; each row begins with its step.
   const char* folders[] = {"0-record", "1-wlam",    "2-annotate", "3-probe",

@@ -53,6 +53,7 @@ Status WlamOptions::Validate() const {
   if (encoder_layers < 1) return fail("encoder_layers >= 1");
   if (decoder_layers < 1) return fail("decoder_layers >= 1");
   if (mlp_ratio < 1) return fail("mlp_ratio >= 1");
+  if (max_offset < 1) return fail("max_offset >= 1");
   return Status::Ok();
 }
 
@@ -62,6 +63,9 @@ std::string WlamOptions::ConfigString() const {
     << " num_heads=" << num_heads << " encoder_layers=" << encoder_layers
     << " decoder_layers=" << decoder_layers << " mlp_ratio=" << mlp_ratio
     << " inputs=" << InputVariantName(inputs);
+  // Named only when there is more than the one row a checkpoint of before had, so such a
+  // config is still the same string.
+  if (max_offset != 1) s << " max_offset=" << max_offset;
   return s.str();
 }
 
@@ -94,6 +98,8 @@ Expected<WlamOptions> WlamOptions::FromConfigString(const std::string& config) {
       o.decoder_layers = static_cast<int>(v);
     else if (key == "mlp_ratio")
       o.mlp_ratio = v;
+    else if (key == "max_offset")
+      o.max_offset = static_cast<int>(v);
     else
       return Status::InvalidArgument("WLAM config: unknown key " + key);
   }
@@ -169,7 +175,10 @@ WlamModel::WlamModel(nn::ParameterArena& arena, const WlamOptions& options)
   const int64_t d = options.dim;
   state_mean_ = arena.Add("wlam.norm.state_mean", {kStateDim}, nn::Init::Zeros(), false);
   state_std_ = arena.Add("wlam.norm.state_std", {kStateDim}, nn::Init::Ones(), false);
-  state_change_std_ = arena.Add("wlam.norm.state_change_std", {kStateDim}, nn::Init::Ones(), false);
+  // One flat row of kStateDim per offset: with one offset the layout of the checkpoints
+  // written before offsets were sampled.
+  state_change_std_ = arena.Add("wlam.norm.state_change_std", {options.max_offset * kStateDim},
+                                nn::Init::Ones(), false);
   flow_patch_rms_ =
       arena.Add("wlam.norm.flow_patch_rms", {kNumFlowPatchStats}, nn::Init::Ones(), false);
   arena.SetFrozen("wlam.norm.");
@@ -220,13 +229,18 @@ const float* WlamModel::state_mean() const {
 const float* WlamModel::state_std() const {
   return arena_->data() + arena_->info(state_std_).offset;
 }
-const float* WlamModel::state_change_std() const {
-  return arena_->data() + arena_->info(state_change_std_).offset;
+const float* WlamModel::state_change_std(int h) const {
+  WLA3_CHECK(h >= 1 && h <= options_.max_offset)
+      << "state change statistics of offset " << h << ", kept for 1.." << options_.max_offset;
+  return arena_->data() + arena_->info(state_change_std_).offset + (h - 1) * kStateDim;
 }
-void WlamModel::SetStateChangeStatistics(const float* change_std) {
-  float* s = arena_->data() + arena_->info(state_change_std_).offset;
+void WlamModel::SetStateChangeStatistics(int h, const float* change_std) {
+  WLA3_CHECK(h >= 1 && h <= options_.max_offset)
+      << "state change statistics of offset " << h << ", kept for 1.." << options_.max_offset;
+  float* s = arena_->data() + arena_->info(state_change_std_).offset + (h - 1) * kStateDim;
   for (int i = 0; i < kStateDim; ++i) {
-    WLA3_CHECK(change_std[i] > 0.0f) << "state change std of dim " << i << " is " << change_std[i];
+    WLA3_CHECK(change_std[i] > 0.0f)
+        << "state change std of dim " << i << " at offset " << h << " is " << change_std[i];
     s[i] = change_std[i];
   }
 }

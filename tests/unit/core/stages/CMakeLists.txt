@@ -2,6 +2,10 @@
 wla3_unit_test(wlam_stage_test
   SOURCES wlam_test.cc
   LIBS wla3_stages wla3_test_support nlohmann_json::nlohmann_json)
+# The probe's split of episodes by scene seed (probe_split.h).
+wla3_unit_test(probe_split_test
+  SOURCES probe_split_test.cc
+  LIBS wla3_stages)
 # The shared data-parallel training loop and the regress stage.
 wla3_unit_test(stages_training_test
   SOURCES training_loop_test.cc regress_test.cc

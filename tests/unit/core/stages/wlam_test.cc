@@ -116,7 +116,8 @@ WlamTrainOptions TinyOptions() {
   o.model.encoder_layers = 1;
   o.model.decoder_layers = 1;
   o.model.mlp_ratio = 2;
-  o.h = 2;
+  o.h_min = o.h_max = 2;
+  o.model.max_offset = 2;  // what the wlam stage sets for h_max 2
   o.global_batch = 8;
   o.seed = 3;
   return o;
@@ -215,13 +216,20 @@ TEST(WlamDataset, TheStateTargetIsTheChangeInUnitsOfItsSpread) {
   wlam::WlamOptions mo = TinyOptions().model;
   wlam::WlamModel model(arena, mo);
   model.SetStateStatistics(mean, sd);
-  model.SetStateChangeStatistics(change);
-  wlam::TransitionBatch b(mo, 2);
+  model.SetStateChangeStatistics(2, change);
+  float one_step[wlam::kStateDim];
+  ds.StateChangeStatistics(1, sd, one_step);
+  for (int j = 0; j < 30; ++j) EXPECT_NEAR(one_step[j], 0.05f * (1 + j % 3), 1e-5f) << j;
+  model.SetStateChangeStatistics(1, one_step);
+  wlam::TransitionBatch b(mo, 3);
   ds.Fill(ds.episodes()[0], 3, 2, model, &b, 0);  // g1: dims 0..21
   ds.Fill(ds.episodes()[1], 3, 2, model, &b, 1);  // human: no state
+  ds.Fill(ds.episodes()[0], 3, 1, model, &b, 2);  // one step, in one-step units
   for (int j = 0; j < 22; ++j) EXPECT_NEAR(b.state_change[j], 1.0f, 1e-5f) << j;
   for (int j = 22; j < wlam::kStateDim; ++j) EXPECT_EQ(b.state_change[j], 0.0f) << j;
   for (int j = 0; j < wlam::kStateDim; ++j) EXPECT_EQ(b.state_change[wlam::kStateDim + j], 0.0f);
+  for (int j = 0; j < 22; ++j)
+    EXPECT_NEAR(b.state_change[2 * wlam::kStateDim + j], 1.0f, 1e-5f) << "h = 1, dim " << j;
   // A dim that barely moves is floored at 1e-2 of the state's spread, not amplified.
   float still_sd[wlam::kStateDim];
   for (float& v : still_sd) v = 1000.0f;
@@ -320,27 +328,85 @@ TEST(WlamTrainModel, SamplesAndDrawsArePureFunctionsOfSeedStepAndIndex) {
 TEST(WlamTrainModel, TheOverlapShiftIsUniformBelowTheOffsetAndBothWindowsFitTheEpisode) {
   WlamDataset ds = SyntheticDataset(4);
   WlamTrainOptions o = TinyOptions();
-  o.h = 4;
+  o.h_min = o.h_max = 4;
   WlamTrainModel m(&ds, o);
   std::array<int, 4> seen = {0, 0, 0, 0};
   const int draws = 600;
   for (int64_t k = 0; k < draws; ++k) {
     const WlamTrainModel::Draw d = m.DrawSample(k / 8, k % 8);
     ASSERT_GE(d.delta, 1) << k;
-    ASSERT_LT(d.delta, o.h) << k;
+    ASSERT_EQ(d.h, 4) << k;
+    ASSERT_LT(d.delta, d.h) << k;
     ++seen[static_cast<size_t>(d.delta)];
-    EXPECT_LT(d.t + d.delta + o.h, ds.episodes()[static_cast<size_t>(d.episode)].steps) << k;
+    EXPECT_LT(d.t + d.delta + d.h, ds.episodes()[static_cast<size_t>(d.episode)].steps) << k;
   }
-  for (int delta = 1; delta < o.h; ++delta)
+  for (int delta = 1; delta < 4; ++delta)
     EXPECT_NEAR(seen[static_cast<size_t>(delta)] / static_cast<double>(draws), 1.0 / 3, 0.07)
         << "delta " << delta;
   o.overlap = false;  // no consistency term: no second window
   WlamTrainModel plain(&ds, o);
   for (int64_t k = 0; k < 16; ++k) EXPECT_EQ(plain.DrawSample(0, k).delta, 0);
   o.overlap = true;
-  o.h = 1;  // no 0 < delta < 1
+  o.h_min = o.h_max = 1;  // no 0 < delta < 1
   WlamTrainModel one(&ds, o);
   for (int64_t k = 0; k < 16; ++k) EXPECT_EQ(one.DrawSample(0, k).delta, 0);
+}
+
+// The paper's objective is an expectation over offsets: h is drawn per sample, uniform
+// over h_min..h_max, with the shift drawn below the sample's own h, and both windows of
+// the longest offset fit the episode.
+TEST(WlamTrainModel, TheOffsetIsDrawnUniformlyFromItsRangePerSample) {
+  WlamDataset ds = SyntheticDataset(3);
+  WlamTrainOptions o = TinyOptions();
+  o.h_min = 1, o.h_max = 3;
+  WlamTrainModel m(&ds, o);
+  std::array<int, 4> seen = {0, 0, 0, 0};
+  const int draws = 900;
+  for (int64_t k = 0; k < draws; ++k) {
+    const WlamTrainModel::Draw d = m.DrawSample(k / 8, k % 8);
+    ASSERT_GE(d.h, 1) << k;
+    ASSERT_LE(d.h, 3) << k;
+    ++seen[static_cast<size_t>(d.h)];
+    if (d.h == 1) {
+      EXPECT_EQ(d.delta, 0) << k;
+    } else {
+      EXPECT_GE(d.delta, 1) << k;
+      EXPECT_LT(d.delta, d.h) << k;
+    }
+    EXPECT_LT(d.t + d.delta + d.h, ds.episodes()[static_cast<size_t>(d.episode)].steps) << k;
+  }
+  for (int h = 1; h <= 3; ++h)
+    EXPECT_NEAR(seen[static_cast<size_t>(h)] / static_cast<double>(draws), 1.0 / 3, 0.06)
+        << "h " << h;
+  // The offset is drawn after the transition and the stream mask: a fixed offset
+  // draws the same transitions and masks.
+  o.h_min = o.h_max = 3;
+  WlamTrainModel fixed(&ds, o);
+  for (int64_t k = 0; k < 16; ++k) {
+    EXPECT_EQ(fixed.DrawSample(1, k).t, m.DrawSample(1, k).t) << k;
+    EXPECT_EQ(fixed.DrawSample(1, k).mask.kept(), m.DrawSample(1, k).mask.kept()) << k;
+    EXPECT_EQ(fixed.DrawSample(1, k).h, 3) << k;
+  }
+}
+
+// The model keeps the change spread of every offset it trains on, and of h = 1 whatever
+// the range, so an annotation (h = 1) sees one-step changes in one-step units. The
+// synthetic state moves 0.05 (1 + j % 3) a step: its h-step spread is h times that.
+TEST(WlamTrainModel, KeepsTheChangeSpreadOfEveryOffsetUpToTheLongest) {
+  WlamDataset ds = SyntheticDataset(3);
+  WlamTrainOptions o = TinyOptions();
+  o.h_min = 2, o.h_max = 3;
+  WlamTrainModel m(&ds, o);
+  ASSERT_EQ(m.model().options().max_offset, 3);
+  for (int h = 1; h <= 3; ++h)
+    for (int j = 0; j < 30; ++j)
+      EXPECT_NEAR(m.model().state_change_std(h)[j], 0.05f * h * (1 + j % 3), 1e-5f)
+          << "h " << h << ", dim " << j;
+  // The checkpoint's config names the rows, so a loaded model has them all.
+  Expected<wlam::WlamOptions> back =
+      wlam::WlamOptions::FromConfigString(m.model().options().ConfigString());
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->max_offset, 3);
 }
 
 TEST(WlamTraining, TinyTrainingThroughTheLoopLowersEveryLossTerm) {
@@ -402,11 +468,12 @@ class NullReporter final : public Reporter {
 // Runs the wlam stage (tiny widths, 12 steps of 4) on `data`, one rank in this process.
 Expected<nlohmann::json> RunWlamStage(const std::string& data, const std::string& artifacts,
                                       const std::string& resume, int64_t resume_step,
-                                      NullReporter* reporter) {
+                                      NullReporter* reporter, bool probe_holdout = true) {
   const jobs::StageSchema* schema = jobs::FindStageSchema("wlam");
   StageContext ctx;
   for (const auto& o : schema->options) ctx.options.Set(o.name, o.DefaultFor("tiny"));
   ctx.options.Set("data", data);
+  ctx.options.Set("probe_holdout", probe_holdout);
   ctx.options.Set("steps", int64_t{12});
   ctx.options.Set("global_batch", int64_t{4});
   ctx.attempt.job_id = "test";
@@ -448,6 +515,29 @@ TEST(WlamStage, AResumedAttemptContinuesBitwiseAsTheUninterruptedRun) {
   EXPECT_EQ((*resumed)["steps"], 12);
   for (const std::string& line : resumed_reporter.logs)
     EXPECT_EQ(line.find("fresh"), std::string::npos) << line;  // nothing restarted
+}
+
+// By default pre-training leaves the probe's test episodes out (seed % 3 == 2 of seeds
+// 0..2: one), so a probe of the WLAM is scored on frames it never saw; a WLAM that only
+// annotates for a policy trains on all three.
+TEST(WlamStage, LeavesTheProbesTestEpisodesOutOfPreTrainingUnlessTold) {
+  ScratchDir dir("wlam-holdout");
+  std::filesystem::create_directories(dir.File("eps"));
+  for (int seed : {0, 1, 2})
+    WriteHumanEpisode(SyntheticEpisode("human", 24, seed),
+                      dir.File("eps/eraser_standard_human_" + std::to_string(seed) + ".h5"));
+  NullReporter held;
+  Expected<nlohmann::json> r = RunWlamStage(dir.File("eps"), dir.File("held"), "", 0, &held);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ((*r)["episodes"], 2);
+  EXPECT_EQ((*r)["held_out_episodes"], 1);
+  NullReporter all;
+  Expected<nlohmann::json> every =
+      RunWlamStage(dir.File("eps"), dir.File("all"), "", 0, &all, /*probe_holdout=*/false);
+  ASSERT_TRUE(every.ok()) << every.status().ToString();
+  EXPECT_EQ((*every)["episodes"], 3);
+  EXPECT_EQ((*every)["held_out_episodes"], 0);
+  EXPECT_NE((*every)["param_hash"], (*r)["param_hash"]);
 }
 
 TEST(Annotate, ShapesDeterminismSegmentMeansAndFiles) {

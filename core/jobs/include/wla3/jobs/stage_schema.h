@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -58,6 +59,8 @@ struct OptionSchema {
   Status Check(const OptionValue& v) const;
 };
 
+class StageOptions;
+
 struct StageSchema {
   std::string kind;  // the name a job spec uses: `stage: doctor`
   std::string description;
@@ -73,6 +76,10 @@ struct StageSchema {
   // row per episode). Otherwise the worker writes rank 0's progress reports there.
   bool writes_metrics_history = false;
   std::vector<OptionSchema> options;
+  // A rule between options (one option's bound is another's value), checked when a spec
+  // is parsed, after each option's own bounds: the problem in words, or "" when the
+  // options agree. Empty: no such rule.
+  std::function<std::string(const StageOptions&)> check;
 
   const OptionSchema* Find(std::string_view option) const;
 };

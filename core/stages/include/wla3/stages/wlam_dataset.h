@@ -39,6 +39,9 @@ struct WlamDatasetOptions {
   // Skip partial recordings (a demonstration's first steps, docs/data-format.md).
   // Default: keep them.
   bool whole_only = false;
+  // Skip the probe's test episodes (ProbeSplitOf(seed, m) == kTest, probe_split.h), so
+  // pre-training never sees a frame the probe is scored on; 0: keep every episode.
+  int exclude_probe_test_mod = 0;
 };
 
 inline constexpr int kProbeActionDim = 16;  // g1: 14 joint + 2 gripper target changes
@@ -80,6 +83,8 @@ class WlamDataset {
   const std::vector<WlamEpisode>& episodes() const { return episodes_; }
   int image_size() const { return image_size_; }
   int flow_h() const { return options_.flow_h; }
+  // Episodes Load skipped as the probe's test episodes (exclude_probe_test_mod).
+  int held_out() const { return held_out_; }
   // Per-dim mean and std of the raw padded state over every recorded step (std 1 and
   // mean 0 on dims nobody records; std at least 1e-3).
   void StateStatistics(float* mean, float* std) const;
@@ -106,6 +111,7 @@ class WlamDataset {
   Status Finish();
   WlamDatasetOptions options_;
   int image_size_ = 0;
+  int held_out_ = 0;
   std::vector<WlamEpisode> episodes_;
 };
 

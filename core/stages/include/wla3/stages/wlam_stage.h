@@ -2,11 +2,17 @@
 // episodes, data-parallel through the shared TrainingLoop (training_loop.h).
 //
 // Sampling (DESIGN.md §5): the transitions of the dataset are every (episode, t) with
-// t + h + (h - 1 if overlap) < steps, over the episodes that have at least one stream
-// the input variant uses. Global sample k of step s is transition
-// HashCounter(seed, s * B + k) mod N; its random draws (cross-modal dropout mask,
-// overlap shift delta in [1, h-1], reparameterisation noise) come from
-// Rng(SampleSeed(seed, s, k)), so they do not depend on which rank computes them.
+// t + h_max + (h_max - 1 if overlap) < steps, over the episodes that have at least one
+// stream the input variant uses. Global sample k of step s is transition
+// HashCounter(seed, s * B + k) mod N; its random draws (cross-modal dropout mask, the
+// endpoint offset h uniform in [h_min, h_max], the overlap shift delta uniform in
+// [1, h-1], reparameterisation noise) come from Rng(SampleSeed(seed, s, k)), so they do
+// not depend on which rank computes them. The paper's objective is an expectation over
+// offsets, and annotation runs at h = 1, so the default range includes 1. With
+// h_min == h_max no offset is drawn, and the stream of draws is that of a fixed h. The
+// state change of an h-step transition is in units of the h-step spread
+// (WlamModel::state_change_std(h)); the DIS flow targets are cached at h_max only, so a
+// sample of a shorter offset has no flow or patch-flow target.
 //
 // Branches (the loop's masked-loss ratios of global sums): pixel, flow, depth, state,
 // flow_patch, kl, overlap, weighted by lambda_pixel, lambda_flow, lambda_depth,
@@ -41,8 +47,10 @@ namespace wla3::stages {
 struct WlamTrainOptions {
   wlam::WlamOptions model;
   uint64_t seed = 1;
-  int h = 2;            // endpoint offset. REQUIRES: 1 <= h < the shortest episode
-  bool overlap = true;  // overlap consistency (active when h > 1)
+  // Endpoint offsets drawn per sample. REQUIRES: 1 <= h_min <= h_max, and
+  // h_max < the shortest episode.
+  int h_min = 1, h_max = 2;
+  bool overlap = true;  // overlap consistency (for samples with h > 1)
   bool dropout = true;  // cross-modal transition dropout
   // Divide each reconstruction branch by the EMA of its global value (the paper's
   // per-branch normaliser, as in GPM); KL and overlap keep their raw weights.
@@ -81,6 +89,7 @@ class WlamTrainModel final : public DataParallelModel {
   struct Draw {
     int episode = 0;
     int t = 0;
+    int h = 1;      // endpoint offset
     int delta = 0;  // 0: no overlap pair
     wlam::StreamMask mask;
   };

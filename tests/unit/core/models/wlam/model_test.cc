@@ -116,6 +116,37 @@ TEST(WlamModel, OutputShapesAndDeterminism) {
   EXPECT_LT(MaxDiff(G(m2, b), e.g.ToVector()), 1e-5f);  // initialisation is a function of the seed
 }
 
+// The change statistics have one row of 32 per offset. A config that names no offsets
+// (every checkpoint written before offsets were sampled) has the one row those had,
+// under the same name and size, so it still loads.
+TEST(WlamModel, KeepsOneRowOfChangeStatisticsPerOffsetAndAnOldConfigHasOne) {
+  WlamOptions o = TestOptions();
+  Expected<WlamOptions> old = WlamOptions::FromConfigString(o.ConfigString());
+  ASSERT_TRUE(old.ok()) << old.status().ToString();
+  EXPECT_EQ(o.ConfigString().find("max_offset"), std::string::npos);
+  EXPECT_EQ(old->max_offset, 1);
+  nn::ParameterArena one_arena(1);
+  WlamModel one(one_arena, *old);
+  EXPECT_EQ(one_arena.info(one_arena.Find("wlam.norm.state_change_std")).size, size_t{kStateDim});
+  o.max_offset = 3;
+  Expected<WlamOptions> back = WlamOptions::FromConfigString(o.ConfigString());
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->max_offset, 3);
+  nn::ParameterArena arena(1);
+  WlamModel m(arena, *back);
+  EXPECT_EQ(arena.info(arena.Find("wlam.norm.state_change_std")).size, size_t{3 * kStateDim});
+  std::vector<float> row(kStateDim);
+  for (int h = 1; h <= 3; ++h) {
+    for (int j = 0; j < kStateDim; ++j) row[j] = 0.1f * h + 0.001f * j;
+    m.SetStateChangeStatistics(h, row.data());
+  }
+  for (int h = 1; h <= 3; ++h)
+    for (int j = 0; j < kStateDim; ++j)
+      EXPECT_FLOAT_EQ(m.state_change_std(h)[j], 0.1f * h + 0.001f * j) << h << " " << j;
+  o.max_offset = 0;
+  EXPECT_FALSE(o.Validate().ok());
+}
+
 TEST(WlamModel, ADroppedStreamAtBothEndpointsNeverReachesTheEncoder) {
   WlamOptions o = TestOptions();
   nn::ParameterArena arena(7);

@@ -81,6 +81,10 @@ struct WlamOptions {
   int decoder_layers = 2;
   int64_t mlp_ratio = 4;
   InputVariant inputs = InputVariant::kFull;
+  // The largest endpoint offset h the model keeps state-change statistics for (one row
+  // per h in 1..max_offset, WlamModel::state_change_std). The wlam stage sets it to its
+  // h_max; a checkpoint whose config names none has one row. REQUIRES: >= 1.
+  int max_offset = 1;
 
   // tiny (dim 64, 2+2 layers), small (dim 256, 3+2 layers), paper (dim 1024, 12+4).
   static Expected<WlamOptions> Preset(const std::string& name);
@@ -197,11 +201,16 @@ class WlamModel {
   const float* state_std() const;
   // REQUIRES: both of kStateDim floats, std > 0.
   void SetStateStatistics(const float* mean, const float* std);
-  // The raw spread of the training h-step change per dim, "wlam.norm.state_change_std"
-  // [32] (frozen, in every checkpoint); TransitionBatch::state_change divides by it.
-  const float* state_change_std() const;
-  // REQUIRES: kStateDim floats, each > 0.
-  void SetStateChangeStatistics(const float* change_std);
+  // The raw spread per dim of the h-step change s_{t+h} - s_t, for h = 1..max_offset:
+  // "wlam.norm.state_change_std" [max_offset x 32], row h - 1 (frozen, in every
+  // checkpoint); TransitionBatch::state_change of an h-step transition divides by row
+  // h - 1, so an annotation at h = 1 sees the change in the units of one-step changes.
+  // A checkpoint written before offsets were sampled has one row: the spread of its one
+  // training offset, which annotation then used for h = 1 as well.
+  // REQUIRES: 1 <= h <= options().max_offset.
+  const float* state_change_std(int h) const;
+  // REQUIRES: as above; kStateDim floats, each > 0.
+  void SetStateChangeStatistics(int h, const float* change_std);
   // The root mean square in pixels of the patch-mean training flow per embodiment and
   // camera, "wlam.norm.flow_patch_rms" [kNumFlowPatchStats] (at FlowPatchStatIndex,
   // frozen, in every checkpoint); TransitionBatch::flow_patch divides by it.
