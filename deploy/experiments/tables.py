@@ -15,6 +15,7 @@ table of their mean with each seed's figure beside it.
 """
 import glob
 import json
+import os
 import re
 import sys
 
@@ -71,6 +72,7 @@ def markdown(records):
 
 def write(out, name, records):
     lines = markdown(records)
+    os.makedirs(out, exist_ok=True)
     open(f"{out}/{name}.md", "w").write("\n".join(lines) + "\n")
     json.dump(records, open(f"{out}/{name}.json", "w"), indent=1)
     print("\n".join(lines))
