@@ -160,29 +160,7 @@ if [[ -n $shared_out ]]; then
   [[ -d $base/3-lacwm ]] || { echo "closed-loop.sh: $base has no finished lacwm stage" >&2; exit 1; }
   shared_seed=$(sed -n 's/^seed: //p' "$shared_out/specs/$shared_job.yaml")
 else
-  { spec_head "$mode-shared" "${seeds[0]}"
-    cat <<SPEC
-  - stage: record
-    world_size: {min: 1, max: 2}
-    max_attempts: 3
-    options: {families: "g1,human,umi", tasks: all, settings: standard, episodes: $other, family_episodes: "g1=$demos", partial_episodes: "g1=$partial", image_size: 64}
-  - stage: wlam
-    # One rank: each rank holds every episode with its flow targets (over 12 GB measured
-    # for these 756), so two ranks exhaust a 24 GB host and a worker misses its liveliness.
-    # The result is the same at any world size (DESIGN.md §5).
-    world_size: {min: 1, max: 1}
-    max_attempts: 3
-    options: {data: ../0-record, steps: 400, probe_holdout: false}
-  - stage: annotate
-    world_size: {min: 1, max: 2}
-    max_attempts: 3
-    options: {data: ../0-record, checkpoint: ../1-wlam/wlam.ckpt}
-  - stage: lacwm
-    world_size: {min: 1, max: 2}
-    max_attempts: 3
-    options: {data: ../0-record, annotations: ../2-annotate, test_seed_mod: 10, steps: 600}
-SPEC
-  } >"$out/specs/shared.yaml"
+  { spec_head "$mode-shared" "${seeds[0]}"; shared_stages; } >"$out/specs/shared.yaml"
   base=$(run_job shared)
   shared_seed=""
 fi

@@ -1,6 +1,7 @@
 # Sourced by policy.sh and closed-loop.sh: the policy stages of the recipe docs/gpm.md
 # chose (gpm_mid -> gpm_post -> eval), as one place for both.
 #
+#   shared_stages                                     (record, wlam, annotate, lacwm)
 #   policy_stages DATA SETTINGS EPISODES FIT FIRST    (mid_stage + post_eval_stages)
 #
 # prints the three stages' spec lines. DATA: gpm_mid's episodes (and gpm_post's);
@@ -19,6 +20,34 @@
 model=${MODEL:-small}
 mid_steps=${MID_STEPS:-6000}
 post_steps=${POST_STEPS:-6000}
+# shared_stages: the four stages before the policy that every policy of the recipe
+# shares (record -> wlam -> annotate -> lacwm), first in its job. Reads: other, demos,
+# partial (the record stage's human/UMI, whole and partial g1 episodes per task),
+# head_crop.
+shared_stages() {
+  cat <<SPEC
+  - stage: record
+    world_size: {min: 1, max: 2}
+    max_attempts: 3
+    options: {families: "g1,human,umi", tasks: all, settings: standard, episodes: $other, family_episodes: "g1=$demos", partial_episodes: "g1=$partial", image_size: 64}
+  - stage: wlam
+    # One rank: each rank holds every episode with its flow targets (over 12 GB measured
+    # for these 756), so two ranks exhaust a 24 GB host and a worker misses its liveliness.
+    # The result is the same at any world size (DESIGN.md §5).
+    world_size: {min: 1, max: 1}
+    max_attempts: 3
+    options: {data: ../0-record, steps: 400, probe_holdout: false}
+  - stage: annotate
+    world_size: {min: 1, max: 2}
+    max_attempts: 3
+    options: {data: ../0-record, checkpoint: ../1-wlam/wlam.ckpt}
+  - stage: lacwm
+    world_size: {min: 1, max: 2}
+    max_attempts: 3
+    options: {data: ../0-record, annotations: ../2-annotate, test_seed_mod: 10, steps: 600, head_crop: "$head_crop"}
+SPEC
+}
+
 policy_stages() {
   mid_stage "$1"
   post_eval_stages "../$5-gpm_mid/gpm_mid.ckpt" "${post_data:-$1}" "$2" "$3" "$4" "$(($5 + 1))"
