@@ -513,9 +513,9 @@ class ProbeStage final : public Stage {
       const int episode = static_cast<int>(e);
       if (ctx.cancel->cancelled()) return Status::Cancelled("probe cancelled");
       if (ep.steps < 2) continue;
-      const ProbeSplit split = ProbeSplitOf(ep.attrs.seed, mod);
-      if (split != ProbeSplit::kTrain && split != scored) continue;
-      const bool test = split == scored;
+      const ProbeUse use = ProbeUseOf(ep.attrs.seed, mod, scored);
+      if (use == ProbeUse::kSkip) continue;
+      const bool test = use == ProbeUse::kScore;
       (test ? test_episodes : train_episodes) += 1;
       const std::string file =
           annotations + "/" + std::filesystem::path(ep.path).stem().string() + ".wlam";

@@ -12,6 +12,11 @@
 #   tests/bench/wlam/run.sh ablations DATA OUT PRESET SEED [key=value ...]
 #                                                   # the pipeline once per variant of paper
 #                                                   # Table 5, then the z_bar rows as a table
+#   tests/bench/wlam/run.sh seeds DATA OUT PRESET "SEEDS" [key=value ...]
+#                                                   # the pipeline once per job seed into
+#                                                   # OUT/s<seed> (a finished seed is kept),
+#                                                   # then the mean ± sd tables
+#                                                   # (probe_seeds.py)
 #   tests/bench/wlam/run.sh speed DATA OUT PRESET STEPS [key=value ...]
 #                                                   # samples/s with 1 and 2 workers, once
 #
@@ -124,6 +129,20 @@ case "$mode" in
          "| \($v) | \(.human_top1 * 10000 | round / 100) | \(.robot_top1 * 10000 | round / 100) | \(.avg_top1 * 10000 | round / 100) | \(.control_mse * 1000 | round / 1000) | \($w) |"' \
         "$d/2-probe/probe.json"
     done
+    ;;
+  seeds)
+    data="${1:?DATA}" out="${2:?OUT}" preset="${3:?PRESET}" seeds="${4:?SEEDS}"
+    shift 4
+    mkdir -p "$out"
+    outs=()
+    for seed in $seeds; do
+      d="$out/s$seed"
+      outs+=("$d")
+      [[ -f "$d/2-probe/probe.json" ]] && continue
+      "$0" pipeline "$data" "$d" "$preset" "$seed" "$@" > "$out/s$seed.log" 2>&1 ||
+        { echo "wlam seeds: seed $seed failed; see $out/s$seed.log" >&2; exit 1; }
+    done
+    python3 "$root/tests/bench/wlam/probe_seeds.py" "$(basename "$out")=$(IFS=,; echo "${outs[*]}")"
     ;;
   speed)
     data="${1:?DATA}" out="${2:?OUT}" preset="${3:?PRESET}" steps="${4:-20}"

@@ -90,6 +90,9 @@ TEST(QuickstartPipeline, EveryStageRunsOnTheLastOnesArtifactsAndTheEvalReportsSu
     const auto probe = nlohmann::json::parse(in, nullptr, false);
     ASSERT_TRUE(probe.is_object()) << "3-probe/probe.json";
     EXPECT_EQ(probe["split"], "test");
+    // Seeds 0..2 of every family and task: seed 2 is test, seeds 0 and 1 train (a
+    // validation seed trains unless the probe is scored on validation).
+    EXPECT_EQ(probe["train_episodes"], 2 * probe["test_episodes"].get<int>());
     EXPECT_FALSE(probe["shared_classes"].empty());
     ASSERT_EQ(probe["table_transfer"].size(), probe["table_matched"].size());
     for (const auto& row : probe["table_transfer"])

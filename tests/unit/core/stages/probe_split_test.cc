@@ -18,5 +18,16 @@ TEST(ProbeSplit, TestIsTheLastResidueValidationTheOneBeforeAndTheRestTrain) {
   EXPECT_EQ(ProbeSplitOf(1000, 10), ProbeSplit::kTrain);
 }
 
+// Scored on test, every other episode trains (validation included); scored on
+// validation, the test episodes are never read.
+TEST(ProbeSplit, ScoredOnTestTheValidationEpisodesTrainScoredOnValidationTestIsUnread) {
+  EXPECT_EQ(ProbeUseOf(0, 3, ProbeSplit::kTest), ProbeUse::kTrain);
+  EXPECT_EQ(ProbeUseOf(1, 3, ProbeSplit::kTest), ProbeUse::kTrain);
+  EXPECT_EQ(ProbeUseOf(2, 3, ProbeSplit::kTest), ProbeUse::kScore);
+  EXPECT_EQ(ProbeUseOf(0, 3, ProbeSplit::kValidation), ProbeUse::kTrain);
+  EXPECT_EQ(ProbeUseOf(1, 3, ProbeSplit::kValidation), ProbeUse::kScore);
+  EXPECT_EQ(ProbeUseOf(2, 3, ProbeSplit::kValidation), ProbeUse::kSkip);
+}
+
 }  // namespace
 }  // namespace wla3::stages

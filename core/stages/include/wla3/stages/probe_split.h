@@ -22,4 +22,16 @@ inline ProbeSplit ProbeSplitOf(int64_t seed, int mod) {
   return ProbeSplit::kTrain;
 }
 
+// How a probe scored on `scored` (kTest or kValidation) reads an episode of this seed.
+// Scored on test, the validation episodes train like the rest; scored on validation, the
+// test episodes are not read at all.
+enum class ProbeUse { kTrain, kScore, kSkip };
+
+inline ProbeUse ProbeUseOf(int64_t seed, int mod, ProbeSplit scored) {
+  const ProbeSplit split = ProbeSplitOf(seed, mod);
+  if (split == scored) return ProbeUse::kScore;
+  if (split == ProbeSplit::kTest) return ProbeUse::kSkip;
+  return ProbeUse::kTrain;
+}
+
 }  // namespace wla3::stages
