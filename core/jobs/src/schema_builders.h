@@ -4,6 +4,7 @@
 #pragma once
 
 #include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -112,6 +113,30 @@ inline std::vector<OptionSchema> ScheduleOptions() {
       Float("min_learning_rate", 0.0, 0.0, 1.0, "",
             "Learning rate at the end of the cosine schedule; at most learning_rate."),
   };
+}
+
+// A float as a person writes it (1e-05, 0.0003), for messages.
+inline std::string ShortNumber(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+// The schedule's rules between options (ScheduleOptions beside `steps` and
+// `learning_rate`), for StageSchema::check: with lr_schedule cosine, warmup_steps below
+// steps and min_learning_rate at most learning_rate. "" when they hold.
+inline std::string ScheduleProblem(const StageOptions& o) {
+  if (o.GetString("lr_schedule") != "cosine") return "";
+  if (o.GetInt("warmup_steps") >= o.GetInt("steps"))
+    return "warmup_steps " + std::to_string(o.GetInt("warmup_steps")) + " is not below steps " +
+           std::to_string(o.GetInt("steps")) +
+           " (rule: a cosine schedule anneals after its "
+           "warm-up)";
+  if (o.GetFloat("min_learning_rate") > o.GetFloat("learning_rate"))
+    return "min_learning_rate " + ShortNumber(o.GetFloat("min_learning_rate")) +
+           " is above learning_rate " + ShortNumber(o.GetFloat("learning_rate")) +
+           " (rule: min_learning_rate <= learning_rate)";
+  return "";
 }
 
 // When a training stage gives up on a diverged model (TrainingLoopOptions::max_skipped_steps).

@@ -84,9 +84,10 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
   for (OptionSchema& o : ScheduleOptions()) w.options.push_back(std::move(o));
   for (OptionSchema& o : TraceOptions()) w.options.push_back(std::move(o));
   w.check = [](const StageOptions& o) -> std::string {
-    if (o.GetInt("h_max") >= o.GetInt("h_min")) return "";
-    return "h_max " + std::to_string(o.GetInt("h_max")) + " is below h_min " +
-           std::to_string(o.GetInt("h_min")) + " (rule: h_min <= h_max)";
+    if (o.GetInt("h_max") < o.GetInt("h_min"))
+      return "h_max " + std::to_string(o.GetInt("h_max")) + " is below h_min " +
+             std::to_string(o.GetInt("h_min")) + " (rule: h_min <= h_max)";
+    return ScheduleProblem(o);
   };
   all->push_back(std::move(w));
 
@@ -214,6 +215,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
       Int("eval_flow_steps", 10, 1, 1000, "steps", "Euler steps of held-out sampling."),
   };
   append(&l, training(300, 2000, 16, 32, 1e-3));
+  l.check = ScheduleProblem;
   all->push_back(std::move(l));
 
   auto policy = [&](StageSchema* s) {
@@ -311,6 +313,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
   };
   policy(&m);
   append(&m, training(300, 2000, 16, 32, 1e-3));
+  m.check = ScheduleProblem;
   all->push_back(std::move(m));
 
   StageSchema p;
@@ -332,6 +335,7 @@ void AddGpmSchemas(std::vector<StageSchema>* all) {
   };
   policy(&p);
   append(&p, training(200, 1000, 16, 32, 5e-4));
+  p.check = ScheduleProblem;
   all->push_back(std::move(p));
 }
 
