@@ -69,7 +69,9 @@ case "$mode" in
     echo "| --- | --- | --- |"
     # run_once WORLD I: the I-th timed attempt of WORLD workers.
     run_once() {
-      speed_once "$data" "$work/run-$2" small "$1" --set "steps=$steps" --set global_batch=32
+      # h = 2 fixed, the configuration docs/benchmarks.md's figures were measured in.
+      speed_once "$data" "$work/run-$2" small "$1" --set "steps=$steps" --set global_batch=32 \
+        --set h_min=2 --set h_max=2
     }
     declare -A med
     for world in 1 2; do
