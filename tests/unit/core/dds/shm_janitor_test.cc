@@ -112,15 +112,23 @@ TEST_F(ShmJanitor, TheLockOfAKilledOwnerIsReleasedAndItsSegmentRemoved) {
           static_cast<char*>(nullptr));
     _exit(127);
   }
-  // Wait (bounded) until the child holds the lock.
+  // Wait (bounded) until the child holds the lock and has become `sleep`. Until then the
+  // `flock` command, a process of its own, holds the lock too (the same open file), and
+  // on a loaded host it can outlive the shell's kill by long enough for the pass below to
+  // find the lock still held.
+  auto is_sleep = [child] {
+    std::ifstream comm("/proc/" + std::to_string(child) + "/comm");
+    std::string name;
+    return std::getline(comm, name) && name == "sleep";
+  };
   bool held = false;
   for (int i = 0; i < 2000 && !held; ++i) {  // 20 s: a loaded host forks slowly
     const int fd = open(lock.c_str(), O_RDWR);
-    held = flock(fd, LOCK_EX | LOCK_NB) != 0;
+    held = flock(fd, LOCK_EX | LOCK_NB) != 0 && is_sleep();
     close(fd);
     if (!held) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  ASSERT_TRUE(held) << "the child never took the lock";
+  ASSERT_TRUE(held) << "the child never took the lock and became sleep";
   EXPECT_EQ(RemoveDeadFastDdsFiles(dir_, seconds(0)).segments_removed, 0);
   kill(child, SIGKILL);
   int status = 0;
