@@ -16,6 +16,10 @@ subnet=$domain
 trap '"$netns" down "$prefix"; cleanup' EXIT
 addr() { "$netns" addr "$subnet" "$1"; }
 on() { local h=$1; shift; ip netns exec "$prefix-h$h" "$@"; }
+# spawn_on H CMD...: CMD in the background on host H, its pid in pids. `on H CMD &` would
+# record the pid of the subshell running the function, and the cleanup's kill would
+# leave CMD running after the test (an expert-serve was found so, an hour on).
+spawn_on() { local h=$1; shift; ip netns exec "$prefix-h$h" "$@" & pids+=($!); }
 episode=(--task eraser --episodes 1 --seed 4 --policy-timeout-ms 20000)
 
 # The same episode on one host first.
@@ -28,10 +32,10 @@ want=$(field state_hash run0.log)
 kill -TERM "${pids[@]}"; wait; pids=()
 
 server="$(addr 0):11811"
-on 0 fastdds discovery -i 0 -l "$(addr 0)" -p 11811 > discovery.log 2>&1 & pids+=($!)
+spawn_on 0 fastdds discovery -i 0 -l "$(addr 0)" -p 11811 > discovery.log 2>&1
 lan() { echo --domain $domain --profile lan --discovery-server "$server" --interfaces "$(addr "$1"),127.0.0.1"; }
 # shellcheck disable=SC2046
-on 1 "$bin" $(lan 1) expert-serve > serve.log 2>&1 & pids+=($!)
+spawn_on 1 "$bin" $(lan 1) expert-serve > serve.log 2>&1
 wait_for serve.log "expert-serve ready" 20 || fail "expert-serve did not start on host 1"
 # shellcheck disable=SC2046
 on 2 timeout 90 "$bin" $(lan 2) run "${episode[@]}" --rate-hz 0 > run.log 2>&1 ||
