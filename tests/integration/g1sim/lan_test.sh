@@ -32,7 +32,8 @@ want=$(field state_hash run0.log)
 kill -TERM "${pids[@]}"; wait; pids=()
 
 server="$(addr 0):11811"
-spawn_on 0 fastdds discovery -i 0 -l "$(addr 0)" -p 11811 > discovery.log 2>&1
+# The server binary itself: `fastdds discovery` is a Python wrapper whose kill leaves it.
+spawn_on 0 fast-discovery-server -i 0 -l "$(addr 0)" -p 11811 > discovery.log 2>&1
 lan() { echo --domain $domain --profile lan --discovery-server "$server" --interfaces "$(addr "$1"),127.0.0.1"; }
 # shellcheck disable=SC2046
 spawn_on 1 "$bin" $(lan 1) expert-serve > serve.log 2>&1
