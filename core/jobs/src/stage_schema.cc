@@ -175,6 +175,12 @@ std::string StageOptions::ToJson() const {
   return j.dump();
 }
 
+Status StageSchema::CheckRules(const StageOptions& options) const {
+  if (!check) return Status::Ok();
+  const std::string problem = check(options);
+  return problem.empty() ? Status::Ok() : Status::InvalidArgument("stage " + kind + ": " + problem);
+}
+
 Expected<StageOptions> StageOptions::FromJson(std::string_view json, const StageSchema& schema) {
   nlohmann::json j = nlohmann::json::parse(json, nullptr, /*allow_exceptions=*/false);
   if (!j.is_object()) return Status::InvalidArgument("stage options are not a JSON object");
@@ -208,6 +214,7 @@ Expected<StageOptions> StageOptions::FromJson(std::string_view json, const Stage
     if (schema.Find(it.key()) == nullptr)
       return Status::InvalidArgument("stage " + schema.kind + ": unknown option " + it.key());
   }
+  WLA3_RETURN_IF_ERROR(schema.CheckRules(out));
   return out;
 }
 

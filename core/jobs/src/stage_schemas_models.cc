@@ -146,6 +146,11 @@ void AddWlamSchemas(std::vector<StageSchema>* all) {
           "Also evaluate every wider feature on its top principal directions at this width "
           "(z_bar's is 32); 0: only the native widths."),
   };
+  p.check = [](const StageOptions& o) -> std::string {
+    if (o.GetString("split") != "validation" || o.GetInt("test_seed_mod") >= 3) return "";
+    return "split validation needs test_seed_mod >= 3 (got " +
+           std::to_string(o.GetInt("test_seed_mod")) + "): with 2 there is no validation seed";
+  };
   all->push_back(std::move(p));
 }
 

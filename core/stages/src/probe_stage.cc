@@ -387,14 +387,20 @@ Row Evaluate(const std::string& name, const FeatureSets& s, const LinearProbeOpt
   r.ridge = ridge.select && s.control_train.size() > 0
                 ? SelectRidge(s.control_train, DefaultRidgeGrid(), ridge.folds)
                 : ridge.fixed;
-  r.human = LinearProbeAccuracy(s.human_train, s.human_test, Labels(s.human_train), lo);
-  r.robot = LinearProbeAccuracy(s.robot_train, s.robot_test, Labels(s.robot_train), lo);
+  const std::vector<int> human_labels = Labels(s.human_train), robot_labels = Labels(s.robot_train);
+  r.human = LinearProbeAccuracy(s.human_train, s.human_test, human_labels, lo);
+  r.robot = LinearProbeAccuracy(s.robot_train, s.robot_test, robot_labels, lo);
   r.control = RidgeRegressionMse(s.control_train, s.control_test, r.ridge);
-  const std::vector<int> shared = Shared(Labels(s.human_train), Labels(s.robot_train));
+  const std::vector<int> shared = Shared(human_labels, robot_labels);
   r.human_to_robot = LinearProbeAccuracy(s.human_train, s.robot_test, shared, lo);
   r.robot_to_human = LinearProbeAccuracy(s.robot_train, s.human_test, shared, lo);
-  r.human_shared = LinearProbeAccuracy(s.human_train, s.human_test, shared, lo);
-  r.robot_shared = LinearProbeAccuracy(s.robot_train, s.robot_test, shared, lo);
+  // On the shared classes; the same classifier as above when the composite has no other.
+  r.human_shared = shared == human_labels
+                       ? r.human
+                       : LinearProbeAccuracy(s.human_train, s.human_test, shared, lo);
+  r.robot_shared = shared == robot_labels
+                       ? r.robot
+                       : LinearProbeAccuracy(s.robot_train, s.robot_test, shared, lo);
   return r;
 }
 
@@ -481,9 +487,6 @@ class ProbeStage final : public Stage {
     const std::string data_dir = ResolvePath(dir, so.GetString("data"));
     const int mod = static_cast<int>(so.GetInt("test_seed_mod"));
     const bool validation = so.GetString("split") == "validation";
-    if (validation && mod < 3)
-      return Status::InvalidArgument("probe: split validation needs test_seed_mod >= 3 (got " +
-                                     std::to_string(mod) + "): with 2 there is no validation seed");
     // The episodes scored: the test split, or the validation split (the test unread).
     const ProbeSplit scored = validation ? ProbeSplit::kValidation : ProbeSplit::kTest;
     Expected<LoadedWlam> trained = LoadWlam(ckpt);

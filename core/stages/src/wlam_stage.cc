@@ -54,9 +54,6 @@ Expected<WlamTrainOptions> WlamTrainOptionsFrom(const jobs::StageOptions& so, ui
   o.seed = seed;
   o.h_min = static_cast<int>(so.GetInt("h_min"));
   o.h_max = static_cast<int>(so.GetInt("h_max"));
-  if (o.h_max < o.h_min)
-    return Status::InvalidArgument("wlam: option h_max (" + std::to_string(o.h_max) +
-                                   ") is below h_min (" + std::to_string(o.h_min) + ")");
   o.overlap = so.GetBool("overlap");
   o.dropout = so.GetBool("dropout");
   o.normalise_reconstruction = so.GetBool("normalise");

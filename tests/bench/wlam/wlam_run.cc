@@ -100,6 +100,10 @@ int Run(int argc, char** argv) {
     }
     ctx.options.Set(o->name, value);
   }
+  if (wla3::Status s = schema->CheckRules(ctx.options); !s.ok()) {
+    std::cerr << s.ToString() << "\n";
+    return 2;
+  }
   ctx.attempt.job_id = "local";
   ctx.attempt.attempt_id = attempt;
   ctx.attempt.stage_kind = kind;

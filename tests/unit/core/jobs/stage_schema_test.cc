@@ -68,5 +68,21 @@ TEST(StageOptions, AnOptionTheStoredJobLacksTakesItsDefault) {
   EXPECT_FALSE(StageOptions::FromJson("{\"rounds\": 5, \"roudns\": 1}", s).ok());
 }
 
+// Options read back from the store, or given to the bench runner, meet the schema's rules
+// between options as a parsed spec does: crossed offsets are refused naming the stage.
+TEST(StageOptions, FromJsonRefusesOptionsThatBreakARuleBetweenThem) {
+  const StageSchema& w = *FindStageSchema("wlam");
+  auto crossed = StageOptions::FromJson("{\"h_min\": 3, \"h_max\": 1}", w);
+  ASSERT_FALSE(crossed.ok());
+  EXPECT_EQ(crossed.status().code(), Code::kInvalidArgument);
+  EXPECT_NE(crossed.status().message().find("stage wlam: h_max 1 is below h_min 3"),
+            std::string::npos)
+      << crossed.status().ToString();
+  EXPECT_TRUE(StageOptions::FromJson("{\"h_min\": 2, \"h_max\": 2}", w).ok());
+  const StageSchema& p = *FindStageSchema("probe");
+  EXPECT_FALSE(StageOptions::FromJson("{\"split\": \"validation\", \"test_seed_mod\": 2}", p).ok());
+  EXPECT_TRUE(StageOptions::FromJson("{\"split\": \"validation\", \"test_seed_mod\": 3}", p).ok());
+}
+
 }  // namespace
 }  // namespace wla3::jobs

@@ -82,6 +82,10 @@ struct StageSchema {
   std::function<std::string(const StageOptions&)> check;
 
   const OptionSchema* Find(std::string_view option) const;
+  // InvalidArgument with `check`'s problem, naming the stage kind; Ok without a rule.
+  // Every builder of StageOptions calls it: the spec parser (with the file and line),
+  // StageOptions::FromJson and the stage runner of tests/bench.
+  Status CheckRules(const StageOptions& options) const;
 };
 
 // Every stage kind a job may use, in documentation order.
